@@ -1,0 +1,22 @@
+# Two entry points; both set everything up on a fresh machine.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $@
+
+.PHONY: demo test test-slow bench
+demo: $(VENV)/.installed
+	$(VENV)/bin/regen demo
+
+test: $(VENV)/.installed
+	$(VENV)/bin/pytest -q
+
+test-slow: $(VENV)/.installed
+	$(VENV)/bin/pytest -q -m slow
+
+bench: $(VENV)/.installed
+	for b in bench/*.py; do $(PY) $$b || exit 1; done
