@@ -1,0 +1,353 @@
+"""Campaign files: what an engineer writes on the whiteboard, as TOML, checked before use.
+
+A campaign has a name and description, the rig and CAN bus it runs on, the sample rate,
+how long each run settles and records (in excitation cycles or seconds), how often each
+run repeats, the rig's limits (Table 1 of Wang et al. 2016 by default) and any number of
+blocks. A block is one of
+
+- ``sweep``: excitations × load_ohm × accumulator_l, the generator into the load bank;
+- ``open_circuit``: excitations × accumulator_l, no load (Section 4.1, viscous friction);
+- ``offline_generator``: drive_speed_rpm × load_ohm, the generator alone on a drive
+  motor (Section 4.1, Figs 7-8).
+
+Durations, repetitions and the sample rate set at the top apply to every block unless
+the block sets its own. ``load_campaign`` returns a validated :class:`Campaign` or raises
+:class:`CampaignError` naming the field and the fix.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from can.interfaces import VALID_INTERFACES
+
+from campaign import fields
+from campaign.fields import CampaignError
+
+__all__ = [
+    "BusConfig",
+    "Campaign",
+    "CampaignError",
+    "Excitation",
+    "Limits",
+    "OfflineGeneratorBlock",
+    "OpenCircuitBlock",
+    "RigConfig",
+    "Span",
+    "SweepBlock",
+    "load_campaign",
+    "parse_campaign",
+]
+
+PAPER_ACCUMULATORS_L = (0.16, 0.32, 0.50, 0.75)
+"""The accumulator capacities of Table 2."""
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """A sinusoidal piston displacement about mid-stroke (Eqs 1-3)."""
+
+    frequency_hz: float
+    amplitude_m: float
+
+    @property
+    def peak_velocity_m_s(self) -> float:
+        """v_i = 2π f S (Eq 2)."""
+        return 2.0 * math.pi * self.frequency_hz * self.amplitude_m
+
+
+@dataclass(frozen=True)
+class Span:
+    """A duration as the engineer wrote it: so many excitation cycles, or seconds."""
+
+    value: float
+    unit: Literal["cycles", "s"]
+
+    def seconds(self, frequency_hz: float | None) -> float:
+        if self.unit == "s":
+            return self.value
+        if frequency_hz is None:
+            raise ValueError("a duration in cycles needs an excitation frequency")
+        return self.value / frequency_hz
+
+
+@dataclass(frozen=True)
+class Timing:
+    settle: Span
+    record: Span
+    repetitions: int
+
+
+@dataclass(frozen=True)
+class SweepBlock:
+    name: str
+    description: str
+    excitations: tuple[Excitation, ...]
+    load_ohm: tuple[float, ...]
+    accumulator_l: tuple[float, ...]
+    timing: Timing
+    kind: Literal["sweep"] = "sweep"
+
+
+@dataclass(frozen=True)
+class OpenCircuitBlock:
+    name: str
+    description: str
+    excitations: tuple[Excitation, ...]
+    accumulator_l: tuple[float, ...]
+    timing: Timing
+    kind: Literal["open_circuit"] = "open_circuit"
+
+
+@dataclass(frozen=True)
+class OfflineGeneratorBlock:
+    name: str
+    description: str
+    drive_speed_rpm: tuple[float, ...]
+    load_ohm: tuple[float, ...]
+    timing: Timing
+    kind: Literal["offline_generator"] = "offline_generator"
+
+
+Block = SweepBlock | OpenCircuitBlock | OfflineGeneratorBlock
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """The CAN bus, as python-can takes it."""
+
+    interface: str = "virtual"
+    channel: str | int = "regen"
+    bitrate: int = 500_000
+    fd: bool = False
+    data_bitrate: int | None = None
+
+    def can_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``can.Bus(**kwargs)``."""
+        kwargs: dict[str, Any] = {"interface": self.interface, "channel": self.channel, "bitrate": self.bitrate}
+        if self.fd:
+            kwargs |= {"fd": True, "data_bitrate": self.data_bitrate}
+        return kwargs
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    name: str = "regen rig"
+    accumulators_l: tuple[float, ...] = PAPER_ACCUMULATORS_L
+    """The accumulators on the shelf: blocks may only ask for these."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the rig must never see (Table 1 of the paper by default)."""
+
+    pressure_max_pa: float = 200e5
+    """Cylinder rating, 200 bar."""
+    motor_speed_max_rad_s: float = 245.0
+    generator_speed_max_rad_s: float = 215.0
+    current_max_a: float = 10.0
+    """Generator maximum current."""
+    velocity_max_m_s: float = 1.9
+    """Four-post simulator maximum velocity."""
+    displacement_max_m: float = 0.100
+    """Half the 200 mm stroke: ±100 mm from mid-stroke."""
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    description: str
+    sample_rate_hz: float
+    manual_step_s: float
+    """Time allowed for each manual step (an accumulator change, a set-up change)."""
+    rig: RigConfig
+    bus: BusConfig
+    limits: Limits
+    blocks: tuple[Block, ...]
+    source: Path | None = None
+
+
+TOP_KEYS = (
+    "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks",
+    "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+)
+TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
+BLOCK_KEYS = {
+    "sweep": ("excitations", "load_ohm", "accumulator_l"),
+    "open_circuit": ("excitations", "accumulator_l"),
+    "offline_generator": ("drive_speed_rpm", "load_ohm"),
+}
+EXCITATION_EXAMPLE = "[{frequency_hz = 1.0, amplitude_m = 0.025}]"
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read and validate a campaign file; CampaignError names the file, the field and the fix."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CampaignError("(file)", "no such file", "give the path of a campaign TOML file, e.g. campaigns/quick.toml", str(path)) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CampaignError("(file)", f"not valid TOML: {exc}", "correct the TOML syntax where shown", str(path)) from None
+    try:
+        campaign = parse_campaign(data)
+    except CampaignError as exc:
+        raise exc.in_file(str(path)) from None
+    return replace(campaign, source=path)
+
+
+def parse_campaign(data: Mapping[str, Any]) -> Campaign:
+    """Validate a parsed campaign table."""
+    fields.reject_unknown(data, TOP_KEYS, "")
+    rig = _rig(fields.table(data, "rig", ""))
+    defaults = _timing_defaults(data)
+    blocks = tuple(
+        _block(block, i, defaults, rig)
+        for i, block in enumerate(fields.table_list(data, "blocks", "", '[{kind = "sweep", ...}]'))
+    )
+    _reject_repeated_names(blocks)
+    return Campaign(
+        name=fields.text(data, "name", ""),
+        description=fields.text(data, "description", "", default=fields.text(data, "name", "")),
+        sample_rate_hz=fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0),
+        manual_step_s=fields.positive(data, "manual_step_s", "", "600", default=600.0),
+        rig=rig,
+        bus=_bus(fields.table(data, "bus", ""), "bus"),
+        limits=_limits(fields.table(data, "limits", ""), "limits"),
+        blocks=blocks,
+    )
+
+
+def _rig(data: Mapping[str, Any]) -> RigConfig:
+    fields.reject_unknown(data, ("name", "accumulators_l"), "rig")
+    return RigConfig(
+        name=fields.text(data, "name", "rig", default=RigConfig.name),
+        accumulators_l=fields.positive_list(
+            {"accumulators_l": list(PAPER_ACCUMULATORS_L), **data}, "accumulators_l", "rig", "[0.16, 0.32, 0.50, 0.75]"
+        ),
+    )
+
+
+def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
+    fields.reject_unknown(data, ("interface", "channel", "bitrate", "fd", "data_bitrate"), path)
+    interface = fields.text(data, "interface", path, default=BusConfig.interface)
+    if interface not in VALID_INTERFACES:
+        raise CampaignError(fields.join(path, "interface"), f"python-can has no interface {interface!r}", fields.did_you_mean(interface, VALID_INTERFACES))
+    fd = fields.flag(data, "fd", path, default=False)
+    data_bitrate = fields.optional_positive(data, "data_bitrate", path, "2000000")
+    if fd and data_bitrate is None:
+        raise CampaignError(fields.join(path, "data_bitrate"), "CAN FD needs a data-phase bitrate", "add data_bitrate = 2000000 (or set fd = false)")
+    return BusConfig(
+        interface=interface,
+        channel=_channel(data, path),
+        bitrate=int(fields.positive(data, "bitrate", path, "500000", default=BusConfig.bitrate)),
+        fd=fd,
+        data_bitrate=None if data_bitrate is None else int(data_bitrate),
+    )
+
+
+def _channel(data: Mapping[str, Any], path: str) -> str | int:
+    channel = data.get("channel", BusConfig.channel)
+    if isinstance(channel, bool) or not isinstance(channel, str | int):
+        raise CampaignError(fields.join(path, "channel"), f"must be a name or a number, got {channel!r}", 'write channel = "can0" (socketcan) or channel = 0 (kvaser)')
+    return channel
+
+
+def _limits(data: Mapping[str, Any], path: str) -> Limits:
+    defaults = asdict(Limits())
+    fields.reject_unknown(data, defaults, path)
+    return Limits(**{key: fields.positive(data, key, path, f"{default:g}", default=default) for key, default in defaults.items()})
+
+
+def _span(data: Mapping[str, Any], what: str, path: str, default: Span | None) -> Span | None:
+    cycles, seconds = f"{what}_cycles", f"{what}_s"
+    if cycles in data and seconds in data:
+        raise CampaignError(fields.join(path, seconds), f"both {cycles} and {seconds} are given", f"keep one of {cycles} or {seconds}")
+    if cycles in data:
+        return Span(fields.positive(data, cycles, path, "5"), "cycles")
+    if seconds in data:
+        return Span(fields.positive(data, seconds, path, "5.0"), "s")
+    return default
+
+
+def _timing_defaults(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {
+        "settle": _span(data, "settle", "", None),
+        "record": _span(data, "record", "", None),
+        "repetitions": fields.count(data, "repetitions", "", default=1),
+    }
+
+
+def _timing(data: Mapping[str, Any], path: str, defaults: dict[str, Any], kind: str) -> Timing:
+    spans = {}
+    for what in ("settle", "record"):
+        span = _span(data, what, path, defaults[what])
+        if span is None:
+            raise CampaignError(fields.join(path, f"{what}_s"), f"no {what} duration", f"add {what}_cycles = 5 or {what}_s = 5.0 here or at the top of the file")
+        if span.unit == "cycles" and kind == "offline_generator":
+            raise CampaignError(fields.join(path, f"{what}_s"), f"offline-generator runs have no excitation cycle to count {what} by", f"give {what}_s = 5.0 in this block")
+        spans[what] = span
+    return Timing(spans["settle"], spans["record"], fields.count(data, "repetitions", path, default=defaults["repetitions"]))
+
+
+def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: RigConfig) -> Block:
+    path = f"blocks[{index}]"
+    kind = fields.text(data, "kind", path)
+    if kind not in BLOCK_KEYS:
+        raise CampaignError(fields.join(path, "kind"), f"unknown block kind {kind!r}", fields.did_you_mean(kind, BLOCK_KEYS))
+    fields.reject_unknown(data, ("kind", "name", "description", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
+    common = {
+        "name": fields.text(data, "name", path, default=f"{kind}-{index + 1}"),
+        "description": str(data.get("description", "")),
+        "timing": _timing(data, path, defaults, kind),
+    }
+    if kind == "offline_generator":
+        return OfflineGeneratorBlock(
+            drive_speed_rpm=fields.positive_list(data, "drive_speed_rpm", path, "[150, 300, 450]"),
+            load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
+            **common,
+        )
+    excitations = _excitations(data, path, common["timing"])
+    accumulators = _accumulators(data, path, rig)
+    if kind == "open_circuit":
+        return OpenCircuitBlock(excitations=excitations, accumulator_l=accumulators, **common)
+    return SweepBlock(
+        excitations=excitations,
+        load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
+        accumulator_l=accumulators,
+        **common,
+    )
+
+
+def _excitations(data: Mapping[str, Any], path: str, timing: Timing) -> tuple[Excitation, ...]:
+    excitations = []
+    for i, item in enumerate(fields.table_list(data, "excitations", path, EXCITATION_EXAMPLE)):
+        where = f"{path}.excitations[{i}]"
+        fields.reject_unknown(item, ("frequency_hz", "amplitude_m"), where)
+        excitation = Excitation(fields.positive(item, "frequency_hz", where, "1.0"), fields.positive(item, "amplitude_m", where, "0.025"))
+        if excitation in excitations:
+            raise CampaignError(where, "repeats an earlier excitation", "list each excitation once; use repetitions = N to repeat runs")
+        if timing.record.seconds(excitation.frequency_hz) * excitation.frequency_hz < 1.0 - 1e-9:
+            raise CampaignError(fields.join(path, "record_s"), f"records less than one whole cycle at {excitation.frequency_hz:g} Hz", f"record at least {1 / excitation.frequency_hz:g} s (or use record_cycles)")
+        excitations.append(excitation)
+    return tuple(excitations)
+
+
+def _accumulators(data: Mapping[str, Any], path: str, rig: RigConfig) -> tuple[float, ...]:
+    accumulators = fields.positive_list(data, "accumulator_l", path, "[0.16, 0.32]")
+    for i, litres in enumerate(accumulators):
+        if litres not in rig.accumulators_l:
+            shelf = ", ".join(f"{a:g}" for a in rig.accumulators_l)
+            raise CampaignError(f"{path}.accumulator_l[{i}]", f"the rig has no {litres:g} L accumulator (rig.accumulators_l: {shelf})", f"use one of {shelf}, or add it to rig.accumulators_l")
+    return accumulators
+
+
+def _reject_repeated_names(blocks: tuple[Block, ...]) -> None:
+    for i, block in enumerate(blocks):
+        if any(block.name == earlier.name for earlier in blocks[:i]):
+            raise CampaignError(f"blocks[{i}].name", f"repeats the block name {block.name!r}", "give every block its own name")
