@@ -1,0 +1,82 @@
+"""Rig limits against a run: its excitation (known exactly) and the model's predicted peaks.
+
+Each check names the quantity, the limit's field in the campaign file and how to show it
+to an engineer (bar, mm); values stay SI inside.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from campaign.spec import Limits
+
+if TYPE_CHECKING:
+    from campaign.plan import Run
+    from campaign.predict import Prediction
+
+
+@dataclass(frozen=True)
+class Violation:
+    run_id: str
+    quantity: str
+    predicted: float
+    """SI."""
+    limit: float
+    """SI."""
+    limit_field: str
+    """The limit's name in the campaign file, e.g. ``limits.pressure_max_pa``."""
+    unit: str
+    """SI unit of predicted and limit."""
+    display_unit: str
+    display_scale: float
+    """Multiply an SI value by this to show it in display_unit."""
+
+    def shown(self, value: float) -> str:
+        """An SI value of this quantity as an engineer reads it: ``231.4 bar``."""
+        return f"{value * self.display_scale:.4g} {self.display_unit}"
+
+    def as_dict(self) -> dict[str, str | float]:
+        return {"run_id": self.run_id, "quantity": self.quantity, "predicted": self.predicted, "limit": self.limit, "unit": self.unit, "limit_field": self.limit_field}
+
+    def __str__(self) -> str:
+        return f"{self.run_id}: {self.quantity} {self.shown(self.predicted)} exceeds the limit {self.shown(self.limit)} ({self.limit_field})"
+
+
+@dataclass(frozen=True)
+class Check:
+    quantity: str
+    limit_field: str
+    unit: str
+    display_unit: str
+    display_scale: float
+    value: Callable[[Run, Prediction], float | None]
+    """The run's value of the quantity, SI; None where it does not apply."""
+
+
+def _excitation_peak_velocity(run: Run, _: Prediction) -> float | None:
+    c = run.conditions
+    return None if c.frequency_hz is None else 2.0 * math.pi * c.frequency_hz * c.amplitude_m
+
+
+CHECKS = (
+    Check("excitation amplitude", "displacement_max_m", "m", "mm", 1e3, lambda run, _: run.conditions.amplitude_m),
+    Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity),
+    Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, lambda _, p: p.peak_pressure_pa),
+    Check("predicted peak motor speed", "motor_speed_max_rad_s", "rad/s", "rad/s", 1.0, lambda _, p: p.peak_speed_rad_s),
+    Check("predicted peak generator speed", "generator_speed_max_rad_s", "rad/s", "rad/s", 1.0, lambda _, p: p.peak_speed_rad_s),
+    Check("predicted peak current", "current_max_a", "A", "A", 1.0, lambda _, p: p.peak_current_a),
+)
+
+
+def find_violations(run: Run, prediction: Prediction, limits: Limits) -> list[Violation]:
+    """Every limit the run would break; empty if it is safe to run."""
+    violations = []
+    for check in CHECKS:
+        value = check.value(run, prediction)
+        limit = getattr(limits, check.limit_field)
+        if value is not None and value > limit:
+            violations.append(Violation(run.run_id, check.quantity, value, limit, f"limits.{check.limit_field}", check.unit, check.display_unit, check.display_scale))
+    return violations
