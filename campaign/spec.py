@@ -204,23 +204,23 @@ def load_campaign(path: str | Path) -> Campaign:
 def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     """Validate a parsed campaign table."""
     fields.reject_unknown(data, TOP_KEYS, "")
-    rig = _rig(fields.table(data, "rig", ""))
+    name = fields.text(data, "name", "")
+    header = {
+        "name": name,
+        "description": fields.text(data, "description", "", default=name),
+        "sample_rate_hz": fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0),
+        "manual_step_s": fields.positive(data, "manual_step_s", "", "600", default=600.0),
+        "rig": _rig(fields.table(data, "rig", "")),
+        "bus": _bus(fields.table(data, "bus", ""), "bus"),
+        "limits": _limits(fields.table(data, "limits", ""), "limits"),
+    }
     defaults = _timing_defaults(data)
     blocks = tuple(
-        _block(block, i, defaults, rig)
+        _block(block, i, defaults, header["rig"])
         for i, block in enumerate(fields.table_list(data, "blocks", "", '[{kind = "sweep", ...}]'))
     )
     _reject_repeated_names(blocks)
-    return Campaign(
-        name=fields.text(data, "name", ""),
-        description=fields.text(data, "description", "", default=fields.text(data, "name", "")),
-        sample_rate_hz=fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0),
-        manual_step_s=fields.positive(data, "manual_step_s", "", "600", default=600.0),
-        rig=rig,
-        bus=_bus(fields.table(data, "bus", ""), "bus"),
-        limits=_limits(fields.table(data, "limits", ""), "limits"),
-        blocks=blocks,
-    )
+    return Campaign(**header, blocks=blocks)
 
 
 def _rig(data: Mapping[str, Any]) -> RigConfig:
