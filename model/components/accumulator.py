@@ -1,0 +1,56 @@
+"""Gas-charged diaphragm accumulator at the high-pressure line (Eqs 12-15).
+
+Adiabatic gas, P V_gas^k = P_pc V_c^k (absolute pressures), with the liquid on the other
+side of the diaphragm at the gas pressure. The paper prints V_f = V_c (1 - P_pc/P_f)^(1/k)
+and dP_f/dt = -k P_f Q_acc / V_t; the adiabatic law gives instead (used here, see
+docs/model.md):
+
+    V_f = V_c (1 - (P_pc/P)^(1/k))                    liquid volume, 0 below pre-charge
+    dV_f/dP = V_c P_pc^(1/k) / (k P^(1+1/k))          gas compliance
+
+The accumulator's liquid node is written as a compliance C(P) = dV/dP: the gas one above
+the pre-charge, switched on smoothly over a small band (the diaphragm lifting off its
+seat, a smooth clamp of V_f at 0), plus the liquid compressibility of the port's dead
+volume V_agd (Table 2: 1 % of V_c). The port is an orifice (Eq 15):
+
+    Q_acc = C_q A_acc sgn(P_m - P) sqrt(2 |P_m - P| / rho)   (regularised)
+"""
+
+from numba import njit
+
+from model.components.check_valve import _smoothstep
+
+
+@njit(cache=True)
+def gas_compliance(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, float]:
+    """dV_f/dP of the adiabatic gas (m3/Pa) above pre-charge and its derivative."""
+    c = v_c * p_pc ** (1.0 / k) / (k * p ** (1.0 + 1.0 / k))
+    return c, -(1.0 + 1.0 / k) * c / p
+
+
+@njit(cache=True)
+def compliance(
+    p: float, beta: float, dbeta: float, v_c: float, v_dead: float, p_pc: float, k: float, band: float
+) -> tuple[float, float]:
+    """Total liquid-side compliance C(P) (m3/Pa) and dC/dP."""
+    w, dw = _smoothstep((p - p_pc) / band)
+    cg, dcg = gas_compliance(p, v_c, p_pc, k)
+    c = v_dead / beta + w * cg
+    dc = -v_dead * dbeta / (beta * beta) + dw / band * cg + w * dcg
+    return c, dc
+
+
+@njit(cache=True)
+def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[float, float, float]:
+    """d(ln P)/dt = Q_acc / (P C(P)), its partial d/d(ln P) at fixed Q_acc, and d/dQ_acc."""
+    h = 1.0 / (p * c)
+    dh_dy = -(c + p * dc) * h * h * p
+    return q_acc * h, q_acc * dh_dy, h
+
+
+@njit(cache=True)
+def liquid_volume(p: float, v_c: float, p_pc: float, k: float) -> float:
+    """Liquid volume V_f in the accumulator (m3), 0 below the pre-charge. Eq 12-13."""
+    if p <= p_pc:
+        return 0.0
+    return v_c * (1.0 - (p_pc / p) ** (1.0 / k))

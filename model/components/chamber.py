@@ -1,0 +1,24 @@
+"""Compressible volumes: the cylinder chambers and the motor node (Eqs 10, 11, 16).
+
+    dP/dt = beta(P) (Q_net - dV/dt) / V         (Q_net: inflows minus outflows)
+
+The states are y = ln P (absolute pressure), so a pressure can never become negative and
+a refilling chamber whose Boes modulus falls with pressure approaches vacuum smoothly, as
+a cavitating chamber does:
+
+    dy/dt = (beta(P)/P) (Q_net - dV/dt) / V
+"""
+
+from numba import njit
+
+
+@njit(cache=True)
+def log_pressure_rate(p: float, beta: float, dbeta: float, q_in: float, volume: float) -> tuple[float, float, float]:
+    """dy/dt with y = ln p, its partial d/dy at fixed q_in, and d/d(q_in).
+
+    q_in is the net volume inflow including the piston's displacement (m3/s).
+    """
+    b = beta / p
+    db_dy = dbeta - b  # d(beta/p)/dp * p
+    rate = b * q_in / volume
+    return rate, db_dy * q_in / volume, b / volume

@@ -1,0 +1,44 @@
+"""Check valves of the hydraulic rectifier (Eqs 8-9).
+
+Eq 8/9: Q = C_d A_cv sgn(dp - P_cv) sqrt(2|dp - P_cv|/rho) when dp > P_cv, else 0, with
+dp the pressure difference across the valve and P_cv the spring preload.
+
+Departures, for robustness (see docs/model.md): the square root is the regularised
+orifice law (model/components/orifice.py); the valve opens smoothly over the first p_t
+above its preload (a cubic smoothstep on the opening, so the flow is C1 at cracking); a
+closed valve leaks laminarly with conductance g_leak in both directions, as Simscape's
+leakage area does.
+"""
+
+from numba import njit
+
+from model.components.orifice import regularised_root
+
+
+@njit(cache=True)
+def _smoothstep(u: float) -> tuple[float, float]:
+    if u <= 0.0:
+        return 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u)
+
+
+@njit(cache=True)
+def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float) -> tuple[float, float]:
+    """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9."""
+    x = dp - p_cv
+    q = g_leak * dp
+    dq = g_leak
+    if x > 0.0:
+        s, ds = _smoothstep(x / p_t)
+        r, dr = regularised_root(x, p_t)
+        q += gain * s * r
+        dq += gain * (ds / p_t * r + s * dr)
+    return q, dq
+
+
+@njit(cache=True)
+def check_valve_loss(dp: float, q: float) -> float:
+    """Power dissipated in a valve (W): pressure drop times flow."""
+    return dp * q

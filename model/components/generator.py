@@ -1,0 +1,28 @@
+"""Permanent-magnet generator with built-in rectifier, as an equivalent DC machine, and
+the electronic load (Eqs 27-31).
+
+    T_l = k_T I,   E = k_V omega                                    (Eqs 27-28)
+    L_in dI/dt = E - (R_in + R_L) I - V_d tanh(I / I_d)             (Eq 29)
+    U = R_L I,   P_reg = I^2 R_L,   eta_reg = P_reg / P_in          (Eqs 30-31)
+
+V_d = 0 is the paper's model; V_d > 0 is the `rectifier_drop` extension (the forward drop
+of the rectifier's diodes, smoothed at zero current). Open circuit: I = 0, U = E.
+"""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in: float, v_d: float, i_d: float) -> tuple[float, float, float]:
+    """dI/dt (A/s), d/domega and d/dI. Eq 29."""
+    th = math.tanh(current / i_d)
+    rate = (k_v * omega - r_total * current - v_d * th) / l_in
+    return rate, k_v / l_in, -(r_total + v_d * (1.0 - th * th) / i_d) / l_in
+
+
+@njit(cache=True)
+def load_torque(current: float, k_t: float) -> float:
+    """Electromagnetic torque on the shaft (N m). Eq 27."""
+    return k_t * current

@@ -1,0 +1,67 @@
+"""Internal-gear hydraulic motor, its inlet hose and outlet (Eqs 17-24).
+
+Flow through the motor (Eq 17) with internal leakage (Eqs 18-19), across the pressure
+drop dp = p_motor - p_out that the motor sees:
+
+    Q_m = D_m omega / (2 pi) + K_eff dp,      K_eff = K_lk + k_w omega
+
+K_lk follows Eq 18-19 from a nominal volumetric efficiency at nominal speed and pressure,
+written so that eta_v is Q_theoretical / Q_m at nominal conditions (the printed K_HP lacks
+the 1/(2 pi) of D_m omega/(2 pi) and the 1/eta_v; see docs/model.md):
+
+    K_lk = D_m omega_nom (1 - eta_v) / (2 pi eta_v dp_nom)
+
+k_w = 0 is the paper's law; k_w > 0 is the `motor_leakage` extension.
+
+Hose loss (Eqs 20-23, Hagen-Poiseuille) on the flow into the motor, with the hose's own
+area A_p (the paper prints the check valve's A_cv, which is not the hose):
+
+    p_motor = P_line - R_p Q_m,   R_p = 32 mu L / (D_p^2 A_p),  mu = sigma rho
+
+Motor outlet pressure: constant P_r in the paper (Section 5.3 names this as an error);
+here p_out = P_r + p_b0 + r_b Q_m (p_b0 = r_b = 0 is the paper's model, the
+`motor_back_pressure` extension otherwise).
+
+Torque (Eq 24): T_m = D_m dp eta_m / (2 pi).
+
+All four relations are linear in Q_m and solved in closed form.
+"""
+
+import math
+
+from numba import njit
+
+
+def leakage_coefficient(d_m: float, omega_nom: float, eta_v: float, dp_nom: float) -> float:
+    """K_lk (m3/(s Pa)) from nominal conditions. Eqs 18-19."""
+    return d_m * omega_nom * (1.0 - eta_v) / (2.0 * math.pi * eta_v * dp_nom)
+
+
+def hose_resistance(sigma: float, rho: float, length: float, a_p: float) -> float:
+    """Hagen-Poiseuille resistance R_p (Pa s/m3) of the hose. Eqs 20-23."""
+    d_p = math.sqrt(4.0 * a_p / math.pi)
+    return 32.0 * sigma * rho * length / (d_p * d_p * a_p)
+
+
+@njit(cache=True)
+def motor_flow(
+    p_line: float, omega: float, p_return: float, d_m: float, k_lk: float, k_w: float,
+    r_p: float, p_b0: float, r_b: float,
+) -> tuple[float, float, float, float, float, float]:
+    """Q_m, dQ_m/dP_line, dQ_m/domega, dp across the motor, d(dp)/dP_line, d(dp)/domega."""
+    k_eff = k_lk + k_w * omega
+    r_total = r_p + r_b
+    drive = p_line - p_return - p_b0
+    den = 1.0 + k_eff * r_total
+    q_geo = d_m * omega / (2.0 * math.pi)
+    q = (q_geo + k_eff * drive) / den
+    dq_dp = k_eff / den
+    dq_dw = (d_m / (2.0 * math.pi) + k_w * drive - q * k_w * r_total) / den
+    dp = drive - r_total * q
+    return q, dq_dp, dq_dw, dp, 1.0 - r_total * dq_dp, -r_total * dq_dw
+
+
+@njit(cache=True)
+def motor_torque(dp: float, d_m: float, eta_m: float) -> float:
+    """Motor shaft torque (N m). Eq 24."""
+    return d_m * dp * eta_m / (2.0 * math.pi)

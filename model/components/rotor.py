@@ -1,0 +1,26 @@
+"""The shaft carrying motor and generator (Eqs 24-26).
+
+    J_t domega/dt = T_m - T_l - T_rf,    T_rf = C_v omega                 (Eqs 25-26)
+
+C_v lumps the motor's internal viscous drag with the bearings' (Section 4.1, Eqs 33-37).
+Two extensions add to T_rf: a Coulomb torque T_c tanh(omega/omega_c) from misaligned
+shafts (`shaft_misalignment`, Section 5.3), and a windage-type c_w omega|omega|.
+"""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def friction_torque(omega: float, c_v: float, t_c: float, omega_c: float, c_w: float) -> tuple[float, float]:
+    """Resisting torque T_rf (N m) and dT_rf/domega."""
+    th = math.tanh(omega / omega_c)
+    t = c_v * omega + t_c * th + c_w * omega * abs(omega)
+    return t, c_v + t_c * (1.0 - th * th) / omega_c + 2.0 * c_w * abs(omega)
+
+
+@njit(cache=True)
+def angular_acceleration(t_motor: float, t_load: float, t_friction: float, j_t: float) -> float:
+    """domega/dt (rad/s2). Eq 26."""
+    return (t_motor - t_load - t_friction) / j_t

@@ -1,0 +1,97 @@
+"""The energy audit: the model's own correctness check (docs/model.md).
+
+Over a window of whole cycles,
+
+    W_in = W_reg + sum(losses) + dE_stored
+
+where W_in = int F v dt is the actuator's work, W_reg = int I^2 R_L dt the energy into the
+load, each loss the integral of its dissipation (valves, accumulator port, hose, motor
+leakage, motor mechanical, back pressure, return reservoir exchange, friction, copper,
+rectifier, the k_T/k_V conversion mismatch), and dE_stored the change in stored energy:
+shaft kinetic 1/2 J w^2, inductor 1/2 L I^2, the accumulator's potential int p C(p) dp and
+the compression energy of the hose and the chambers.
+
+Powers are integrated by the trapezoidal rule on the output samples; stored energies are
+taken from the integrated states (the chambers' by summing p V/beta(p) dP along the
+trajectory, since their volume moves), so the balance closes only if the integrator's
+states agree with the flows it was given: a check of the numerics, not an identity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from model.components import accumulator, bulk_modulus
+from model.system import Constants
+
+LOSS_CHANNELS = (
+    "loss_valves_w", "loss_acc_port_w", "loss_hose_w", "loss_leakage_w", "loss_motor_mech_w",
+    "loss_back_pressure_w", "power_return_w", "loss_friction_w", "loss_copper_w",
+    "loss_rectifier_w", "loss_conversion_w",
+)
+
+
+def _integral(y: np.ndarray, t: np.ndarray) -> float:
+    return float(np.trapezoid(y, t))
+
+
+def _beta(p: np.ndarray, c: Constants) -> np.ndarray:
+    return np.array([bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0] for pi in p])
+
+
+def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) -> float:
+    """int_{p0}^{p1} (p - p_atm) C(p) dp by Simpson-like fine trapezoid in log-pressure."""
+    if p0 == p1:
+        return 0.0
+    grid = np.exp(np.linspace(math.log(p0), math.log(p1), n))
+    return _integral((grid - c.p_atm) * compliance(grid), grid)
+
+
+def _acc_compliance(p: np.ndarray, c: Constants) -> np.ndarray:
+    out = np.empty_like(p)
+    for i, pi in enumerate(p):
+        beta, dbeta = bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        out[i] = accumulator.compliance(pi, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+    return out
+
+
+def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
+    p = p_gauge + c.p_atm
+    p_mid = 0.5 * (p[1:] + p[:-1])
+    v_mid = 0.5 * (volume[1:] + volume[:-1])
+    return float(np.sum((p_mid - c.p_atm) * v_mid / _beta(p_mid, c) * np.diff(p)))
+
+
+def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:
+    """Change of each stored energy (J) between the first and last sample of ch."""
+    w, i = ch["speed_rad_s"], ch["current_a"]
+    out = {
+        "kinetic_j": 0.5 * j_t * (w[-1] ** 2 - w[0] ** 2),
+        "magnetic_j": 0.5 * l_in * (i[-1] ** 2 - i[0] ** 2),
+    }
+    p_gas = ch["p_gas_pa"] + c.p_atm
+    out["accumulator_j"] = _potential(p_gas[0], p_gas[-1], lambda p: _acc_compliance(p, c), c)
+    p_line = ch["p_acc_pa"] + c.p_atm
+    out["hose_j"] = _potential(p_line[0], p_line[-1], lambda p: c.v_line / _beta(p, c), c)
+    out["chambers_j"] = (_chamber_energy(ch["p_cap_pa"], ch["v_cap_m3"], c)
+                         + _chamber_energy(ch["p_rod_pa"], ch["v_rod_m3"], c))
+    return out
+
+
+def audit(time_s: np.ndarray, ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict:
+    """The energy balance over the samples given (use whole cycles). Energies in J."""
+    w_in = _integral(ch["power_in_w"], time_s)
+    w_reg = _integral(ch["power_reg_w"], time_s)
+    losses = {name.removesuffix("_w") + "_j": _integral(ch[name], time_s) for name in LOSS_CHANNELS}
+    stored = stored_energy_change(ch, c, j_t, l_in)
+    residual = w_in - w_reg - sum(losses.values()) - sum(stored.values())
+    return {
+        "input_j": w_in,
+        "regenerated_j": w_reg,
+        "losses": losses,
+        "stored": stored,
+        "residual_j": residual,
+        "energy_balance_error": residual / w_in if w_in else math.nan,
+    }

@@ -1,0 +1,134 @@
+"""What drives the piston: the paper's sinusoid, a measured displacement series, an
+ISO 8608 random road, or holding still. Each gives displacement, velocity and
+acceleration on a time grid (displacement from mid-stroke, + = compression)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.differentiate import DEFAULT_CUTOFF_HZ, smooth_derivatives
+
+
+@dataclass(frozen=True)
+class Sine:
+    """The paper's excitation (Eqs 1-3): v = v_i sin(2 pi f t), v_i = 2 pi f S.
+
+    Integrating from mid-stroke would leave a mean offset of S; the displacement that has
+    this velocity and is centred on mid-stroke is x = -S cos(2 pi f t): the piston starts
+    at rest, extended by S, and compresses first.
+    """
+
+    frequency_hz: float
+    amplitude_m: float
+
+    def __post_init__(self) -> None:
+        if not self.frequency_hz > 0:
+            raise ValueError(f"frequency_hz must be > 0, got {self.frequency_hz}")
+        if not 0 < self.amplitude_m <= 0.1:
+            raise ValueError(f"amplitude_m must be in (0, 0.1] m (the stroke is +-100 mm), got {self.amplitude_m}")
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.frequency_hz
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w = 2.0 * math.pi * self.frequency_hz
+        s = self.amplitude_m
+        return -s * np.cos(w * t), s * w * np.sin(w * t), s * w * w * np.cos(w * t)
+
+
+@dataclass(frozen=True)
+class MeasuredDisplacement:
+    """A recorded displacement series drives the model (for validation against a run).
+
+    Velocity and acceleration come from model/differentiate.py (zero-phase low-pass, then
+    central differences); between samples the series is linear.
+    """
+
+    time_s: np.ndarray = field(repr=False)
+    displacement_m: np.ndarray = field(repr=False)
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ
+    period_s: float | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time_s, dtype=float)
+        if t.ndim != 1 or t.size != np.asarray(self.displacement_m).size or t.size < 16:
+            raise ValueError("time_s and displacement_m must be 1-D arrays of equal length >= 16")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("time_s must be strictly increasing")
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ts = np.asarray(self.time_s, dtype=float)
+        rate = (ts.size - 1) / (ts[-1] - ts[0])
+        xs, vs, accs = smooth_derivatives(self.displacement_m, rate, self.cutoff_hz)
+        tt = np.asarray(t) + ts[0]
+        return np.interp(tt, ts, xs), np.interp(tt, ts, vs), np.interp(tt, ts, accs)
+
+
+ISO8608_CLASSES = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6, "F": 16384e-6}
+"""Geometric-mean displacement PSD G_d(n0) (m3) at n0 = 0.1 cycles/m, ISO 8608:2016."""
+
+
+@dataclass(frozen=True)
+class RoadProfile:
+    """An ISO 8608 random road, G_d(n) = G_d(n0) (n/n0)^-2, as a sum of harmonics with
+    seeded random phases, traversed at a constant vehicle speed.
+
+    The rig drives the absorber directly, so the road elevation band-limited to
+    band_hz (default 0.5-20 Hz: no static offset, nothing above the actuator's
+    bandwidth) is taken as the piston displacement. A quarter-car filter between road and
+    absorber is the natural refinement; the paper calls road inputs its next step.
+    """
+
+    road_class: str = "C"
+    speed_m_s: float = 20.0
+    seed: int = 0
+    band_hz: tuple[float, float] = (0.5, 20.0)
+    n_harmonics: int = 400
+    period_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.road_class not in ISO8608_CLASSES:
+            raise ValueError(f"road_class must be one of {sorted(ISO8608_CLASSES)}, got {self.road_class!r}")
+        if not self.speed_m_s > 0:
+            raise ValueError(f"speed_m_s must be > 0, got {self.speed_m_s}")
+
+    def _harmonics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n0 = 0.1
+        lo, hi = (f / self.speed_m_s for f in self.band_hz)
+        dn = (hi - lo) / self.n_harmonics
+        n = lo + dn * (np.arange(self.n_harmonics) + 0.5)
+        amp = np.sqrt(2.0 * ISO8608_CLASSES[self.road_class] * (n / n0) ** -2 * dn)
+        phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi, n.size)
+        return 2.0 * math.pi * n * self.speed_m_s, amp, phase
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w, amp, phase = self._harmonics()
+        x = np.zeros_like(t, dtype=float)
+        v = np.zeros_like(x)
+        a = np.zeros_like(x)
+        for wi, ai, pi in zip(w, amp, phase):
+            arg = wi * t + pi
+            c, s = np.cos(arg), np.sin(arg)
+            x += ai * c
+            v -= ai * wi * s
+            a -= ai * wi * wi * c
+        return x, v, a
+
+
+@dataclass(frozen=True)
+class Hold:
+    """The piston held still at a position (open-circuit checks, offline runs)."""
+
+    displacement_m: float = 0.0
+    period_s: float | None = None
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = np.full_like(np.asarray(t, dtype=float), self.displacement_m)
+        return x, np.zeros_like(x), np.zeros_like(x)
+
+
+Excitation = Sine | MeasuredDisplacement | RoadProfile | Hold

@@ -1,0 +1,182 @@
+"""Parameter sets: TOML files a user reads and edits, validated on load.
+
+A parameter set is one file per source (the paper's is `parameters/wang2016.toml`, an
+identified one is written by `regen identify`). Each parameter is a table with `value`,
+`unit` and `source`, optionally `status = "to be identified"`, `min` and `max`.
+
+The packaged default set is the schema: it fixes every parameter's name, unit and range.
+A user file may give any subset of them (the rest keep the default values); every name it
+gives must be known and carry the same unit.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Iterator, Mapping
+
+DEFAULT_SET = "wang2016"
+
+
+class ParameterError(ValueError):
+    """A parameter file or override is wrong; the message names the field and the fix."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    value: float
+    unit: str
+    source: str = ""
+    status: str = ""
+    min: float | None = None
+    max: float | None = None
+
+    def check_range(self, origin: str) -> None:
+        low_ok = self.min is None or self.value >= self.min
+        high_ok = self.max is None or self.value <= self.max
+        positive_ok = self.min is not None or self.value > 0
+        if not (low_ok and high_ok and positive_ok and math.isfinite(self.value)):
+            bounds = f"[{self.min}, {self.max}]" if self.min is not None else "> 0"
+            raise ParameterError(
+                f"{origin}: {self.name} = {self.value!r} {self.unit} is out of range; "
+                f"allowed {bounds}"
+            )
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """An immutable, validated mapping name -> Parameter."""
+
+    name: str
+    parameters: Mapping[str, Parameter] = field(repr=False)
+
+    def __getitem__(self, name: str) -> float:
+        return self.parameters[name].value
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.parameters)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.parameters
+
+    def values(self) -> dict[str, float]:
+        return {n: p.value for n, p in self.parameters.items()}
+
+    def with_values(self, overrides: Mapping[str, float], origin: str = "override") -> "ParameterSet":
+        """A copy with some values replaced, each checked against the schema's range."""
+        updated = dict(self.parameters)
+        for name, value in overrides.items():
+            known = _known(name, self.parameters, origin)
+            updated[name] = replace(known, value=_as_float(value, name, origin), source=origin)
+            updated[name].check_range(origin)
+        return ParameterSet(self.name, updated)
+
+    def to_toml(self, title: str = "") -> str:
+        """The set as a parameter file, in the same form as the packaged one."""
+        lines = [f"# {line}" for line in (title or f"Parameter set {self.name}").splitlines()]
+        for p in self.parameters.values():
+            lines += ["", f"[{p.name}]", f"value = {p.value!r}", f'unit = "{p.unit}"']
+            lines.append(f"source = {_toml_string(p.source)}")
+            if p.status:
+                lines.append(f'status = "{p.status}"')
+            if p.min is not None:
+                lines.append(f"min = {p.min!r}")
+            if p.max is not None:
+                lines.append(f"max = {p.max!r}")
+        return "\n".join(lines) + "\n"
+
+
+def load_parameters(
+    path: str | Path | None = None, overrides: Mapping[str, float | str] | None = None
+) -> ParameterSet:
+    """Load the default set, then a user file on top of it, then overrides."""
+    schema = _default_set()
+    params = schema if path is None else _merge_file(schema, Path(path))
+    if overrides:
+        params = params.with_values(overrides, origin="--set")
+    return params
+
+
+def parse_assignment(text: str) -> tuple[str, float]:
+    """Parse a CLI `NAME=VALUE` override."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise ParameterError(f"--set {text!r}: expected NAME=VALUE, e.g. --set j_t_kg_m2=0.03")
+    return name.strip(), _as_float(value.strip(), name.strip(), "--set")
+
+
+def _default_set() -> ParameterSet:
+    text = resources.files("model").joinpath("parameter_sets", f"{DEFAULT_SET}.toml").read_text()
+    table = tomllib.loads(text)
+    params = {name: _parse_entry(name, entry, f"{DEFAULT_SET}.toml") for name, entry in table.items()}
+    for p in params.values():
+        p.check_range(f"{DEFAULT_SET}.toml")
+    return ParameterSet(DEFAULT_SET, params)
+
+
+def _merge_file(schema: ParameterSet, path: Path) -> ParameterSet:
+    origin = str(path)
+    if not path.is_file():
+        raise ParameterError(f"{origin}: no such parameter file; give a TOML file like {DEFAULT_SET}.toml")
+    try:
+        table = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{origin}: not valid TOML ({exc}); fix the syntax at that line") from exc
+    merged = dict(schema.parameters)
+    for name, entry in table.items():
+        known = _known(name, schema.parameters, origin)
+        given = _parse_entry(name, entry, origin)
+        if given.unit != known.unit:
+            raise ParameterError(
+                f"{origin}: {name} has unit {given.unit!r}; this parameter is in {known.unit!r} "
+                f"(convert the value and write unit = \"{known.unit}\")"
+            )
+        merged[name] = replace(known, value=given.value, source=given.source or origin, status=given.status)
+        merged[name].check_range(origin)
+    return ParameterSet(path.stem, merged)
+
+
+def _parse_entry(name: str, entry: object, origin: str) -> Parameter:
+    if not isinstance(entry, dict):
+        raise ParameterError(f"{origin}: {name} must be a table with value and unit, e.g. [{name}] value = 1.0 unit = \"...\"")
+    unknown = set(entry) - {"value", "unit", "source", "status", "min", "max"}
+    if unknown:
+        raise ParameterError(f"{origin}: {name} has unknown field(s) {sorted(unknown)}; allowed: value, unit, source, status, min, max")
+    for required in ("value", "unit"):
+        if required not in entry:
+            raise ParameterError(f"{origin}: {name} is missing its {required!r}; add {required} = ...")
+    return Parameter(
+        name=name,
+        value=_as_float(entry["value"], name, origin),
+        unit=str(entry["unit"]),
+        source=str(entry.get("source", "")),
+        status=str(entry.get("status", "")),
+        min=None if "min" not in entry else float(entry["min"]),
+        max=None if "max" not in entry else float(entry["max"]),
+    )
+
+
+def _known(name: str, schema: Mapping[str, Parameter], origin: str) -> Parameter:
+    if name in schema:
+        return schema[name]
+    close = difflib.get_close_matches(name, list(schema), n=1)
+    hint = f"did you mean {close[0]!r}?" if close else f"known parameters are listed in {DEFAULT_SET}.toml"
+    raise ParameterError(f"{origin}: unknown parameter {name!r}; {hint}")
+
+
+def _as_float(value: object, name: str, origin: str) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(f"{origin}: {name} must be a number, not {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(f"{origin}: {name} = {value!r} is not a number; write e.g. {name}=0.5") from None
+
+
+def _toml_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'

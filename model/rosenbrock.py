@@ -1,0 +1,173 @@
+"""The model's integrator: an adaptive, L-stable, second-order Rosenbrock method (ROS2)
+with the system's analytic Jacobian, compiled with numba.
+
+Why this method: the oil's bulk modulus makes the volumes stiff (time constants of
+microseconds in the laminar region of the orifices, against a 1 s excitation). An
+L-stable linearly-implicit method needs no Newton iterations: one 6x6 LU factorisation
+and two solves per step. The exact Jacobian keeps its order; the embedded first-order
+solution gives the error estimate, so the step grows to milliseconds on the smooth parts
+of a cycle and shrinks at valve openings. Output at the requested sample rate comes from
+cubic Hermite interpolation between steps.
+
+ROS2 (Verwer, Spee, Blom, Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt 2,
+applied to the autonomous system with time as an extra state (so df/dt enters exactly):
+
+    (I - gamma h J) k1 = f(t, y) + gamma h f_t
+    (I - gamma h J) k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
+    y_new = y + 3/2 h k1 + 1/2 h k2,       error = 1/2 h (k1 + k2)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from model.system import N_STATES, evaluate
+
+GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+
+STAT_NFEV, STAT_NJEV, STAT_STEPS, STAT_REJECTED = range(4)
+N_STATS = 4
+
+
+@njit(cache=True)
+def _lu_factor(m, piv) -> None:
+    n = m.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(m[k, k])
+        for i in range(k + 1, n):
+            if abs(m[i, k]) > big:
+                big = abs(m[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = m[k, j]
+                m[k, j] = m[p, j]
+                m[p, j] = tmp
+        inv = 1.0 / m[k, k]
+        for i in range(k + 1, n):
+            m[i, k] *= inv
+            for j in range(k + 1, n):
+                m[i, j] -= m[i, k] * m[k, j]
+
+
+@njit(cache=True)
+def _lu_solve(m, piv, b) -> None:
+    n = m.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        for j in range(i):
+            b[i] -= m[i, j] * b[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            b[i] -= m[i, j] * b[j]
+        b[i] /= m[i, i]
+
+
+@njit(cache=True)
+def _input(t, t0, dt, xs, vs, accs):
+    """Excitation at time t, linear between the input samples."""
+    u = (t - t0) / dt
+    k = min(max(int(math.floor(u)), 0), len(xs) - 2)
+    w = u - k
+    return (xs[k] + w * (xs[k + 1] - xs[k]), vs[k] + w * (vs[k + 1] - vs[k]),
+            accs[k] + w * (accs[k + 1] - accs[k]))
+
+
+@njit(cache=True)
+def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
+    """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
+
+    xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out_y[k] receives the state
+    at t0 + (k+1) dt. Returns the step size to continue with. stats counts
+    right-hand-side and Jacobian evaluations, steps and rejected steps.
+    """
+    n_out = len(xs) - 1
+    t_end = t0 + n_out * dt
+    f = np.empty(N_STATES)
+    ft = np.empty(N_STATES)
+    jac = np.empty((N_STATES, N_STATES))
+    f_new = np.empty(N_STATES)
+    ft_new = np.empty(N_STATES)
+    jac_new = np.empty((N_STATES, N_STATES))
+    f1 = np.empty(N_STATES)
+    ft1 = np.empty(N_STATES)
+    jac1 = np.empty((N_STATES, N_STATES))
+    m = np.empty((N_STATES, N_STATES))
+    piv = np.empty(N_STATES, dtype=np.int64)
+    k1 = np.empty(N_STATES)
+    k2 = np.empty(N_STATES)
+    y1 = np.empty(N_STATES)
+    y_new = np.empty(N_STATES)
+
+    t = t0
+    x, v, a = _input(t, t0, dt, xs, vs, accs)
+    evaluate(y, x, v, a, c, f, jac, ft)
+    stats[0] += 1
+    stats[1] += 1
+    next_out = 0
+    while next_out < n_out:
+        h = min(h, h_max, t_end - t)
+        if t_end - t - h < 1e-12 * dt:
+            h = t_end - t
+        for i in range(N_STATES):
+            for j in range(N_STATES):
+                m[i, j] = -GAMMA * h * jac[i, j]
+            m[i, i] += 1.0
+        _lu_factor(m, piv)
+        for i in range(N_STATES):
+            k1[i] = f[i] + GAMMA * h * ft[i]
+        _lu_solve(m, piv, k1)
+        for i in range(N_STATES):
+            y1[i] = y[i] + h * k1[i]
+        x, v, a = _input(t + h, t0, dt, xs, vs, accs)
+        evaluate(y1, x, v, a, c, f1, jac1, ft1)
+        stats[0] += 1
+        for i in range(N_STATES):
+            k2[i] = f1[i] - 2.0 * k1[i] - GAMMA * h * ft[i]
+        _lu_solve(m, piv, k2)
+        err = 0.0
+        for i in range(N_STATES):
+            y_new[i] = y[i] + 1.5 * h * k1[i] + 0.5 * h * k2[i]
+            e = 0.5 * h * (k1[i] + k2[i]) / (rtol * nominals[i])
+            err += e * e
+        err = math.sqrt(err / N_STATES)
+        if err <= 1.0 or h <= 1e-12:
+            evaluate(y_new, x, v, a, c, f_new, jac_new, ft_new)
+            stats[0] += 1
+            stats[1] += 1
+            stats[2] += 1
+            t_step_end = t + h
+            while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
+                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y[next_out])
+                next_out += 1
+            t = t_step_end
+            y[:] = y_new
+            f[:] = f_new
+            ft[:] = ft_new
+            jac[:, :] = jac_new
+        else:
+            stats[3] += 1
+        h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
+    return h
+
+
+@njit(cache=True)
+def _hermite(y0, f0, y1, f1, t, h, t_out, out) -> None:
+    """Cubic Hermite interpolation of the step [t, t+h] at t_out."""
+    s = (t_out - t) / h
+    h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
+    h10 = s * (1.0 - s) ** 2
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    for i in range(len(out)):
+        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]

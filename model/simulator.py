@@ -1,0 +1,118 @@
+"""The model stepped block by block, as the simulated rig runs it.
+
+The same integrator and right-hand side as `simulate`; the caller supplies the piston's
+displacement, velocity and acceleration for each new sample (the simulated actuator's
+trajectory), and can switch the load or the drive between blocks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model.parameters import ParameterSet
+from model.rosenbrock import N_STATS, integrate
+from model.system import (
+    DERIVED_NAMES, MODE_OFFLINE, Constants, N_STATES, STATE_NOMINALS, STATE_NAMES, Y_CURRENT, Y_OMEGA,
+    build_constants, derive_all, initial_state,
+)
+
+DEFAULT_RTOL = 1e-4
+DEFAULT_MAX_STEP_S = 2e-3
+
+
+class Block:
+    """Consecutive output samples: time and every channel (measured names + internals)."""
+
+    def __init__(self, time_s: np.ndarray, states: np.ndarray, derived: np.ndarray,
+                 displacement_m: np.ndarray, velocity_m_s: np.ndarray) -> None:
+        self.time_s = time_s
+        self.states = states
+        self.channels: dict[str, np.ndarray] = {name: derived[:, i] for i, name in enumerate(DERIVED_NAMES)}
+        self.channels["displacement_m"] = displacement_m
+        self.channels["velocity_m_s"] = velocity_m_s
+
+    def __len__(self) -> int:
+        return self.time_s.size
+
+
+class Simulator:
+    """The rig model advanced in time by the caller, sample block by sample block."""
+
+    def __init__(self, params: ParameterSet, accumulator_l: float, sample_rate_hz: float = 10_000.0,
+                 *, initial_displacement_m: float = 0.0, initial_velocity_m_s: float = 0.0,
+                 initial_acceleration_m_s2: float = 0.0, rtol: float = DEFAULT_RTOL,
+                 max_step_s: float = DEFAULT_MAX_STEP_S) -> None:
+        if not sample_rate_hz > 0:
+            raise ValueError(f"sample_rate_hz must be > 0, got {sample_rate_hz}")
+        self.params = params
+        self.accumulator_l = accumulator_l
+        self.dt = 1.0 / sample_rate_hz
+        self.rtol = rtol
+        self.max_step_s = max_step_s
+        self.load_ohm: float | None = None
+        self.drive_speed_rad_s: float | None = None
+        self._constants = build_constants(params, accumulator_l, None)
+        self.y = initial_state(self._constants)
+        self.time_s = 0.0
+        self._last_input = (float(initial_displacement_m), float(initial_velocity_m_s), float(initial_acceleration_m_s2))
+        self._h = 1e-6
+        self.stats = np.zeros(N_STATS, dtype=np.int64)
+        """Right-hand-side evaluations, Jacobian evaluations, steps, rejected steps."""
+
+    def set_load_ohm(self, load_ohm: float | None) -> None:
+        """Connect the load bank at load_ohm, or open the circuit (None): current stops."""
+        if load_ohm is not None and not load_ohm > 0:
+            raise ValueError(f"load_ohm must be > 0 or None, got {load_ohm}")
+        self.load_ohm = load_ohm
+        if load_ohm is None:
+            self.y[Y_CURRENT] = 0.0
+        self._rebuild()
+
+    def set_drive_speed_rad_s(self, speed: float | None) -> None:
+        """Offline set-up: the drive imposes the shaft speed (None: the motor drives it)."""
+        self.drive_speed_rad_s = speed
+        if speed is not None:
+            self.y[Y_OMEGA] = speed
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        self._constants = build_constants(self.params, self.accumulator_l, self.load_ohm, self.drive_speed_rad_s)
+        self._h = 1e-6
+
+    @property
+    def constants(self) -> Constants:
+        """The compiled model's constants for the present configuration."""
+        return self._constants
+
+    @property
+    def offline(self) -> bool:
+        return self._constants.mode == MODE_OFFLINE
+
+    def current_block(self) -> Block:
+        """The present state as a one-sample block."""
+        x, v, _ = self._last_input
+        return self._block(np.array([self.time_s]), self.y[None, :].copy(), np.array([x]), np.array([v]))
+
+    def advance(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+                acceleration_m_s2: np.ndarray) -> Block:
+        """Integrate over len(displacement_m) samples; input k is at time_s + (k+1) dt."""
+        n = len(displacement_m)
+        x0, v0, a0 = self._last_input
+        xs = np.concatenate(([x0], np.asarray(displacement_m, dtype=float)))
+        vs = np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float)))
+        accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
+        out = np.empty((n, N_STATES))
+        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
+                            self._h, self.max_step_s, STATE_NOMINALS, out, self.stats)
+        time_s = self.time_s + self.dt * np.arange(1, n + 1)
+        self.time_s = float(self.time_s + n * self.dt)
+        self._last_input = (xs[-1], vs[-1], accs[-1])
+        return self._block(time_s, out, xs[1:], vs[1:])
+
+    def _block(self, time_s: np.ndarray, states: np.ndarray, xs: np.ndarray, vs: np.ndarray) -> Block:
+        derived = np.empty((states.shape[0], len(DERIVED_NAMES)))
+        derive_all(states, xs, vs, self._constants, derived)
+        return Block(time_s, states, derived, xs, vs)
+
+
+__all__ = ["Block", "Simulator", "STATE_NAMES"]

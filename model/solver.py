@@ -1,0 +1,54 @@
+"""The one solver interface: simulate(params, experiment) -> Solution.
+
+A whole run is the Simulator (model/simulator.py) advanced over the experiment's
+excitation in one block, so the simulated rig and offline simulation share every line of
+numerics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model.experiment import Experiment
+from model.parameters import ParameterSet
+from model.simulator import DEFAULT_RTOL, Simulator
+from model.solution import Solution
+
+DEFAULT_SAMPLE_RATE_HZ = 10_000.0
+
+
+def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+             rtol: float = DEFAULT_RTOL) -> Solution:
+    """Integrate one experiment from rest; output sampled at sample_rate_hz (10 kHz)."""
+    n = int(round(experiment.duration_s * sample_rate_hz)) + 1
+    t = np.arange(n) / sample_rate_hz
+    x, v, a = experiment.excitation.sample(t)
+    sim = Simulator(params, experiment.accumulator_l, sample_rate_hz, initial_displacement_m=float(x[0]),
+                    initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=rtol)
+    sim.set_load_ohm(experiment.load_ohm)
+    sim.set_drive_speed_rad_s(experiment.drive_speed_rad_s)
+    first = sim.current_block()
+    rest = sim.advance(x[1:], v[1:], a[1:])
+    channels = {k: np.concatenate((first.channels[k], rest.channels[k])) for k in rest.channels}
+    conditions = {
+        "kind": experiment.kind,
+        "load_ohm": experiment.load_ohm,
+        "accumulator_l": experiment.accumulator_l,
+        "duration_s": experiment.duration_s,
+        "drive_speed_rad_s": experiment.drive_speed_rad_s,
+        **_excitation_conditions(experiment),
+    }
+    stats = dict(zip(("rhs_evaluations", "jacobian_evaluations", "steps", "rejected_steps"),
+                     (int(s) for s in sim.stats)))
+    return Solution(time_s=t, channels=channels, conditions=conditions, constants=sim.constants,
+                    j_t=params["j_t_kg_m2"], l_in=params["l_in_h"], period_s=experiment.period_s,
+                    stats=stats)
+
+
+def _excitation_conditions(experiment: Experiment) -> dict:
+    exc = experiment.excitation
+    out = {"excitation": type(exc).__name__}
+    for name in ("frequency_hz", "amplitude_m", "road_class", "speed_m_s", "seed"):
+        if hasattr(exc, name):
+            out[name] = getattr(exc, name)
+    return out

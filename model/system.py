@@ -1,0 +1,318 @@
+"""The assembled rig: states, right-hand side, analytic Jacobian and derived quantities.
+
+States (see docs/model.md):
+
+    y = [ln P_cap, ln P_rod, ln P_line, ln P_acc, omega, I]
+
+with absolute pressures in Pa. P_line is the motor node (hose) pressure, measured at the
+accumulator port; P_acc the accumulator's liquid-side (= gas) pressure behind its port
+orifice. The excitation (x, v, a) enters as a known input. Everything here is compiled
+with numba; the component laws live in model/components/, one file each.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from model.components import accumulator, bulk_modulus, check_valve, chamber, cylinder, generator, motor, orifice, rotor
+from model.parameters import ParameterSet
+
+N_STATES = 6
+Y_CAP, Y_ROD, Y_LINE, Y_ACC, Y_OMEGA, Y_CURRENT = range(N_STATES)
+STATE_NAMES = ("ln_p_cap", "ln_p_rod", "ln_p_line", "ln_p_acc", "speed_rad_s", "current_a")
+STATE_NOMINALS = np.array([1.0, 1.0, 1.0, 1.0, 100.0, 5.0])
+"""Error-control scale per state: 1 in log-pressure, 100 rad/s, 5 A."""
+
+MODE_COUPLED = 0
+"""The shock absorber drives the motor and generator (sine, road, open circuit)."""
+MODE_OFFLINE = 1
+"""The generator alone at an imposed speed (the paper's Fig 7 set-up); hydraulics idle."""
+
+
+class Constants(NamedTuple):
+    """Every number the compiled right-hand side needs, derived once per run."""
+
+    a_cap: float
+    a_rod: float
+    s0: float
+    v_ic: float
+    v_ir: float
+    v_cyd: float
+    valve_gain: float
+    p_cv: float
+    p_t: float
+    g_leak: float
+    acc_gain: float
+    v_c: float
+    v_dead: float
+    p_pc: float
+    k_gas: float
+    band: float
+    v_line: float
+    beta_ref: float
+    p_ref: float
+    alpha: float
+    n_air: float
+    p_atm: float
+    p_return: float
+    d_m: float
+    eta_m: float
+    k_lk: float
+    k_w: float
+    r_p: float
+    p_b0: float
+    r_b: float
+    j_t: float
+    c_v: float
+    t_c: float
+    omega_c: float
+    c_w: float
+    k_v: float
+    k_t: float
+    r_in: float
+    r_load: float
+    load_connected: float
+    l_in: float
+    v_d: float
+    i_d: float
+    c_gen: float
+    mode: float
+    drive_speed: float
+
+
+def build_constants(
+    p: ParameterSet,
+    accumulator_l: float,
+    load_ohm: float | None,
+    drive_speed_rad_s: float | None = None,
+) -> Constants:
+    """Constants for one run: the parameter set plus the run's conditions."""
+    v_c = accumulator_l * 1e-3
+    sqrt_2_rho = math.sqrt(2.0 / p["rho_kg_m3"])
+    return Constants(
+        a_cap=p["a_cap_m2"], a_rod=p["a_rod_m2"], s0=p["s0_m"],
+        v_ic=p["v_ic_m3"], v_ir=p["v_ir_m3"], v_cyd=p["v_cyd_m3"],
+        valve_gain=p["cd"] * p["a_cv_m2"] * sqrt_2_rho, p_cv=p["p_cv_pa"],
+        p_t=p["p_transition_pa"], g_leak=p["valve_leak_m3_s_pa"],
+        acc_gain=p["c_q"] * p["a_acc_m2"] * sqrt_2_rho, v_c=v_c,
+        v_dead=p["v_agd_fraction"] * v_c, p_pc=p["p_precharge_gauge_pa"] + p["p_atm_pa"],
+        k_gas=p["k_gas"], band=p["precharge_band_pa"], v_line=p["a_p_m2"] * p["l_hose_m"],
+        beta_ref=p["beta_ref_pa"], p_ref=p["p_ref_pa"], alpha=p["air_ratio"], n_air=p["n_air"],
+        p_atm=p["p_atm_pa"], p_return=p["return_gauge_pa"] + p["p_atm_pa"],
+        d_m=p["d_m_m3_rev"], eta_m=p["eta_m"],
+        k_lk=motor.leakage_coefficient(p["d_m_m3_rev"], p["speed_nominal_rad_s"], p["eta_v_nominal"], p["dp_nominal_pa"]),
+        k_w=p["leak_speed_m3_s_pa_rad"],
+        r_p=motor.hose_resistance(p["sigma_m2_s"], p["rho_kg_m3"], p["l_hose_m"], p["a_p_m2"]),
+        p_b0=p["back_pressure_pa"], r_b=p["back_pressure_pa_s_m3"],
+        j_t=p["j_t_kg_m2"], c_v=p["c_v_nm_s_rad"], t_c=p["coulomb_torque_nm"],
+        omega_c=p["coulomb_speed_rad_s"], c_w=p["quadratic_drag_nm_s2_rad2"],
+        k_v=p["k_v"], k_t=p["k_t"], r_in=p["r_in_ohm"],
+        r_load=math.inf if load_ohm is None else float(load_ohm),
+        load_connected=0.0 if load_ohm is None else 1.0,
+        l_in=p["l_in_h"], v_d=p["rectifier_drop_v"], i_d=p["rectifier_current_a"],
+        c_gen=p["c_gen_nm_s_rad"],
+        mode=float(MODE_OFFLINE if drive_speed_rad_s is not None else MODE_COUPLED),
+        drive_speed=0.0 if drive_speed_rad_s is None else float(drive_speed_rad_s),
+    )
+
+
+def initial_state(c: Constants) -> np.ndarray:
+    """The rig at rest: every volume at the return pressure, shaft still, no current."""
+    y = np.zeros(N_STATES)
+    y[:Y_OMEGA] = math.log(c.p_return)
+    y[Y_OMEGA] = c.drive_speed if c.mode == MODE_OFFLINE else 0.0
+    return y
+
+
+@njit(cache=True)
+def _beta(p: float, c) -> tuple[float, float]:
+    return bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+
+
+@njit(cache=True)
+def _valve(dp: float, c) -> tuple[float, float]:
+    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv, c.p_t, c.g_leak)
+
+
+@njit(cache=True)
+def _motor(p_line: float, omega: float, c):
+    return motor.motor_flow(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, c.r_p, c.p_b0, c.r_b)
+
+
+@njit(cache=True)
+def evaluate(y, x, v, a, c, f, jac, ft) -> None:
+    """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31)."""
+    f[:] = 0.0
+    jac[:, :] = 0.0
+    ft[:] = 0.0
+    omega = y[Y_OMEGA]
+    current = y[Y_CURRENT]
+    if c.load_connected > 0.0:
+        r_total = c.r_in + c.r_load
+        di, di_dw, di_di = generator.current_rate(omega, current, c.k_v, r_total, c.l_in, c.v_d, c.i_d)
+        f[Y_CURRENT] = di
+        jac[Y_CURRENT, Y_OMEGA] = di_dw
+        jac[Y_CURRENT, Y_CURRENT] = di_di
+    if c.mode == MODE_OFFLINE:
+        return
+    p_cap = math.exp(y[Y_CAP])
+    p_rod = math.exp(y[Y_ROD])
+    p_line = math.exp(y[Y_LINE])
+    p_acc = math.exp(y[Y_ACC])
+    v_cap, v_rod = cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
+    q_cap_piston, q_rod_piston = cylinder.displaced_flows(v, c.a_cap, c.a_rod)
+
+    q_co, dq_co = _valve(p_cap - p_line, c)
+    q_ro, dq_ro = _valve(p_rod - p_line, c)
+    q_ci, dq_ci = _valve(c.p_return - p_cap, c)
+    q_ri, dq_ri = _valve(c.p_return - p_rod, c)
+    q_a, dq_a = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)
+    q_m, dqm_dp, dqm_dw, dp_m, ddp_dp, ddp_dw = _motor(p_line, omega, c)
+
+    # cap-end chamber (Eq 10)
+    beta, dbeta = _beta(p_cap, c)
+    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_cap, beta, dbeta, q_cap_piston - q_co + q_ci, v_cap)
+    f[Y_CAP] = r
+    jac[Y_CAP, Y_CAP] = dr_dy + dr_dq * (-dq_co - dq_ci) * p_cap
+    jac[Y_CAP, Y_LINE] = dr_dq * dq_co * p_line
+    ft[Y_CAP] = dr_dq * c.a_cap * a + r * c.a_cap * v / v_cap
+
+    # rod-end chamber (Eq 11)
+    beta, dbeta = _beta(p_rod, c)
+    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_rod, beta, dbeta, q_rod_piston - q_ro + q_ri, v_rod)
+    f[Y_ROD] = r
+    jac[Y_ROD, Y_ROD] = dr_dy + dr_dq * (-dq_ro - dq_ri) * p_rod
+    jac[Y_ROD, Y_LINE] = dr_dq * dq_ro * p_line
+    ft[Y_ROD] = -dr_dq * c.a_rod * a - r * c.a_rod * v / v_rod
+
+    # motor node / hose (Eq 16)
+    beta, dbeta = _beta(p_line, c)
+    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_line, beta, dbeta, q_co + q_ro - q_m - q_a, c.v_line)
+    f[Y_LINE] = r
+    jac[Y_LINE, Y_LINE] = dr_dy + dr_dq * (-dq_co - dq_ro - dqm_dp - dq_a) * p_line
+    jac[Y_LINE, Y_CAP] = dr_dq * dq_co * p_cap
+    jac[Y_LINE, Y_ROD] = dr_dq * dq_ro * p_rod
+    jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc
+    jac[Y_LINE, Y_OMEGA] = -dr_dq * dqm_dw
+
+    # accumulator (Eqs 12-15)
+    beta, dbeta = _beta(p_acc, c)
+    cmp, dcmp = accumulator.compliance(p_acc, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)
+    r, dr_dy, dr_dq = accumulator.log_pressure_rate(p_acc, cmp, dcmp, q_a)
+    f[Y_ACC] = r
+    jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
+    jac[Y_ACC, Y_LINE] = dr_dq * dq_a * p_line
+
+    # rotor (Eqs 24-26)
+    t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
+    k_tm = c.d_m * c.eta_m / (2.0 * math.pi)
+    f[Y_OMEGA] = rotor.angular_acceleration(k_tm * dp_m, generator.load_torque(current, c.k_t), t_f, c.j_t)
+    jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * p_line / c.j_t
+    jac[Y_OMEGA, Y_OMEGA] = (k_tm * ddp_dw - dt_f) / c.j_t
+    jac[Y_OMEGA, Y_CURRENT] = -c.k_t / c.j_t
+
+
+# ---- derived quantities at the output samples --------------------------------------
+
+DERIVED_NAMES = (
+    "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "p_gas_pa", "p_motor_out_pa",
+    "force_n", "speed_rad_s", "current_a", "voltage_v", "emf_v", "torque_nm", "torque_motor_nm",
+    "q_cap_out_m3_s", "q_rod_out_m3_s", "q_cap_in_m3_s", "q_rod_in_m3_s", "q_acc_m3_s",
+    "q_motor_m3_s", "q_motor_geometric_m3_s", "q_leak_m3_s", "acc_liquid_m3",
+    "v_cap_m3", "v_rod_m3", "beta_line_pa",
+    "power_in_w", "power_reg_w", "power_captured_w",
+    "loss_valves_w", "loss_acc_port_w", "loss_hose_w", "loss_leakage_w", "loss_motor_mech_w",
+    "loss_back_pressure_w", "power_return_w", "loss_friction_w", "loss_copper_w",
+    "loss_rectifier_w", "loss_conversion_w",
+)
+"""Gauge pressures (Pa), SI everywhere; losses and powers in W (see model/energy.py)."""
+_D = {name: i for i, name in enumerate(DERIVED_NAMES)}
+(D_P_CAP, D_P_ROD, D_P_ACC, D_P_MOTOR, D_P_GAS, D_P_OUT, D_FORCE, D_SPEED, D_CURRENT, D_VOLTAGE,
+ D_EMF, D_TORQUE, D_TORQUE_M, D_Q_CO, D_Q_RO, D_Q_CI, D_Q_RI, D_Q_ACC, D_Q_M, D_Q_GEO, D_Q_LEAK,
+ D_V_ACC, D_V_CAP, D_V_ROD, D_BETA, D_P_IN, D_P_REG, D_P_CAPT, D_L_VALVES, D_L_ACC, D_L_HOSE,
+ D_L_LEAK, D_L_MECH, D_L_BACK, D_P_RETURN, D_L_FRICTION, D_L_COPPER, D_L_RECT, D_L_CONV) = range(len(DERIVED_NAMES))
+
+
+@njit(cache=True)
+def derive(y, x, v, c, out) -> None:
+    """Every measured channel, flow, power and loss at one state (Eqs 6-7, 17-31).
+
+    In the offline set-up the hydraulics are disconnected: their channels are NaN.
+    """
+    out[:] = 0.0
+    omega = y[Y_OMEGA]
+    current = y[Y_CURRENT]
+    out[D_SPEED] = omega
+    out[D_CURRENT] = current
+    out[D_EMF] = c.k_v * omega
+    out[D_VOLTAGE] = current * c.r_load if c.load_connected > 0.0 else c.k_v * omega
+    out[D_TORQUE] = c.k_t * current + c.c_gen * omega
+    r_total = c.r_in + c.r_load
+    if c.load_connected > 0.0:
+        out[D_P_REG] = current * current * c.r_load
+        out[D_P_CAPT] = current * current * r_total
+        out[D_L_COPPER] = current * current * c.r_in
+        out[D_L_RECT] = c.v_d * math.tanh(current / c.i_d) * current
+    out[D_L_CONV] = (c.k_t - c.k_v) * current * omega
+    if c.mode == MODE_OFFLINE:
+        for i in range(D_P_CAP, D_FORCE + 1):
+            out[i] = math.nan
+        for i in range(D_TORQUE_M, D_BETA + 1):
+            out[i] = math.nan
+        return
+    p_cap = math.exp(y[Y_CAP])
+    p_rod = math.exp(y[Y_ROD])
+    p_line = math.exp(y[Y_LINE])
+    p_acc = math.exp(y[Y_ACC])
+    v_cap, v_rod = cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
+    q_co = _valve(p_cap - p_line, c)[0]
+    q_ro = _valve(p_rod - p_line, c)[0]
+    q_ci = _valve(c.p_return - p_cap, c)[0]
+    q_ri = _valve(c.p_return - p_rod, c)[0]
+    q_a = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]
+    q_m, _, _, dp_m, _, _ = _motor(p_line, omega, c)
+    q_geo = c.d_m * omega / (2.0 * math.pi)
+    p_out = c.p_return + c.p_b0 + c.r_b * q_m
+    force = cylinder.force(p_cap - c.p_atm, p_rod - c.p_atm, c.a_cap, c.a_rod)
+
+    out[D_P_CAP] = p_cap - c.p_atm
+    out[D_P_ROD] = p_rod - c.p_atm
+    out[D_P_ACC] = p_line - c.p_atm
+    out[D_P_MOTOR] = p_line - c.r_p * q_m - c.p_atm
+    out[D_P_GAS] = p_acc - c.p_atm
+    out[D_P_OUT] = p_out - c.p_atm
+    out[D_FORCE] = force
+    out[D_TORQUE_M] = motor.motor_torque(dp_m, c.d_m, c.eta_m)
+    out[D_Q_CO] = q_co
+    out[D_Q_RO] = q_ro
+    out[D_Q_CI] = q_ci
+    out[D_Q_RI] = q_ri
+    out[D_Q_ACC] = q_a
+    out[D_Q_M] = q_m
+    out[D_Q_GEO] = q_geo
+    out[D_Q_LEAK] = q_m - q_geo
+    out[D_V_ACC] = accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)
+    out[D_V_CAP] = v_cap
+    out[D_V_ROD] = v_rod
+    out[D_BETA] = _beta(p_line, c)[0]
+    out[D_P_IN] = force * v
+    out[D_L_VALVES] = ((p_cap - p_line) * q_co + (p_rod - p_line) * q_ro
+                       + (c.p_return - p_cap) * q_ci + (c.p_return - p_rod) * q_ri)
+    out[D_L_ACC] = (p_line - p_acc) * q_a
+    out[D_L_HOSE] = c.r_p * q_m * q_m
+    out[D_L_LEAK] = dp_m * (q_m - q_geo)
+    out[D_L_MECH] = (1.0 - c.eta_m) * dp_m * q_geo
+    out[D_L_BACK] = (c.p_b0 + c.r_b * q_m) * q_m
+    out[D_P_RETURN] = (c.p_return - c.p_atm) * (q_m - q_ci - q_ri)
+    out[D_L_FRICTION] = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega
+
+
+@njit(cache=True)
+def derive_all(ys, xs, vs, c, out) -> None:
+    """derive() for every sample: ys (n, N_STATES), xs and vs (n,), out (n, len(DERIVED_NAMES))."""
+    for k in range(ys.shape[0]):
+        derive(ys[k], xs[k], vs[k], c, out[k])
