@@ -1,0 +1,146 @@
+"""Frames <-> values for the regen CAN protocol: `daq/regen.dbc`, docs/can-protocol.md.
+
+Commands, status and heartbeats go through cantools, one frame at a time, with every
+value checked against the DBC's range on the way out and on the way in. The sensor
+stream (SENSOR_DATA, 3333 frames/s) is packed and unpacked many frames at once with
+numpy; its bit layout is read from the same DBC, so the file stays the one definition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import can
+import cantools
+import numpy as np
+from cantools.database.can import Database, Message
+
+from daq.channels import CHANNEL_NAMES
+
+SENSOR_DATA = "SENSOR_DATA"
+
+
+class BadFrame(ValueError):
+    """A frame that must not be used as data: reported, never recorded."""
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind
+        """`malformed` (unknown id, wrong length, undecodable) or `out_of_range`."""
+
+
+@dataclass(frozen=True)
+class Decoded:
+    name: str
+    signals: dict[str, float]
+
+
+def load_database() -> Database:
+    """The packaged DBC."""
+    with resources.as_file(resources.files("daq") / "regen.dbc") as path:
+        return cantools.database.load_file(path)
+
+
+class Codec:
+    """Encode and decode the protocol's frames by message name."""
+
+    def __init__(self, database: Database | None = None):
+        self.database = database or load_database()
+        self._by_id = {m.frame_id: m for m in self.database.messages}
+        self.sensor = SensorFrameLayout.from_message(self.database.get_message_by_name(SENSOR_DATA))
+
+    def frame_id(self, name: str) -> int:
+        return self.database.get_message_by_name(name).frame_id
+
+    def encode(self, name: str, **signals: float) -> can.Message:
+        """A CAN FD frame (with bit-rate switch); raises ValueError naming a bad signal."""
+        message = self.database.get_message_by_name(name)
+        try:
+            data = message.encode(signals, strict=True)
+        except cantools.database.EncodeError as exc:
+            raise ValueError(f"{name}: {exc}") from exc
+        return can.Message(arbitration_id=message.frame_id, data=data, is_fd=True,
+                           bitrate_switch=True, is_extended_id=False)
+
+    def decode(self, frame: can.Message) -> Decoded:
+        """Signals of a frame, raw enumeration values as ints; raises BadFrame."""
+        message = self._by_id.get(frame.arbitration_id)
+        if message is None or frame.is_extended_id:
+            raise BadFrame("malformed", f"unknown frame id 0x{frame.arbitration_id:X}")
+        if len(frame.data) != message.length:
+            raise BadFrame("malformed", f"{message.name}: {len(frame.data)} data bytes, the DBC says {message.length}")
+        try:
+            signals = message.decode(bytes(frame.data), decode_choices=False, allow_excess=False)
+        except (cantools.database.DecodeError, ValueError) as exc:
+            raise BadFrame("malformed", f"{message.name}: {exc}") from exc
+        _check_ranges(message, signals)
+        return Decoded(message.name, signals)
+
+
+def _check_ranges(message: Message, signals: dict[str, float]) -> None:
+    for signal in message.signals:
+        value = signals[signal.name]
+        if signal.choices is not None and int(value) not in signal.choices:
+            raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value}: not one of its DBC values")
+        low, high = signal.minimum, signal.maximum
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value} outside [{low}, {high}]")
+
+
+@dataclass(frozen=True)
+class SensorFrameLayout:
+    """Where SENSOR_DATA keeps its fields: sample_index, n_samples, then the counts.
+
+    Counts are ordered sample by sample, each sample holding every channel in the order
+    of daq/channels.py. All fields are unsigned little-endian (Intel) integers.
+    """
+
+    frame_id: int
+    length: int
+    samples_per_frame: int
+    columns: np.ndarray
+    """Bit positions of every field's bits, field after field, LSB first."""
+    field_of_column: np.ndarray
+    bit_of_column: np.ndarray
+    field_starts: np.ndarray
+    """Index into `columns` where each field begins."""
+
+    @classmethod
+    def from_message(cls, message: Message) -> "SensorFrameLayout":
+        names = ["sample_index", "n_samples"]
+        samples_per_frame = int(message.get_signal_by_name("n_samples").maximum)
+        names += [f"s{k}_{channel}_counts" for k in range(samples_per_frame) for channel in CHANNEL_NAMES]
+        fields = [_unsigned_field(message, name) for name in names]
+        columns = np.concatenate([np.arange(start, start + length) for start, length in fields])
+        bit_of_column = np.concatenate([np.arange(length) for _, length in fields])
+        field_of_column = np.repeat(np.arange(len(fields)), [length for _, length in fields])
+        field_starts = np.cumsum([0] + [length for _, length in fields[:-1]])
+        return cls(message.frame_id, message.length, samples_per_frame, columns, field_of_column,
+                   bit_of_column.astype(np.uint64), field_starts)
+
+    def pack(self, sample_index: np.ndarray, n_samples: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        """Frames as rows of bytes, shape (n, length), from counts (n, samples, channels)."""
+        n = len(sample_index)
+        values = np.column_stack([sample_index, n_samples, counts.reshape(n, -1)]).astype(np.uint64)
+        bits = np.zeros((n, 8 * self.length), dtype=np.uint8)
+        bits[:, self.columns] = (values[:, self.field_of_column] >> self.bit_of_column) & np.uint64(1)
+        return np.packbits(bits, axis=1, bitorder="little")
+
+    def unpack(self, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(sample_index (n,), n_samples (n,), counts (n, samples, channels)) from rows of bytes."""
+        bits = np.unpackbits(frames, axis=1, bitorder="little")
+        weighted = bits[:, self.columns].astype(np.uint64) << self.bit_of_column
+        values = np.add.reduceat(weighted, self.field_starts, axis=1).astype(np.int64)
+        counts = values[:, 2:].reshape(len(frames), self.samples_per_frame, len(CHANNEL_NAMES))
+        return values[:, 0], values[:, 1], counts
+
+
+def _unsigned_field(message: Message, name: str) -> tuple[int, int]:
+    try:
+        signal = message.get_signal_by_name(name)
+    except KeyError:
+        raise ValueError(f"regen.dbc: {message.name} lacks signal {name}; it must carry every channel of daq/channels.py") from None
+    if signal.is_signed or signal.byte_order != "little_endian" or signal.scale != 1 or signal.offset != 0:
+        raise ValueError(f"regen.dbc: {message.name}.{name} must be an unsigned, unscaled Intel field")
+    return signal.start, signal.length
