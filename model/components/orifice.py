@@ -9,6 +9,8 @@ orifice, Modelica's regRoot) the square root is replaced by
 which is laminar (linear) for |dp| << p_t and turbulent (sqrt) for |dp| >> p_t.
 """
 
+import math
+
 from numba import njit
 
 
@@ -16,7 +18,7 @@ from numba import njit
 def regularised_root(dp: float, p_t: float) -> tuple[float, float]:
     """dp/(dp^2+p_t^2)^(1/4) and its derivative d/d(dp)."""
     s = dp * dp + p_t * p_t
-    q = s**-0.25
+    q = 1.0 / math.sqrt(math.sqrt(s))  # s**-0.25, several times cheaper than pow
     return dp * q, (0.5 * dp * dp + p_t * p_t) * q / s
 
 

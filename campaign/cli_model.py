@@ -1,0 +1,209 @@
+"""`regen simulate` and `regen paper-check`: the model from the terminal."""
+
+from __future__ import annotations
+
+import json
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from model import Experiment, Hold, ParameterError, RoadProfile, Sine, load_parameters, simulate
+from model.parameters import ParameterSet, parse_assignment
+
+console = Console()
+RPM = 2 * math.pi / 60
+
+
+class Kind(str, Enum):
+    sine = "sine"
+    open_circuit = "open-circuit"
+    offline = "offline"
+    road = "road"
+
+
+def fail(message: str, code: int = 2) -> None:
+    console.print(f"[red]error:[/red] {message}")
+    raise typer.Exit(code)
+
+
+def parameters_from_cli(params_file: Optional[Path], assignments: list[str]) -> ParameterSet:
+    """The parameter set named on the command line, with --set overrides applied."""
+    try:
+        overrides = dict(parse_assignment(a) for a in assignments)
+        return load_parameters(params_file, overrides)
+    except ParameterError as exc:
+        fail(str(exc))
+        raise
+
+
+def experiment_from_cli(kind: Kind, frequency_hz: float, amplitude_mm: float, load_ohm: float,
+                        accumulator_l: float, speed_rpm: float, duration_s: float,
+                        road_class: str, vehicle_speed_m_s: float, seed: int) -> Experiment:
+    if kind is Kind.sine:
+        return Experiment("sine", Sine(frequency_hz, amplitude_mm / 1e3), load_ohm, accumulator_l, duration_s)
+    if kind is Kind.open_circuit:
+        return Experiment("open_circuit", Sine(frequency_hz, amplitude_mm / 1e3), None, accumulator_l, duration_s)
+    if kind is Kind.offline:
+        return Experiment("offline_generator", Hold(), load_ohm, accumulator_l, duration_s,
+                          drive_speed_rad_s=speed_rpm * RPM)
+    return Experiment("road", RoadProfile(road_class, vehicle_speed_m_s, seed), load_ohm, accumulator_l, duration_s)
+
+
+SUMMARY_ROWS = (
+    ("mean_power_w", "mean regenerated power", "W", 1.0),
+    ("mean_power_in_w", "mean input power", "W", 1.0),
+    ("efficiency", "efficiency eta_reg", "%", 100.0),
+    ("eta_cap", "captured-power efficiency eta_cap", "%", 100.0),
+    ("eta_m", "motor mechanical efficiency eta_m", "%", 100.0),
+    ("eta_v", "volumetric efficiency eta_v (Fig 18)", "%", 100.0),
+    ("mean_p_line_pa", "mean line pressure", "bar", 1e-5),
+    ("mean_p_motor_pa", "mean motor inlet pressure", "bar", 1e-5),
+    ("mean_speed_rad_s", "mean shaft speed", "rad/s", 1.0),
+    ("peak_speed_rad_s", "peak shaft speed", "rad/s", 1.0),
+    ("mean_voltage_v", "mean load voltage", "V", 1.0),
+    ("peak_current_a", "peak current", "A", 1.0),
+    ("peak_force_compression_n", "peak force, compression", "kN", 1e-3),
+    ("peak_force_extension_n", "peak force, extension", "kN", 1e-3),
+    ("mean_torque_nm", "mean generator torque", "N*m", 1.0),
+    ("energy_balance_error", "energy balance error", "%", 100.0),
+)
+
+
+def summary_table(summary: dict, title: str) -> Table:
+    table = Table(title=title)
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for key, label, unit, scale in SUMMARY_ROWS:
+        value = summary.get(key)
+        if value is not None and np.isfinite(value):
+            table.add_row(label, f"{value * scale:,.4g}", unit)
+    return table
+
+
+def losses_table(audit: dict) -> Table:
+    table = Table(title="energy audit over the summary window")
+    table.add_column("term")
+    table.add_column("energy (J)", justify="right")
+    table.add_column("share of input", justify="right")
+    w_in = audit["input_j"]
+    rows = [("input work", w_in), ("regenerated", audit["regenerated_j"])]
+    rows += [(k.removesuffix("_j").replace("_", " "), v) for k, v in audit["losses"].items() if abs(v) > 1e-9]
+    rows += [("stored: " + k.removesuffix("_j"), v) for k, v in audit["stored"].items()]
+    rows.append(("residual", audit["residual_j"]))
+    for label, value in rows:
+        table.add_row(label, f"{value:,.3f}", f"{100 * value / w_in:.3f} %" if w_in else "")
+    return table
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: Path, payload: dict) -> None:
+    """Write JSON atomically: a reader sees the old file or the whole new one."""
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
+    tmp.replace(path)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("simulate")(simulate_command)
+    app.command("paper-check")(paper_check_command)
+
+
+def simulate_command(
+    kind: Annotated[Kind, typer.Option(help="sine | open-circuit | offline (generator alone) | road")] = Kind.sine,
+    frequency_hz: Annotated[float, typer.Option(help="sine excitation frequency")] = 1.0,
+    amplitude_mm: Annotated[float, typer.Option(help="sine excitation amplitude S")] = 25.0,
+    load_ohm: Annotated[float, typer.Option(help="load resistance R_L")] = 20.0,
+    accumulator_l: Annotated[float, typer.Option(help="accumulator capacity V_c")] = 0.32,
+    speed_rpm: Annotated[float, typer.Option(help="drive speed, offline generator runs")] = 600.0,
+    duration_s: Annotated[float, typer.Option(help="simulated time from rest")] = 20.0,
+    road_class: Annotated[str, typer.Option(help="ISO 8608 road class A-F (road runs)")] = "C",
+    vehicle_speed_m_s: Annotated[float, typer.Option(help="vehicle speed over the road (road runs)")] = 20.0,
+    seed: Annotated[int, typer.Option(help="road profile seed (road runs)")] = 0,
+    sample_rate_hz: Annotated[float, typer.Option(help="output sample rate")] = 10_000.0,
+    params: Annotated[Optional[Path], typer.Option("--params", help="parameter file (TOML)")] = None,
+    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    out: Annotated[Optional[Path], typer.Option(help="write the run as an HDF5 run file (FILE.h5)")] = None,
+    json_out: Annotated[Optional[Path], typer.Option("--json", help="write the summary as JSON")] = None,
+) -> None:
+    """Simulate one run of the rig from rest and summarise its last whole cycles."""
+    parameter_set = parameters_from_cli(params, set_)
+    try:
+        experiment = experiment_from_cli(kind, frequency_hz, amplitude_mm, load_ohm, accumulator_l,
+                                         speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
+    except ValueError as exc:
+        fail(str(exc))
+    if out is not None and out.suffix != ".h5":
+        fail(f"--out {out}: a run file ends in .h5, e.g. --out run.h5")
+    solution = simulate(parameter_set, experiment, sample_rate_hz)
+    summary = solution.summary()
+    console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
+    if experiment.kind != "offline_generator":
+        console.print(losses_table(summary["energy_audit"]))
+    if json_out is not None:
+        write_json(json_out, {"conditions": solution.conditions, **summary,
+                              "cycles": solution.cycles(), "solver": solution.stats})
+        console.print(f"summary written to {json_out}")
+    if out is not None:
+        from campaign.simulated_run import write_solution
+
+        path = write_solution(out, solution, parameter_set)
+        console.print(f"run written to {path}")
+
+
+def _describe(conditions: dict) -> str:
+    parts = []
+    for key, fmt in (("frequency_hz", "{:g} Hz"), ("amplitude_m", "{:g} m"), ("road_class", "class {}"),
+                     ("load_ohm", "{:g} ohm"), ("accumulator_l", "{:g} L"), ("drive_speed_rad_s", "{:.1f} rad/s")):
+        if conditions.get(key) is not None:
+            parts.append(fmt.format(conditions[key]))
+    return ", ".join(parts)
+
+
+def paper_check_command(
+    params: Annotated[Optional[Path], typer.Option("--params", help="parameter file (TOML)")] = None,
+    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    markdown: Annotated[Optional[Path], typer.Option(help="also write the table as Markdown")] = None,
+    json_out: Annotated[Optional[Path], typer.Option("--json", help="write the rows as JSON")] = None,
+) -> None:
+    """Run the paper's conditions and print the model beside the paper's reported values."""
+    from model.paper import TOLERANCE, run_checks
+
+    rows = run_checks(parameters_from_cli(params, set_))
+    table = Table(title=f"model vs paper (Wang et al. 2016); tolerance {TOLERANCE:.0%}")
+    for col in ("check", "conditions", "paper", "model", "deviation", "source"):
+        table.add_column(col, justify="right" if col in ("paper", "model", "deviation") else "left")
+    for r in rows:
+        colour = "green" if r["within_tolerance"] else "red"
+        table.add_row(r["check"], r["conditions"], f"{r['paper']:,.4g} {r['unit']}", f"{r['model']:,.4g} {r['unit']}",
+                      f"[{colour}]{100 * r['deviation']:+.1f} %[/{colour}]", r["source"])
+    console.print(table)
+    if markdown is not None:
+        markdown.write_text(_markdown(rows))
+    if json_out is not None:
+        write_json(json_out, {"rows": rows, "tolerance": TOLERANCE})
+
+
+def _markdown(rows: list[dict]) -> str:
+    lines = ["| check | conditions | paper | model | deviation | source |", "|---|---|---:|---:|---:|---|"]
+    for r in rows:
+        lines.append(f"| {r['check']} | {r['conditions']} | {r['paper']:,.4g} {r['unit']} | "
+                     f"{r['model']:,.4g} {r['unit']} | {100 * r['deviation']:+.1f} % | {r['source']} |")
+    return "\n".join(lines) + "\n"
