@@ -34,12 +34,12 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from daq.channels import ADC_BITS, ADC_MAX_COUNT, CHANNEL_BY_NAME, CHANNEL_NAMES
+from daq.channels import ADC_BITS, CHANNEL_BY_NAME, CHANNEL_NAMES
 
 SCHEMA_VERSION = 1
 RUN_KINDS = ("sine", "road", "open_circuit", "offline_generator", "displacement")
 """The experiment kinds of the model API (docs/DESIGN.md)."""
-EVENT_KINDS = ("run", "command", "status", "fault", "gap")
+EVENT_KIND_BYTES = 24
 PARTIAL_SUFFIX = ".partial"
 MESSAGE_BYTES = 512
 TRUNCATION_MARK = " [truncated]"
@@ -47,7 +47,8 @@ GRID_TOLERANCE = 0.05
 """Largest distance, in sample periods, of a time stamp from the uniform grid."""
 
 EVENT_DTYPE = np.dtype(
-    [("t_s", "<f8"), ("utc", "S32"), ("kind", "S16"), ("message", f"S{MESSAGE_BYTES}")]
+    [("t_s", "<f8"), ("utc", "S32"), ("source", "S16"), ("kind", f"S{EVENT_KIND_BYTES}"),
+     ("message", f"S{MESSAGE_BYTES}")]
 )
 GAP_DTYPE = np.dtype([("first_missing_seq", "<u8"), ("count", "<u8"), ("t_s", "<f8")])
 
@@ -68,28 +69,35 @@ class TimeGridError(ValueError):
 class ChannelInfo:
     """What a reader needs to know about one recorded channel.
 
-    The recorded values are SI; ``value = offset + gain * adc_counts`` is the calibration
-    the DAQ applied. ``gain`` NaN and ``adc_bits`` 0 mean the values did not come through
-    this rig's ADC (simulated or imported runs).
+    The recorded values are SI and calibrated as daq/adc.py does it:
+    ``value = offset + gain * nominal``, where ``nominal`` maps ADC count 0 to
+    ``range_low`` and the top count to ``range_high``. ``adc_bits`` 0 and NaN gain and
+    offset mean the values did not come through this rig's ADC (simulated or imported).
     """
 
     name: str
     unit: str
     description: str
     gain: float
-    """Unit per ADC count (also the quantisation step)."""
+    """Dimensionless calibration gain."""
     offset: float
-    """Value at ADC count 0, in the channel's unit."""
+    """Calibration offset, in the channel's unit."""
     adc_bits: int
     range_low: float
     range_high: float
 
+    @property
+    def quantisation_step(self) -> float:
+        """One ADC count in the channel's unit (NaN when not from the ADC)."""
+        if self.adc_bits == 0:
+            return math.nan
+        return self.gain * (self.range_high - self.range_low) / (2**self.adc_bits - 1)
+
     @classmethod
-    def nominal(cls, name: str) -> ChannelInfo:
-        """The transducer range of daq/channels.py mapped onto the 14-bit ADC."""
+    def nominal(cls, name: str, gain: float = 1.0, offset: float = 0.0) -> ChannelInfo:
+        """A contract channel (daq/channels.py) read through the 14-bit ADC."""
         ch = CHANNEL_BY_NAME[name]
-        gain = (ch.high - ch.low) / ADC_MAX_COUNT
-        return cls(ch.name, ch.unit, ch.description, gain, ch.low, ADC_BITS, ch.low, ch.high)
+        return cls(ch.name, ch.unit, ch.description, gain, offset, ADC_BITS, ch.low, ch.high)
 
     @classmethod
     def uncalibrated(cls, name: str) -> ChannelInfo:
@@ -142,8 +150,8 @@ def sequence_numbers(time_s: np.ndarray, sample_rate_hz: float) -> np.ndarray:
     """Sample indices of ``time_s`` on the grid ``time_s[0] + k / sample_rate_hz``.
 
     Time must increase; stamps missing from the grid are gaps. Raises TimeGridError at
-    the first stamp that does not increase or is off the grid, or when the typical step
-    is not one sample (a wrong sample rate).
+    the first stamp that does not increase or is off the grid, or when no step is one
+    sample (a wrong sample rate).
     """
     time_s = np.asarray(time_s, dtype=np.float64)
     k = (time_s - time_s[0]) * sample_rate_hz
@@ -159,8 +167,8 @@ def sequence_numbers(time_s: np.ndarray, sample_rate_hz: float) -> np.ndarray:
             f"time_s {time_s[i]!r} is not on the uniform {sample_rate_hz:g} Hz grid from "
             f"{time_s[0]!r} (steps of {1 / sample_rate_hz:g} s)",
         )
-    if steps.size and np.median(steps) != 1:
-        step_s = float(np.median(np.diff(time_s)))
+    if steps.size and steps.min() != 1:
+        step_s = float(np.min(np.diff(time_s)))
         raise TimeGridError(
             1,
             f"time_s steps by {step_s:g} s ({1 / step_s:g} Hz) but the sample rate is "
@@ -170,7 +178,11 @@ def sequence_numbers(time_s: np.ndarray, sample_rate_hz: float) -> np.ndarray:
 
 
 def checked_samples(block: Mapping[str, np.ndarray], names: Sequence[str], copy: bool) -> dict[str, np.ndarray]:
-    """The block's channels as equal-length finite float64 arrays, exactly ``names``."""
+    """The block's channels as equal-length float64 arrays, exactly ``names``.
+
+    NaN is allowed: a value the sensor could not give (its count sat on a rail, see
+    daq/adc.py). Infinity is refused, and a missing sample is a gap, never NaN.
+    """
     if set(block) != set(names):
         missing, extra = sorted(set(names) - set(block)), sorted(set(block) - set(names))
         raise ValueError(f"block channels differ from the run's: missing {missing}, unexpected {extra}")
@@ -179,13 +191,15 @@ def checked_samples(block: Mapping[str, np.ndarray], names: Sequence[str], copy:
     if len(lengths) != 1:
         raise ValueError(f"block channels have different lengths {sorted(lengths)}: give every channel the same samples")
     for name, values in arrays.items():
-        if not np.all(np.isfinite(values)):
-            raise ValueError(f"channel {name!r} holds NaN or inf: missing samples are gaps, not values")
+        if np.any(np.isinf(values)):
+            raise ValueError(f"channel {name!r} holds inf: give finite values, NaN where the sensor was out of range")
     return arrays
 
 
 class RunWriter:
     """Streams one run into ``NAME.h5.partial``; ``close(complete=True)`` renames it.
+
+    ``started_utc`` is when sample 0 was taken (None: unknown); ``t0_s`` its run time.
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
     ``chunk_samples`` samples and, from a background thread, at least every
@@ -202,8 +216,8 @@ class RunWriter:
         kind: str,
         conditions: Mapping[str, object],
         sample_rate_hz: float,
+        started_utc: datetime | None,
         channels: Sequence[ChannelInfo] | None = None,
-        started_utc: datetime | None = None,
         t0_s: float = 0.0,
         parameters_toml: str | None = None,
         campaign_toml: str | None = None,
@@ -232,7 +246,7 @@ class RunWriter:
             "kind": kind,
             "sample_rate_hz": self.sample_rate_hz,
             "t0_s": self.t0_s,
-            "started_utc": utc_iso(started_utc or datetime.now(timezone.utc)),
+            **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
             "conditions_json": json.dumps(dict(conditions), allow_nan=False),
             **({"notes": notes} if notes is not None else {}),
         }
@@ -302,13 +316,14 @@ class RunWriter:
             self._record_gap(first_missing_seq, count, t_s)
             self._next_seq += count
 
-    def event(self, kind: str, message: str, t_s: float) -> None:
-        """Log a command, status change, fault, gap or run event at run time ``t_s``."""
-        if kind not in EVENT_KINDS:
-            raise ValueError(f"event kind {kind!r} is not one of {', '.join(EVENT_KINDS)}")
+    def event(self, kind: str, message: str, t_s: float, source: str = "host") -> None:
+        """Log an event at run time ``t_s``: kind is a short name (command, state, fault...)."""
+        for field, value, size in (("kind", kind, EVENT_KIND_BYTES), ("source", source, 16)):
+            if not (value.isascii() and value.isidentifier() and len(value) <= size):
+                raise ValueError(f"event {field} {value!r} must be a short name such as 'fault' (at most {size} letters, digits or _)")
         with self._lock:
             self._check_open()
-            self._log(kind, message, t_s)
+            self._log(kind, message, t_s, source)
 
     def flush(self) -> None:
         """Write buffered samples, flush and fsync now."""
@@ -346,8 +361,9 @@ class RunWriter:
         if self._error is not None:
             raise RuntimeError(f"writing {self.partial_path} failed in the flush thread") from self._error
 
-    def _log(self, kind: str, message: str, t_s: float) -> None:
-        row = (float(t_s), utc_iso(datetime.now(timezone.utc)).encode(), kind.encode(), _fit_message(message))
+    def _log(self, kind: str, message: str, t_s: float, source: str = "recorder") -> None:
+        utc = utc_iso(datetime.now(timezone.utc)).encode()
+        row = (float(t_s), utc, source.encode(), kind.encode(), _fit_message(message))
         _append_rows(self._h5["events"], np.array([row], dtype=EVENT_DTYPE))
         self._dirty = True
 
@@ -456,7 +472,7 @@ class RunFile:
             self.kind: str = attrs["kind"]
             self.sample_rate_hz = float(attrs["sample_rate_hz"])
             self.t0_s = float(attrs["t0_s"])
-            self.started_utc: str = attrs["started_utc"]
+            self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}
@@ -506,11 +522,11 @@ class RunFile:
             return pd.DataFrame(h5["gaps"][:])
 
     def events(self) -> pd.DataFrame:
-        """One row per event: t_s, utc, kind, message."""
+        """One row per event: t_s, utc, source, kind, message."""
         with self._open() as h5:
             rows = h5["events"][:]
         frame = pd.DataFrame({"t_s": rows["t_s"]})
-        for field in ("utc", "kind", "message"):
+        for field in ("utc", "source", "kind", "message"):
             frame[field] = [b.decode("utf-8", errors="replace") for b in rows[field]]
         return frame
 
@@ -626,6 +642,7 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.Fil
     for info in infos:
         ds = group.create_dataset(info.name, shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<f8")
         ds.attrs.update({k: v for k, v in vars(info).items() if k != "name"})
+        ds.attrs["quantisation_step"] = info.quantisation_step
     h5.create_dataset("gaps", shape=(0,), maxshape=(None,), chunks=(256,), dtype=GAP_DTYPE)
     h5.create_dataset("events", shape=(0,), maxshape=(None,), chunks=(64,), dtype=EVENT_DTYPE)
     group = h5.create_group("snapshots")

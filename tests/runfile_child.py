@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+from datetime import datetime, timezone
 
 import numpy as np
 
@@ -28,7 +29,7 @@ def main(path: str, blocks: int, block_samples: int) -> None:
     writer = RunWriter(
         path, run_id="killed", campaign_id="crash", kind="sine",
         conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
-        sample_rate_hz=10_000.0,
+        sample_rate_hz=10_000.0, started_utc=datetime.now(timezone.utc),
     )
     for b in range(blocks):
         values = block_values(b, block_samples)
