@@ -69,6 +69,8 @@ class ManualStep:
 
     step_id: str
     action: Literal["fit_accumulator", "offline_setup"]
+    label: str
+    """A few words for a table row."""
     instruction: str
     accumulator_l: float | None = None
 
@@ -276,6 +278,7 @@ def _fit_accumulator(litres: float) -> ManualStep:
     return ManualStep(
         step_id=f"fit-{litres:g}l",
         action="fit_accumulator",
+        label=f"fit the {litres:g} L accumulator",
         instruction=f"Fit the {litres:g} L accumulator, check its gas pre-charge, bleed the air; generator coupled to the hydraulic motor",
         accumulator_l=litres,
     )
@@ -284,5 +287,6 @@ def _fit_accumulator(litres: float) -> ManualStep:
 OFFLINE_SETUP = ManualStep(
     step_id="offline-setup",
     action="offline_setup",
+    label="generator onto the drive motor",
     instruction="Offline set-up (Fig. 7): uncouple the generator from the hydraulic motor and couple it to the electric drive motor",
 )

@@ -1,0 +1,171 @@
+"""`regen plan` and `regen status`: a campaign's plan before it runs, an archive's state after.
+
+Exit codes: 0 fine; 2 a bad campaign file, parameter file or archive (the message names
+the field and the fix); 3 the plan is refused because runs are predicted to exceed a rig
+limit (each listed with the predicted value and the limit).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from datetime import datetime, timedelta
+from pathlib import Path
+from typing import Annotated, Any, NoReturn
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from campaign.atomic import write_atomic
+from campaign.folder import ArchiveError, open_folder
+from campaign.journal import Journal, JournalError, RunRecord
+from campaign.plan import RUN_ID_PREFIX, ManualStep, Plan, Run, build_plan
+from campaign.spec import CampaignError, load_campaign
+
+EXIT_BAD_INPUT = 2
+EXIT_REFUSED = 3
+STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
+
+console = Console(width=None if sys.stdout.isatty() else 160)
+"""Full-width lines when the output goes to a file or a pipe."""
+
+
+def register(app: typer.Typer) -> None:
+    app.command("plan")(plan_command)
+    app.command("status")(status_command)
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def write_json(path: Path, document: dict[str, Any]) -> None:
+    write_atomic(path, json.dumps(document, indent=2) + "\n")
+    console.print(f"wrote {path}", markup=False, highlight=False)
+
+
+def plan_command(
+    file: Annotated[Path, typer.Argument(help="Campaign TOML file, e.g. campaigns/quick.toml.")],
+    json_path: Annotated[Path | None, typer.Option("--json", help="Write the plan as JSON (runs with run_id, kind, conditions).")] = None,
+    params: Annotated[Path | None, typer.Option("--params", help="Parameter set TOML for the predictions (default: the paper's).")] = None,
+) -> None:
+    """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
+    plan = make_plan(file, params)
+    console.print(plan_table(plan))
+    for number, step in enumerate(plan.manual_steps, start=1):
+        console.print(f"manual step {number} ({step.step_id}): {step.instruction}", markup=False, highlight=False)
+    console.print(plan_totals(plan), highlight=False)
+    if plan.violations:
+        typer.echo(f"\nrefused: {len({v.run_id for v in plan.violations})} run(s) predicted to exceed a rig limit", err=True)
+        for violation in plan.violations:
+            typer.echo(f"  {violation}", err=True)
+        fail("lower the excitation, change the load, or remove these runs; nothing was written", EXIT_REFUSED)
+    if json_path is not None:
+        write_json(json_path, plan.as_json())
+
+
+def make_plan(file: Path, params_path: Path | None) -> Plan:
+    try:
+        campaign = load_campaign(file)
+    except CampaignError as exc:
+        fail(str(exc))
+    # The model (numba-compiled) is imported only once the campaign file is known to be good.
+    from model.parameters import ParameterError, load_parameters
+
+    from campaign.predict import Predictor
+
+    try:
+        params = load_parameters(params_path)
+    except ParameterError as exc:
+        fail(str(exc))
+    with console.status("predicting each condition with the model..."):
+        return build_plan(campaign, Predictor(params))
+
+
+def conditions_text(run: Run) -> str:
+    c = run.conditions
+    parts = [
+        f"{c.frequency_hz:g} Hz" if c.frequency_hz is not None else "",
+        f"{c.amplitude_m * 1e3:g} mm" if c.amplitude_m is not None else "",
+        f"{c.drive_speed_rpm:g} rpm" if c.drive_speed_rpm is not None else "",
+        f"{c.load_ohm:g} Ω" if c.load_ohm is not None else "open",
+        f"{c.accumulator_l:g} L" if c.accumulator_l is not None else "",
+    ]
+    return "  ".join(filter(None, parts))
+
+
+def plan_table(plan: Plan) -> Table:
+    table = Table(title=Text(f"{plan.campaign.name}: {plan.campaign.description}"), title_justify="left")
+    for header in ("#", "run id", "kind", "conditions"):
+        table.add_column(header, no_wrap=True)
+    for header in ("p [bar]", "ω [rad/s]", "I [A]", "F [kN]", "t [s]"):
+        table.add_column(Text(header), justify="right", no_wrap=True)
+    number = 0
+    for entry in plan.entries:
+        if isinstance(entry, ManualStep):
+            table.add_row("", Text(entry.step_id, style="bold yellow"), Text("manual", style="bold yellow"), Text(entry.label, style="yellow"))
+            continue
+        number += 1
+        table.add_row(str(number), entry.run_id, RUN_ID_PREFIX[entry.kind], conditions_text(entry), *prediction_cells(plan, entry), f"{entry.duration_s:g}")
+    return table
+
+
+def prediction_cells(plan: Plan, run: Run) -> list[Text]:
+    p = plan.predictions[run.run_id]
+    over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
+    cells = (
+        (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),
+        (p.peak_speed_rad_s, 1.0, {"limits.motor_speed_max_rad_s", "limits.generator_speed_max_rad_s"}),
+        (p.peak_current_a, 1.0, {"limits.current_max_a"}),
+        (p.peak_force_n, 1e-3, set()),
+    )
+    return [
+        Text("–" if value is None else f"{value * scale:.3g}", style="bold red" if fields & over else "")
+        for value, scale, fields in cells
+    ]
+
+
+def duration_text(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{seconds / 60:.1f} min"
+
+
+def plan_totals(plan: Plan) -> str:
+    finish = datetime.now() + timedelta(seconds=plan.duration_s)
+    return (
+        f"{len(plan.runs)} runs, {duration_text(plan.run_time_s)} of running; "
+        f"{len(plan.manual_steps)} manual steps, {duration_text(plan.manual_time_s)} allowed; "
+        f"total {duration_text(plan.duration_s)}, finishing about {finish:%a %H:%M} if started now"
+    )
+
+
+def status_command(
+    archive: Annotated[Path, typer.Argument(help="A campaign archive folder (the --out of regen run).")],
+    json_path: Annotated[Path | None, typer.Option("--json", help="Write runs with run_id, state and reason as JSON.")] = None,
+) -> None:
+    """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
+    try:
+        folder = open_folder(archive)
+        records = Journal(folder.journal_path).status(folder.planned_run_ids())
+    except (ArchiveError, JournalError) as exc:
+        fail(str(exc))
+    console.print(status_table(archive, records))
+    console.print(", ".join(f"{n} {state}" for state, n in state_counts(records).items()))
+    if json_path is not None:
+        write_json(json_path, {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)})
+
+
+def state_counts(records: list[RunRecord]) -> dict[str, int]:
+    return {state: n for state in STATE_STYLE if (n := sum(r.state == state for r in records))}
+
+
+def status_table(archive: Path, records: list[RunRecord]) -> Table:
+    table = Table(title=Text(str(archive)), title_justify="left")
+    for header in ("run id", "state", "attempts", "finished", "reason"):
+        table.add_column(header)
+    for r in records:
+        table.add_row(r.run_id, Text(r.state, style=STATE_STYLE[r.state]), str(r.attempts or ""), r.finished_at or "", Text(r.reason))
+    return table
