@@ -58,10 +58,11 @@ def _acc_compliance(p: np.ndarray, c: Constants) -> np.ndarray:
 
 
 def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
+    """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
+    the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
     p = p_gauge + c.p_atm
-    p_mid = 0.5 * (p[1:] + p[:-1])
-    v_mid = 0.5 * (volume[1:] + volume[:-1])
-    return float(np.sum((p_mid - c.p_atm) * v_mid / _beta(p_mid, c) * np.diff(p)))
+    integrand = p_gauge * volume * p / _beta(p, c)
+    return float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(np.log(p))))
 
 
 def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:
