@@ -49,8 +49,14 @@ def write_json(path: Path, document: dict[str, Any]) -> None:
 
 def plan_command(
     file: Annotated[Path, typer.Argument(help="Campaign TOML file, e.g. campaigns/quick.toml.")],
-    json_path: Annotated[Path | None, typer.Option("--json", help="Write the plan as JSON (runs with run_id, kind, conditions).")] = None,
-    params: Annotated[Path | None, typer.Option("--params", help="Parameter set TOML for the predictions (default: the paper's).")] = None,
+    json_path: Annotated[Path | None, typer.Option(
+        "--json",
+        help="Write the plan as JSON (runs with run_id, kind, conditions).",
+    )] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params",
+        help="Parameter set TOML for the predictions (default: the paper's).",
+    )] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
     plan = make_plan(file, params)
@@ -59,7 +65,10 @@ def plan_command(
         console.print(f"manual step {number} ({step.step_id}): {step.instruction}", markup=False, highlight=False)
     console.print(plan_totals(plan), highlight=False)
     if plan.violations:
-        typer.echo(f"\nrefused: {len({v.run_id for v in plan.violations})} run(s) predicted to exceed a rig limit", err=True)
+        typer.echo(
+            f"\nrefused: {len({v.run_id for v in plan.violations})} run(s) predicted to exceed a rig limit",
+            err=True,
+        )
         for violation in plan.violations:
             typer.echo(f"  {violation}", err=True)
         fail("lower the excitation, change the load, or remove these runs; nothing was written", EXIT_REFUSED)
@@ -106,10 +115,22 @@ def plan_table(plan: Plan) -> Table:
     number = 0
     for entry in plan.entries:
         if isinstance(entry, ManualStep):
-            table.add_row("", Text(entry.step_id, style="bold yellow"), Text("manual", style="bold yellow"), Text(entry.label, style="yellow"))
+            table.add_row(
+                "",
+                Text(entry.step_id, style="bold yellow"),
+                Text("manual", style="bold yellow"),
+                Text(entry.label, style="yellow"),
+            )
             continue
         number += 1
-        table.add_row(str(number), entry.run_id, RUN_ID_PREFIX[entry.kind], conditions_text(entry), *prediction_cells(plan, entry), f"{entry.duration_s:g}")
+        table.add_row(
+            str(number),
+            entry.run_id,
+            RUN_ID_PREFIX[entry.kind],
+            conditions_text(entry),
+            *prediction_cells(plan, entry),
+            f"{entry.duration_s:g}",
+        )
     return table
 
 
@@ -144,7 +165,10 @@ def plan_totals(plan: Plan) -> str:
 
 def status_command(
     archive: Annotated[Path, typer.Argument(help="A campaign archive folder (the --out of regen run).")],
-    json_path: Annotated[Path | None, typer.Option("--json", help="Write runs with run_id, state and reason as JSON.")] = None,
+    json_path: Annotated[Path | None, typer.Option(
+        "--json",
+        help="Write runs with run_id, state and reason as JSON.",
+    )] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
     try:
@@ -155,7 +179,10 @@ def status_command(
     console.print(status_table(archive, records))
     console.print(", ".join(f"{n} {state}" for state, n in state_counts(records).items()))
     if json_path is not None:
-        write_json(json_path, {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)})
+        write_json(
+            json_path,
+            {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)},
+        )
 
 
 def state_counts(records: list[RunRecord]) -> dict[str, int]:
@@ -167,5 +194,11 @@ def status_table(archive: Path, records: list[RunRecord]) -> Table:
     for header in ("run id", "state", "attempts", "finished", "reason"):
         table.add_column(header)
     for r in records:
-        table.add_row(r.run_id, Text(r.state, style=STATE_STYLE[r.state]), str(r.attempts or ""), r.finished_at or "", Text(r.reason))
+        table.add_row(
+            r.run_id,
+            Text(r.state, style=STATE_STYLE[r.state]),
+            str(r.attempts or ""),
+            r.finished_at or "",
+            Text(r.reason),
+        )
     return table

@@ -85,14 +85,22 @@ def optional_positive(parent: Mapping[str, Any], key: str, path: str, example: s
 def count(parent: Mapping[str, Any], key: str, path: str, default: int) -> int:
     value = parent.get(key, default)
     if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise CampaignError(join(path, key), f"must be a whole number of at least 1, got {value!r}", f"write {key} = {default}")
+        raise CampaignError(
+            join(path, key),
+            f"must be a whole number of at least 1, got {value!r}",
+            f"write {key} = {default}",
+        )
     return value
 
 
 def flag(parent: Mapping[str, Any], key: str, path: str, default: bool) -> bool:
     value = parent.get(key, default)
     if not isinstance(value, bool):
-        raise CampaignError(join(path, key), f"must be true or false, got {value!r}", f"write {key} = {str(default).lower()}")
+        raise CampaignError(
+            join(path, key),
+            f"must be true or false, got {value!r}",
+            f"write {key} = {str(default).lower()}",
+        )
     return value
 
 
@@ -114,7 +122,11 @@ def positive_list(parent: Mapping[str, Any], key: str, path: str, example: str) 
 def _reject_repeats(items: tuple[Any, ...], field: str) -> None:
     for i, item in enumerate(items):
         if item in items[:i]:
-            raise CampaignError(f"{field}[{i}]", f"repeats {item!r}", "list each value once; use repetitions = N to repeat runs")
+            raise CampaignError(
+                f"{field}[{i}]",
+                f"repeats {item!r}",
+                "list each value once; use repetitions = N to repeat runs",
+            )
 
 
 def table_list(parent: Mapping[str, Any], key: str, path: str, example: str) -> list[Mapping[str, Any]]:

@@ -67,7 +67,9 @@ class CampaignFolder:
         return [run["run_id"] for run in self.plan_json()["runs"]]
 
 
-def start_folder(root: str | Path, campaign_file: Path, plan_json: dict[str, Any], parameters_toml: str) -> CampaignFolder:
+def start_folder(
+    root: str | Path, campaign_file: Path, plan_json: dict[str, Any], parameters_toml: str
+) -> CampaignFolder:
     """A new archive folder with its snapshots; refuses a folder that already holds files.
 
     `parameters_toml` is the prediction's parameter set as a file (``ParameterSet.to_toml()``).
@@ -98,5 +100,7 @@ def open_folder(root: str | Path) -> CampaignFolder:
     folder = CampaignFolder(Path(root))
     for path in (folder.campaign_path, folder.plan_path):
         if not path.exists():
-            raise ArchiveError(f"{folder.root} is not a campaign archive (no {path.name}); give the --out folder of a regen run")
+            raise ArchiveError(
+                f"{folder.root} is not a campaign archive (no {path.name}); give the --out folder of a regen run"
+            )
     return folder

@@ -66,7 +66,14 @@ def _now() -> str:
 
 def _apply(record: RunRecord, event: dict[str, Any]) -> RunRecord:
     if event["event"] == "start":
-        return replace(record, state="running", reason="", attempts=event["attempt"], started_at=event["time"], finished_at=None)
+        return replace(
+            record,
+            state="running",
+            reason="",
+            attempts=event["attempt"],
+            started_at=event["time"],
+            finished_at=None,
+        )
     return replace(record, state=event["state"], reason=event["reason"], finished_at=event["time"])
 
 

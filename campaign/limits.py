@@ -39,10 +39,14 @@ class Violation:
         return f"{value * self.display_scale:.4g} {self.display_unit}"
 
     def as_dict(self) -> dict[str, str | float]:
-        return {"run_id": self.run_id, "quantity": self.quantity, "predicted": self.predicted, "limit": self.limit, "unit": self.unit, "limit_field": self.limit_field}
+        keys = ("run_id", "quantity", "predicted", "limit", "unit", "limit_field")
+        return {key: getattr(self, key) for key in keys}
 
     def __str__(self) -> str:
-        return f"{self.run_id}: {self.quantity} {self.shown(self.predicted)} exceeds the limit {self.shown(self.limit)} ({self.limit_field})"
+        return (
+            f"{self.run_id}: {self.quantity} {self.shown(self.predicted)} "
+            f"exceeds the limit {self.shown(self.limit)} ({self.limit_field})"
+        )
 
 
 @dataclass(frozen=True)
@@ -65,8 +69,22 @@ CHECKS = (
     Check("excitation amplitude", "displacement_max_m", "m", "mm", 1e3, lambda run, _: run.conditions.amplitude_m),
     Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity),
     Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, lambda _, p: p.peak_pressure_pa),
-    Check("predicted peak motor speed", "motor_speed_max_rad_s", "rad/s", "rad/s", 1.0, lambda _, p: p.peak_speed_rad_s),
-    Check("predicted peak generator speed", "generator_speed_max_rad_s", "rad/s", "rad/s", 1.0, lambda _, p: p.peak_speed_rad_s),
+    Check(
+        "predicted peak motor speed",
+        "motor_speed_max_rad_s",
+        "rad/s",
+        "rad/s",
+        1.0,
+        lambda _, p: p.peak_speed_rad_s,
+    ),
+    Check(
+        "predicted peak generator speed",
+        "generator_speed_max_rad_s",
+        "rad/s",
+        "rad/s",
+        1.0,
+        lambda _, p: p.peak_speed_rad_s,
+    ),
     Check("predicted peak current", "current_max_a", "A", "A", 1.0, lambda _, p: p.peak_current_a),
 )
 
@@ -78,5 +96,14 @@ def find_violations(run: Run, prediction: Prediction, limits: Limits) -> list[Vi
         value = check.value(run, prediction)
         limit = getattr(limits, check.limit_field)
         if value is not None and value > limit:
-            violations.append(Violation(run.run_id, check.quantity, value, limit, f"limits.{check.limit_field}", check.unit, check.display_unit, check.display_scale))
+            violations.append(Violation(
+                run.run_id,
+                check.quantity,
+                value,
+                limit,
+                f"limits.{check.limit_field}",
+                check.unit,
+                check.display_unit,
+                check.display_scale,
+            ))
     return violations

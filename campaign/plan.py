@@ -165,7 +165,10 @@ class PlanError(ValueError):
         self.violations = violations
         runs = len({v.run_id for v in violations})
         lines = "\n".join(f"  {v}" for v in violations)
-        super().__init__(f"refused: {runs} run(s) predicted to exceed a rig limit\n{lines}\n  fix: lower the excitation or change the load, or remove these runs")
+        super().__init__(
+            f"refused: {runs} run(s) predicted to exceed a rig limit\n{lines}\n"
+            "  fix: lower the excitation or change the load, or remove these runs"
+        )
 
 
 def _step_json(group: Group) -> dict[str, Any]:
@@ -183,7 +186,11 @@ def remaining_entries(groups: tuple[Group, ...], complete: Collection[str]) -> t
 
 def expand(campaign: Campaign) -> Plan:
     """The ordered plan without predictions."""
-    return Plan(campaign=campaign, groups=_group(_merge(run for block in campaign.blocks for run in _block_runs(block))), predictions={})
+    return Plan(
+        campaign=campaign,
+        groups=_group(_merge(run for block in campaign.blocks for run in _block_runs(block))),
+        predictions={},
+    )
 
 
 def build_plan(campaign: Campaign, predict: Callable[[Run], Prediction]) -> Plan:
@@ -279,7 +286,10 @@ def _fit_accumulator(litres: float) -> ManualStep:
         step_id=f"fit-{litres:g}l",
         action="fit_accumulator",
         label=f"fit the {litres:g} L accumulator",
-        instruction=f"Fit the {litres:g} L accumulator, check its gas pre-charge, bleed the air; generator coupled to the hydraulic motor",
+        instruction=(
+            f"Fit the {litres:g} L accumulator, check its gas pre-charge, bleed the air; "
+            "generator coupled to the hydraulic motor"
+        ),
         accumulator_l=litres,
     )
 
@@ -288,5 +298,8 @@ OFFLINE_SETUP = ManualStep(
     step_id="offline-setup",
     action="offline_setup",
     label="generator onto the drive motor",
-    instruction="Offline set-up (Fig. 7): uncouple the generator from the hydraulic motor and couple it to the electric drive motor",
+    instruction=(
+        "Offline set-up (Fig. 7): uncouple the generator from the hydraulic motor "
+        "and couple it to the electric drive motor"
+    ),
 )

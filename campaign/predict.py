@@ -84,7 +84,10 @@ def peaks(channels: dict[str, np.ndarray], window: slice = slice(None)) -> Predi
 def _settled(channels: dict[str, np.ndarray], samples_per_cycle: int) -> bool:
     last = peaks(channels, slice(-samples_per_cycle, None)).as_dict()
     before = peaks(channels, slice(-2 * samples_per_cycle, -samples_per_cycle)).as_dict()
-    return all(abs(last[k] - before[k]) <= PERIODIC_TOLERANCE * max(abs(last[k]), 1e-9) for k in last if last[k] is not None)
+    return all(abs(last[k] - before[k]) <= PERIODIC_TOLERANCE * max(
+        abs(last[k]),
+        1e-9,
+    ) for k in last if last[k] is not None)
 
 
 def predict(params: ParameterSet, kind: str, conditions: Conditions) -> Prediction:

@@ -17,7 +17,6 @@ the block sets its own. ``load_campaign`` returns a validated :class:`Campaign` 
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
@@ -30,6 +29,7 @@ from campaign import fields
 from campaign.fields import CampaignError
 
 __all__ = [
+    "Block",
     "BusConfig",
     "Campaign",
     "CampaignError",
@@ -40,6 +40,7 @@ __all__ = [
     "RigConfig",
     "Span",
     "SweepBlock",
+    "Timing",
     "load_campaign",
     "parse_campaign",
 ]
@@ -54,11 +55,6 @@ class Excitation:
 
     frequency_hz: float
     amplitude_m: float
-
-    @property
-    def peak_velocity_m_s(self) -> float:
-        """v_i = 2π f S (Eq 2)."""
-        return 2.0 * math.pi * self.frequency_hz * self.amplitude_m
 
 
 @dataclass(frozen=True)
@@ -191,9 +187,19 @@ def load_campaign(path: str | Path) -> Campaign:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise CampaignError("(file)", "no such file", "give the path of a campaign TOML file, e.g. campaigns/quick.toml", str(path)) from None
+        raise CampaignError(
+            "(file)",
+            "no such file",
+            "give the path of a campaign TOML file, e.g. campaigns/quick.toml",
+            str(path),
+        ) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise CampaignError("(file)", f"not valid TOML: {exc}", "correct the TOML syntax where shown", str(path)) from None
+        raise CampaignError(
+            "(file)",
+            f"not valid TOML: {exc}",
+            "correct the TOML syntax where shown",
+            str(path),
+        ) from None
     try:
         campaign = parse_campaign(data)
     except CampaignError as exc:
@@ -237,11 +243,19 @@ def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
     fields.reject_unknown(data, ("interface", "channel", "bitrate", "fd", "data_bitrate"), path)
     interface = fields.text(data, "interface", path, default=BusConfig.interface)
     if interface not in VALID_INTERFACES:
-        raise CampaignError(fields.join(path, "interface"), f"python-can has no interface {interface!r}", fields.did_you_mean(interface, VALID_INTERFACES))
+        raise CampaignError(
+            fields.join(path, "interface"),
+            f"python-can has no interface {interface!r}",
+            fields.did_you_mean(interface, VALID_INTERFACES),
+        )
     fd = fields.flag(data, "fd", path, default=False)
     data_bitrate = fields.optional_positive(data, "data_bitrate", path, "2000000")
     if fd and data_bitrate is None:
-        raise CampaignError(fields.join(path, "data_bitrate"), "CAN FD needs a data-phase bitrate", "add data_bitrate = 2000000 (or set fd = false)")
+        raise CampaignError(
+            fields.join(path, "data_bitrate"),
+            "CAN FD needs a data-phase bitrate",
+            "add data_bitrate = 2000000 (or set fd = false)",
+        )
     return BusConfig(
         interface=interface,
         channel=_channel(data, path),
@@ -254,20 +268,34 @@ def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
 def _channel(data: Mapping[str, Any], path: str) -> str | int:
     channel = data.get("channel", BusConfig.channel)
     if isinstance(channel, bool) or not isinstance(channel, str | int):
-        raise CampaignError(fields.join(path, "channel"), f"must be a name or a number, got {channel!r}", 'write channel = "can0" (socketcan) or channel = 0 (kvaser)')
+        raise CampaignError(
+            fields.join(path, "channel"),
+            f"must be a name or a number, got {channel!r}",
+            'write channel = "can0" (socketcan) or channel = 0 (kvaser)',
+        )
     return channel
 
 
 def _limits(data: Mapping[str, Any], path: str) -> Limits:
     defaults = asdict(Limits())
     fields.reject_unknown(data, defaults, path)
-    return Limits(**{key: fields.positive(data, key, path, f"{default:g}", default=default) for key, default in defaults.items()})
+    return Limits(**{key: fields.positive(
+        data,
+        key,
+        path,
+        f"{default:g}",
+        default=default,
+    ) for key, default in defaults.items()})
 
 
 def _span(data: Mapping[str, Any], what: str, path: str, default: Span | None) -> Span | None:
     cycles, seconds = f"{what}_cycles", f"{what}_s"
     if cycles in data and seconds in data:
-        raise CampaignError(fields.join(path, seconds), f"both {cycles} and {seconds} are given", f"keep one of {cycles} or {seconds}")
+        raise CampaignError(
+            fields.join(path, seconds),
+            f"both {cycles} and {seconds} are given",
+            f"keep one of {cycles} or {seconds}",
+        )
     if cycles in data:
         return Span(fields.positive(data, cycles, path, "5"), "cycles")
     if seconds in data:
@@ -288,18 +316,34 @@ def _timing(data: Mapping[str, Any], path: str, defaults: dict[str, Any], kind: 
     for what in ("settle", "record"):
         span = _span(data, what, path, defaults[what])
         if span is None:
-            raise CampaignError(fields.join(path, f"{what}_s"), f"no {what} duration", f"add {what}_cycles = 5 or {what}_s = 5.0 here or at the top of the file")
+            raise CampaignError(
+                fields.join(path, f"{what}_s"),
+                f"no {what} duration",
+                f"add {what}_cycles = 5 or {what}_s = 5.0 here or at the top of the file",
+            )
         if span.unit == "cycles" and kind == "offline_generator":
-            raise CampaignError(fields.join(path, f"{what}_s"), f"offline-generator runs have no excitation cycle to count {what} by", f"give {what}_s = 5.0 in this block")
+            raise CampaignError(
+                fields.join(path, f"{what}_s"),
+                f"offline-generator runs have no excitation cycle to count {what} by",
+                f"give {what}_s = 5.0 in this block",
+            )
         spans[what] = span
-    return Timing(spans["settle"], spans["record"], fields.count(data, "repetitions", path, default=defaults["repetitions"]))
+    return Timing(
+        spans["settle"],
+        spans["record"],
+        fields.count(data, "repetitions", path, default=defaults["repetitions"]),
+    )
 
 
 def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: RigConfig) -> Block:
     path = f"blocks[{index}]"
     kind = fields.text(data, "kind", path)
     if kind not in BLOCK_KEYS:
-        raise CampaignError(fields.join(path, "kind"), f"unknown block kind {kind!r}", fields.did_you_mean(kind, BLOCK_KEYS))
+        raise CampaignError(
+            fields.join(path, "kind"),
+            f"unknown block kind {kind!r}",
+            fields.did_you_mean(kind, BLOCK_KEYS),
+        )
     fields.reject_unknown(data, ("kind", "name", "description", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
     common = {
         "name": fields.text(data, "name", path, default=f"{kind}-{index + 1}"),
@@ -329,11 +373,22 @@ def _excitations(data: Mapping[str, Any], path: str, timing: Timing) -> tuple[Ex
     for i, item in enumerate(fields.table_list(data, "excitations", path, EXCITATION_EXAMPLE)):
         where = f"{path}.excitations[{i}]"
         fields.reject_unknown(item, ("frequency_hz", "amplitude_m"), where)
-        excitation = Excitation(fields.positive(item, "frequency_hz", where, "1.0"), fields.positive(item, "amplitude_m", where, "0.025"))
+        excitation = Excitation(
+            fields.positive(item, "frequency_hz", where, "1.0"),
+            fields.positive(item, "amplitude_m", where, "0.025"),
+        )
         if excitation in excitations:
-            raise CampaignError(where, "repeats an earlier excitation", "list each excitation once; use repetitions = N to repeat runs")
+            raise CampaignError(
+                where,
+                "repeats an earlier excitation",
+                "list each excitation once; use repetitions = N to repeat runs",
+            )
         if timing.record.seconds(excitation.frequency_hz) * excitation.frequency_hz < 1.0 - 1e-9:
-            raise CampaignError(fields.join(path, "record_s"), f"records less than one whole cycle at {excitation.frequency_hz:g} Hz", f"record at least {1 / excitation.frequency_hz:g} s (or use record_cycles)")
+            raise CampaignError(
+                fields.join(path, "record_s"),
+                f"records less than one whole cycle at {excitation.frequency_hz:g} Hz",
+                f"record at least {1 / excitation.frequency_hz:g} s (or use record_cycles)",
+            )
         excitations.append(excitation)
     return tuple(excitations)
 
@@ -343,11 +398,19 @@ def _accumulators(data: Mapping[str, Any], path: str, rig: RigConfig) -> tuple[f
     for i, litres in enumerate(accumulators):
         if litres not in rig.accumulators_l:
             shelf = ", ".join(f"{a:g}" for a in rig.accumulators_l)
-            raise CampaignError(f"{path}.accumulator_l[{i}]", f"the rig has no {litres:g} L accumulator (rig.accumulators_l: {shelf})", f"use one of {shelf}, or add it to rig.accumulators_l")
+            raise CampaignError(
+                f"{path}.accumulator_l[{i}]",
+                f"the rig has no {litres:g} L accumulator (rig.accumulators_l: {shelf})",
+                f"use one of {shelf}, or add it to rig.accumulators_l",
+            )
     return accumulators
 
 
 def _reject_repeated_names(blocks: tuple[Block, ...]) -> None:
     for i, block in enumerate(blocks):
         if any(block.name == earlier.name for earlier in blocks[:i]):
-            raise CampaignError(f"blocks[{i}].name", f"repeats the block name {block.name!r}", "give every block its own name")
+            raise CampaignError(
+                f"blocks[{i}].name",
+                f"repeats the block name {block.name!r}",
+                "give every block its own name",
+            )
