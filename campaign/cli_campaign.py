@@ -21,7 +21,7 @@ from rich.text import Text
 from campaign.atomic import write_atomic
 from campaign.folder import ArchiveError, open_folder
 from campaign.journal import Journal, JournalError, RunRecord
-from campaign.plan import RUN_ID_PREFIX, ManualStep, Plan, Run, build_plan
+from campaign.plan import RUN_ID_PREFIX, ManualStep, Plan, PlanError, Run, build_plan
 from campaign.spec import CampaignError, load_campaign
 
 EXIT_BAD_INPUT = 2
@@ -49,14 +49,12 @@ def write_json(path: Path, document: dict[str, Any]) -> None:
 
 def plan_command(
     file: Annotated[Path, typer.Argument(help="Campaign TOML file, e.g. campaigns/quick.toml.")],
-    json_path: Annotated[Path | None, typer.Option(
-        "--json",
-        help="Write the plan as JSON (runs with run_id, kind, conditions).",
-    )] = None,
-    params: Annotated[Path | None, typer.Option(
-        "--params",
-        help="Parameter set TOML for the predictions (default: the paper's).",
-    )] = None,
+    json_path: Annotated[
+        Path | None, typer.Option("--json", help="Write the plan as JSON (runs with run_id, kind, conditions).")
+    ] = None,
+    params: Annotated[
+        Path | None, typer.Option("--params", help="Parameter set TOML for the predictions (default: the paper's).")
+    ] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
     plan = make_plan(file, params)
@@ -65,13 +63,7 @@ def plan_command(
         console.print(f"manual step {number} ({step.step_id}): {step.instruction}", markup=False, highlight=False)
     console.print(plan_totals(plan), highlight=False)
     if plan.violations:
-        typer.echo(
-            f"\nrefused: {len({v.run_id for v in plan.violations})} run(s) predicted to exceed a rig limit",
-            err=True,
-        )
-        for violation in plan.violations:
-            typer.echo(f"  {violation}", err=True)
-        fail("lower the excitation, change the load, or remove these runs; nothing was written", EXIT_REFUSED)
+        fail(f"{PlanError(plan.violations)}\n  nothing was written", EXIT_REFUSED)
     if json_path is not None:
         write_json(json_path, plan.as_json())
 
@@ -165,10 +157,9 @@ def plan_totals(plan: Plan) -> str:
 
 def status_command(
     archive: Annotated[Path, typer.Argument(help="A campaign archive folder (the --out of regen run).")],
-    json_path: Annotated[Path | None, typer.Option(
-        "--json",
-        help="Write runs with run_id, state and reason as JSON.",
-    )] = None,
+    json_path: Annotated[
+        Path | None, typer.Option("--json", help="Write runs with run_id, state and reason as JSON.")
+    ] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
     try:

@@ -181,3 +181,11 @@ def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path):
     assert "exceeds the limit 40 bar (limits.pressure_max_pa)" in result.stderr
     assert "sweep-1hz-25mm-40ohm-0.32l-r1" not in result.stderr  # 38 bar: within the limit
     assert not out.exists()
+
+
+def test_cli_plan_with_a_bad_parameter_file_exits_2(tmp_path):
+    params = tmp_path / "params.toml"
+    params.write_text("[k_v]\nvalue = 0.93\nunit = \"V*s/rad\"\n[j_t]\nvalue = 0.03\nunit = \"kg*m^2\"\n")
+    result = regen("plan", str(QUICK), "--params", str(params))
+    assert result.returncode == 2, result.stderr
+    assert "unknown parameter 'j_t'" in result.stderr
