@@ -7,7 +7,7 @@
       plan.json            the plan, as `regen plan --json` writes it
       parameters.toml      the parameter set the predictions came from
       journal.jsonl        every run's state (campaign.journal)
-      <run_id>.h5          one run file per complete or incomplete run
+      <run_id>.h5          one run file per run (.h5.partial while written, or incomplete)
       superseded/          files of interrupted attempts that a later attempt redid
 
 Snapshots are written atomically. A folder is started once; ``--resume`` continues it
@@ -51,14 +51,18 @@ class CampaignFolder:
     def run_path(self, run_id: str) -> Path:
         return self.root / f"{run_id}.h5"
 
-    def set_aside(self, run_id: str, attempt: int) -> Path | None:
-        """Move an interrupted attempt's run file to superseded/ before redoing the run."""
-        path = self.run_path(run_id)
-        if not path.exists():
-            return None
-        target = self.root / "superseded" / f"{run_id}-attempt{attempt}.h5"
-        target.parent.mkdir(exist_ok=True)
-        return path.replace(target)
+    def set_aside(self, run_id: str, attempt: int) -> list[Path]:
+        """Move an earlier attempt's run files to superseded/ before redoing the run.
+
+        Both the finished name and the writer's ``.h5.partial`` (daq/runfile.py) are moved,
+        so the new attempt starts clean and the archive lists each run once.
+        """
+        moved = []
+        for path in self.root.glob(f"{run_id}.h5*"):
+            target = self.root / "superseded" / f"{run_id}-attempt{attempt}{path.name[len(run_id):]}"
+            target.parent.mkdir(exist_ok=True)
+            moved.append(path.replace(target))
+        return moved
 
     def plan_json(self) -> dict[str, Any]:
         return json.loads(self.plan_path.read_text(encoding="utf-8"))

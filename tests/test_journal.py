@@ -150,10 +150,13 @@ def test_archive_folder_start_resume_and_set_aside(tmp_path, plan):
     assert resume_folder(root, QUICK) == folder
 
     run_id = plan.runs[0].run_id
-    folder.run_path(run_id).write_bytes(b"partial")
-    moved = folder.set_aside(run_id, attempt=1)
-    assert not folder.run_path(run_id).exists()
-    assert moved.read_bytes() == b"partial" and moved.parent.name == "superseded"
+    partial = folder.root / f"{run_id}.h5.partial"
+    partial.write_bytes(b"interrupted")
+    (moved,) = folder.set_aside(run_id, attempt=1)
+    assert not partial.exists()
+    assert moved == folder.root / "superseded" / f"{run_id}-attempt1.h5.partial"
+    assert moved.read_bytes() == b"interrupted"
+    assert folder.set_aside(plan.runs[1].run_id, attempt=1) == []
     with pytest.raises(ArchiveError, match="not a campaign archive"):
         open_folder(tmp_path)
 
