@@ -159,13 +159,13 @@ def sequence_numbers(time_s: np.ndarray, sample_rate_hz: float) -> np.ndarray:
     steps = np.diff(seq)
     if (bad := np.flatnonzero(np.diff(time_s) <= 0)).size:
         i = int(bad[0]) + 1
-        raise TimeGridError(i, f"time_s {time_s[i]!r} does not increase (previous {time_s[i - 1]!r})")
+        raise TimeGridError(i, f"time_s {float(time_s[i])!r} does not increase (previous {float(time_s[i - 1])!r})")
     if (bad := np.flatnonzero(np.abs(k - seq) > GRID_TOLERANCE)).size:
         i = int(bad[0])
         raise TimeGridError(
             i,
-            f"time_s {time_s[i]!r} is not on the uniform {sample_rate_hz:g} Hz grid from "
-            f"{time_s[0]!r} (steps of {1 / sample_rate_hz:g} s)",
+            f"time_s {float(time_s[i])!r} is not on the uniform {sample_rate_hz:g} Hz grid from "
+            f"{float(time_s[0])!r} (steps of {1 / sample_rate_hz:g} s)",
         )
     if steps.size and steps.min() != 1:
         step_s = float(np.min(np.diff(time_s)))
