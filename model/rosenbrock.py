@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from model.compiled import jit
 
 from model.system import N_STATES, evaluate
 
@@ -32,7 +32,7 @@ STAT_NFEV, STAT_NJEV, STAT_STEPS, STAT_REJECTED = range(4)
 N_STATS = 4
 
 
-@njit(cache=True)
+@jit
 def _lu_factor(m, piv) -> None:
     n = m.shape[0]
     for k in range(n):
@@ -55,7 +55,7 @@ def _lu_factor(m, piv) -> None:
                 m[i, j] -= m[i, k] * m[k, j]
 
 
-@njit(cache=True)
+@jit
 def _lu_solve(m, piv, b) -> None:
     n = m.shape[0]
     for k in range(n):
@@ -73,7 +73,7 @@ def _lu_solve(m, piv, b) -> None:
         b[i] /= m[i, i]
 
 
-@njit(cache=True)
+@jit
 def _input(t, t0, dt, xs, vs, accs):
     """Excitation at time t, linear between the input samples."""
     u = (t - t0) / dt
@@ -83,7 +83,7 @@ def _input(t, t0, dt, xs, vs, accs):
             accs[k] + w * (accs[k + 1] - accs[k]))
 
 
-@njit(cache=True)
+@jit
 def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
     """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
 
@@ -161,7 +161,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
     return h
 
 
-@njit(cache=True)
+@jit
 def _hermite(y0, f0, y1, f1, t, h, t_out, out) -> None:
     """Cubic Hermite interpolation of the step [t, t+h] at t_out."""
     s = (t_out - t) / h

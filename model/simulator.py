@@ -27,7 +27,7 @@ class Block:
                  displacement_m: np.ndarray, velocity_m_s: np.ndarray) -> None:
         self.time_s = time_s
         self.states = states
-        self.channels: dict[str, np.ndarray] = {name: derived[:, i] for i, name in enumerate(DERIVED_NAMES)}
+        self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
         self.channels["displacement_m"] = displacement_m
         self.channels["velocity_m_s"] = velocity_m_s
 
@@ -88,29 +88,31 @@ class Simulator:
     def offline(self) -> bool:
         return self._constants.mode == MODE_OFFLINE
 
-    def current_block(self) -> Block:
-        """The present state as a one-sample block."""
-        x, v, _ = self._last_input
-        return self._block(np.array([self.time_s]), self.y[None, :].copy(), np.array([x]), np.array([v]))
-
     def advance(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
                 acceleration_m_s2: np.ndarray) -> Block:
         """Integrate over len(displacement_m) samples; input k is at time_s + (k+1) dt."""
+        return self.run(displacement_m, velocity_m_s, acceleration_m_s2, include_present=False)
+
+    def run(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray, acceleration_m_s2: np.ndarray,
+            include_present: bool) -> Block:
+        """advance(); with include_present, the block also starts with the present sample."""
         n = len(displacement_m)
         x0, v0, a0 = self._last_input
         xs = np.concatenate(([x0], np.asarray(displacement_m, dtype=float)))
         vs = np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float)))
         accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
-        out = np.empty((n, N_STATES))
+        states = np.empty((n + 1, N_STATES))
+        states[0] = self.y
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, out, self.stats)
-        time_s = self.time_s + self.dt * np.arange(1, n + 1)
+                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], self.stats)
+        first = 0 if include_present else 1
+        time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return self._block(time_s, out, xs[1:], vs[1:])
+        return self._block(time_s, states[first:], xs[first:], vs[first:])
 
     def _block(self, time_s: np.ndarray, states: np.ndarray, xs: np.ndarray, vs: np.ndarray) -> Block:
-        derived = np.empty((states.shape[0], len(DERIVED_NAMES)))
+        derived = np.empty((len(DERIVED_NAMES), states.shape[0]))
         derive_all(states, xs, vs, self._constants, derived)
         return Block(time_s, states, derived, xs, vs)
 

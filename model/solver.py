@@ -27,9 +27,7 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
                     initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=rtol)
     sim.set_load_ohm(experiment.load_ohm)
     sim.set_drive_speed_rad_s(experiment.drive_speed_rad_s)
-    first = sim.current_block()
-    rest = sim.advance(x[1:], v[1:], a[1:])
-    channels = {k: np.concatenate((first.channels[k], rest.channels[k])) for k in rest.channels}
+    block = sim.run(x[1:], v[1:], a[1:], include_present=True)
     conditions = {
         "kind": experiment.kind,
         "load_ohm": experiment.load_ohm,
@@ -40,7 +38,7 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
     }
     stats = dict(zip(("rhs_evaluations", "jacobian_evaluations", "steps", "rejected_steps"),
                      (int(s) for s in sim.stats)))
-    return Solution(time_s=t, channels=channels, conditions=conditions, constants=sim.constants,
+    return Solution(time_s=t, channels=block.channels, conditions=conditions, constants=sim.constants,
                     j_t=params["j_t_kg_m2"], l_in=params["l_in_h"], period_s=experiment.period_s,
                     stats=stats)
 

@@ -16,7 +16,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from model.compiled import jit
 
 from model.components import accumulator, bulk_modulus, check_valve, chamber, cylinder, generator, motor, orifice, rotor
 from model.parameters import ParameterSet
@@ -128,22 +128,22 @@ def initial_state(c: Constants) -> np.ndarray:
     return y
 
 
-@njit(cache=True)
+@jit
 def _beta(p: float, c) -> tuple[float, float]:
     return bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
 
 
-@njit(cache=True)
+@jit
 def _valve(dp: float, c) -> tuple[float, float]:
     return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv, c.p_t, c.g_leak)
 
 
-@njit(cache=True)
+@jit
 def _motor(p_line: float, omega: float, c):
     return motor.motor_flow(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, c.r_p, c.p_b0, c.r_b)
 
 
-@njit(cache=True)
+@jit
 def evaluate(y, x, v, a, c, f, jac, ft) -> None:
     """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31)."""
     f[:] = 0.0
@@ -237,7 +237,7 @@ _D = {name: i for i, name in enumerate(DERIVED_NAMES)}
  D_L_LEAK, D_L_MECH, D_L_BACK, D_P_RETURN, D_L_FRICTION, D_L_COPPER, D_L_RECT, D_L_CONV) = range(len(DERIVED_NAMES))
 
 
-@njit(cache=True)
+@jit
 def derive(y, x, v, c, out) -> None:
     """Every measured channel, flow, power and loss at one state (Eqs 6-7, 17-31).
 
@@ -311,8 +311,11 @@ def derive(y, x, v, c, out) -> None:
     out[D_L_FRICTION] = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega
 
 
-@njit(cache=True)
+@jit
 def derive_all(ys, xs, vs, c, out) -> None:
-    """derive() for every sample: ys (n, N_STATES), xs and vs (n,), out (n, len(DERIVED_NAMES))."""
+    """derive() for every sample: ys (n, N_STATES), xs and vs (n,), out (len(DERIVED_NAMES), n),
+    so that each channel is a contiguous row."""
+    row = np.empty(out.shape[0])
     for k in range(ys.shape[0]):
-        derive(ys[k], xs[k], vs[k], c, out[k])
+        derive(ys[k], xs[k], vs[k], c, row)
+        out[:, k] = row

@@ -16,19 +16,19 @@ volume V_agd (Table 2: 1 % of V_c). The port is an orifice (Eq 15):
     Q_acc = C_q A_acc sgn(P_m - P) sqrt(2 |P_m - P| / rho)   (regularised)
 """
 
-from numba import njit
+from model.compiled import jit
 
 from model.components.check_valve import _smoothstep
 
 
-@njit(cache=True)
+@jit
 def gas_compliance(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, float]:
     """dV_f/dP of the adiabatic gas (m3/Pa) above pre-charge and its derivative."""
-    c = v_c * p_pc ** (1.0 / k) / (k * p ** (1.0 + 1.0 / k))
+    c = v_c * (p_pc / p) ** (1.0 / k) / (k * p)  # one pow: V_c P_pc^(1/k) / (k P^(1+1/k))
     return c, -(1.0 + 1.0 / k) * c / p
 
 
-@njit(cache=True)
+@jit
 def compliance(
     p: float, beta: float, dbeta: float, v_c: float, v_dead: float, p_pc: float, k: float, band: float
 ) -> tuple[float, float]:
@@ -40,7 +40,7 @@ def compliance(
     return c, dc
 
 
-@njit(cache=True)
+@jit
 def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[float, float, float]:
     """d(ln P)/dt = Q_acc / (P C(P)), its partial d/d(ln P) at fixed Q_acc, and d/dQ_acc."""
     h = 1.0 / (p * c)
@@ -48,7 +48,7 @@ def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[floa
     return q_acc * h, q_acc * dh_dy, h
 
 
-@njit(cache=True)
+@jit
 def liquid_volume(p: float, v_c: float, p_pc: float, k: float) -> float:
     """Liquid volume V_f in the accumulator (m3), 0 below the pre-charge. Eq 12-13."""
     if p <= p_pc:

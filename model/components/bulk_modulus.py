@@ -18,12 +18,12 @@ a constant beta_ref; applying it to Boes' beta_l keeps alpha = 0 the paper's mod
 
 import math
 
-from numba import njit
+from model.compiled import jit
 
 _LN10 = math.log(10.0)
 
 
-@njit(cache=True)
+@jit
 def boes(p: float, beta_ref: float, p_ref: float) -> tuple[float, float]:
     """Boes' bulk modulus (Pa) at absolute pressure p and d(beta)/dp. Eq 44."""
     u = 99.0 * p / p_ref
@@ -31,7 +31,7 @@ def boes(p: float, beta_ref: float, p_ref: float) -> tuple[float, float]:
     return beta, 0.5 * beta_ref * (99.0 / p_ref) / ((1.0 + u) * _LN10)
 
 
-@njit(cache=True)
+@jit
 def with_entrained_air(
     beta_l: float, dbeta_l: float, p: float, alpha: float, p_atm: float, n: float
 ) -> tuple[float, float]:
@@ -49,7 +49,7 @@ def with_entrained_air(
     return beta, beta * (dbeta_l / beta_l + dnum / num - dden / den)
 
 
-@njit(cache=True)
+@jit
 def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> tuple[float, float]:
     """The model's effective bulk modulus: Boes (Eq 44) with entrained air (Eq 43)."""
     beta_l, dbeta_l = boes(p, beta_ref, p_ref)

@@ -9,10 +9,10 @@ a cavitating chamber does:
     dy/dt = (beta(P)/P) (Q_net - dV/dt) / V
 """
 
-from numba import njit
+from model.compiled import jit
 
 
-@njit(cache=True)
+@jit
 def log_pressure_rate(p: float, beta: float, dbeta: float, q_in: float, volume: float) -> tuple[float, float, float]:
     """dy/dt with y = ln p, its partial d/dy at fixed q_in, and d/d(q_in).
 

@@ -10,12 +10,12 @@ closed valve leaks laminarly with conductance g_leak in both directions, as Sims
 leakage area does.
 """
 
-from numba import njit
+from model.compiled import jit
 
 from model.components.orifice import regularised_root
 
 
-@njit(cache=True)
+@jit
 def _smoothstep(u: float) -> tuple[float, float]:
     if u <= 0.0:
         return 0.0, 0.0
@@ -24,7 +24,7 @@ def _smoothstep(u: float) -> tuple[float, float]:
     return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u)
 
 
-@njit(cache=True)
+@jit
 def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float) -> tuple[float, float]:
     """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9."""
     x = dp - p_cv
@@ -38,7 +38,7 @@ def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: fl
     return q, dq
 
 
-@njit(cache=True)
+@jit
 def check_valve_loss(dp: float, q: float) -> float:
     """Power dissipated in a valve (W): pressure drop times flow."""
     return dp * q

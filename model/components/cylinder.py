@@ -15,22 +15,22 @@ input power is F v. The paper's P_in = (P_cap A_cap + P_rod A_rod)|v| adds the r
 chamber's pressure instead of subtracting it; F v is the power the actuator delivers.
 """
 
-from numba import njit
+from model.compiled import jit
 
 
-@njit(cache=True)
+@jit
 def chamber_volumes(x: float, a_cap: float, a_rod: float, s0: float, v_ic: float, v_ir: float, v_cyd: float) -> tuple[float, float]:
     """Cap-end and rod-end chamber volumes (m3). Eqs 4-5, continuous form."""
     return a_cap * (s0 - x) + v_ic + v_cyd, a_rod * (s0 + x) + v_ir + v_cyd
 
 
-@njit(cache=True)
+@jit
 def force(p_cap_gauge: float, p_rod_gauge: float, a_cap: float, a_rod: float) -> float:
     """Absorber force on the actuator (N), + in compression. Eq 6."""
     return p_cap_gauge * a_cap - p_rod_gauge * a_rod
 
 
-@njit(cache=True)
+@jit
 def displaced_flows(v: float, a_cap: float, a_rod: float) -> tuple[float, float]:
     """Volume rates the piston forces out of the cap and rod chambers (m3/s). Eqs 10-11."""
     return a_cap * v, -a_rod * v

@@ -11,10 +11,10 @@ of the rectifier's diodes, smoothed at zero current). Open circuit: I = 0, U = E
 
 import math
 
-from numba import njit
+from model.compiled import jit
 
 
-@njit(cache=True)
+@jit
 def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in: float, v_d: float, i_d: float) -> tuple[float, float, float]:
     """dI/dt (A/s), d/domega and d/dI. Eq 29."""
     th = math.tanh(current / i_d)
@@ -22,7 +22,7 @@ def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in:
     return rate, k_v / l_in, -(r_total + v_d * (1.0 - th * th) / i_d) / l_in
 
 
-@njit(cache=True)
+@jit
 def load_torque(current: float, k_t: float) -> float:
     """Electromagnetic torque on the shaft (N m). Eq 27."""
     return k_t * current

@@ -29,7 +29,7 @@ All four relations are linear in Q_m and solved in closed form.
 
 import math
 
-from numba import njit
+from model.compiled import jit
 
 
 def leakage_coefficient(d_m: float, omega_nom: float, eta_v: float, dp_nom: float) -> float:
@@ -43,7 +43,7 @@ def hose_resistance(sigma: float, rho: float, length: float, a_p: float) -> floa
     return 32.0 * sigma * rho * length / (d_p * d_p * a_p)
 
 
-@njit(cache=True)
+@jit
 def motor_flow(
     p_line: float, omega: float, p_return: float, d_m: float, k_lk: float, k_w: float,
     r_p: float, p_b0: float, r_b: float,
@@ -61,7 +61,7 @@ def motor_flow(
     return q, dq_dp, dq_dw, dp, 1.0 - r_total * dq_dp, -r_total * dq_dw
 
 
-@njit(cache=True)
+@jit
 def motor_torque(dp: float, d_m: float, eta_m: float) -> float:
     """Motor shaft torque (N m). Eq 24."""
     return d_m * dp * eta_m / (2.0 * math.pi)

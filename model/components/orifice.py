@@ -11,10 +11,10 @@ which is laminar (linear) for |dp| << p_t and turbulent (sqrt) for |dp| >> p_t.
 
 import math
 
-from numba import njit
+from model.compiled import jit
 
 
-@njit(cache=True)
+@jit
 def regularised_root(dp: float, p_t: float) -> tuple[float, float]:
     """dp/(dp^2+p_t^2)^(1/4) and its derivative d/d(dp)."""
     s = dp * dp + p_t * p_t
@@ -22,7 +22,7 @@ def regularised_root(dp: float, p_t: float) -> tuple[float, float]:
     return dp * q, (0.5 * dp * dp + p_t * p_t) * q / s
 
 
-@njit(cache=True)
+@jit
 def orifice_flow(dp: float, gain: float, p_t: float) -> tuple[float, float]:
     """Flow (m3/s) and its derivative through an orifice of gain C*A*sqrt(2/rho)."""
     r, dr = regularised_root(dp, p_t)

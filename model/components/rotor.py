@@ -9,10 +9,10 @@ shafts (`shaft_misalignment`, Section 5.3), and a windage-type c_w omega|omega|.
 
 import math
 
-from numba import njit
+from model.compiled import jit
 
 
-@njit(cache=True)
+@jit
 def friction_torque(omega: float, c_v: float, t_c: float, omega_c: float, c_w: float) -> tuple[float, float]:
     """Resisting torque T_rf (N m) and dT_rf/domega."""
     th = math.tanh(omega / omega_c)
@@ -20,7 +20,7 @@ def friction_torque(omega: float, c_v: float, t_c: float, omega_c: float, c_w: f
     return t, c_v + t_c * (1.0 - th * th) / omega_c + 2.0 * c_w * abs(omega)
 
 
-@njit(cache=True)
+@jit
 def angular_acceleration(t_motor: float, t_load: float, t_friction: float, j_t: float) -> float:
     """domega/dt (rad/s2). Eq 26."""
     return (t_motor - t_load - t_friction) / j_t

@@ -1,0 +1,10 @@
+"""The one compilation setting for the model's numerics.
+
+numba, cached on disk (the first run of a fresh checkout compiles for ~15 s, later runs
+load the cache). error_model="numpy" lets divisions follow IEEE (inf/nan) instead of
+raising, which removes a branch from every division in the right-hand side.
+"""
+
+import numba
+
+jit = numba.njit(cache=True, error_model="numpy")
