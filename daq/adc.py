@@ -8,11 +8,12 @@ was out of range: its value is unknown, so it becomes NaN, never data.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from daq.channels import ADC_BITS, ADC_MAX_COUNT, Channel
+from daq.channels import ADC_BITS, ADC_MAX_COUNT, CHANNELS, Channel
 
 
 @dataclass(frozen=True)
@@ -43,15 +44,20 @@ def counts_to_physical(channel: Channel, counts: np.ndarray, calibration: Channe
     return values
 
 
-def physical_to_counts(channel: Channel, values: np.ndarray, effective_bits: int = ADC_BITS) -> np.ndarray:
-    """What an ideal ADC with `effective_bits` reads: rounded, clipped to the rails.
+def physical_to_counts(values: np.ndarray, channels: Sequence[Channel] = CHANNELS,
+                       effective_bits: int = ADC_BITS) -> np.ndarray:
+    """What an ideal ADC with `effective_bits` reads from values (n, channels): rounded,
+    clipped to the rails.
 
-    Values beyond the range land on the rail they crossed; below ADC_BITS effective bits the
-    lowest bits read zero.
+    Values beyond the range land on the rail they crossed; below ADC_BITS effective bits
+    the lowest bits read zero (an in-range value never reads as a rail).
     """
-    counts = np.rint((np.asarray(values, dtype=np.float64) - channel.low) / step(channel))
-    counts = np.clip(np.nan_to_num(counts, nan=0.0), 0, ADC_MAX_COUNT).astype(np.int64)
+    lows = np.array([c.low for c in channels])
+    steps = np.array([step(c) for c in channels])
+    counts = np.rint((np.asarray(values, dtype=np.float64) - lows) / steps)
+    counts = np.clip(counts, 0, ADC_MAX_COUNT).astype(np.int64)
     lost_bits = ADC_BITS - effective_bits
-    in_range = (counts > 0) & (counts < ADC_MAX_COUNT)
-    counts[in_range] = np.maximum((counts[in_range] >> lost_bits) << lost_bits, 1)
+    if lost_bits:
+        in_range = (counts > 0) & (counts < ADC_MAX_COUNT)
+        counts[in_range] = np.maximum((counts[in_range] >> lost_bits) << lost_bits, 1)
     return counts

@@ -14,7 +14,8 @@ from importlib import resources
 import can
 import cantools
 import numpy as np
-from cantools.database.can import Database, Message
+from cantools.database.can import Database, Message, Signal
+from cantools.database.namedsignalvalue import NamedSignalValue
 
 from daq.channels import CHANNEL_NAMES
 
@@ -54,8 +55,15 @@ class Codec:
         return self.database.get_message_by_name(name).frame_id
 
     def encode(self, name: str, **signals: float) -> can.Message:
-        """A CAN FD frame (with bit-rate switch); raises ValueError naming a bad signal."""
+        """A CAN FD frame (with bit-rate switch); raises ValueError naming a bad signal.
+
+        Signals not given (fields a command does not use) are sent as 0, or as their
+        minimum where 0 lies outside their range.
+        """
         message = self.database.get_message_by_name(name)
+        for signal in message.signals:
+            if signal.name not in signals:
+                signals[signal.name] = _unused_value(signal)
         try:
             data = message.encode(signals, strict=True)
         except cantools.database.EncodeError as exc:
@@ -63,26 +71,43 @@ class Codec:
         return can.Message(arbitration_id=message.frame_id, data=data, is_fd=True,
                            bitrate_switch=True, is_extended_id=False)
 
+    def encode_measurement(self, name: str, **signals: float) -> can.Message:
+        """Like encode, but numbers beyond a field's range saturate at it, as a sensor does."""
+        message = self.database.get_message_by_name(name)
+        for signal in message.signals:
+            value = signals.get(signal.name)
+            if isinstance(value, float):
+                signals[signal.name] = min(max(value, signal.minimum), signal.maximum)
+        return self.encode(name, **signals)
+
     def decode(self, frame: can.Message) -> Decoded:
-        """Signals of a frame, raw enumeration values as ints; raises BadFrame."""
+        """Signals of a frame (enumerations as cantools NamedSignalValue); raises BadFrame."""
         message = self._by_id.get(frame.arbitration_id)
         if message is None or frame.is_extended_id:
             raise BadFrame("malformed", f"unknown frame id 0x{frame.arbitration_id:X}")
         if len(frame.data) != message.length:
             raise BadFrame("malformed", f"{message.name}: {len(frame.data)} data bytes, the DBC says {message.length}")
         try:
-            signals = message.decode(bytes(frame.data), decode_choices=False, allow_excess=False)
+            signals = message.decode(bytes(frame.data), decode_choices=True, allow_excess=False)
         except (cantools.database.DecodeError, ValueError) as exc:
             raise BadFrame("malformed", f"{message.name}: {exc}") from exc
         _check_ranges(message, signals)
         return Decoded(message.name, signals)
 
 
+def _unused_value(signal: Signal) -> float:
+    if signal.choices is not None:
+        return min(signal.choices)
+    return max(0.0, signal.minimum) if signal.minimum is not None else 0.0
+
+
 def _check_ranges(message: Message, signals: dict[str, float]) -> None:
     for signal in message.signals:
         value = signals[signal.name]
-        if signal.choices is not None and int(value) not in signal.choices:
-            raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value}: not one of its DBC values")
+        if signal.choices is not None:
+            if not isinstance(value, NamedSignalValue):
+                raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value}: not one of its DBC values")
+            continue
         low, high = signal.minimum, signal.maximum
         if (low is not None and value < low) or (high is not None and value > high):
             raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value} outside [{low}, {high}]")
