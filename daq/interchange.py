@@ -334,10 +334,9 @@ class _Source:
 
 def _sources(source_dir: Path) -> tuple[list[_Source], list[str]]:
     """Pairs NAME.json + NAME.csv|NAME.mf4 in a folder, and what does not pair."""
-    files = {p.name: p for p in source_dir.iterdir() if p.is_file()}
     by_stem: dict[str, dict[str, Path]] = {}
-    for path in files.values():
-        if path.suffix.lower() in (".json", *(f.suffix for f in FORMATS.values())):
+    for path in source_dir.iterdir():
+        if path.is_file() and path.suffix.lower() in (".json", *(f.suffix for f in FORMATS.values())):
             by_stem.setdefault(path.stem, {})[path.suffix.lower()] = path
     sources, problems = [], []
     for stem, found in sorted(by_stem.items()):
@@ -360,14 +359,23 @@ def _load(source: _Source) -> tuple[RunMeta, np.ndarray, dict[str, np.ndarray]]:
         raw = json.loads(source.json_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise InterchangeError([f"{source.json_path} line {exc.lineno} column {exc.colno}: {exc.msg}; fix the JSON syntax"]) from None
+    except UnicodeDecodeError as exc:
+        raise InterchangeError([_not_utf8(source.json_path, exc)]) from None
     meta = parse_meta(raw, str(source.json_path), source.json_path.stem)
-    time_s, channels = source.format.read(source.data_path)
+    try:
+        time_s, channels = source.format.read(source.data_path)
+    except UnicodeDecodeError as exc:
+        raise InterchangeError([_not_utf8(source.data_path, exc)]) from None
     try:
         sequence_numbers(time_s, meta.sample_rate_hz)
     except TimeGridError as exc:
         where = f"row {exc.index + 1}" + (f" (line {exc.index + 2})" if source.format.suffix == ".csv" else "")
         raise InterchangeError([f"{source.data_path} {where}: {exc}; fix time_s or sample_rate_hz in {source.json_path.name}"]) from None
     return meta, time_s, channels
+
+
+def _not_utf8(path: Path, exc: UnicodeDecodeError) -> str:
+    return f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8"
 
 
 def import_runs(source_dir: str | os.PathLike, archive_dir: str | os.PathLike) -> list[Path]:
@@ -417,15 +425,15 @@ def _write_imported(source: _Source, staging: Path, default_campaign_id: str) ->
 
 
 def export_runs(
-    source: str | os.PathLike, out_dir: str | os.PathLike, format: str
+    source: str | os.PathLike, out_dir: str | os.PathLike, format_name: str
 ) -> tuple[list[Path], list[RunFile]]:
-    """Write every complete run of an archive (or one run file) as NAME.<format> + NAME.json.
+    """Write every complete run of an archive (or one run file) as NAME.<format_name> + NAME.json.
 
     Returns the data files written and the runs skipped because they are not complete.
     Nothing is written if any run breaks the interchange rules or a file would be replaced.
     """
     source, out_dir = Path(source), Path(out_dir)
-    fmt = FORMATS[format]
+    fmt = FORMATS[format_name]
     runs = _runs_to_export(source)
     chosen = [run for run in runs if run.state == "complete"]
     skipped = [run for run in runs if run.state != "complete"]

@@ -234,6 +234,7 @@ class RunWriter:
                     "give this run another run id or move the old file away"
                 )
         _check_header(run_id, kind, conditions, sample_rate_hz)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.sample_rate_hz = float(sample_rate_hz)
         self.t0_s = float(t0_s)
         self._infos = tuple(channels) if channels else tuple(map(ChannelInfo.nominal, CHANNEL_NAMES))
@@ -247,7 +248,7 @@ class RunWriter:
             "sample_rate_hz": self.sample_rate_hz,
             "t0_s": self.t0_s,
             **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
-            "conditions_json": json.dumps(dict(conditions), allow_nan=False),
+            "conditions_json": _conditions_json(conditions),
             **({"notes": notes} if notes is not None else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
@@ -261,7 +262,7 @@ class RunWriter:
         self._closed = False
         self._error: BaseException | None = None
         self._stop = threading.Event()
-        self.event("run", "recording started", self.t0_s)
+        self._log("run", "recording started", self.t0_s)
         self._flush()
         self._flusher = threading.Thread(
             target=self._flush_periodically, args=(flush_interval_s,), daemon=True,
@@ -629,6 +630,16 @@ def _check_header(run_id: str, kind: str, conditions: Mapping[str, object], samp
             raise ValueError(f"condition key {key!r} must be a unit-named string such as 'load_ohm'")
 
 
+def _conditions_json(conditions: Mapping[str, object]) -> str:
+    try:
+        return json.dumps(dict(conditions), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"conditions {dict(conditions)} must be numbers, text, true/false or None "
+            f"(None, not NaN, where a condition does not apply): {exc}"
+        ) from None
+
+
 def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
@@ -638,7 +649,7 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.Fil
     h5.create_dataset("state", data=np.bytes_(b"incomplete"), dtype="S16")
     h5.create_dataset("end_reason", data=np.bytes_(b""), dtype=f"S{MESSAGE_BYTES}")
     h5.create_dataset("seq", shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<u8")
-    group = h5.create_group("channels")
+    group = h5.create_group("channels", track_order=True)
     for info in infos:
         ds = group.create_dataset(info.name, shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<f8")
         ds.attrs.update({k: v for k, v in vars(info).items() if k != "name"})

@@ -168,6 +168,13 @@ def test_bad_json_syntax_names_line_and_column(tmp_path):
         import_runs(tmp_path / "in", tmp_path / "arch")
 
 
+def test_a_file_that_is_not_utf8_is_named(tmp_path):
+    write_source(tmp_path / "in", "r")
+    (tmp_path / "in" / "r.csv").write_bytes(b"time_s,p_motor_pa\n0,\xff\xfe\n")
+    with pytest.raises(InterchangeError, match=r"r.csv: not UTF-8 text \(byte 20"):
+        import_runs(tmp_path / "in", tmp_path / "arch")
+
+
 def test_one_bad_file_means_nothing_is_imported_and_every_problem_is_listed(tmp_path):
     write_source(tmp_path / "in", "good")
     write_source(tmp_path / "in", "bad1", meta={**SINE_META, "kind": "nope"})

@@ -62,6 +62,11 @@ class TestWriteRun:
         assert run.channel_info["p_motor_pa"].unit == "Pa" and run.channel_info["p_motor_pa"].adc_bits == 0
         assert {"regen_version", "git_commit", "python_version", "h5py_version", "hdf5_version"} <= set(run.software)
 
+    def test_channels_keep_the_contract_order(self, tmp_path):
+        channels = {"current_a": np.zeros(2), "voltage_v": np.ones(2)}
+        path = write_run(tmp_path / "o.h5", np.arange(2.0), channels, CONDITIONS, kind="sine", sample_rate_hz=1.0)
+        assert RunFile(path).channel_names == ("voltage_v", "current_a")
+
     def test_missing_time_stamps_become_gaps_not_samples(self, tmp_path):
         time_s = np.delete(np.arange(100) / 100.0, [10, 11, 12, 50])
         path = write_run(tmp_path / "g.h5", time_s, {"force_n": time_s * 3}, CONDITIONS, kind="sine", sample_rate_hz=100.0)
