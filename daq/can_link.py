@@ -2,12 +2,15 @@
 answered.
 
 Two threads. `regen-host-rx` reads every frame: sensor frames are queued raw for the
-stream (at most MAX_PENDING_FRAMES; beyond that it stops reading, so a simulated rig
-waits and a real bus's receive buffer overflows into gaps that the sequence numbers
-show); status and heartbeats are decoded and kept, state and fault changes become
+stream; status and heartbeats are decoded and kept, state and fault changes become
 events, and each new SENSOR_HEARTBEAT is acknowledged with a HOST_HEARTBEAT at once.
 `regen-host-heartbeat` sends HOST_HEARTBEAT every 20 ms regardless, so the nodes keep
 hearing the host while nothing else happens.
+
+A consumer that falls behind: from PENDING_FRAMES_ACK queued frames on, the heartbeat's
+`ack_time_s` stops advancing (a simulated rig then waits); beyond PENDING_FRAMES_MAX the
+frames are dropped and become gaps (a real rig does not wait). Reading never stops, so
+commands are answered whatever the consumer does.
 """
 
 from __future__ import annotations
@@ -27,8 +30,9 @@ NODE_PREFIXES = {"actuator": "ACT", "load_bank": "LB", "drive": "DRIVE", "sensor
 NODE_OF_HEARTBEAT = {f"{prefix}_HEARTBEAT": node for node, prefix in NODE_PREFIXES.items()}
 HEARTBEAT_PERIOD_S = 0.02
 COMMAND_TIMEOUT_S = 1.0
-MAX_PENDING_FRAMES = 20_000
-"""Six seconds of the sensor stream."""
+PENDING_FRAMES_ACK = 20_000
+"""Six seconds of the 10 kHz stream."""
+PENDING_FRAMES_MAX = 2 * PENDING_FRAMES_ACK
 RECV_POLL_S = 0.05
 
 
@@ -39,13 +43,20 @@ class CanLink:
         self.liveness = Liveness(NODE_PREFIXES)
         self.rig_time_s = 0.0
         """The sensor node's clock, from its latest heartbeat."""
+        self.acked_s = 0.0
+        """The rig time acknowledged to the nodes: all sensor frames before it are queued."""
+        self.dropped_frames = 0
         self.accept_sensor_frames = False
         self._latest: dict[str, dict] = {}
-        self._received: dict[str, int] = defaultdict(int)
+        self._arrival: dict[str, int] = defaultdict(lambda: -1)
+        """Per message, the index (among frames kept) of its latest arrival."""
+        self._answer: dict[str, tuple[int, int]] = {}
+        """Per status message, (last_counter, arrival index of the first status with it)."""
+        self._kept = 0
         self._sensor_frames: deque[bytes] = deque()
         self._events: deque[RigEvent] = deque()
         self._cond = threading.Condition()
-        self._send_lock = threading.Lock()
+        self._send_lock = threading.RLock()
         self._heartbeat_counter = 0
         self._heartbeat_sent_s = 0.0
         self._command_counter = 0
@@ -76,18 +87,22 @@ class CanLink:
             return self._latest.get(name)
 
     def command(self, node: str, message: str, **signals: object) -> None:
-        """Send a command and wait for the node's answer; raises unless ACCEPTED."""
+        """Send a command and wait for the node's answer; raises unless ACCEPTED.
+
+        Returns once a heartbeat sent after the answer has arrived too, so the node's
+        state as the host knows it already reflects the command.
+        """
         if not self.liveness.alive(node):
             raise NodeLost(f"{node}: no heartbeat, cannot send {message}")
-        status = f"{NODE_PREFIXES[node]}_STATUS"
+        status, heartbeat = f"{NODE_PREFIXES[node]}_STATUS", f"{NODE_PREFIXES[node]}_HEARTBEAT"
         with self._cond:
             self._command_counter = (self._command_counter + 1) % 256
-            counter, seen = self._command_counter, self._received[status]
+            counter, sent_at = self._command_counter, self._kept
         self.send(message, counter=counter, **signals)
         self.log("command", node, f"{message} {_describe(signals)}")
-        answered = self.wait_until(lambda: self._received[status] > seen and self._latest[status]["last_counter"] == counter,
-                                   COMMAND_TIMEOUT_S)
-        if not answered:
+        answered = self.wait_until(lambda: self._answered_at(status, counter) >= sent_at, COMMAND_TIMEOUT_S)
+        answered_at = self._answered_at(status, counter)
+        if not answered or not self.wait_until(lambda: self._arrival[heartbeat] > answered_at, COMMAND_TIMEOUT_S):
             raise NodeLost(f"{node} did not answer {message} within {COMMAND_TIMEOUT_S:g} s")
         result = CommandResult[str(self._latest[status]["last_result"])]
         if result is not CommandResult.ACCEPTED:
@@ -103,13 +118,15 @@ class CanLink:
         with self._cond:
             self._cond.wait_for(lambda: self._sensor_frames or self._stopping.is_set(), timeout_s)
             taken = [self._sensor_frames.popleft() for _ in range(min(max_frames, len(self._sensor_frames)))]
-            self._cond.notify_all()
+            catch_up = self.acked_s < self.rig_time_s and len(self._sensor_frames) < PENDING_FRAMES_ACK
+        if catch_up:
+            self._send_heartbeat()
         return taken
 
     def discard_sensor_frames(self) -> None:
         with self._cond:
             self._sensor_frames.clear()
-            self._cond.notify_all()
+        self._send_heartbeat()
 
     def log(self, kind: str, source: str, message: str, data: Mapping[str, object] | None = None) -> None:
         self._events.append(RigEvent(self.rig_time_s, kind, source, message, dict(data or {})))
@@ -119,17 +136,15 @@ class CanLink:
 
     def _receive_loop(self) -> None:
         while not self._stopping.is_set():
-            if len(self._sensor_frames) >= MAX_PENDING_FRAMES:
-                with self._cond:
-                    self._cond.wait(RECV_POLL_S)
-                continue
             try:
                 frame = self.bus.recv(timeout=RECV_POLL_S)
             except can.CanError as exc:
                 self.log("bus_error", "host", str(exc))
                 time.sleep(RECV_POLL_S)
                 continue
-            if frame is None:
+            if frame is None and len(self._sensor_frames) >= PENDING_FRAMES_ACK:
+                self.liveness.frame_arrived()  # the host holds the rig back: silence is expected
+            elif frame is None:
                 self._check_liveness()
             elif not frame.is_error_frame:
                 self._handle(frame)
@@ -138,9 +153,7 @@ class CanLink:
         self.liveness.frame_arrived()
         if frame.arbitration_id == self.codec.sensor.frame_id and not frame.is_extended_id:
             if self.accept_sensor_frames:
-                with self._cond:
-                    self._sensor_frames.append(bytes(frame.data))
-                    self._cond.notify_all()
+                self._queue_sensor_frame(bytes(frame.data))
             return
         try:
             decoded = self.codec.decode(frame)
@@ -152,8 +165,30 @@ class CanLink:
             self._heartbeat(node, decoded.signals)
         with self._cond:
             self._latest[decoded.name] = decoded.signals
-            self._received[decoded.name] += 1
+            self._arrival[decoded.name] = self._kept
+            if "last_counter" in decoded.signals:
+                self._note_answer(decoded.name, int(decoded.signals["last_counter"]))
+            self._kept += 1
             self._cond.notify_all()
+
+    def _answered_at(self, status: str, counter: int) -> int:
+        """Arrival index of the status answering `counter`, -1 if none has come."""
+        stored_counter, arrival = self._answer.get(status, (None, -1))
+        return arrival if stored_counter == counter else -1
+
+    def _note_answer(self, status: str, counter: int) -> None:
+        if self._answer.get(status, (None,))[0] != counter:
+            self._answer[status] = (counter, self._kept)
+
+    def _queue_sensor_frame(self, payload: bytes) -> None:
+        with self._cond:
+            if len(self._sensor_frames) < PENDING_FRAMES_MAX:
+                self._sensor_frames.append(payload)
+                self._cond.notify_all()
+                return
+        if self.dropped_frames == 0:
+            self.log("host_overrun", "host", f"more than {PENDING_FRAMES_MAX} sensor frames unread: dropping them")
+        self.dropped_frames += 1
 
     def _heartbeat(self, node: str, signals: dict) -> None:
         previous = self._latest.get(f"{NODE_PREFIXES[node]}_HEARTBEAT")
@@ -179,12 +214,16 @@ class CanLink:
                 self._send_heartbeat()
 
     def _send_heartbeat(self) -> None:
-        self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
-        try:
-            self.send("HOST_HEARTBEAT", counter=self._heartbeat_counter, ack_time_s=self.rig_time_s)
-        except can.CanError as exc:
-            self.log("bus_error", "host", f"HOST_HEARTBEAT: {exc}")
-        self._heartbeat_sent_s = time.monotonic()
+        """HOST_HEARTBEAT, acknowledging the rig time unless the consumer is far behind."""
+        with self._send_lock:
+            if len(self._sensor_frames) < PENDING_FRAMES_ACK:
+                self.acked_s = self.rig_time_s
+            self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
+            try:
+                self.send("HOST_HEARTBEAT", counter=self._heartbeat_counter, ack_time_s=self.acked_s)
+            except can.CanError as exc:
+                self.log("bus_error", "host", f"HOST_HEARTBEAT: {exc}")
+            self._heartbeat_sent_s = time.monotonic()
 
 
 def _describe(signals: Mapping[str, object]) -> str:

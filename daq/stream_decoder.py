@@ -79,6 +79,8 @@ class StreamDecoder:
         return keep
 
     def _blocks(self, first: np.ndarray, sizes: np.ndarray, counts: np.ndarray, reports: list[Report]) -> list[SensorBlock]:
+        if not len(first):
+            return []
         ends = first + sizes
         starts_block = np.flatnonzero(first != np.concatenate(([self.next_sample], ends[:-1])))
         bounds = np.concatenate(([0], starts_block[starts_block > 0], [len(first)]))

@@ -1,7 +1,9 @@
-"""What every simulated node shares (docs/can-protocol.md, "Commands", "Heartbeats and
-timeouts", "Faults"): command bookkeeping, latched faults, the safe state, the heartbeat.
+"""What every simulated node shares (docs/can-protocol.md, "Commands and answers",
+"Heartbeats and timeouts", "Faults"): command bookkeeping, latched faults, the safe
+state, the heartbeat.
 
-A command is answered in the node's next status message (last_counter, last_result).
+A command is answered at once by a status message (last_counter, last_result) and a
+heartbeat, besides the periodic ones.
 While a fault is latched the node refuses every command but CLEAR_FAULTS and the ones
 that lead to its safe state.
 """
@@ -30,6 +32,7 @@ class Node(ABC):
         self.faults = Fault.NONE
         self.last_counter = 0
         self.last_result = CommandResult.NONE
+        self.answer_pending = False
         self._heartbeat_counter = 0
 
     @property
@@ -63,6 +66,14 @@ class Node(ABC):
 
     def answer(self, counter: int, result: CommandResult) -> None:
         self.last_counter, self.last_result = counter, result
+        self.answer_pending = True
+
+    def answer_frames(self, node_time_s: float) -> list[can.Message]:
+        """Status and heartbeat at once after a command, besides the periodic ones."""
+        if not self.answer_pending:
+            return []
+        self.answer_pending = False
+        return [self.status(), self.heartbeat(node_time_s)]
 
     def trip(self, fault: Fault) -> None:
         """Latch a fault and go to the safe state."""

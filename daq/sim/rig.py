@@ -8,8 +8,8 @@ actuator, applies load and drive, advances the model, and sends sensor frames, s
 Pacing. With `realtime=True`, or while no host is heard, blocks follow the wall clock.
 Otherwise the rig runs as fast as the host keeps up: it never gets more than 40 ms of
 rig time ahead of the latest HOST_HEARTBEAT.ack_time_s. The host-heartbeat timeout
-(100 ms) counts rig time; while the rig waits for a host that has gone quiet, it counts
-wall time.
+(100 ms) counts rig time. While the rig waits for the host, rig time stands still and
+nothing moves; a host silent for 1 s of wall time then is declared lost all the same.
 
 Hidden model extensions (parameter overrides) change the simulator only; nothing the
 rig sends over the bus reveals them.
@@ -26,6 +26,7 @@ import numpy as np
 from model import ParameterSet, Simulator, load_parameters
 
 from daq.bus import BusConfig, open_bus
+from daq.channels import CHANNEL_NAMES
 from daq.codec import BadFrame, Codec
 from daq.hal import Fault, RigLimits
 from daq.sim.actuator import ActuatorNode
@@ -38,6 +39,9 @@ from daq.sim.sensor_node import SensorNode, TruthSink
 BLOCK_S = 0.01
 HEARTBEAT_EVERY_BLOCKS = 2
 HOST_TIMEOUT_S = 0.1
+"""Rig time without a host heartbeat before the nodes go safe."""
+FROZEN_HOST_TIMEOUT_S = 1.0
+"""Wall time without a host heartbeat while the rig waits for the host (rig time frozen)."""
 LEAD_S = 0.04
 WAIT_POLL_S = 0.005
 
@@ -128,7 +132,7 @@ class SimulatedRig:
             self._receive(timeout_s=0.0)
             if self._waiting_for_host():
                 self._receive(timeout_s=WAIT_POLL_S)
-                if self._host.silent_for_wall(HOST_TIMEOUT_S):
+                if self._host.silent_for_wall(FROZEN_HOST_TIMEOUT_S):
                     self._host_lost()
                 continue
             with self._lock:
@@ -139,10 +143,21 @@ class SimulatedRig:
         return not self.realtime and self._host.present and self.time_s - self._host.ack_s > LEAD_S
 
     def _receive(self, timeout_s: float) -> None:
+        """Handle the host's frames; answer commands at once (after the last samples a
+        STOP produced)."""
         frame = self._bus.recv(timeout=timeout_s)
         while frame is not None:
             self._handle(frame)
             frame = self._bus.recv(timeout=0.0)
+        self._send_outbox()
+        for node in self.nodes:
+            for answer in node.answer_frames(self.time_s):
+                self._bus.send(answer)
+
+    def _send_outbox(self) -> None:
+        frames, self.sensor.outbox = self.sensor.outbox, []
+        for frame in frames:
+            self._bus.send(frame)
 
     def _handle(self, frame: can.Message) -> None:
         try:
@@ -173,13 +188,13 @@ class SimulatedRig:
             self._host_lost()
         x, v, a = self.actuator.trajectory.next(self._block_samples)
         self._apply_load_and_drive()
-        channels = self._simulator.advance(x, v, a).channels
+        channels = _transducer_values(self._simulator.advance(x, v, a).channels)
         self._samples += self._block_samples
         self._blocks += 1
         self._observe(channels)
         self.sensor.publish(channels)
-        frames, self.sensor.outbox = self.sensor.outbox, []
-        frames += [node.status() for node in self.nodes]
+        self._send_outbox()
+        frames = [node.status() for node in self.nodes]
         if self._blocks % HEARTBEAT_EVERY_BLOCKS == 0:
             frames += [node.heartbeat(self.time_s) for node in self.nodes]
         for frame in frames:
@@ -197,6 +212,12 @@ class SimulatedRig:
         current = channels["current_a"]
         self.load_bank.observe(float(channels["voltage_v"][-1]), float(np.max(np.abs(current))), float(current[-1]))
         self.drive.observe(float(channels["speed_rad_s"][-1]), float(channels["torque_nm"][-1]))
+
+
+def _transducer_values(channels: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """What the rig's transducers see. A channel the model leaves undefined (NaN: the
+    hydraulics in the offline generator set-up) reads 0, as an idle transducer does."""
+    return {name: np.nan_to_num(channels[name], nan=0.0) for name in CHANNEL_NAMES}
 
 
 class _HostWatch:
