@@ -1,0 +1,146 @@
+"""`regen identify` and `regen etav`: the paper's Section 4 and Fig 18-19 over an archive.
+
+Exit codes: 0 fine; 2 bad input (an archive that lacks the runs a method needs: the
+message says which runs to add; a bad parameter file), nothing written.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from campaign.cli_model import parameters_from_cli, write_json
+
+console = Console(width=None if sys.stdout.isatty() else 160)
+EXIT_BAD_INPUT = 2
+ROWS = (  # parameter, what it is, where in the paper
+    ("k_v", "voltage constant", "Eq 32, Fig 5a"),
+    ("r_in_ohm", "internal resistance", "Eq 32, Fig 5a"),
+    ("k_t", "torque constant", "Eq 38, Fig 5b"),
+    ("c_v_nm_s_rad", "viscous friction", "Eqs 33-37, Fig 6"),
+    ("j_t_kg_m2", "shaft inertia", "Eq 26"),
+    ("eta_v_nominal", "nominal volumetric efficiency", "Eqs 18-19, Fig 18"),
+    ("c_gen_nm_s_rad", "generator drag (offline)", "Fig 8b"),
+)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("identify")(identify_command)
+    app.command("etav")(etav_command)
+
+
+def fail(message: str) -> None:
+    console.print(f"[red]error:[/red] {message}", highlight=False)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def identify_command(
+    archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
+    out: Annotated[Path, typer.Option("--out", help="Write the identified parameter set (TOML) here.")],
+    json_out: Annotated[Optional[Path], typer.Option("--json", help="Write the estimates, intervals and runs as JSON.")] = None,
+    params: Annotated[Optional[Path], typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
+) -> None:
+    """Identify k_V, R_in, k_T, C_v, J_t and the leakage from an archive (Section 4)."""
+    from campaign.identification import identification_json, identified_parameters, identify_archive
+    from model.identification import IdentificationError
+
+    base = parameters_from_cli(params, [])
+    if not archive.is_dir():
+        fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+    try:
+        with console.status("reading and identifying..."):
+            result = identify_archive(archive, base)
+    except IdentificationError as exc:
+        fail(f"archive {archive} cannot identify every parameter:\n" + str(exc))
+    identified = identified_parameters(base, result)
+    _print_estimates(result, base)
+    _print_runs(result.identification.runs)
+    for s in result.skipped:
+        console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
+    out.write_text(identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
+    console.print(f"wrote {out}", highlight=False)
+    if json_out is not None:
+        write_json(json_out, identification_json(result))
+        console.print(f"wrote {json_out}", highlight=False)
+
+
+def etav_command(
+    archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
+    json_out: Annotated[Optional[Path], typer.Option("--json", help="Write per-run and per-accumulator eta_v as JSON.")] = None,
+    params: Annotated[Optional[Path], typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
+) -> None:
+    """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
+    from campaign.identification import etav_archive
+
+    parameter_set = parameters_from_cli(params, [])
+    if not archive.is_dir():
+        fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+    with console.status("reading runs and predicting..."):
+        rows, groups, skipped = etav_archive(archive, parameter_set)
+    if not rows:
+        fail(f"archive {archive} has no sine or open-circuit runs with displacement_m and speed_rad_s: "
+             "add sine runs (e.g. 1 Hz/25 mm at 20 ohm at each accumulator capacity, as in Fig 19)")
+    table = Table(title=f"volumetric efficiency (Fig 18), predicted with {parameter_set.name}")
+    for col in ("run", "kind", "conditions", "accumulator (L)", "measured", "predicted", "difference"):
+        table.add_column(col, justify="left" if col in ("run", "kind", "conditions") else "right")
+    for r in rows:
+        load = "open" if r["load_ohm"] is None else f"{r['load_ohm']:g} ohm"
+        table.add_row(r["run_id"], r["kind"], f"{r['frequency_hz']:g} Hz, {1e3 * r['amplitude_m']:g} mm, {load}",
+                      f"{r['accumulator_l']:g}", f"{100 * r['eta_v_measured']:.2f} %",
+                      f"{100 * r['eta_v_predicted']:.2f} %",
+                      f"{100 * (r['eta_v_measured'] - r['eta_v_predicted']):+.2f} pp")
+    console.print(table)
+    by_acc = Table(title="by accumulator capacity (Fig 19)")
+    for col in ("accumulator (L)", "runs", "measured", "predicted"):
+        by_acc.add_column(col, justify="right")
+    for g in groups:
+        by_acc.add_row(f"{g['accumulator_l']:g}", str(g["runs"]), f"{100 * g['eta_v_measured']:.2f} %",
+                       f"{100 * g['eta_v_predicted']:.2f} %")
+    console.print(by_acc)
+    for s in skipped:
+        console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
+    if json_out is not None:
+        write_json(json_out, {"archive": str(archive), "parameters": parameter_set.name, "runs": rows,
+                              "by_accumulator": groups, "skipped": [vars(s) for s in skipped]})
+        console.print(f"wrote {json_out}", highlight=False)
+
+
+def _print_estimates(result, base) -> None:
+    ident = result.identification
+    estimates = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
+    table = Table(title=f"identified from {result.archive} ({len(ident.runs_used)} runs)")
+    for col in ("parameter", "what", "paper", "value", "95 % interval", "unit", "default", "method", "runs"):
+        table.add_column(col, justify="right" if col in ("value", "95 % interval", "default", "runs") else "left")
+    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods["c_gen_nm_s_rad"] = ident.offline
+    for name, label, where in ROWS:
+        e = estimates[name]
+        table.add_row(name, label, where, f"{e.value:.5g}", f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
+                      f"{base[name]:.5g}", methods[name].method, str(len(methods[name].runs_used)))
+    console.print(table)
+    offline = Table(title="offline generator (Figs 7-8) beside the online values")
+    for col in ("parameter", "offline", "95 % interval", "online"):
+        offline.add_column(col, justify="left" if col == "parameter" else "right")
+    for name in ("k_v", "r_in_ohm", "k_t"):
+        e = ident.offline[name]
+        offline.add_row(name, f"{e.value:.5g}", f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", f"{ident.online[name].value:.5g}")
+    console.print(offline)
+    speed = ident.fits["fit_viscous_friction_open_circuit"].figure["speed_range_rpm"]
+    console.print(f"C_v fitted over {speed[0]:.0f}-{speed[1]:.0f} rpm; rotor fits agreed after "
+                  f"{ident.rotor_rounds} rounds", highlight=False)
+
+
+def _print_runs(runs) -> None:
+    table = Table(title="per-run efficiencies over the settled cycles (Eqs 39-42)")
+    for col in ("run", "eta_m", "eta_cap", "eta_v", "P_in (W)", "P_cap (W)", "window (s)"):
+        table.add_column(col, justify="left" if col == "run" else "right")
+    for r in runs:
+        table.add_row(r.run_id, f"{100 * r.eta_m:.2f} %", f"{100 * r.eta_cap:.2f} %", f"{100 * r.eta_v:.2f} %",
+                      f"{r.mean_power_in_w:.1f}", f"{r.mean_power_captured_w:.1f}",
+                      f"{r.window_s[0]:.1f}-{r.window_s[1]:.1f}")
+    console.print(table)

@@ -1,0 +1,177 @@
+"""The archive side of identification (model/identification) and of Fig 18 (model/etav.py).
+
+An archive is read one run at a time: each run's channels are read, reduced to a
+RunRecord (filtered, at 200 Hz: about 50 times smaller than the run) and released, so
+the memory held is that of one run plus the reduced records. Only complete runs of the
+kinds the paper's Sections 4-5 use are read; every other run is listed as skipped, with
+the reason. A run with gaps (missing samples) or sensor dropouts (NaN) contributes its
+longest stretch of consecutive, finite samples.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from daq.archive import Archive
+from daq.runfile import RunFile
+from model.etav import by_accumulator, flow_runs, measured_volumetric_efficiency, predicted_volumetric_efficiency
+from model.identification import Identification, RunRecord, identify, reduce_run
+from model.identification.records import EDGE_S
+from model.parameters import ParameterSet
+
+KINDS = ("sine", "open_circuit", "offline_generator")
+IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a", "torque_nm")
+ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
+MIN_DURATION_S = 1.0 + 2 * EDGE_S
+RPM = 2.0 * math.pi / 60.0
+
+
+@dataclass(frozen=True)
+class Skipped:
+    run_id: str
+    path: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class ArchiveIdentification:
+    archive: str
+    identification: Identification
+    records: list[RunRecord]
+    skipped: list[Skipped]
+
+
+def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
+                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Skipped]]:
+    """Every usable run of the archive reduced, and the runs left out with the reason
+    (offline runs, which have no shock absorber, are left out silently where not asked for)."""
+    records, skipped = [], []
+    for run in Archive(root).runs():
+        reason = _unusable(run, kinds)
+        if reason and not (run.kind == "offline_generator" and run.kind not in kinds):
+            skipped.append(Skipped(run.run_id, str(run.path), reason))
+        if reason:
+            continue
+        record = _reduced(run, [name for name in channels if name in run.channel_info])
+        if isinstance(record, str):
+            skipped.append(Skipped(run.run_id, str(run.path), record))
+        else:
+            records.append(record)
+    return records, skipped
+
+
+def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
+    """The paper's Section 4 over an archive; params gives the fixed parameters."""
+    records, skipped = read_records(root)
+    return ArchiveIdentification(str(root), identify(records, params), records, skipped)
+
+
+def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:
+    """base with the identified values (online, and C_gen from the offline runs), each
+    with its source and interval."""
+    ident = result.identification
+    chosen = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
+    methods = {name: fit.method for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods["c_gen_nm_s_rad"] = ident.offline.method
+    params = base
+    for name, estimate in chosen.items():
+        lo, hi = estimate.ci95
+        origin = f"identified from {result.archive} by regen identify ({methods[name]}), 95 % CI [{lo:.6g}, {hi:.6g}]"
+        params = params.with_values({name: estimate.value}, origin=origin)
+    updated = {name: replace(params.parameters[name], status="identified") for name in chosen}
+    return ParameterSet("identified", {**params.parameters, **updated})
+
+
+def identification_json(result: ArchiveIdentification) -> dict:
+    ident = result.identification
+    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    friction = ident.fits["fit_viscous_friction_open_circuit"].figure
+    return {
+        "archive": result.archive,
+        **{name: {**e.as_dict(), "method": methods[name].method, "runs_used": list(methods[name].runs_used)}
+           for name, e in ident.online.items()},
+        "runs_used": ident.runs_used,
+        "c_v_speed_range_rpm": list(friction["speed_range_rpm"]),
+        "offline": {**{name: e.as_dict() for name, e in ident.offline.estimates.items()},
+                    "runs_used": list(ident.offline.runs_used)},
+        "runs": [e.as_dict() for e in ident.runs],
+        "skipped": [vars(s) for s in result.skipped],
+    }
+
+
+def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Skipped]]:
+    """Fig 18 per run (measured beside predicted by params), Fig 19 by accumulator, and
+    the runs left out."""
+    records, skipped = read_records(root, ETAV_CHANNELS, ("sine", "open_circuit"))
+    runs = flow_runs(records)
+    skipped += [Skipped(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
+                if "displacement_m" not in r.channels]
+    geometry = {"a_cap_m2": params["a_cap_m2"], "a_rod_m2": params["a_rod_m2"], "d_m_m3_rev": params["d_m_m3_rev"]}
+    predictions: dict[tuple, float] = {}
+    rows = []
+    for r in runs:
+        measured = measured_volumetric_efficiency(r, **geometry)
+        key = (r.frequency_hz, r.amplitude_m, r.load_ohm, r.accumulator_l)
+        if key not in predictions:
+            predictions[key] = predicted_volumetric_efficiency(
+                params, frequency_hz=r.frequency_hz, amplitude_m=r.amplitude_m, load_ohm=r.load_ohm,
+                accumulator_l=r.accumulator_l)
+        rows.append({
+            "run_id": r.run_id, "kind": r.kind, "frequency_hz": r.frequency_hz, "amplitude_m": r.amplitude_m,
+            "load_ohm": r.load_ohm, "accumulator_l": r.accumulator_l, "eta_v_measured": measured.eta_v,
+            "eta_v_predicted": predictions[key], "window_s": list(measured.window_s),
+            "eta_v_per_cycle": measured.per_cycle.tolist(),
+        })
+    return rows, by_accumulator(rows), skipped
+
+
+def _unusable(run: RunFile, kinds: Sequence[str]) -> str:
+    if run.kind not in kinds:
+        return f"kind {run.kind} is not used here (only {', '.join(kinds)})"
+    if run.state != "complete":
+        return f"run is {run.state}, not complete"
+    if "speed_rad_s" not in run.channel_info:
+        return "no speed_rad_s channel"
+    if run.kind != "offline_generator" and not (run.conditions.get("frequency_hz") and run.conditions.get("amplitude_m")):
+        return "no frequency_hz or amplitude_m in its conditions"
+    return ""
+
+
+def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
+    """The run's longest clean stretch, reduced; or why it cannot be."""
+    seq = run.seq()
+    data = {name: run.channel(name) for name in names}
+    lo, hi = longest_clean_stretch(seq, data)
+    if (hi - lo) / run.sample_rate_hz < MIN_DURATION_S:
+        return f"shorter than {MIN_DURATION_S:g} s of consecutive, finite samples"
+    c = run.conditions
+    rpm = c.get("drive_speed_rpm")
+    try:
+        return reduce_run(
+            run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
+            t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
+            frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
+            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm * RPM,
+        )
+    except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
+        return str(exc)
+
+
+def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple[int, int]:
+    """[lo, hi) of the longest run of consecutive sequence numbers with every value finite."""
+    good = np.logical_and.reduce([np.isfinite(v) for v in data.values()]) if data else np.ones(seq.size, bool)
+    breaks = np.flatnonzero(np.diff(seq.astype(np.int64)) != 1) + 1
+    best = (0, 0)
+    for a, b in zip(np.r_[0, breaks], np.r_[breaks, seq.size]):
+        padded = np.r_[False, good[a:b], False]
+        edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+        for start, stop in zip(edges[::2], edges[1::2]):
+            if stop - start > best[1] - best[0]:
+                best = (a + int(start), a + int(stop))
+    return best
