@@ -27,6 +27,7 @@ from can.interfaces import VALID_INTERFACES
 
 from campaign import fields
 from campaign.fields import CampaignError
+from daq.bus import BusConfig
 
 __all__ = [
     "Block",
@@ -111,24 +112,6 @@ class OfflineGeneratorBlock:
 
 
 Block = SweepBlock | OpenCircuitBlock | OfflineGeneratorBlock
-
-
-@dataclass(frozen=True)
-class BusConfig:
-    """The CAN bus, as python-can takes it."""
-
-    interface: str = "virtual"
-    channel: str | int = "regen"
-    bitrate: int = 500_000
-    fd: bool = False
-    data_bitrate: int | None = None
-
-    def can_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``can.Bus(**kwargs)``."""
-        kwargs: dict[str, Any] = {"interface": self.interface, "channel": self.channel, "bitrate": self.bitrate}
-        if self.fd:
-            kwargs |= {"fd": True, "data_bitrate": self.data_bitrate}
-        return kwargs
 
 
 @dataclass(frozen=True)
@@ -248,20 +231,19 @@ def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
             f"python-can has no interface {interface!r}",
             fields.did_you_mean(interface, VALID_INTERFACES),
         )
-    fd = fields.flag(data, "fd", path, default=False)
-    data_bitrate = fields.optional_positive(data, "data_bitrate", path, "2000000")
-    if fd and data_bitrate is None:
+    fd = fields.flag(data, "fd", path, default=BusConfig.fd)
+    if not fd:
         raise CampaignError(
-            fields.join(path, "data_bitrate"),
-            "CAN FD needs a data-phase bitrate",
-            "add data_bitrate = 2000000 (or set fd = false)",
+            fields.join(path, "fd"),
+            "the 10 kHz sensor stream needs CAN FD (docs/can-protocol.md, bus load)",
+            "set fd = true, with a data_bitrate of at least 5000000",
         )
     return BusConfig(
         interface=interface,
         channel=_channel(data, path),
-        bitrate=int(fields.positive(data, "bitrate", path, "500000", default=BusConfig.bitrate)),
         fd=fd,
-        data_bitrate=None if data_bitrate is None else int(data_bitrate),
+        bitrate=int(fields.positive(data, "bitrate", path, "1000000", default=BusConfig.bitrate)),
+        data_bitrate=int(fields.positive(data, "data_bitrate", path, "5000000", default=BusConfig.data_bitrate)),
     )
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from campaign.spec import CampaignError, Limits, load_campaign
+from daq.bus import BusConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = (ROOT / "campaigns" / "quick.toml").read_text()
@@ -72,10 +73,12 @@ record_s = 3.0
     assert offline.timing.record.seconds(None) == 3.0
 
 
-def test_bus_configuration_becomes_python_can_arguments(tmp_path):
-    text = MINIMAL + '\n[bus]\ninterface = "socketcan"\nchannel = "can1"\nbitrate = 250000\nfd = true\ndata_bitrate = 2000000\n'
+def test_bus_configuration_is_the_daq_bus_configuration(tmp_path):
+    text = MINIMAL + '\n[bus]\ninterface = "socketcan"\nchannel = "can1"\nbitrate = 500000\nfd = true\ndata_bitrate = 8000000\n'
     bus = load_campaign(write(tmp_path, text)).bus
-    assert bus.can_kwargs() == {"interface": "socketcan", "channel": "can1", "bitrate": 250000, "fd": True, "data_bitrate": 2000000}
+    assert bus == BusConfig(interface="socketcan", channel="can1", fd=True, bitrate=500_000, data_bitrate=8_000_000)
+    with pytest.raises(CampaignError, match="needs CAN FD"):
+        load_campaign(write(tmp_path, MINIMAL + '\n[bus]\nfd = false\n'))
 
 
 @pytest.mark.parametrize(
@@ -112,9 +115,9 @@ def test_offline_runs_cannot_count_cycles(tmp_path):
     assert "no excitation cycle" in error.problem
 
 
-def test_bus_interface_typo_and_fd_without_data_bitrate(tmp_path):
+def test_bus_interface_typo_and_plain_can(tmp_path):
     assert "did you mean 'virtual'" in str(error_for(tmp_path, MINIMAL + '\n[bus]\ninterface = "virtaul"\n'))
-    assert error_for(tmp_path, MINIMAL + "\n[bus]\nfd = true\n").field == "bus.data_bitrate"
+    assert error_for(tmp_path, MINIMAL + "\n[bus]\nfd = false\n").field == "bus.fd"
 
 
 def test_repeated_block_names_are_refused(tmp_path):
