@@ -37,9 +37,18 @@ def on_rail(counts: np.ndarray) -> np.ndarray:
 
 
 def counts_to_physical(channel: Channel, counts: np.ndarray, calibration: ChannelCalibration = IDENTITY) -> np.ndarray:
-    """Calibrated physical values; NaN where the count sits on a rail."""
-    nominal = channel.low + counts.astype(np.float64) * step(channel)
-    values = calibration.offset + calibration.gain * nominal
+    """Calibrated physical values of one channel; NaN where the count sits on a rail."""
+    return counts_to_values(np.asarray(counts)[:, None], [channel], [calibration])[:, 0]
+
+
+def counts_to_values(counts: np.ndarray, channels: Sequence[Channel],
+                     calibrations: Sequence[ChannelCalibration]) -> np.ndarray:
+    """Calibrated physical values from counts (n, channels); NaN where a count sits on a rail."""
+    lows = np.array([c.low for c in channels])
+    steps = np.array([step(c) for c in channels])
+    gains = np.array([c.gain for c in calibrations])
+    offsets = np.array([c.offset for c in calibrations])
+    values = offsets + gains * (lows + counts * steps)
     values[on_rail(counts)] = np.nan
     return values
 

@@ -34,6 +34,7 @@ PENDING_FRAMES_ACK = 20_000
 """Six seconds of the 10 kHz stream."""
 PENDING_FRAMES_MAX = 2 * PENDING_FRAMES_ACK
 RECV_POLL_S = 0.05
+BATCH_WAIT_S = 0.1
 
 
 class CanLink:
@@ -46,6 +47,7 @@ class CanLink:
         self.acked_s = 0.0
         """The rig time acknowledged to the nodes: all sensor frames before it are queued."""
         self.dropped_frames = 0
+        self.frames_received = 0
         self.accept_sensor_frames = False
         self._latest: dict[str, dict] = {}
         self._arrival: dict[str, int] = defaultdict(lambda: -1)
@@ -113,10 +115,13 @@ class CanLink:
         with self._cond:
             return self._cond.wait_for(condition, timeout_s)
 
-    def take_sensor_frames(self, max_frames: int, timeout_s: float) -> list[bytes]:
-        """Up to max_frames queued SENSOR_DATA payloads, waiting up to timeout_s for one."""
+    def take_sensor_frames(self, min_frames: int, max_frames: int, timeout_s: float) -> list[bytes]:
+        """Up to max_frames queued SENSOR_DATA payloads: waits up to BATCH_WAIT_S for
+        min_frames, then up to timeout_s for any."""
         with self._cond:
-            self._cond.wait_for(lambda: self._sensor_frames or self._stopping.is_set(), timeout_s)
+            stopping = self._stopping.is_set
+            if not self._cond.wait_for(lambda: len(self._sensor_frames) >= min_frames or stopping(), BATCH_WAIT_S):
+                self._cond.wait_for(lambda: self._sensor_frames or stopping(), timeout_s)
             taken = [self._sensor_frames.popleft() for _ in range(min(max_frames, len(self._sensor_frames)))]
             catch_up = self.acked_s < self.rig_time_s and len(self._sensor_frames) < PENDING_FRAMES_ACK
         if catch_up:
@@ -150,6 +155,7 @@ class CanLink:
                 self._handle(frame)
 
     def _handle(self, frame: can.Message) -> None:
+        self.frames_received += 1
         self.liveness.frame_arrived()
         if frame.arbitration_id == self.codec.sensor.frame_id and not frame.is_extended_id:
             if self.accept_sensor_frames:

@@ -31,7 +31,9 @@ from daq.stream_decoder import StreamDecoder
 CONNECT_TIMEOUT_S = 2.0
 PROFILE_POINTS_PER_FRAME = 30
 BLOCK_MAX_FRAMES = 3334
-"""A block holds at most a second of the 10 kHz stream."""
+"""A block holds at most a second of the 10 kHz stream,"""
+BLOCK_MIN_S = 0.05
+"""and, if they come within 0.1 s, at least 50 ms of samples."""
 STOP_TIMEOUT_S = 1.0
 
 
@@ -108,6 +110,7 @@ class CanSensorStream:
         self._link = link
         self._calibration = calibration
         self._decoder: StreamDecoder | None = None
+        self._min_frames = 1
 
     @property
     def streaming(self) -> bool:
@@ -126,6 +129,7 @@ class CanSensorStream:
             self._link.accept_sensor_frames = False
             raise
         self._decoder = StreamDecoder(self._link.codec.sensor, float(rate_hz), self._calibration)
+        self._min_frames = max(1, int(rate_hz * BLOCK_MIN_S) // self._link.codec.sensor.samples_per_frame)
 
     def stop(self) -> None:
         """Stop acquisition; samples lost after the last one received become a gap event."""
@@ -141,7 +145,7 @@ class CanSensorStream:
     def blocks(self, timeout_s: float = 2.0) -> Iterator[SensorBlock]:
         while self._decoder is not None:
             decoder = self._decoder
-            payloads = self._link.take_sensor_frames(BLOCK_MAX_FRAMES, timeout_s)
+            payloads = self._link.take_sensor_frames(self._min_frames, BLOCK_MAX_FRAMES, timeout_s)
             if not payloads:
                 raise NodeLost(f"sensor: no SENSOR_DATA for {timeout_s:g} s while streaming")
             blocks, reports = decoder.decode(payloads)
@@ -151,7 +155,7 @@ class CanSensorStream:
 
     def _report_loss_at_end(self, decoder: StreamDecoder) -> None:
         self._link.wait_until(lambda: self._link.latest("SENSOR_STATUS")["rate_hz"] == 0, STOP_TIMEOUT_S)
-        for payloads in iter(lambda: self._link.take_sensor_frames(BLOCK_MAX_FRAMES, 0.0), []):
+        for payloads in iter(lambda: self._link.take_sensor_frames(0, BLOCK_MAX_FRAMES, 0.0), []):
             for report in decoder.decode(payloads)[1]:
                 self._link.log(report.kind, "sensor", report.message, report.data)
         report = decoder.lost_at_end(int(self._link.latest("SENSOR_STATUS")["samples_streamed"]))
@@ -188,6 +192,11 @@ class CanRig:
     @property
     def time_s(self) -> float:
         return self._link.rig_time_s
+
+    @property
+    def frames_received(self) -> int:
+        """Frames read from the bus since connecting, of every kind."""
+        return self._link.frames_received
 
     def wait_s(self, duration_s: float) -> None:
         end = self.time_s + duration_s

@@ -113,50 +113,68 @@ def _check_ranges(message: Message, signals: dict[str, float]) -> None:
             raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value} outside [{low}, {high}]")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SensorFrameLayout:
     """Where SENSOR_DATA keeps its fields: sample_index, n_samples, then the counts.
 
     Counts are ordered sample by sample, each sample holding every channel in the order
-    of daq/channels.py. All fields are unsigned little-endian (Intel) integers.
+    of daq/channels.py. All fields are unsigned little-endian (Intel) integers; a frame
+    is read as 64-bit little-endian words, each field within one word or spilling into
+    the next.
     """
 
     frame_id: int
     length: int
     samples_per_frame: int
-    columns: np.ndarray
-    """Bit positions of every field's bits, field after field, LSB first."""
-    field_of_column: np.ndarray
-    bit_of_column: np.ndarray
-    field_starts: np.ndarray
-    """Index into `columns` where each field begins."""
+    word: np.ndarray
+    """Per field, the word holding its lowest bit."""
+    shift: np.ndarray
+    """Per field, that bit's position in the word."""
+    spills: np.ndarray
+    """Per field, whether it continues into the next word."""
+    mask: np.ndarray
+    spill_shift: np.ndarray
+    """64 - shift where a field spills (0 elsewhere, where the result is unused)."""
+    starting_in: tuple[np.ndarray, ...]
+    """Per word, the fields whose lowest bit it holds."""
+    spilling_into: tuple[np.ndarray, ...]
+    """Per word, the fields spilling into it from the word before."""
 
     @classmethod
     def from_message(cls, message: Message) -> "SensorFrameLayout":
-        names = ["sample_index", "n_samples"]
+        if message.length % 8:
+            raise ValueError(f"regen.dbc: {message.name} must be a whole number of 64-bit words long")
         samples_per_frame = int(message.get_signal_by_name("n_samples").maximum)
+        names = ["sample_index", "n_samples"]
         names += [f"s{k}_{channel}_counts" for k in range(samples_per_frame) for channel in CHANNEL_NAMES]
-        fields = [_unsigned_field(message, name) for name in names]
-        columns = np.concatenate([np.arange(start, start + length) for start, length in fields])
-        bit_of_column = np.concatenate([np.arange(length) for _, length in fields])
-        field_of_column = np.repeat(np.arange(len(fields)), [length for _, length in fields])
-        field_starts = np.cumsum([0] + [length for _, length in fields[:-1]])
-        return cls(message.frame_id, message.length, samples_per_frame, columns, field_of_column,
-                   bit_of_column.astype(np.uint64), field_starts)
+        starts, lengths = np.array([_unsigned_field(message, name) for name in names]).T
+        word, shift = starts // 64, starts % 64
+        spills = shift + lengths > 64
+        words = range(message.length // 8)
+        return cls(message.frame_id, message.length, samples_per_frame, word, shift.astype(np.uint64), spills,
+                   ((np.uint64(1) << lengths.astype(np.uint64)) - np.uint64(1)).astype(np.uint64),
+                   np.where(spills, 64 - shift, 0).astype(np.uint64),
+                   tuple(np.flatnonzero(word == w) for w in words),
+                   tuple(np.flatnonzero(spills & (word == w - 1)) for w in words))
 
     def pack(self, sample_index: np.ndarray, n_samples: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """Frames as rows of bytes, shape (n, length), from counts (n, samples, channels)."""
         n = len(sample_index)
-        values = np.column_stack([sample_index, n_samples, counts.reshape(n, -1)]).astype(np.uint64)
-        bits = np.zeros((n, 8 * self.length), dtype=np.uint8)
-        bits[:, self.columns] = (values[:, self.field_of_column] >> self.bit_of_column) & np.uint64(1)
-        return np.packbits(bits, axis=1, bitorder="little")
+        values = np.column_stack([sample_index, n_samples, counts.reshape(n, -1)]).astype(np.uint64) & self.mask
+        low = values << self.shift
+        high = values >> self.spill_shift
+        words = np.zeros((n, self.length // 8), dtype=np.uint64)
+        for w, (starting, spilling) in enumerate(zip(self.starting_in, self.spilling_into)):
+            words[:, w] = low[:, starting].sum(axis=1) + high[:, spilling].sum(axis=1)
+        return words.astype("<u8").view(np.uint8).reshape(n, self.length)
 
     def unpack(self, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(sample_index (n,), n_samples (n,), counts (n, samples, channels)) from rows of bytes."""
-        bits = np.unpackbits(frames, axis=1, bitorder="little")
-        weighted = bits[:, self.columns].astype(np.uint64) << self.bit_of_column
-        values = np.add.reduceat(weighted, self.field_starts, axis=1).astype(np.int64)
+        words = np.ascontiguousarray(frames).view("<u8")
+        low = words[:, self.word] >> self.shift
+        high = np.where(self.spills, words[:, np.minimum(self.word + 1, words.shape[1] - 1)] << self.spill_shift,
+                        np.uint64(0))
+        values = ((low | high) & self.mask).astype(np.int64)
         counts = values[:, 2:].reshape(len(frames), self.samples_per_frame, len(CHANNEL_NAMES))
         return values[:, 0], values[:, 1], counts
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from daq.adc import IDENTITY, ChannelCalibration, counts_to_physical, on_rail
-from daq.channels import CHANNEL_NAMES, CHANNELS
+from daq.adc import IDENTITY, ChannelCalibration, counts_to_values
+from daq.channels import CHANNEL_NAMES, CHANNELS, Channel
 from daq.codec import SensorFrameLayout
 from daq.hal import SensorBlock
 
@@ -97,17 +97,18 @@ class StreamDecoder:
                reports: list[Report]) -> SensorBlock:
         valid = np.arange(self.layout.samples_per_frame)[None, :] < sizes[:, None]
         samples = counts[valid]
-        channels = {}
-        for c, channel in enumerate(CHANNELS):
-            column = samples[:, c]
-            rails = on_rail(column)
-            if rails.any():
-                reports.append(Report("out_of_range", f"{channel.name}: {int(rails.sum())} samples beyond the sensor range "
-                                      f"[{channel.low:g}, {channel.high:g}] {channel.unit}, from sample {first + int(np.argmax(rails))}",
-                                      {"channel": channel.name, "first_sample": first + int(np.argmax(rails)),
-                                       "samples": int(rails.sum())}))
-            channels[channel.name] = counts_to_physical(channel, column, self.calibration[channel.name])
+        values = counts_to_values(samples, CHANNELS, [self.calibration[name] for name in CHANNEL_NAMES]).T.copy()
+        for c in np.flatnonzero(np.isnan(values).any(axis=1)):
+            reports.append(_out_of_range(CHANNELS[c], first, np.isnan(values[c])))
+        channels = dict(zip(CHANNEL_NAMES, values))
         return SensorBlock(int(first), self.sample_rate_hz, channels, self.calibration, missing)
+
+
+def _out_of_range(channel: Channel, first: int, rails: np.ndarray) -> Report:
+    at = first + int(np.argmax(rails))
+    return Report("out_of_range", f"{channel.name}: {int(rails.sum())} samples beyond the sensor range "
+                  f"[{channel.low:g}, {channel.high:g}] {channel.unit}, from sample {at}",
+                  {"channel": channel.name, "first_sample": at, "samples": int(rails.sum())})
 
 
 def _gap(first_missing: int, count: int) -> Report:

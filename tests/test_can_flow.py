@@ -18,7 +18,7 @@ def test_a_slow_consumer_holds_the_simulated_rig_back_without_loss(monkeypatch):
         rig.sensors.start(10_000)
         rig.actuator.sine(2.0, 0.005)
         link = rig._link
-        until(lambda: link.acked_s > 0.1)
+        until(lambda: sim.sensor.samples_streamed > 3 * can_link.PENDING_FRAMES_ACK)
         time.sleep(0.5)  # nobody reads the stream meanwhile
         assert sim.time_s - link.acked_s <= LEAD_S + 2 * BLOCK_S
         rig.actuator.hold()  # answered although the stream is not being read
