@@ -20,6 +20,7 @@ def _register() -> None:
         "campaign.cli_model",
         "campaign.cli_daq",
         "campaign.cli_campaign",
+        "campaign.cli_run",
         "campaign.cli_analysis",
     ):
         try:

@@ -1,0 +1,136 @@
+"""`regen run` (a campaign through the HAL, resumable) and `regen demo`.
+
+Exit codes: 0 every run complete; 2 bad input (campaign, parameters, archive); 3 the plan
+is refused (a run predicted to exceed a rig limit); 4 a live interlock tripped or the rig
+failed; 130 interrupted (Ctrl-C, SIGTERM). In every failure case the rig is left safe
+(actuator held, load open, drive released) and what was recorded is kept.
+"""
+
+from __future__ import annotations
+
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress as RichProgress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from campaign.execute import Interrupted, Progress, SimOptions, run_campaign
+from campaign.folder import ArchiveError
+from campaign.journal import JournalError
+from campaign.plan import PlanError
+from campaign.spec import CampaignError
+from daq.hal import RigError
+
+EXIT_BAD_INPUT, EXIT_REFUSED, EXIT_RIG, EXIT_INTERRUPTED = 2, 3, 4, 130
+console = Console(width=None if sys.stdout.isatty() else 160)
+
+
+class Backend(str, Enum):
+    sim = "sim"
+    can = "can"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("run")(run_command)
+
+
+def live_line(values: dict[str, float]) -> str:
+    """The channels an engineer watches, in their usual units."""
+    parts = []
+    for name, label, scale, unit in (("p_acc_pa", "p_line", 1e-5, "bar"), ("speed_rad_s", "ω", 1.0, "rad/s"),
+                                     ("voltage_v", "U", 1.0, "V"), ("current_a", "I", 1.0, "A"),
+                                     ("force_n", "F", 1e-3, "kN")):
+        if name in values and values[name] == values[name]:
+            parts.append(f"{label} {values[name] * scale:6.1f} {unit}")
+    return "  ".join(parts)
+
+
+class TerminalProgress:
+    """Campaign and run progress bars with a live line of key channels."""
+
+    def __init__(self, total_s: float) -> None:
+        self.bars = RichProgress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                                 TimeRemainingColumn(), TextColumn("{task.fields[live]}"), console=console)
+        self.campaign = self.bars.add_task("campaign", total=total_s, live="")
+        self.run = self.bars.add_task("run", total=1.0, live="", visible=False)
+        self._done_s = 0.0
+
+    def callbacks(self) -> Progress:
+        return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
+                        message=lambda text: self.bars.console.print(text))
+
+    def started(self, run, attempt: int) -> None:
+        label = run.run_id + (f" (attempt {attempt})" if attempt > 1 else "")
+        self.bars.reset(self.run, total=run.duration_s, description=label, visible=True, live="")
+
+    def block(self, run, t_s: float, values: dict[str, float]) -> None:
+        self.bars.update(self.run, completed=t_s, live=live_line(values))
+        self.bars.update(self.campaign, completed=self._done_s + t_s)
+
+    def finished(self, run, state: str, reason: str) -> None:
+        self._done_s += run.duration_s
+        self.bars.update(self.campaign, completed=self._done_s)
+        colour = {"complete": "green", "incomplete": "yellow"}.get(state, "red")
+        self.bars.console.print(f"[{colour}]{state}[/{colour}] {run.run_id}" + (f": {reason}" if reason else ""))
+
+
+def confirmation(yes: bool):
+    def confirm(text: str) -> bool:
+        console.print(f"[bold yellow]{text}[/bold yellow]")
+        return True if yes else typer.confirm("done?", default=True)
+    return confirm
+
+
+def run_command(
+    file: Annotated[Path, typer.Argument(help="campaign TOML file, e.g. campaigns/quick.toml")],
+    out: Annotated[Path, typer.Option(help="archive folder (one per campaign)")],
+    backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend.sim,
+    resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted archive: skip complete runs, redo the interrupted one")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
+    params: Annotated[Optional[Path], typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
+    realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
+) -> None:
+    """Execute a campaign through the HAL into an archive; resumable after any interruption."""
+    if yes and backend is Backend.can:
+        fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", EXIT_BAD_INPUT)
+    folder = execute(file, out, backend.value, resume, yes, params, SimOptions(realtime=realtime))
+    console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
+
+
+def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None,
+            sim_options: SimOptions | None):
+    """run_campaign with terminal progress, mapping every failure to its exit code."""
+    from model import ParameterError
+
+    progress = None
+    try:
+        from campaign.spec import load_campaign
+
+        total = sum(run.duration_s for run in _plan_runs(load_campaign(file)))
+        progress = TerminalProgress(total)
+        with progress.bars:
+            return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
+                                sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks())
+    except (CampaignError, ParameterError, ArchiveError, JournalError) as exc:
+        fail(str(exc), EXIT_BAD_INPUT)
+    except PlanError as exc:
+        fail(f"{exc}\n  nothing moved, nothing was written", EXIT_REFUSED)
+    except Interrupted as exc:
+        fail(f"{exc}; the rig is safe and what was recorded is kept. Continue with: regen run {file} --out {out} --resume",
+             EXIT_INTERRUPTED)
+    except RigError as exc:
+        fail(f"{exc}; the rig is safe. See regen status {out}", EXIT_RIG)
+
+
+def _plan_runs(campaign):
+    from campaign.plan import expand
+
+    return expand(campaign).runs
+
+
+def fail(message: str, code: int) -> None:
+    console.print(f"[red]error:[/red] {message}")
+    raise typer.Exit(code)

@@ -1,0 +1,311 @@
+"""Executing a plan through the HAL, with the journal: `regen run`.
+
+One code path for the real and the simulated rig: both are a `CanRig` on a python-can
+bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRig` (the
+full model, daq/sim/) answers on it.
+
+Each run: set the load (or open it), set the drive (offline runs) or start the sine,
+start the sensor stream, let it settle (interlocks checked on every block), record the
+record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
+the file, which renames it to `<run_id>.h5`. The journal (campaign/journal.py) records
+every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
+the complete runs and redoes the interrupted one (its partial file is set aside in
+`superseded/`, never deleted).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from daq.bus import BusConfig
+from daq.can_rig import CanRig
+from daq.hal import ActuatorState, LimitViolation, NodeLost, RigError, SensorBlock
+from daq.runfile import ChannelInfo, RunWriter
+from daq.sim import Realism, SimulatedRig
+
+from campaign.folder import CampaignFolder
+from campaign.journal import Journal
+from campaign.plan import ManualStep, Plan, Run
+from campaign.spec import Campaign
+
+RPM = 2 * math.pi / 60
+RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
+SETTLE_POLL_S = 0.05
+AT_REST_TIMEOUT_S = 30.0
+
+
+class InterlockTripped(RigError):
+    """A live limit was exceeded: the rig was made safe and the campaign stops."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C or SIGTERM: the rig was made safe and what was recorded is kept, marked."""
+
+
+@dataclass
+class SimOptions:
+    """What the simulated rig does that the host side never sees."""
+
+    hidden_overrides: Mapping[str, float] = field(default_factory=dict)
+    realism: Realism = field(default_factory=Realism)
+    realtime: bool = False
+    sim_rate_hz: float | None = None
+    """Rate the simulated sensor node samples at; the campaign's rate by default."""
+
+
+@dataclass
+class Progress:
+    """Callbacks for the terminal (or a test): all optional."""
+
+    run_started: Callable[[Run, int], None] = lambda run, attempt: None
+    block: Callable[[Run, float, Mapping[str, float]], None] = lambda run, t, live: None
+    run_finished: Callable[[Run, str, str], None] = lambda run, state, reason: None
+    message: Callable[[str], None] = lambda text: None
+
+
+class Operator:
+    """Manual steps: the person at the rig, or the simulated rig's stand-in."""
+
+    def __init__(self, confirm: Callable[[str], bool], sim: SimulatedRig | None) -> None:
+        self.confirm = confirm
+        self.sim = sim
+
+    def perform(self, step: ManualStep, rig: CanRig) -> None:
+        wait_at_rest(rig)
+        if not self.confirm(f"manual step {step.step_id}: {step.instruction}"):
+            raise Interrupted(f"operator declined manual step {step.step_id}")
+        if self.sim is not None and step.action == "fit_accumulator":
+            self.sim.change_accumulator(step.accumulator_l)
+
+
+@contextmanager
+def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
+             confirm: Callable[[str], bool]) -> Iterator[tuple[CanRig, Operator]]:
+    """The rig the campaign runs on, connected, with its operator."""
+    if backend == "can":
+        rig = CanRig.open(campaign.bus, name=campaign.rig.name)
+        try:
+            yield rig, Operator(confirm, None)
+        finally:
+            rig.close()
+        return
+    options = sim_options or SimOptions()
+    bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
+    sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0],
+                       hidden_overrides=options.hidden_overrides, realism=options.realism,
+                       sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
+    with sim:
+        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)")
+        try:
+            yield rig, Operator(confirm, sim)
+        finally:
+            rig.close()
+
+
+def wait_at_rest(rig: CanRig) -> None:
+    """Stop the actuator and wait until it is idle at mid-stroke (manual steps need it)."""
+    rig.actuator.stop()
+    deadline = time.monotonic() + AT_REST_TIMEOUT_S
+    while rig.actuator.status().state not in (ActuatorState.IDLE, ActuatorState.HOLDING):
+        if time.monotonic() > deadline:
+            raise RigError("the actuator did not come to rest")
+        rig.wait_s(SETTLE_POLL_S)
+
+
+def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
+                 progress: Progress) -> None:
+    """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
+    tripped interlock or a rig error the rig is made safe, the run's file is kept marked
+    incomplete, the journal says why, and the exception propagates."""
+    with Journal.open_writer(folder.journal_path) as journal, _interrupts_raise():
+        try:
+            for entry in journal.pending(plan):
+                if isinstance(entry, ManualStep):
+                    operator.perform(entry, rig)
+                else:
+                    _journalled_run(entry, plan, folder, rig, journal, progress)
+        except KeyboardInterrupt:
+            rig.make_safe()
+            raise Interrupted("interrupted by the operator (Ctrl-C)") from None
+    rig.make_safe()
+
+
+def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
+                    progress: Progress) -> None:
+    attempt = journal.start(run.run_id)
+    if attempt > 1:
+        folder.set_aside(run.run_id, attempt - 1)
+    progress.run_started(run, attempt)
+    try:
+        _execute_run(run, plan, folder, rig, progress)
+    except KeyboardInterrupt:
+        _finish(journal, progress, run, "incomplete", "interrupted by the operator (Ctrl-C)")
+        raise
+    except InterlockTripped as exc:
+        _finish(journal, progress, run, "failed", f"interlock: {exc}")
+        raise
+    except RigError as exc:
+        _finish(journal, progress, run, "failed", f"rig error: {exc}")
+        raise
+    _finish(journal, progress, run, "complete", "")
+
+
+def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: str) -> None:
+    journal.finish(run.run_id, state, reason)
+    progress.run_finished(run, state, reason)
+
+
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress) -> None:
+    """One run, recorded. On any failure the rig is made safe and the samples recorded so
+    far are kept in a file marked incomplete, then the failure propagates."""
+    rate = plan.campaign.sample_rate_hz
+    settle_samples, record_samples = round(run.settle_s * rate), round(run.record_s * rate)
+    writer = None
+    try:
+        _set_up(run, rig)
+        clock = _StreamClock(rig.time_s)
+        rig.sensors.start(rate)
+        for block in rig.sensors.blocks():
+            _check_limits(rig, block)
+            progress.block(run, block.start_time_s, _live_values(block))
+            if block.end_sample <= settle_samples:
+                continue
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples)
+            _record(writer, block, settle_samples, settle_samples + record_samples)
+            _log_events(writer, rig, clock)
+            if block.end_sample >= settle_samples + record_samples:
+                break
+        rig.sensors.stop()
+        rig.actuator.stop()
+        rig.drive.release()
+        _log_events(writer, rig, clock)
+        writer.close(complete=True)
+    except BaseException as exc:
+        _abandon(writer, rig, _reason(exc), clock)
+        raise
+
+
+@dataclass(frozen=True)
+class _StreamClock:
+    """Rig time at the stream's start: run-file times count from there (sample 0)."""
+
+    rig_time_at_start_s: float
+
+    def run_time_s(self, rig_time_s: float) -> float:
+        return rig_time_s - self.rig_time_at_start_s
+
+
+def _reason(exc: BaseException) -> str:
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted by the operator (Ctrl-C)"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _set_up(run: Run, rig: CanRig) -> None:
+    wait_at_rest(rig)
+    rig.clear_faults()
+    load = run.conditions.load_ohm
+    if load is None:
+        rig.load_bank.open_circuit()
+    else:
+        rig.load_bank.set_resistance_ohm(load)
+    if run.is_offline:
+        rig.drive.set_speed_rad_s(run.conditions.drive_speed_rpm * RPM)
+    else:
+        rig.drive.release()
+        rig.actuator.sine(run.conditions.frequency_hz, run.conditions.amplitude_m)
+
+
+def _check_limits(rig: CanRig, block: SensorBlock) -> None:
+    violations: list[LimitViolation] = rig.limits.violations(block.channels)
+    if violations:
+        raise InterlockTripped("; ".join(str(v) for v in violations))
+
+
+def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int) -> RunWriter:
+    conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
+    infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
+             for name in block.channels]
+    return RunWriter(
+        folder.run_path(run.run_id), run_id=run.run_id, campaign_id=plan.campaign.name,
+        kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
+        started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
+        parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
+        notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
+    )
+
+
+def _record(writer: RunWriter, block: SensorBlock, first: int, end: int) -> None:
+    """The part of the block inside the record window [first, end) of stream samples;
+    the run file numbers its samples from the window's start (lost samples: gaps)."""
+    lo = max(first, block.first_sample) - block.first_sample
+    hi = min(end, block.end_sample) - block.first_sample
+    writer.append({name: values[lo:hi] for name, values in block.channels.items()}, block.first_sample + lo - first)
+
+
+def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> None:
+    """The rig's events since the last call into the run file, on the run's time axis
+    (events of the settling period come first, at times before t0_s)."""
+    if writer is None:
+        return
+    for event in rig.events():
+        writer.event(event.kind, event.message, clock.run_time_s(event.rig_time_s), event.source)
+
+
+def _abandon(writer: RunWriter | None, rig: CanRig, reason: str, clock: _StreamClock | None = None) -> None:
+    """Make the rig safe and keep what was recorded, marked incomplete with the reason."""
+    try:
+        rig.make_safe()
+    finally:
+        if writer is not None and clock is not None:
+            _log_events(writer, rig, clock)
+        if writer is not None:
+            writer.close(complete=False, reason=reason)
+
+
+def _live_values(block: SensorBlock) -> dict[str, float]:
+    return {name: float(values[-1]) for name, values in block.channels.items() if len(values)}
+
+
+@contextmanager
+def _interrupts_raise() -> Iterator[None]:
+    """SIGTERM behaves like Ctrl-C: the rig is made safe and the partial run is kept."""
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,
+                 params_file: Path | None = None, sim_options: SimOptions | None = None,
+                 confirm: Callable[[str], bool] = lambda text: True,
+                 progress: Progress | None = None) -> CampaignFolder:
+    """Plan, refuse what exceeds a limit, then execute into the archive folder `out`.
+
+    A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
+    ParameterError, PlanError and ArchiveError before anything moves.
+    """
+    from model import load_parameters
+
+    from campaign.folder import resume_folder, start_folder
+    from campaign.plan import build_plan, check_plan
+    from campaign.predict import Predictor
+    from campaign.spec import load_campaign
+
+    campaign = load_campaign(campaign_file)
+    folder = resume_folder(out, campaign_file) if resume else None
+    params = load_parameters(folder.parameters_path if folder else params_file)
+    plan = check_plan(build_plan(campaign, Predictor(params)))
+    folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
+    with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
+        execute_plan(plan, folder, rig, operator, progress or Progress())
+    return folder
