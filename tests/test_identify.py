@@ -220,3 +220,14 @@ def test_longest_clean_stretch_skips_gaps_and_dropouts():
     values = np.ones(seq.size)
     values[200] = np.nan  # seq 250
     assert longest_clean_stretch(seq, {"speed_rad_s": values}) == (201, 350)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_other_secret_rigs_are_recovered_too(seed, tmp_path_factory):
+    archive, truth = build(tmp_path_factory.getbasetemp() / f"blind-{seed}", seed)
+    ident = identify_archive(archive, load_parameters()).identification
+    values = {name: e.value for name, e in ident.online.items()}
+    errors = relative_errors(values, truth["parameters"])
+    assert all(abs(err) < TOLERANCE[name] for name, err in errors.items()), errors
+    assert abs(values["eta_v_nominal"] - truth["parameters"]["eta_v_nominal"]) < 0.01
