@@ -68,7 +68,7 @@ def test_a_plain_finite_difference_of_the_displacement_would_not_do(blind):
     naive = (params["d_m_m3_rev"] * speed[inside] / (2 * np.pi)).mean() / q_t[inside].mean()
     true = true_eta_v(truth["runs"][run.run_id], robust.window_s, params["a_cap_m2"], params["a_rod_m2"])
     assert abs(robust.eta_v - true) < 0.002
-    assert abs(naive - true) > 0.05
+    assert true - naive > 0.2  # the noise inflates mean(Q_T)
 
 
 def test_prediction_with_the_true_parameters_matches_the_simulator(blind):

@@ -4,9 +4,9 @@ matched to the measured volumetric efficiency of Fig 18.
 The flow the piston drives out (Q_T) does not all turn the motor: some leaks inside it
 (Eqs 18-19, K_lk dp), some only compresses the oil in the chambers' large dead volumes
 before their outlet valve opens each stroke, some leaks back through closed valves. Only
-the first is the motor's; the second is about a third of it at 40 bar (V_ic, V_ir of
-Table 2), so a plain flow balance would overstate the leakage. The model holds all
-three, so eta_v_nominal is chosen such that the model's eta_v (model/etav.py) at each
+the first is the motor's; at 40 bar the other two together are more than half of it
+(V_ic, V_ir of Table 2 are large), so a plain flow balance would overstate the leakage by
+55-65 %. The model holds all three, so eta_v_nominal is chosen such that the model's eta_v (model/etav.py) at each
 run's conditions matches the measured one, in the least-squares sense over every loaded
 sine run: Gauss-Newton on the one parameter, with the derivative by a finite
 difference; eta_v is close to linear in it, so two or three rounds suffice.
