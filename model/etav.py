@@ -12,8 +12,9 @@ low-pass filtered with a zero-phase Butterworth filter (4th order at 30 Hz, run 
 and backwards so the velocity has no phase lag) and then differentiated by central
 differences (model/differentiate.py, applied by model.identification.records.reduce_run).
 The filter passes the 0.5-2 Hz excitation and its harmonics unchanged and leaves a
-velocity noise of about 1e-3 of the signal; this matters because Q_T rectifies v, so
-noise left in v would bias mean(Q_T) upwards.
+velocity error of about 0.15 % of its amplitude (two counts of noise); this matters
+because Q_T rectifies v, so noise left in v biases mean(Q_T) upwards: differenced raw,
+the blind check's 83 % reads 42 % (tests/test_etav.py).
 
 Whole cycles after settling (records.settled_window): while a run settles the
 accumulator takes in oil that never reaches the motor. Q_m is geometric, so eta_v < 1
