@@ -21,6 +21,7 @@ def _register() -> None:
         "campaign.cli_daq",
         "campaign.cli_campaign",
         "campaign.cli_run",
+        "campaign.cli_demo",
         "campaign.cli_analysis",
     ):
         try:

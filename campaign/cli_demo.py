@@ -1,0 +1,71 @@
+"""`regen demo`: the README's first command. Plans and runs campaigns/quick.toml on the
+simulated rig, then identifies, reports and diagnoses the archive, and says where every
+result is. Each step is the same `regen` command a user would type."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import click
+import typer
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+QUICK = Path(__file__).resolve().parent.parent / "campaigns" / "quick.toml"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("demo")(demo_command)
+
+
+def demo_steps(campaign: Path, out: Path) -> list[tuple[str, list[str], str]]:
+    """(what, regen arguments, where the result is) for each step of the demo."""
+    archive = out / "archive"
+    steps = [
+        ("plan the campaign", ["plan", str(campaign), "--json", str(out / "plan.json")], str(out / "plan.json")),
+        ("run it on the simulated rig", ["run", str(campaign), "--backend", "sim", "--out", str(archive), "--yes"],
+         str(archive)),
+        ("status of the archive", ["status", str(archive), "--json", str(out / "status.json")], str(out / "status.json")),
+        ("identify the rig's parameters", ["identify", str(archive), "--out", str(out / "identified.toml"),
+                                            "--json", str(out / "identified.json")], str(out / "identified.toml")),
+        ("volumetric efficiency (Fig 18)", ["etav", str(archive), "--json", str(out / "etav.json")], str(out / "etav.json")),
+        ("validation report", ["report", str(archive), "--out", str(out / "report")], str(out / "report" / "report.html")),
+        ("diagnose the model", ["diagnose", str(archive), "--json", str(out / "diagnosis.json"),
+                                "--report", str(out / "diagnosis")], str(out / "diagnosis.json")),
+    ]
+    return steps
+
+
+def demo_command(
+    out: Annotated[Optional[Path], typer.Option(help="folder for everything the demo writes (default: demo-output/<time>)")] = None,
+    campaign: Annotated[Path, typer.Option(help="campaign file")] = QUICK,
+) -> None:
+    """Run the quick campaign end to end on the simulated rig and analyse it."""
+    from campaign.cli import app
+
+    out = out or Path("demo-output") / time.strftime("%Y%m%d-%H%M%S")
+    if out.exists() and any(out.iterdir()):
+        console.print(f"[red]error:[/red] {out} is not empty; give a new --out folder")
+        raise typer.Exit(2)
+    out.mkdir(parents=True, exist_ok=True)
+    known = set(app.registered_commands and [c.name for c in app.registered_commands])
+    results = Table(title=f"regen demo: results in {out}")
+    for column in ("step", "command", "result"):
+        results.add_column(column)
+    for what, args, where in demo_steps(campaign, out):
+        if args[0] not in known:
+            results.add_row(what, f"regen {args[0]}", "[dim]not available in this version[/dim]")
+            continue
+        console.rule(f"[bold]{what}[/bold]: regen {' '.join(args)}")
+        try:
+            app(args=args, prog_name="regen", standalone_mode=False)
+        except click.exceptions.Exit as exc:
+            if exc.exit_code:
+                console.print(f"[red]regen {args[0]} failed (exit {exc.exit_code}); the demo stops here[/red]")
+                console.print(results)
+                raise typer.Exit(exc.exit_code)
+        results.add_row(what, f"regen {args[0]}", where)
+    console.print(results)
