@@ -1,6 +1,6 @@
 """The CAN bus from configuration: any python-can interface, no code changes.
 
-A campaign file's `[bus]` table (or the CLI) gives the python-can interface and channel,
+A campaign file's `[bus]` table (campaign/spec.py) gives the python-can interface and channel,
 the bit rates (docs/can-protocol.md: 1 Mbit/s arbitration, 5 Mbit/s data) and CAN FD.
 Interfaces that set bit timing from registers (PCAN, Kvaser, Vector with FD) get a
 `can.BitTimingFd` when `f_clock_hz` is given; SocketCAN takes its bit rates from
@@ -10,8 +10,7 @@ python-can's own configuration files are ignored, so a run is defined by its cam
 
 from __future__ import annotations
 
-import difflib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import can
@@ -35,17 +34,6 @@ class BusConfig:
     def describe(self) -> str:
         rates = f"{self.bitrate / 1e6:g}/{self.data_bitrate / 1e6:g} Mbit/s" if self.fd else f"{self.bitrate / 1e6:g} Mbit/s"
         return f"{self.interface}:{self.channel} ({'CAN FD' if self.fd else 'CAN'} {rates})"
-
-
-def bus_config_from_mapping(table: Mapping[str, Any], origin: str = "bus") -> BusConfig:
-    """A BusConfig from a TOML table; unknown keys get an error with a suggestion."""
-    known = {f.name for f in fields(BusConfig)}
-    for key in table:
-        if key not in known:
-            close = difflib.get_close_matches(key, known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else f"; known keys: {', '.join(sorted(known))}"
-            raise ValueError(f"{origin}.{key}: unknown key{hint}")
-    return BusConfig(**table)
 
 
 def open_bus(config: BusConfig) -> can.BusABC:

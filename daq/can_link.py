@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping
 
 import can
 
-from daq.codec import SENSOR_DATA, BadFrame, Codec
+from daq.codec import BadFrame, Codec
 from daq.hal import CommandRejected, CommandResult, Fault, NodeLost, RigEvent
 from daq.liveness import Liveness
 
@@ -98,8 +98,7 @@ class CanLink:
             raise NodeLost(f"{node}: no heartbeat, cannot send {message}")
         status, heartbeat = f"{NODE_PREFIXES[node]}_STATUS", f"{NODE_PREFIXES[node]}_HEARTBEAT"
         with self._cond:
-            self._command_counter = (self._command_counter + 1) % 256
-            counter, sent_at = self._command_counter, self._kept
+            counter, sent_at = self._next_counter(status), self._kept
         self.send(message, counter=counter, **signals)
         self.log("command", node, f"{message} {_describe(signals)}")
         answered = self.wait_until(lambda: self._answered_at(status, counter) >= sent_at, COMMAND_TIMEOUT_S)
@@ -176,6 +175,13 @@ class CanLink:
                 self._note_answer(decoded.name, int(decoded.signals["last_counter"]))
             self._kept += 1
             self._cond.notify_all()
+
+    def _next_counter(self, status: str) -> int:
+        """The next command counter, never the one the node last answered."""
+        self._command_counter = (self._command_counter + 1) % 256
+        if self._answer.get(status, (None,))[0] == self._command_counter:
+            self._command_counter = (self._command_counter + 1) % 256
+        return self._command_counter
 
     def _answered_at(self, status: str, counter: int) -> int:
         """Arrival index of the status answering `counter`, -1 if none has come."""

@@ -207,7 +207,7 @@ class CanRig:
         """Every step is tried even if one fails; the failures are raised together."""
         steps = [self.actuator.hold, self.load_bank.open_circuit, self.drive.release]
         if self.sensors.streaming:
-            steps.insert(0, self.sensors.stop)
+            steps.append(self.sensors.stop)
         failures = []
         for step in steps:
             try:

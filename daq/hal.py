@@ -295,13 +295,16 @@ class Rig(Protocol):
         """Rig time: the sensor node's clock, seconds."""
 
     def wait_s(self, duration_s: float) -> None:
-        """Let `duration_s` of rig time pass (while streaming, consume blocks instead)."""
+        """Let `duration_s` of rig time pass. While streaming, blocks must be consumed:
+        a simulated rig runs only as far ahead as the host has buffered (about 6 s)."""
 
     def make_safe(self) -> None:
-        """Stop acquisition, hold the actuator, open the load, release the drive."""
+        """Hold the actuator, open the load, release the drive, stop acquisition."""
 
-    def emergency_stop(self) -> None:
-        """Every node to its safe state at once, with EMERGENCY_STOP latched."""
+    def emergency_stop(self, reason: str = "SOFTWARE") -> None:
+        """Every node to its safe state at once, with EMERGENCY_STOP latched.
+
+        reason: OPERATOR, INTERLOCK or SOFTWARE (HOST_ESTOP.reason)."""
 
     def clear_faults(self) -> None: ...
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from daq import busload, hal
-from daq.bus import BusConfig, bus_config_from_mapping, open_bus
+from daq.bus import BusConfig, open_bus
 from daq.channels import ADC_MAX_COUNT, CHANNEL_NAMES
 from daq.codec import BadFrame, Codec
 
@@ -99,10 +99,8 @@ def test_stuff_bits_follow_the_rule():
     assert busload.unstuffed_bits(64).data < exact.data <= worst.data
 
 
-def test_bus_config_names_unknown_keys_and_opens_virtual():
-    with pytest.raises(ValueError, match="did you mean 'data_bitrate'"):
-        bus_config_from_mapping({"interface": "virtual", "data_bitrat": 5_000_000})
-    config = bus_config_from_mapping({"interface": "virtual", "channel": "cfg-test", "f_clock_hz": 80_000_000})
+def test_bus_from_configuration_with_bit_timing_opens_virtual():
+    config = BusConfig(channel="cfg-test", f_clock_hz=80_000_000)
     assert "CAN FD 1/5 Mbit/s" in config.describe()
     first, second = open_bus(config), open_bus(BusConfig(channel="cfg-test"))
     try:
