@@ -6,7 +6,8 @@ Streams 10 minutes of rig time (10 kHz, every channel; 1 Hz / 25 mm sine, 20 ohm
 - samples/s and frames/s through the host (per wall second), and frames per rig second;
 - lost samples (must be 0);
 - the share of one core used by the host side (its receive and heartbeat threads, the
-  consumer and the recorder's flush thread; the simulated rig's thread is shown apart);
+  consumer and the recorder's flush thread; the simulated rig's thread is shown apart),
+  and what that is per rig second: the share of a core a real-time rig would take;
 - wall time per simulated second;
 - the bus load these frames would put on a real 1/5 Mbit/s CAN FD bus, with the
   stuffing of the sensor frames counted exactly (docs/can-protocol.md, "Bus load").
@@ -109,7 +110,8 @@ def main(duration_s: float) -> None:
     print(f"samples/s             {received / wall_s:,.0f}")
     print(f"frames/s              {frames / wall_s:,.0f} through the host ({frames / rig_s:,.0f} per rig second)")
     print(f"lost samples          {lost} (gap events after the window: {len(gap_events)})")
-    print(f"host side             {host_s / wall_s:.1%} of one core  (simulated rig: {used.get('regen-sim', 0.0) / wall_s:.1%})")
+    print(f"host side             {host_s / wall_s:.1%} of one core  (simulated rig: {used.get('regen-sim', 0.0) / wall_s:.1%}); "
+          f"{host_s / rig_s * 1e3:.0f} ms CPU per rig second, {host_s / rig_s:.1%} of a core in real time")
     print(f"time per rig second   {wall_s / rig_s * 1e3:.1f} ms")
     print(f"bus load at 1/5 Mbit/s {sensor_load + other_frames_load(1e6, 5e6):.1%} "
           f"(sensor stream {sensor_load:.1%}, stuffing counted on {measured_frames} frames)")
