@@ -273,6 +273,9 @@ class Drive(Protocol):
 
 
 class SensorStream(Protocol):
+    @property
+    def streaming(self) -> bool: ...
+
     def start(self, rate_hz: float) -> None:
         """Start acquisition; samples are numbered from 0."""
 

@@ -38,3 +38,21 @@ def test_host_samples_equal_the_model_within_a_quantisation_step(rate_hz, calibr
     displacement = truth.channel("displacement_m", first, end)
     assert np.ptp(displacement) > 0.01  # the rig really moved
     assert blocks[-1].calibration["p_motor_pa"].gain == pytest.approx(1 / GAIN if calibrated else 1.0)
+
+
+def test_noise_and_effective_bits_are_what_the_realism_says():
+    truth = Truth()
+    realism = Realism(noise_std={"p_motor_pa": 2e4}, effective_bits=12, seed=4)
+    with simulated_rig(realism=realism, truth_sink=truth) as (sim, rig, _):
+        rig.load_bank.set_resistance_ohm(20.0)
+        rig.sensors.start(10_000)
+        rig.actuator.sine(2.0, 0.02)
+        blocks = take(rig, 10_000)
+        rig.sensors.stop()
+    end = blocks[-1].end_sample
+    for name in CHANNEL_NAMES:
+        channel = CHANNEL_BY_NAME[name]
+        counts = (np.concatenate([b.channels[name] for b in blocks]) - channel.low) / step(channel)
+        assert np.allclose(counts, 4 * np.round(counts / 4), atol=1e-6), name  # the 2 lowest bits read 0
+    error = np.concatenate([b.channels["p_motor_pa"] for b in blocks]) - truth.channel("p_motor_pa", 0, end)
+    assert np.std(error) == pytest.approx(2e4, rel=0.1)

@@ -68,6 +68,7 @@ class SimulatedRig:
         """(rig time, what happened) for host loss, emergency stops and ignored frames."""
         self.host_losses: list[tuple[float, float]] = []
         """(rig time the host was last heard, rig time it was declared lost)."""
+        self.error: Exception | None = None
         self._simulator = Simulator(self._parameters, accumulator_l, sample_rate_hz)
         self._block_samples = round(BLOCK_S * sample_rate_hz)
         self._samples = 0
@@ -128,6 +129,15 @@ class SimulatedRig:
             self._simulator = simulator
 
     def _run(self) -> None:
+        """The rig's thread; should it fail, the nodes fall silent and `error` says why."""
+        try:
+            self._loop()
+        except Exception as exc:
+            self.error = exc
+            self.log.append((self.time_s, f"simulated rig stopped: {exc!r}"))
+            raise
+
+    def _loop(self) -> None:
         while not self._stopping.is_set():
             self._receive(timeout_s=0.0)
             if self._waiting_for_host():
