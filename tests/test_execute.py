@@ -20,6 +20,7 @@ from campaign.spec import load_campaign
 from daq.archive import Archive
 
 QUICK = Path(__file__).resolve().parent.parent / "campaigns" / "quick.toml"
+SHORT = Path(__file__).resolve().parent / "campaigns" / "resume.toml"
 REGEN = [sys.executable, "-m", "campaign.cli"]
 
 
@@ -76,7 +77,7 @@ def _wait_for_running(archive: Path, run_index: int, proc, timeout_s=120.0) -> N
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig):
     archive = tmp_path / "quick"
-    proc = subprocess.Popen([*REGEN, "run", str(QUICK), "--out", str(archive), "--yes"],
+    proc = subprocess.Popen([*REGEN, "run", str(SHORT), "--out", str(archive), "--yes"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     _wait_for_running(archive, 1, proc)
     _wait_for(lambda: any(p.name.endswith(".h5.partial") for p in archive.iterdir()), proc)  # recording
@@ -91,7 +92,7 @@ def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig):
     assert sum(r.state == "complete" for r in records.values()) >= 1
     assert any(r.state == "incomplete" for r in records.values())
 
-    resumed = regen("run", str(QUICK), "--out", str(archive), "--yes", "--resume")
+    resumed = regen("run", str(SHORT), "--out", str(archive), "--yes", "--resume")
     assert resumed.returncode == 0, resumed.stdout + resumed.stderr
     runs = list(Archive(archive).runs())
     ids = [run.run_id for run in runs]
@@ -104,11 +105,11 @@ def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig):
 
 
 def test_ctrl_c_leaves_the_simulated_rig_on_hold_with_the_load_open(tmp_path):
-    campaign = load_campaign(QUICK)
+    campaign = load_campaign(SHORT)
     from model import load_parameters
 
     plan = build_plan(campaign, Predictor(load_parameters()))
-    folder = start_folder(tmp_path / "a", QUICK, plan.as_json(), load_parameters().to_toml())
+    folder = start_folder(tmp_path / "a", SHORT, plan.as_json(), load_parameters().to_toml())
     seen = []
 
     def ctrl_c_mid_sweep(run, t_s, live):
@@ -140,24 +141,24 @@ def test_a_plan_predicted_to_exceed_a_limit_is_refused_before_anything_moves(tmp
 
 
 def test_a_live_limit_violation_trips_the_interlock(tmp_path):
-    """The rig differs from the prediction (hidden: a fifth of the paper's friction): the
-    live shaft speed passes a limit the plan respected; the run stops safely, failed."""
+    """The rig differs from the prediction (hidden: 30 bar of motor back pressure): the
+    live pressure passes a limit the plan respected; the run stops safely, failed."""
     from model import load_parameters
 
     from campaign.execute import InterlockTripped, SimOptions
     from campaign.spec import Limits
 
-    campaign = load_campaign(QUICK)
-    campaign = type(campaign)(**{**campaign.__dict__, "limits": Limits(motor_speed_max_rad_s=142.0)})
+    campaign = load_campaign(SHORT)
+    campaign = type(campaign)(**{**campaign.__dict__, "limits": Limits(pressure_max_pa=75e5)})
     plan = build_plan(campaign, Predictor(load_parameters()))
     assert not plan.violations
-    folder = start_folder(tmp_path / "a", QUICK, plan.as_json(), load_parameters().to_toml())
-    with open_rig(campaign, "sim", SimOptions(hidden_overrides={"c_v_nm_s_rad": 0.004}), lambda text: True) as (rig, operator):
-        rig.limits = type(rig.limits)(motor_speed_max_rad_s=campaign.limits.motor_speed_max_rad_s)
-        with pytest.raises(InterlockTripped, match="speed"):
+    folder = start_folder(tmp_path / "a", SHORT, plan.as_json(), load_parameters().to_toml())
+    with open_rig(campaign, "sim", SimOptions(hidden_overrides={"back_pressure_pa": 30e5}), lambda text: True) as (rig, operator):
+        rig.limits = type(rig.limits)(pressure_max_pa=campaign.limits.pressure_max_pa)
+        with pytest.raises(InterlockTripped, match="p_"):
             execute_plan(plan, folder, rig, operator, Progress())
         time.sleep(0.1)
         assert operator.sim.actuator.state == "HOLDING"
         assert operator.sim.load_bank.load_ohm is None
     failed = [r for r in Journal(folder.journal_path).records().values() if r.state == "failed"]
-    assert len(failed) == 1 and "interlock" in failed[0].reason
+    assert len(failed) == 1 and "interlock" in failed[0].reason and "pressure_max_pa" in failed[0].reason

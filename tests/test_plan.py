@@ -96,7 +96,8 @@ def test_quick_campaign_covers_every_kind_and_is_short():
     plan = expand(load_campaign(QUICK))
     assert {run.kind for run in plan.runs} == {"sweep", "open_circuit", "offline_generator"}
     assert {step.action for step in plan.manual_steps} == {"fit_accumulator", "offline_setup"}
-    assert all(run.duration_s <= 4.0 for run in plan.runs)
+    assert all(run.duration_s <= 11.0 for run in plan.runs)
+    assert plan.run_time_s <= 60.0
 
 
 def test_remaining_drops_complete_runs_and_their_manual_step():
@@ -113,8 +114,8 @@ def test_predictions_simulate_each_distinct_condition_once(tmp_path, params):
     campaign = load_campaign(campaign_file(tmp_path, text))
     predictor = Predictor(params)
     plan = build_plan(campaign, predictor)
-    assert len(plan.runs) == 18
-    assert predictor.predictions_made == 6
+    assert len(plan.runs) == 24  # 8 conditions x 3 repetitions
+    assert predictor.predictions_made == 8
     sweep_run = plan.predictions["sweep-1hz-25mm-20ohm-0.32l-r2"]
     assert 20e5 < sweep_run.peak_pressure_pa < 200e5  # above the 20 bar pre-charge (Table 1)
     assert sweep_run.peak_current_a > 0 and sweep_run.peak_force_n > 1e3
