@@ -11,7 +11,6 @@ the excitation (0.5-2 Hz and its harmonics up to ~10 Hz) and far below the 5 kHz
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 DEFAULT_CUTOFF_HZ = 30.0
 
@@ -26,6 +25,8 @@ def smooth_derivatives(
     nyquist = 0.5 * sample_rate_hz
     if not 0 < cutoff_hz < nyquist:
         raise ValueError(f"cutoff_hz must lie in (0, {nyquist}) Hz, got {cutoff_hz}")
+    from scipy import signal  # imported here: scipy.signal takes a second to import, the CLI starts without it
+
     sos = signal.butter(4, cutoff_hz / nyquist, output="sos")
     padlen = min(x.size - 1, int(3 * sample_rate_hz / cutoff_hz))
     xs = signal.sosfiltfilt(sos, x, padlen=padlen)
