@@ -50,16 +50,21 @@ def _pure_python_model():
         sys.modules.update(saved)
 
 
-def ours(params) -> tuple[float, float, dict]:
+def ours(params) -> tuple[float, float, float, dict]:
+    """Best of 5: the integration with every state at 10 kHz, and the same plus all 39
+    derived channels (pressures, flows, powers, losses) at 10 kHz."""
     exp = Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S)
-    simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, 0.1))  # compile / load cache
-    best = np.inf
+    simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, 0.1)).channels  # compile / load cache
+    states_only, with_channels = np.inf, np.inf
     for _ in range(5):
         t0 = time.perf_counter()
         sol = simulate(params, exp, FS_HZ)
-        best = min(best, time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        power = sol.channels["power_reg_w"]
+        t2 = time.perf_counter()
+        states_only, with_channels = min(states_only, t1 - t0), min(with_channels, t2 - t0)
     m = sol.time_s >= DURATION_S - 5.0
-    return best, float(np.mean(sol.channels["power_reg_w"][m])), sol.stats
+    return states_only, with_channels, float(np.mean(power[m])), sol.stats
 
 
 def reference(params) -> tuple[float, float, int]:
@@ -97,15 +102,18 @@ def reference(params) -> tuple[float, float, int]:
 
 def main() -> None:
     params = load_parameters()
-    t_ours, p_ours, stats = ours(params)
+    t_states, t_all, p_ours, stats = ours(params)
     t_ref, p_ref, nfev_ref = reference(params)
-    print(f"model (ROS2, numba, analytic Jacobian): {t_ours * 1e3:8.1f} ms for {DURATION_S:g} s simulated"
-          f"  -> {DURATION_S / t_ours:7.0f} x real time   ({stats['rhs_evaluations']} RHS evaluations)")
-    print(f"reference (solve_ivp Radau, pure Python): {t_ref:8.2f} s  ({nfev_ref} RHS evaluations)")
-    print(f"speed-up over the reference: {t_ref / t_ours:8.0f} x   (target >= 30 x)")
+    print(f"model (ROS2, numba, analytic Jacobian), {DURATION_S:g} s simulated, 10 kHz output:")
+    print(f"  states only:            {t_states * 1e3:7.1f} ms  -> {DURATION_S / t_states:5.0f} x real time"
+          f"   ({stats['rhs_evaluations']} RHS, {stats['jacobian_evaluations']} Jacobian evaluations, {stats['steps']} steps)")
+    print(f"  with all 39 channels:   {t_all * 1e3:7.1f} ms  -> {DURATION_S / t_all:5.0f} x real time")
+    print(f"reference (solve_ivp Radau rtol 1e-8, pure Python RHS, states only): {t_ref:.2f} s ({nfev_ref} RHS evaluations)")
+    print(f"speed-up over the reference: {t_ref / t_states:.0f} x (states), {t_ref / t_all:.0f} x (with channels)"
+          f"   (target >= 30 x)")
     print(f"mean regenerated power: model {p_ours:.3f} W, reference {p_ref:.3f} W, "
           f"difference {100 * (p_ours - p_ref) / p_ref:+.4f} %   (target within 0.1 %)")
-    print(f"real-time factor: {DURATION_S / t_ours:.0f} x   (target >= 250 x on one core)")
+    print("real-time target: >= 250 x on one core")
 
 
 if __name__ == "__main__":

@@ -21,18 +21,31 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 
 class Block:
-    """Consecutive output samples: time and every channel (measured names + internals)."""
+    """Consecutive output samples: time, states, and every channel (measured names +
+    internals). The channels are derived from the states when first asked for: the
+    integration alone does not pay for 39 derived series it may not need."""
 
-    def __init__(self, time_s: np.ndarray, states: np.ndarray, derived: np.ndarray,
-                 displacement_m: np.ndarray, velocity_m_s: np.ndarray) -> None:
+    def __init__(self, time_s: np.ndarray, states: np.ndarray, displacement_m: np.ndarray,
+                 velocity_m_s: np.ndarray, constants: Constants) -> None:
         self.time_s = time_s
         self.states = states
-        self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
-        self.channels["displacement_m"] = displacement_m
-        self.channels["velocity_m_s"] = velocity_m_s
+        self._inputs = (displacement_m, velocity_m_s)
+        self._constants = constants
+        self._channels: dict[str, np.ndarray] | None = None
 
     def __len__(self) -> int:
         return self.time_s.size
+
+    @property
+    def channels(self) -> dict[str, np.ndarray]:
+        if self._channels is None:
+            xs, vs = self._inputs
+            derived = np.empty((len(DERIVED_NAMES), self.states.shape[0]))
+            derive_all(self.states, xs, vs, self._constants, derived)
+            self._channels = dict(zip(DERIVED_NAMES, derived))
+            self._channels["displacement_m"] = xs
+            self._channels["velocity_m_s"] = vs
+        return self._channels
 
 
 class Simulator:
@@ -109,12 +122,7 @@ class Simulator:
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return self._block(time_s, states[first:], xs[first:], vs[first:])
-
-    def _block(self, time_s: np.ndarray, states: np.ndarray, xs: np.ndarray, vs: np.ndarray) -> Block:
-        derived = np.empty((len(DERIVED_NAMES), states.shape[0]))
-        derive_all(states, xs, vs, self._constants, derived)
-        return Block(time_s, states, derived, xs, vs)
+        return Block(time_s, states[first:], xs[first:], vs[first:], self._constants)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

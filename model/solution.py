@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from model import energy
+from model.simulator import Block
 from model.system import Constants
 
 SUMMARY_CYCLES = 5
@@ -18,13 +19,18 @@ class Solution:
     """time_s and channels (measured names, internals, powers) of one run."""
 
     time_s: np.ndarray
-    channels: dict[str, np.ndarray]
+    block: Block = field(repr=False)
     conditions: dict
     constants: Constants = field(repr=False)
     j_t: float = field(repr=False)
     l_in: float = field(repr=False)
     period_s: float | None = None
     stats: dict = field(default_factory=dict)
+
+    @property
+    def channels(self) -> dict[str, np.ndarray]:
+        """Every channel, derived from the states on first access (model/simulator.py)."""
+        return self.block.channels
 
     @property
     def sample_rate_hz(self) -> float:
