@@ -33,11 +33,14 @@ def run_conditions(conditions: dict) -> dict:
     return out
 
 
-def write_solution(path: Path, solution: Solution, params: ParameterSet, run_id: str | None = None) -> Path:
+def write_solution(path: Path, solution: Solution, params: ParameterSet, run_id: str | None = None,
+                   channels: dict[str, np.ndarray] | None = None) -> Path:
     """Write the measured channels of a simulated run; hydraulic channels of an offline
-    run (NaN: disconnected) are left out, as the rig records none there."""
-    channels = {name: solution.channels[name] for name in CHANNEL_NAMES
-                if name in solution.channels and np.all(np.isfinite(solution.channels[name]))}
+    run (NaN: disconnected) are left out, as the rig records none there. `channels`
+    replaces the solution's own (e.g. the same channels with measurement noise added)."""
+    source = solution.channels if channels is None else channels
+    channels = {name: source[name] for name in CHANNEL_NAMES
+                if name in source and np.all(np.isfinite(source[name]))}
     kind = solution.conditions["kind"]
     if kind != "offline_generator":
         channels.pop("torque_nm", None)

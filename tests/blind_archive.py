@@ -12,7 +12,6 @@ tests/test_etav.py (a marker file says it is complete).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import subprocess
@@ -94,7 +93,7 @@ def build(folder: Path, seed: int = SEED) -> tuple[Path, dict]:
         for name in CHANNEL_BY_NAME:
             if name in channels and np.all(np.isfinite(channels[name])):
                 channels[name] = measured(channels[name], name, rng)
-        path = write_solution(archive / f"{run_id}.h5", dataclasses.replace(solution, channels=channels), params, run_id)
+        path = write_solution(archive / f"{run_id}.h5", solution, params, run_id, channels=channels)
         with h5py.File(path, "r+") as h5:
             del h5["snapshots/parameters_toml"]
         for name in TRUTH_CHANNELS:
