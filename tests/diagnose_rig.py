@@ -23,6 +23,9 @@ RECORDED = ("displacement_m", "velocity_m_s", "force_n", "p_cap_pa", "p_rod_pa",
             "speed_rad_s", "voltage_v", "current_a")
 LOADS_OHM = (11.0, 20.0, 30.0, 40.0)
 ACCUMULATORS_L = (0.16, 0.5)
+RIG_RTOL = 1e-6
+"""The rig is physics, not numerics: integrated tightly enough that its own integration
+error (about 0.3 % of speed at the model's default 1e-4) is not an effect to find."""
 NOISE_FRACTION = 2e-4
 """White noise per channel, as a fraction of its full scale (0.5 LSB-ish at 14 bits: 3.3 counts)."""
 
@@ -38,7 +41,7 @@ def record_campaign(root: Path, hidden: dict[str, float] | None = None, skew_s: 
     for acc in accumulators_l:
         for load in loads_ohm:
             exp = Experiment("sine", Sine(frequency_hz, amplitude_m), load, acc, duration_s)
-            sol = simulate(truth, exp)
+            sol = simulate(truth, exp, rtol=RIG_RTOL)
             channels = {c: measure(c, sol.time_s, sol.channels[c], rng, (skew_s or {}).get(c, 0.0)) for c in RECORDED}
             run_id = f"r{int(load)}_{int(round(acc * 100)):03d}"
             write_run(root / f"{run_id}.h5", sol.time_s, channels, run_conditions(sol.conditions), kind="sine",

@@ -1,0 +1,75 @@
+"""Archive glue for the diagnosis: run files in, model/diagnosis's MeasuredRun out.
+
+The diagnosis reads what a rig records and nothing else: time stamps, channels and the
+run's conditions. A run file's parameter snapshot (the set a simulated rig ran with) is
+never read. Runs that cannot be predicted from their displacement are set aside with the
+reason: the offline generator set-up (no hydraulics), runs that did not complete, and runs
+without a displacement channel.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from daq.archive import Archive
+from daq.runfile import RunFile
+from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
+
+
+@dataclass(frozen=True)
+class SetAside:
+    run_id: str
+    reason: str
+
+
+def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[SetAside]]:
+    """Every run of the archive the diagnosis can use, and those it cannot, with why."""
+    used, aside = [], []
+    for run in Archive(root).runs():
+        reason = _unusable(run)
+        if reason:
+            aside.append(SetAside(run.run_id, reason))
+        else:
+            used.append(measured_run(run))
+    return used, aside
+
+
+def _unusable(run: RunFile) -> str | None:
+    if run.state != "complete":
+        return f"the run is {run.state}"
+    if run.kind not in HYDRAULIC_KINDS:
+        return f"a {run.kind} run does not drive the hydraulics"
+    if "displacement_m" not in run.channel_names:
+        return "no displacement_m channel to drive the model"
+    if run.conditions.get("accumulator_l") is None:
+        return "no accumulator_l condition"
+    return None
+
+
+def measured_run(run: RunFile) -> MeasuredRun:
+    """One run file read into memory as the diagnosis sees it."""
+    cond = run.conditions
+    return MeasuredRun(
+        run_id=_unique_id(run), kind=run.kind, time_s=run.time_s(),
+        channels={name: run.channel(name) for name in run.channel_names},
+        sample_rate_hz=run.sample_rate_hz,
+        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(cond["accumulator_l"]),
+        frequency_hz=_number(cond.get("frequency_hz")), amplitude_m=_number(cond.get("amplitude_m")),
+        quantisation={name: info.quantisation_step for name, info in run.channel_info.items()
+                      if math.isfinite(info.quantisation_step)},
+    )
+
+
+def _unique_id(run: RunFile) -> str:
+    return f"{run.campaign_id}/{run.run_id}" if run.campaign_id else run.run_id
+
+
+def _number(value: object) -> float | None:
+    if value is None:
+        return None
+    value = float(value)  # type: ignore[arg-type]
+    return value if np.isfinite(value) else None

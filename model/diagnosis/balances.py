@@ -1,0 +1,278 @@
+"""The residuals of the balances the model writes, computed from measured signals alone,
+and the candidate terms a missing effect could add to them.
+
+Each balance is evaluated with the measured pressures, speed, current and displacement in
+place of the model's states, and the model's parameters (with any extension already
+selected); what is left is what the model's equations do not account for:
+
+    rotor (Eqs 24-26):
+        r = T_m - k_T I - T_rf - J_t domega/dt                                  (N m)
+        T_m = D_m eta_m dp / (2 pi), dp = P_line - R_p Q_m - P_r - p0 - r Q_m (Eqs 17-24)
+        T_rf = C_v omega + T_c tanh(omega / omega_c) + c_w omega |omega|
+    generator_circuit (Eq 29), runs with a load:
+        r = k_V omega - (R_in + R_L) I - V_d tanh(I / I_d) - L_in dI/dt         (V)
+    motor_node (Eqs 10-17), the hose with the accumulator behind its port:
+        r = Q_del - Q_m - (V_l / beta(P_line) + C_acc(P_line)) dP_line/dt       (m3/s)
+        Q_del = sum over chambers delivering (P_ch > P_line) of A v_ch - V_ch / beta(P_ch) dP_ch/dt
+                + g (P_r - P_ch) (its closed inlet valve leaking back), and of the outlet
+                valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
+
+The accumulator's port drop (Eq 15, ~0.01 bar at rated flow) is neglected, so its gas
+side is taken at the line pressure.
+
+Signals are smoothed (zero-phase, ``SMOOTH_HZ``) before differentiating; the displacement
+is differentiated as for driving the model (model/differentiate.py). Every balance holds
+sample by sample, so the residual and every term are then low-passed by the same linear,
+zero-phase filter (``BAND_HZ``) and decimated to twice that rate, which leaves samples
+close to independent for the regression (model/diagnosis/sparse.py) and removes the
+derivatives' noise without biasing the balance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from scipy import signal
+
+from model.compiled import jit
+from model.components import accumulator, bulk_modulus, cylinder, motor, rotor
+from model.diagnosis.runs import MeasuredRun
+from model.differentiate import smooth_derivatives
+from model.parameters import ParameterSet
+from model.system import Constants, build_constants
+
+SMOOTH_HZ = 1000.0
+BAND_HZ = 20.0
+EDGE_S = 0.1
+PRECHARGE_STEP = 0.25
+"""The pre-charge terms are secants over a quarter of the pre-charge, not tangents: the
+gas compliance switches on at the pre-charge, so a tangent sees only that edge."""
+
+BALANCE_UNITS = {"rotor": "N*m", "generator_circuit": "V", "motor_node": "m3/s"}
+NEEDS = {
+    "rotor": ("p_acc_pa", "speed_rad_s"),
+    "generator_circuit": ("speed_rad_s", "current_a"),
+    "motor_node": ("p_cap_pa", "p_rod_pa", "p_acc_pa", "speed_rad_s"),
+}
+
+
+@dataclass(frozen=True)
+class Term:
+    """A candidate term of a balance residual."""
+
+    name: str
+    unit: str
+    calibrates: str = ""
+    """The nominal parameter this term's coefficient would correct, if it is one."""
+
+
+TERMS: dict[str, tuple[Term, ...]] = {
+    "rotor": (
+        Term("sign(omega)", "1"), Term("1", "1"), Term("omega", "rad/s", "c_v_nm_s_rad"),
+        Term("omega*|omega|", "rad2/s2"), Term("omega^2", "rad2/s2"), Term("q_motor", "m3/s"),
+        Term("dp", "Pa", "eta_m"), Term("i", "A", "k_t"), Term("sign(i)", "1"),
+        Term("domega/dt", "rad/s2", "j_t_kg_m2"),
+    ),
+    "generator_circuit": (
+        Term("sign(i)", "1"), Term("1", "1"), Term("i", "A", "r_in_ohm"), Term("omega", "rad/s", "k_v"),
+        Term("omega*|omega|", "rad2/s2"), Term("i*|i|", "A2"), Term("di/dt", "A/s", "l_in_h"),
+    ),
+    "motor_node": (
+        Term("omega*dp", "rad*Pa/s"), Term("precharge-*dp/dt", "m3/(s*Pa)"),
+        Term("precharge+*dp/dt", "m3/(s*Pa)"), Term("air*dp/dt", "m3/s"),
+        Term("1", "1"), Term("dp", "Pa", "eta_v_nominal"), Term("omega", "rad/s", "d_m_m3_rev"),
+        Term("q_motor", "m3/s"), Term("dp^2", "Pa2"), Term("dp/dt", "Pa/s"), Term("q_cylinder", "m3/s"),
+    ),
+}
+
+
+@dataclass(frozen=True)
+class BalanceData:
+    """One balance of one run: residual and candidate terms, filtered and decimated."""
+
+    run_id: str
+    balance: str
+    residual: np.ndarray
+    terms: dict[str, np.ndarray]
+    flux_rms: float
+    """RMS of the balance's main flux (motor torque, EMF, motor flow): its scale."""
+
+
+def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, float] | None = None) -> list[BalanceData]:
+    """Every balance this run's channels allow, under params (skews corrected first)."""
+    s = _Signals(run, skews_s or {})
+    c = build_constants(params, run.accumulator_l, run.load_ohm)
+    out = []
+    for balance, needed in NEEDS.items():
+        if not all(n in run.channels for n in needed):
+            continue
+        if balance == "generator_circuit" and run.load_ohm is None:
+            continue
+        residual, terms, flux = _BUILDERS[balance](s, c)
+        out.append(BalanceData(run.run_id, balance, s.band(residual),
+                               {name: s.band(v) for name, v in terms.items()}, float(np.sqrt(np.mean(flux ** 2)))))
+    return out
+
+
+class _Signals:
+    """Smoothed measured signals on the run's uniform grid, and the band filter."""
+
+    def __init__(self, run: MeasuredRun, skews_s: Mapping[str, float]):
+        fs = run.sample_rate_hz
+        self.fs = fs
+        t, x = run.uniform_displacement()
+        self.x, self.v, _ = smooth_derivatives(x, fs)
+        self._sos_smooth = signal.butter(2, SMOOTH_HZ / (0.5 * fs), output="sos")
+        self._sos_band = signal.butter(4, BAND_HZ / (0.5 * fs), output="sos")
+        seq = run.sequence()
+        self.values, self.rates = {}, {}
+        for name in NEEDS["motor_node"] + ("current_a", "p_motor_pa"):
+            if name in run.channels:
+                y = _on_grid(seq / fs + skews_s.get(name, 0.0), run.channels[name], t)
+                smooth = signal.sosfiltfilt(self._sos_smooth, y)
+                self.values[name] = smooth
+                self.rates[name] = np.gradient(smooth, 1.0 / fs)
+        edge = int(EDGE_S * fs)
+        self._keep = slice(edge, t.size - edge, max(1, int(round(fs / (2 * BAND_HZ)))))
+
+    def band(self, y: np.ndarray) -> np.ndarray:
+        return signal.sosfiltfilt(self._sos_band, y)[self._keep]
+
+    def abs_pressure(self, name: str, c: Constants) -> np.ndarray:
+        return self.values[name] + c.p_atm
+
+
+def _on_grid(t_measured: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    ok = np.isfinite(v)
+    return np.interp(t, t_measured[ok], v[ok])
+
+
+def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Eqs 24-26 from measured line pressure, speed and current."""
+    omega, domega = s.values["speed_rad_s"], s.rates["speed_rad_s"]
+    current = s.values.get("current_a", np.zeros_like(omega)) if c.load_connected else np.zeros_like(omega)
+    q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c), omega, c)
+    t_m = c.d_m * c.eta_m * dp / (2.0 * math.pi)
+    t_rf = _friction(omega, c)
+    residual = t_m - c.k_t * current - t_rf - c.j_t * domega
+    terms = {
+        "sign(omega)": np.tanh(omega / c.omega_c), "1": np.ones_like(omega), "omega": omega,
+        "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m, "dp": dp,
+        "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
+    }
+    return residual, terms, t_m
+
+
+def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Eq 29 from measured speed and current."""
+    omega = s.values["speed_rad_s"]
+    current, di = s.values["current_a"], s.rates["current_a"]
+    emf = c.k_v * omega
+    residual = emf - (c.r_in + c.r_load) * current - c.v_d * np.tanh(current / c.i_d) - c.l_in * di
+    terms = {
+        "sign(i)": np.tanh(current / c.i_d), "1": np.ones_like(omega), "i": current, "omega": omega,
+        "omega*|omega|": omega * np.abs(omega), "i*|i|": current * np.abs(current), "di/dt": di,
+    }
+    return residual, terms, emf
+
+
+def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Eqs 10-17 from measured chamber and line pressures, speed and displacement."""
+    p_line, dp_line = s.abs_pressure("p_acc_pa", c), s.rates["p_acc_pa"]
+    p_cap, p_rod = s.abs_pressure("p_cap_pa", c), s.abs_pressure("p_rod_pa", c)
+    omega = s.values["speed_rad_s"]
+    q_m, dp = _motor_flow(p_line, omega, c)
+    q_del, air_del = _delivered(s.x, s.v, p_cap, s.rates["p_cap_pa"], p_rod, s.rates["p_rod_pa"], p_line, c)
+    compliance, lower, higher, air_line = _line_compliance(p_line, c)
+    residual = q_del - q_m - compliance * dp_line
+    q_cyl = np.where(s.v > 0, c.a_cap * s.v, -c.a_rod * s.v)
+    terms = {
+        "omega*dp": omega * dp, "precharge-*dp/dt": lower * dp_line,
+        "precharge+*dp/dt": higher * dp_line, "air*dp/dt": air_del + air_line * dp_line,
+        "1": np.ones_like(omega), "dp": dp, "omega": omega, "q_motor": q_m, "dp^2": dp * dp, "dp/dt": dp_line,
+        "q_cylinder": q_cyl,
+    }
+    return residual, terms, q_m
+
+
+_BUILDERS = {"rotor": _rotor, "generator_circuit": _generator, "motor_node": _node}
+
+
+@jit
+def _motor_flow(p_line, omega, c):
+    """Motor flow Q_m and pressure drop dp at each sample (Eqs 17-23)."""
+    n = p_line.size
+    q = np.empty(n)
+    dp = np.empty(n)
+    for k in range(n):
+        out = motor.motor_flow(p_line[k], omega[k], c.p_return, c.d_m, c.k_lk, c.k_w, c.r_p, c.p_b0, c.r_b)
+        q[k] = out[0]
+        dp[k] = out[3]
+    return q, dp
+
+
+@jit
+def _friction(omega, c):
+    out = np.empty(omega.size)
+    for k in range(omega.size):
+        out[k] = rotor.friction_torque(omega[k], c.c_v, c.t_c, c.omega_c, c.c_w)[0]
+    return out
+
+
+@jit
+def _air_sensitivity(p, c):
+    """d(1/beta)/d(alpha) at alpha = 0 (Eq 43): the compressibility one unit of air adds."""
+    beta_l = bulk_modulus.boes(p, c.beta_ref, c.p_ref)[0]
+    ratio = (c.p_atm / p) ** (1.0 / c.n_air)
+    g = c.p_atm ** (1.0 / c.n_air) / (c.n_air * p ** ((c.n_air + 1.0) / c.n_air))
+    return g - ratio / beta_l
+
+
+@jit
+def _delivered(x, v, p_cap, dp_cap, p_rod, dp_rod, p_line, c):
+    """Flow the chambers deliver into the line, and its sensitivity to the air ratio."""
+    n = x.size
+    q = np.empty(n)
+    air = np.empty(n)
+    for k in range(n):
+        v_cap, v_rod = cylinder.chamber_volumes(x[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
+        q[k] = 0.0
+        air[k] = 0.0
+        for p_ch, rate, vol, displaced in ((p_cap[k], dp_cap[k], v_cap, c.a_cap * v[k]),
+                                          (p_rod[k], dp_rod[k], v_rod, -c.a_rod * v[k])):
+            if p_ch > p_line[k]:
+                beta = bulk_modulus.effective(p_ch, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+                q[k] += displaced - vol / beta * rate + c.g_leak * (c.p_return - p_ch)
+                air[k] += vol * _air_sensitivity(p_ch, c) * rate
+            else:
+                q[k] += c.g_leak * (p_ch - p_line[k])
+    return q, air
+
+
+@jit
+def _line_compliance(p_line, c):
+    """Hose plus accumulator compliance (m3/Pa); the change of the accumulator's per unit
+    of pre-charge, for a pre-charge a quarter lower and a quarter higher (gauge); and the
+    air sensitivity of the liquid volumes (Eqs 12-16, 43)."""
+    n = p_line.size
+    comp = np.empty(n)
+    lower = np.empty(n)
+    higher = np.empty(n)
+    air = np.empty(n)
+    h = PRECHARGE_STEP * (c.p_pc - c.p_atm)
+    for k in range(n):
+        p = p_line[k]
+        beta, dbeta = bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        nominal = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+        comp[k] = c.v_line / beta + nominal
+        down = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc - h, c.k_gas, c.band)[0]
+        up = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc + h, c.k_gas, c.band)[0]
+        lower[k] = (nominal - down) / h
+        higher[k] = (up - nominal) / h
+        air[k] = (c.v_line + c.v_dead) * _air_sensitivity(p, c)
+    return comp, lower, higher, air
+

@@ -1,0 +1,181 @@
+"""The diagnosis: calibrate and hold out, show what the simulation gets wrong, name the
+cause, look beyond the library, extend the model, measure the gain (issue 6).
+
+    diagnosis = diagnose(runs, nominal, executor)    # runs: MeasuredRun, nominal: ParameterSet
+    diagnosis.to_json()                              # significant, baseline, findings, unexplained, ...
+    diagnosis.extended                               # the nominal set with the selected extensions
+
+``nominal`` is the paper's model with its parameters as identified (the caller's choice:
+the paper's set, or one identified on the training runs); the diagnosis never changes a
+nominal parameter, so every term the paper does not have is a finding it must justify.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+from model.diagnosis.balances import BalanceData, balance_data
+from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare
+from model.diagnosis.evidence import balance_fits
+from model.diagnosis.findings import held_out_nrmse, leftover_terms, named_finding, unknown_findings
+from model.diagnosis.fitting import FitOutcome
+from model.diagnosis.gain import held_out_errors
+from model.diagnosis.metrics import channel_metrics
+from model.diagnosis.runs import MeasuredRun
+from model.diagnosis.selection import DEFAULT_MAX_CAUSES, Round, SelectionInputs, forward_selection
+from model.diagnosis.sparse import SparseFit
+from model.diagnosis.split import DEFAULT_TRAIN_FRACTION, Split, split_runs
+from model.executor import Executor
+from model.mechanisms import MECHANISMS, Extension
+from model.parameters import ParameterSet
+
+NOISE_MULTIPLE = 3.0
+"""A channel's held-out NRMSE above this many times its noise NRMSE is structure left."""
+MIN_LEFT_NRMSE = 0.005
+
+
+@dataclass(frozen=True)
+class Settings:
+    train_fraction: float = DEFAULT_TRAIN_FRACTION
+    hold_out: Mapping[str, Sequence[float | None]] | None = None
+    rate_hz: float = DEFAULT_RATE_HZ
+    max_causes: int = DEFAULT_MAX_CAUSES
+    mechanisms: tuple[str, ...] = tuple(m.id for m in MECHANISMS)
+
+
+@dataclass
+class Diagnosis:
+    split: Split
+    nominal: ParameterSet
+    baseline: FitOutcome
+    rounds: list[Round]
+    final: FitOutcome
+    prepared: dict[str, PreparedRun] = field(repr=False)
+    nominal_fits: dict[str, SparseFit] = field(repr=False)
+    final_fits: dict[str, SparseFit] = field(repr=False)
+    findings: list[dict] = field(default_factory=list)
+    unexplained: list[dict] = field(default_factory=list)
+
+    @property
+    def train(self) -> list[PreparedRun]:
+        return [self.prepared[r] for r in self.split.train]
+
+    @property
+    def held_out(self) -> list[PreparedRun]:
+        return [self.prepared[r] for r in self.split.held_out]
+
+    @property
+    def extension(self) -> Extension:
+        return self.final.extension
+
+    @property
+    def extended(self) -> ParameterSet:
+        """The nominal set with the selected extensions' fitted values."""
+        return self.nominal.with_values(self.extension.model_overrides(), origin="regen diagnose")
+
+    @property
+    def significant(self) -> bool:
+        return bool(self.findings)
+
+    def to_json(self) -> dict:
+        held = self.held_out
+        before = held_out_errors(held, self.baseline.predictions)
+        after = held_out_errors(held, self.final.predictions)
+        return {
+            "significant": self.significant,
+            "summary": self.summary(),
+            "baseline": held_out_nrmse(held, self.baseline.predictions),
+            "findings": self.findings,
+            "unexplained": self.unexplained,
+            "split": self.split.to_json(),
+            "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
+            "skews_s": self.extension.skews_s(),
+            "ranking": [_ranking_row(r) for r in self.rounds],
+        }
+
+    def summary(self) -> str:
+        named = [f["cause"] for f in self.findings if f["cause"] != "unknown"]
+        unknown = [f"{f['term']} in the {f['balance']} balance" for f in self.findings if f["cause"] == "unknown"]
+        if not self.findings:
+            best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
+            tail = (f" The best candidate, {best.added}, cut the held-out error by {best.comparison.relative_gain:.0%} "
+                    f"(z = {best.comparison.z:.1f}): not enough." if best else "")
+            return ("Nothing the diagnosis can name beats the measurement noise on the held-out runs: no cause is "
+                    "claimed." + tail)
+        parts = []
+        if named:
+            parts.append("named cause(s): " + ", ".join(named))
+        if unknown:
+            parts.append("an effect the library does not have: " + "; ".join(unknown))
+        return "Significant on held-out runs; " + "; ".join(parts) + "."
+
+
+def _ranking_row(rnd: Round) -> dict:
+    return {
+        "round": rnd.number,
+        "reference": rnd.reference.extension.label(),
+        "accepted": rnd.accepted.added if rnd.accepted else None,
+        "candidates": [{
+            "cause": c.added, "relative_gain": c.comparison.relative_gain, "z": c.comparison.z,
+            "p_value": c.comparison.p_value, "significant": c.significant, "contradiction": c.contradiction,
+            "parameters": {k: v for k, v in c.outcome.extension.values.items()},
+        } for c in rnd.candidates],
+    }
+
+
+def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Executor,
+             settings: Settings = Settings()) -> Diagnosis:
+    """The whole diagnosis of these runs against the nominal model."""
+    split = split_runs(runs, settings.train_fraction, settings.hold_out)
+    by_id = {r.run_id: r for r in runs}
+    prepared = {r.run_id: prepare(r, settings.rate_hz) for r in runs}
+    train_measured = tuple(by_id[r] for r in split.train)
+    inputs = SelectionInputs(nominal, tuple(prepared[r] for r in split.train),
+                             tuple(prepared[r] for r in split.held_out), train_measured,
+                             settings.mechanisms, settings.max_causes)
+    baseline, rounds = forward_selection(inputs, executor)
+    accepted = [r for r in rounds if r.accepted]
+    final = accepted[-1].accepted.outcome if accepted else baseline
+    extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
+    nominal_fits = balance_fits(train_measured, nominal)
+    final_fits = balance_fits(train_measured, extended, final.extension.skews_s())
+    held_balances = [d for r in split.held_out for d in balance_data(by_id[r], extended, final.extension.skews_s())]
+    diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits)
+    diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train))
+                          for r in accepted] + unknown_findings(final_fits, held_balances)
+    diagnosis.unexplained = _unexplained(diagnosis, held_balances)
+    return diagnosis
+
+
+def _unexplained(d: Diagnosis, held_balances: list[BalanceData]) -> list[dict]:
+    """What structure is left after the final model."""
+    accepted = list(d.extension.mechanisms)
+    items = leftover_terms(d.final_fits, held_balances, accepted)
+    for rnd in d.rounds:
+        for c in rnd.candidates:
+            if c.contradiction:
+                items.append({"kind": "contradicted", "cause": c.added,
+                              "description": f"{c.added} cut the held-out error by {c.comparison.relative_gain:.0%} "
+                                             f"but is not claimed: {c.contradiction}"})
+    items += _channels_left(d)
+    return items
+
+
+def _channels_left(d: Diagnosis) -> list[dict]:
+    """Held-out channels whose error stays well above their noise."""
+    out = []
+    for c, value in held_out_nrmse(d.held_out, d.final.predictions).items():
+        runs = [r for r in d.held_out if c in r.channels]
+        noise = math.sqrt(sum((r.noise_std[c] / r.scale[c]) ** 2 for r in runs) / len(runs))
+        if value < max(NOISE_MULTIPLE * noise, MIN_LEFT_NRMSE):
+            continue
+        metrics = [channel_metrics(r, d.final.predictions[r.run_id])[c] for r in runs]
+        lag = sum(m.phase_lag_s for m in metrics) / len(metrics)
+        bias = sum(m.bias_fraction for m in metrics) / len(metrics)
+        out.append({"kind": "channel", "channel": c, "nrmse": value, "noise_nrmse": noise, "phase_lag_s": lag,
+                    "bias_fraction": bias,
+                    "description": (f"{c}: held-out NRMSE {value:.4f} against a noise floor of {noise:.4f} "
+                                    f"(mean bias {bias:+.2%} of range, phase lag {lag * 1e3:+.1f} ms)")})
+    return out

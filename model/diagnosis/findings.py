@@ -1,0 +1,163 @@
+"""The diagnosis as findings: what was found, how sure, what it gains, what is left.
+
+A named finding is a round's accepted candidate (model/diagnosis/selection.py), with the
+parameters of the final joint fit, the held-out NRMSE per channel before and after it,
+its declared confounded alternatives with the measurement that would separate them, and
+a sentence of evidence. An ``unknown`` finding is a generic term (model/diagnosis/evidence.py)
+left in a balance of the final model on the training runs that also explains at least
+``MIN_HELD_OUT_SHARE`` of that balance's residual on the held-out runs; it has no gain,
+since the model has no such term to simulate.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from model.diagnosis.balances import BALANCE_UNITS, TERMS, BalanceData
+from model.diagnosis.comparison import PreparedRun, nrmse
+from model.diagnosis.evidence import SIGNATURE, calibrated_parameter, generic_terms, selected_kind, support
+from model.diagnosis.fitting import FitOutcome
+from model.diagnosis.selection import Candidate, Round
+from model.diagnosis.sparse import SelectedTerm, SparseFit, term_prediction
+from model.mechanisms import MECHANISM_BY_ID, confounded_with, signature_owners
+from model.parameters import ParameterSet
+
+MIN_HELD_OUT_SHARE = 0.2
+Predictions = Mapping[str, Mapping[str, np.ndarray]]
+
+
+def held_out_nrmse(runs: Sequence[PreparedRun], predictions: Predictions) -> dict[str, float]:
+    """Per channel, the RMS over the runs of each run's NRMSE."""
+    per_channel: dict[str, list[float]] = {}
+    for run in runs:
+        for c, v in nrmse(run, predictions[run.run_id]).items():
+            per_channel.setdefault(c, []).append(v * v)
+    return {c: float(math.sqrt(np.mean(v))) for c, v in per_channel.items()}
+
+
+def gain_table(runs: Sequence[PreparedRun], before: Predictions, after: Predictions) -> dict[str, dict[str, float]]:
+    b, a = held_out_nrmse(runs, before), held_out_nrmse(runs, after)
+    return {c: {"nrmse_before": b[c], "nrmse_after": a[c]} for c in b}
+
+
+def named_finding(rnd: Round, final: FitOutcome, first_round: Round, held_out: Sequence[PreparedRun],
+                  nominal_fits: Mapping[str, SparseFit], nominal: ParameterSet, n_train: int) -> dict:
+    """One accepted cause, in the JSON form of issue 6."""
+    cand = rnd.accepted
+    assert cand is not None
+    m = MECHANISM_BY_ID[cand.added]
+    names = [p.name for p in m.parameters if p.name in final.extension.values]
+    confounded = confounded_with(m.id)
+    alternatives = sorted({x for c in confounded for x in c.members} - {m.id})
+    return {
+        "cause": m.id,
+        "balance": m.balance,
+        "term": m.term,
+        "parameters": {n: final.extension.values[n] for n in names},
+        "ci95": {n: list(final.ci95[n]) for n in names if n in final.ci95},
+        "units": {n: _unit(n, nominal) for n in names},
+        "gain": gain_table(held_out, rnd.reference.predictions, cand.outcome.predictions),
+        "alternatives": alternatives,
+        "separating_measurement": "; ".join(c.separating_measurement for c in confounded) or None,
+        "evidence": _evidence(cand, rnd, first_round, nominal_fits, n_train, confounded),
+    }
+
+
+def _unit(name: str, nominal: ParameterSet) -> str:
+    return nominal.parameters[name].unit if name in nominal else "s"
+
+
+def _evidence(cand: Candidate, rnd: Round, first_round: Round, nominal_fits: Mapping[str, SparseFit],
+              n_train: int, confounded) -> str:
+    m = MECHANISM_BY_ID[cand.added]
+    c = cand.comparison
+    on_top = "" if rnd.number == 1 else f" on top of {', '.join(rnd.reference.extension.mechanisms)}"
+    parts = [f"fitted on {n_train} training runs{on_top}, {m.id} cut the weighted held-out error of "
+             f"{c.runs} runs by {c.relative_gain:.0%} (z = {c.z:.1f} against the measurement noise, "
+             f"{c.runs_improved} of {c.runs} runs better)"]
+    parts.append(_balance_sentence(m, nominal_fits))
+    for conf in confounded:
+        others = [x for x in first_round.candidates if x.added in conf.members and x.added != m.id]
+        for other in others:
+            parts.append(f"{other.added}, which the rig's sensors cannot tell from it, cut the error by "
+                         f"{other.comparison.relative_gain:.0%} alone: {conf.reason}")
+    return "; ".join(parts) + "."
+
+
+def _balance_sentence(m, nominal_fits: Mapping[str, SparseFit]) -> str:
+    if m.is_measurement:
+        return "a time offset acts on the comparison, not on a balance"
+    found = support(m, nominal_fits)
+    if not found:
+        return f"the balances do not resolve it (none of its signature terms is selected in the {m.balance} residual)"
+    return "; ".join(
+        f"the nominal {b} balance's residual is explained by {t.name} (coefficient {t.coefficient:.4g} "
+        f"{_coefficient_unit(b, t.name)}, {t.contribution:.2%} of the balance's flux), its signature"
+        for b, t in found)
+
+
+def _coefficient_unit(balance: str, term: str) -> str:
+    unit = {t.name: t.unit for t in TERMS[balance]}[term]
+    top = BALANCE_UNITS[balance]
+    return top if unit == "1" else f"{top}/({unit})"
+
+
+def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceData]) -> float:
+    """Share of the held-out balance residual's sum of squares this term (with the
+    training coefficient) explains."""
+    data = [d for d in held if d.balance == fit.balance]
+    if not data:
+        return math.nan
+    one = SparseFit(fit.balance, (term,), fit.residual_rms, fit.flux_rms, fit.explained)
+    y, pred = term_prediction(one, data)
+    total = float(y @ y)
+    return 1.0 - float((y - pred) @ (y - pred)) / total if total > 0 else 0.0
+
+
+def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceData]) -> list[dict]:
+    """Generic terms left in the final model's balances that hold on held-out runs."""
+    out = []
+    for balance, fit in final_fits.items():
+        for t in generic_terms(fit):
+            share = held_out_share(t, fit, held)
+            if not share >= MIN_HELD_OUT_SHARE:
+                continue
+            unit = _coefficient_unit(balance, t.name)
+            aliases = f" (equivalently {', '.join(t.aliases)})" if t.aliases else ""
+            out.append({
+                "cause": "unknown", "balance": balance, "term": t.name,
+                "parameters": {"coefficient": t.coefficient}, "ci95": {"coefficient": list(t.ci95)},
+                "units": {"coefficient": unit}, "gain": {}, "alternatives": [], "separating_measurement": None,
+                "evidence": (f"the {balance} balance of the final model, computed from the measured signals of the "
+                             f"training runs, keeps a term {t.name}{aliases} with coefficient {t.coefficient:.4g} "
+                             f"{unit} ({t.contribution:.2%} of the balance's flux); with that coefficient it "
+                             f"explains {share:.0%} of the balance's residual on the held-out runs. No mechanism "
+                             "in the library produces such a term, so the model cannot simulate it yet."),
+            })
+    return out
+
+
+def leftover_terms(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceData], accepted: Sequence[str]) -> list[dict]:
+    """Signature terms of mechanisms not accepted, and calibration terms, left in the
+    final model's balances and confirmed on held-out runs."""
+    out = []
+    for balance, fit in final_fits.items():
+        for t in fit.selected:
+            kind = selected_kind(balance, t)
+            if kind == "generic" or held_out_share(t, fit, held) < MIN_HELD_OUT_SHARE:
+                continue
+            owners = [o for n in (t.name, *t.aliases) for o in signature_owners(balance, n)]
+            if kind == SIGNATURE and set(owners) & set(accepted):
+                continue
+            if kind == SIGNATURE:
+                why = f"the signature of {', '.join(sorted(set(owners)))}, which did not beat the noise on held-out runs"
+            else:
+                param = next(calibrated_parameter(balance, n) for n in (t.name, *t.aliases)
+                             if calibrated_parameter(balance, n))
+                why = f"an error in the nominal {param}: re-identify it"
+            out.append({"kind": "balance_term", "balance": balance, "term": t.name, "coefficient": t.coefficient,
+                        "description": f"the {balance} balance keeps {t.name} ({t.contribution:.2%} of its flux): {why}"})
+    return out

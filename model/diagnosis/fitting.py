@@ -1,0 +1,167 @@
+"""Fitting a model extension to the training runs.
+
+An extension's parameters (model/mechanisms.py) are fitted by scipy.optimize.least_squares
+(trust-region reflective, within the mechanism's bounds, finite-difference Jacobian) on
+the training runs; every evaluation simulates each training run driven by its measured
+displacement (model/diagnosis/prediction.py) and compares every recorded channel. The
+residual of channel c in run r is weighted by 1 / (sqrt(N) range), so the cost is the
+sum over runs and channels of NRMSE^2: every channel counts alike, whatever its unit.
+
+The optimiser works on value / scale (each parameter's typical magnitude), so one
+relative finite-difference step suits them all; the step is large enough (5 % of the
+scale) that the adaptive integrator's step-size pattern does not show in the Jacobian.
+The 95 % intervals come from the Gauss-Newton covariance s^2 (J^T J)^-1, inflated by the
+residuals' autocorrelation (N / N_eff with N_eff = N (1 - rho) / (1 + rho), rho the
+lag-one autocorrelation): a residual dominated by slowly varying model error holds fewer
+independent samples than it has samples.
+
+``fit`` is a plain function of picklable values, so executors (model/executor.py) can run
+candidate fits in other processes or on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from model.diagnosis.comparison import PreparedRun, at_samples
+from model.diagnosis.prediction import predict
+from model.mechanisms import MECHANISM_BY_ID, Extension, MechanismParameter, skew_name
+from model.parameters import ParameterSet
+
+DIFF_STEP = 0.05
+TOLERANCE = 1e-4
+"""Relative change of cost and parameters at which a fit stops: a parameter known to
+0.01 % is far better known than its confidence interval."""
+MAX_EVALUATIONS = 60
+FAILED_RESIDUAL = 10.0
+"""Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
+Z95 = 1.959964
+
+
+@dataclass(frozen=True)
+class FitTask:
+    """Fit ``mechanisms`` on ``train`` (starting from ``start``), then predict ``predict_runs``."""
+
+    mechanisms: tuple[str, ...]
+    nominal: ParameterSet
+    train: tuple[PreparedRun, ...]
+    predict_runs: tuple[PreparedRun, ...]
+    start: Extension = field(default_factory=Extension)
+
+
+@dataclass(frozen=True)
+class FitOutcome:
+    extension: Extension
+    ci95: dict[str, tuple[float, float]]
+    training_cost: float
+    """Sum over training runs and channels of NRMSE^2."""
+    evaluations: int
+    message: str
+    predictions: dict[str, dict[str, np.ndarray]] = field(repr=False)
+    """run_id -> channel -> prediction at the compared samples (skews applied)."""
+
+
+def fit(task: FitTask) -> FitOutcome:
+    """Fit the task's extension and predict every requested run with it."""
+    free = fitted_parameters(task.mechanisms, task.train)
+    model = _Objective(task.nominal, task.train, task.mechanisms, free)
+    if free:
+        u0 = np.array([_inside(task.start.values.get(p.name, p.initial), p) / p.scale for p in free])
+        lower = np.array([p.lower / p.scale for p in free])
+        upper = np.array([p.upper / p.scale for p in free])
+        res = least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
+                            ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=MAX_EVALUATIONS, method="trf")
+        extension = model.extension(res.x)
+        ci95 = _intervals(res.x, res.jac, res.fun, free, model.block_sizes)
+        cost, evaluations, message = float(np.sum(res.fun ** 2)), int(res.nfev), str(res.message)
+    else:
+        extension = Extension(task.mechanisms, {})
+        cost = float(np.sum(model.residuals(np.zeros(0)) ** 2))
+        ci95, evaluations, message = {}, 1, "nothing to fit"
+    params = task.nominal.with_values(extension.model_overrides(), origin="diagnosis")
+    predictions = {run.run_id: at_samples(run, predict(params, run), extension.skews_s())
+                   for run in task.predict_runs}
+    return FitOutcome(extension, ci95, cost, evaluations, message, predictions)
+
+
+def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]) -> list[MechanismParameter]:
+    """The parameters a fit varies: every parameter of its mechanisms, a skew only for a
+    channel the runs recorded."""
+    recorded = {c for run in runs for c in run.channels}
+    free = []
+    for mid in mechanisms:
+        for p in MECHANISM_BY_ID[mid].parameters:
+            if not p.name.startswith("skew_") or any(p.name == skew_name(c) for c in recorded):
+                free.append(p)
+    return free
+
+
+def _inside(value: float, p: MechanismParameter) -> float:
+    margin = 1e-6 * (p.upper - p.lower)
+    return min(max(value, p.lower + margin), p.upper - margin)
+
+
+class _Objective:
+    """Weighted residuals of the training runs for an extension's parameter vector."""
+
+    def __init__(self, nominal: ParameterSet, runs: tuple[PreparedRun, ...], mechanisms: tuple[str, ...],
+                 free: list[MechanismParameter]):
+        self.nominal, self.runs, self.mechanisms, self.free = nominal, runs, mechanisms, free
+        self._cache: dict[tuple, list[dict[str, np.ndarray]]] = {}
+        self.block_sizes = [run.index.size for run in runs for _ in run.channels]
+
+    def extension(self, u: np.ndarray) -> Extension:
+        return Extension(self.mechanisms, {p.name: float(x * p.scale) for p, x in zip(self.free, u)})
+
+    def residuals(self, u: np.ndarray) -> np.ndarray:
+        ext = self.extension(u)
+        grids = self._simulated(ext.model_overrides())
+        skews = ext.skews_s()
+        blocks = []
+        for run, grid in zip(self.runs, grids):
+            pred = at_samples(run, grid, skews)
+            for c in run.channels:
+                blocks.append((run.measured[c] - pred[c]) * math.sqrt(run.weight(c)))
+        return np.nan_to_num(np.concatenate(blocks), nan=FAILED_RESIDUAL, posinf=FAILED_RESIDUAL,
+                             neginf=-FAILED_RESIDUAL)
+
+    def _simulated(self, overrides: dict[str, float]) -> list[dict[str, np.ndarray]]:
+        key = tuple(sorted(overrides.items()))
+        if key not in self._cache:
+            params = self.nominal.with_values(overrides, origin="diagnosis")
+            self._cache.clear()
+            self._cache[key] = [_compared(predict(params, run), run) for run in self.runs]
+        return self._cache[key]
+
+
+def _compared(grid: dict[str, np.ndarray], run: PreparedRun) -> dict[str, np.ndarray]:
+    return {c: grid[c] for c in run.channels}
+
+
+def _intervals(u: np.ndarray, jac: np.ndarray, fun: np.ndarray, free: list[MechanismParameter],
+               block_sizes: list[int]) -> dict[str, tuple[float, float]]:
+    """95 % intervals from the Gauss-Newton covariance, inflated for autocorrelation."""
+    n, k = fun.size, u.size
+    s2 = float(fun @ fun) / max(n - k, 1)
+    inflation = 1.0 / _independent_fraction(fun, block_sizes)
+    cov = s2 * inflation * np.linalg.pinv(jac.T @ jac)
+    half = Z95 * np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return {p.name: (float((x - h) * p.scale), float((x + h) * p.scale)) for p, x, h in zip(free, u, half)}
+
+
+def _independent_fraction(fun: np.ndarray, block_sizes: list[int]) -> float:
+    """N_eff / N from the lag-one autocorrelation within each run-channel block."""
+    num = den = 0.0
+    start = 0
+    for size in block_sizes:
+        e = fun[start:start + size]
+        start += size
+        e = e - e.mean()
+        num += float(e[1:] @ e[:-1])
+        den += float(e @ e)
+    rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.999)
+    return (1.0 - rho) / (1.0 + rho)

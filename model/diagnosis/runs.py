@@ -1,0 +1,97 @@
+"""A measured run as the diagnosis sees it: samples, conditions, and how to drive the
+model by it.
+
+The diagnosis reads only what a rig records (time stamps, channels, the run's
+conditions); runs reach it as ``MeasuredRun`` values, built from run files by
+campaign/diagnose_archive.py. Recorded samples may have gaps (lost frames) and NaN
+(values a sensor could not give); they are kept as recorded and never filled in, except
+that the displacement driving the model is interpolated across them (the actuator moved
+on while the frames were lost).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.experiment import Experiment
+from model.excitation import MeasuredDisplacement
+
+COMPARED_CHANNELS = (
+    "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",
+)
+"""Channels prediction and measurement are compared on: every measured one but the
+displacement that drives the model and the velocity derived from it."""
+
+HYDRAULIC_KINDS = ("sine", "road", "displacement", "open_circuit")
+"""Run kinds whose displacement drives the hydraulics (the offline set-up does not)."""
+
+
+@dataclass(frozen=True)
+class MeasuredRun:
+    """One recorded run: time (s, with gaps as recorded), channels (SI), conditions."""
+
+    run_id: str
+    kind: str
+    time_s: np.ndarray = field(repr=False)
+    channels: dict[str, np.ndarray] = field(repr=False)
+    sample_rate_hz: float
+    load_ohm: float | None
+    accumulator_l: float
+    frequency_hz: float | None = None
+    amplitude_m: float | None = None
+    quantisation: dict[str, float] = field(default_factory=dict, repr=False)
+    """One ADC count per channel, in the channel's unit (absent: not known)."""
+
+    def __post_init__(self) -> None:
+        if "displacement_m" not in self.channels:
+            raise ValueError(f"run {self.run_id} has no displacement_m channel: the model is driven by it")
+        if self.time_s.size < 64:
+            raise ValueError(f"run {self.run_id} has {self.time_s.size} samples; the diagnosis needs at least 64")
+
+    @property
+    def period_s(self) -> float | None:
+        return 1.0 / self.frequency_hz if self.frequency_hz else None
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0])
+
+    def compared(self) -> tuple[str, ...]:
+        """The compared channels this run recorded (current only with a load)."""
+        names = [c for c in COMPARED_CHANNELS if c in self.channels]
+        if self.load_ohm is None and "current_a" in names:
+            names.remove("current_a")
+        return tuple(names)
+
+    def conditions(self) -> dict[str, object]:
+        """The run's conditions under unit-named keys (None: not set)."""
+        return {"load_ohm": self.load_ohm, "accumulator_l": self.accumulator_l,
+                "frequency_hz": self.frequency_hz, "amplitude_m": self.amplitude_m}
+
+    def sequence(self) -> np.ndarray:
+        """Sample index of each recorded sample on the run's uniform grid."""
+        return np.rint((self.time_s - self.time_s[0]) * self.sample_rate_hz).astype(np.int64)
+
+    def uniform_displacement(self) -> tuple[np.ndarray, np.ndarray]:
+        """Time from 0 on the uniform grid and the displacement, interpolated across gaps."""
+        seq = self.sequence()
+        x = np.asarray(self.channels["displacement_m"], dtype=float)
+        ok = np.isfinite(x)
+        t = np.arange(seq[-1] + 1) / self.sample_rate_hz
+        return t, np.interp(t, seq[ok] / self.sample_rate_hz, x[ok])
+
+    def experiment(self) -> Experiment:
+        """The experiment that predicts this run: the model driven by its displacement."""
+        t, x = self.uniform_displacement()
+        drive = MeasuredDisplacement(t, x, period_s=self.period_s)
+        kind = "open_circuit" if self.load_ohm is None else "displacement"
+        return Experiment(kind, drive, self.load_ohm, self.accumulator_l, float(t[-1]))
+
+    def initial_value(self, channel: str, window_s: float = 0.002) -> float:
+        """The channel's median over its first window_s: the state the run starts from."""
+        n = max(1, int(math.ceil(window_s * self.sample_rate_hz)))
+        first = np.asarray(self.channels[channel][:n], dtype=float)
+        return float(np.nanmedian(first)) if np.any(np.isfinite(first)) else math.nan

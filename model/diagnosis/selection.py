@@ -1,0 +1,116 @@
+"""Ranking candidates and forward selection of causes.
+
+Round 1 fits every mechanism of the library alone on the training runs (in parallel,
+through an executor) and compares each with the nominal model on the held-out runs
+(model/diagnosis/significance.py). Candidates are ranked by how much they cut the
+weighted held-out error. The first in rank that is significant (beats the noise,
+Bonferroni over the round's candidates, and is relevant) and not contradicted by its
+balance (model/diagnosis/evidence.py) is accepted. Each further round fits every
+remaining mechanism together with those accepted (all parameters free, starting from the
+accepted values) and compares with the model of the previous round, so a second cause is
+accepted only if it adds significantly to the first. Mechanisms declared confounded with
+an accepted one are not fitted on top of it: they are its alternatives, not a second
+cause. Selection stops when a round accepts nothing or after ``max_causes``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+from model.diagnosis.comparison import PreparedRun
+from model.diagnosis.evidence import balance_fits, contradiction
+from model.diagnosis.fitting import FitOutcome, FitTask, fit
+from model.diagnosis.runs import MeasuredRun
+from model.diagnosis.significance import Comparison, compare
+from model.executor import Executor
+from model.mechanisms import MECHANISM_BY_ID, NO_EXTENSION, confounded_with
+from model.parameters import ParameterSet
+
+DEFAULT_MAX_CAUSES = 2
+
+
+@dataclass(frozen=True)
+class Candidate:
+    added: str
+    outcome: FitOutcome
+    comparison: Comparison
+    """Against the round's reference model, on the held-out runs."""
+    significant: bool
+    contradiction: str | None = None
+    checked: bool = False
+    """Whether its balance was examined (only significant candidates up to the accepted one)."""
+
+
+@dataclass(frozen=True)
+class Round:
+    number: int
+    reference: FitOutcome
+    candidates: tuple[Candidate, ...]
+    """Ranked, best first."""
+    accepted: Candidate | None
+
+
+@dataclass(frozen=True)
+class SelectionInputs:
+    nominal: ParameterSet
+    train: tuple[PreparedRun, ...]
+    held_out: tuple[PreparedRun, ...]
+    train_measured: tuple[MeasuredRun, ...]
+    mechanisms: tuple[str, ...]
+    max_causes: int = DEFAULT_MAX_CAUSES
+
+    @property
+    def every_run(self) -> tuple[PreparedRun, ...]:
+        return self.train + self.held_out
+
+
+def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round]]:
+    """The nominal model's outcome and every round of the selection."""
+    baseline, *first = executor.map(fit, [_task(inputs, ())] + [_task(inputs, (m,)) for m in inputs.mechanisms])
+    rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
+    while rounds[-1].accepted and len(rounds) < inputs.max_causes:
+        reference = rounds[-1].accepted.outcome
+        pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
+        if not pool:
+            break
+        outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
+        rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
+    return baseline, rounds
+
+
+def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome | None = None) -> FitTask:
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run,
+                   NO_EXTENSION if start is None else start.extension)
+
+
+def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
+    partners = {m for s in selected for c in confounded_with(s) for m in c.members}
+    return tuple(m for m in mechanisms if m not in selected and m not in partners)
+
+
+def _round(number: int, inputs: SelectionInputs, reference: FitOutcome, pool: Sequence[str],
+           outcomes: Sequence[FitOutcome]) -> Round:
+    ranked = sorted(
+        (Candidate(m, o, c := compare(inputs.held_out, reference.predictions, o.predictions),
+                   c.significant(len(pool))) for m, o in zip(pool, outcomes)),
+        key=lambda cand: -cand.comparison.relative_gain,
+    )
+    checked, accepted = [], None
+    for cand in ranked:
+        if accepted is None and cand.significant:
+            cand = _checked(cand, inputs)
+            if cand.contradiction is None:
+                accepted = cand
+        checked.append(cand)
+    return Round(number, reference, tuple(checked), accepted)
+
+
+def _checked(cand: Candidate, inputs: SelectionInputs) -> Candidate:
+    mechanism = MECHANISM_BY_ID[cand.added]
+    if mechanism.is_measurement:
+        return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, None, True)
+    ext = cand.outcome.extension
+    fits = balance_fits(inputs.train_measured, inputs.nominal.with_values(ext.model_overrides(), "diagnosis"),
+                        ext.skews_s())
+    return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, contradiction(mechanism, fits), True)

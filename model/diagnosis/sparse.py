@@ -1,0 +1,202 @@
+"""Which few terms explain a balance's residual: stepwise sparse regression.
+
+The residual of a balance (model/diagnosis/balances.py) is regressed on its candidate
+terms by forward-backward stepwise least squares, a sparse regression that copes with
+nearly collinear terms (omega, Q_m and I move together in a run) better than thresholding
+one full fit:
+
+1. terms that repeat another (cosine similarity above ``ALIAS_COSINE``, e.g. sign(omega)
+   and a constant when the shaft never stops) are merged into the first, as its aliases;
+2. forward: add the term that lowers the residual sum of squares most, while its partial
+   F statistic exceeds ``F_MIN`` and its contribution (RMS of coefficient times term) is
+   at least ``MIN_CONTRIBUTION`` of the balance's flux (motor torque, EMF or motor flow);
+3. backward: drop any selected term that no longer passes both tests, the weakest first.
+
+The F statistic measures a term's drop in the sum of squares against the noise, taken
+from the full model (every term at once: whatever structure the terms can absorb is
+absorbed there, so its residual is the noise), and counts independent samples, not
+samples: N_eff = N (1 - rho) / (1 + rho) with rho the full residual's lag-one
+autocorrelation within each run, at most ``MAX_NOISE_RHO`` (what the band filter leaves of
+white noise at twice its cut-off; a residual more correlated than that is left-over
+structure the terms cannot take, and counting it as noise would hide every term). Measured against a sparse model's own residual instead,
+a missing term would pass for correlated noise and hide every other one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from model.diagnosis.balances import TERMS, BalanceData
+
+ALIAS_COSINE = 0.9995
+F_MIN = 25.0
+"""A t statistic of 5: far beyond what noise gives among a dozen terms."""
+MIN_CONTRIBUTION = 0.002
+MAX_NOISE_RHO = 0.5
+Z95 = 1.959964
+
+
+@dataclass(frozen=True)
+class SelectedTerm:
+    name: str
+    coefficient: float
+    ci95: tuple[float, float]
+    contribution: float
+    """RMS of coefficient x term, as a fraction of the balance's flux."""
+    aliases: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SparseFit:
+    balance: str
+    selected: tuple[SelectedTerm, ...]
+    residual_rms: float
+    """RMS of the balance residual before the terms, in the balance's unit."""
+    flux_rms: float
+    explained: float
+    """Fraction of the residual's sum of squares the selected terms explain."""
+
+    def names(self) -> set[str]:
+        """Selected terms and their aliases."""
+        return {n for t in self.selected for n in (t.name, *t.aliases)}
+
+    def coefficients(self) -> dict[str, float]:
+        return {t.name: t.coefficient for t in self.selected}
+
+
+def sparse_fit(balance: str, data: Sequence[BalanceData]) -> SparseFit:
+    """The sparse model of one balance's residual over some runs."""
+    y, columns, blocks = _stack(balance, data)
+    flux = float(np.mean([d.flux_rms for d in data]))
+    kept, aliases = _merge_aliases(columns)
+    noise = _Noise.of_full_model(y, columns, kept, blocks)
+    active: list[str] = []
+    while (added := _best_addition(y, columns, kept, active, noise, flux)) is not None:
+        active.append(added)
+        while (weakest := _weakest(y, columns, active, noise, flux)) is not None:
+            active.remove(weakest)
+        if added not in active:
+            break
+    coef = _coefficients(y, columns, active)
+    cov = noise.per_sample * np.linalg.pinv(_design(columns, active).T @ _design(columns, active)) if active else None
+    fitted = _design(columns, active) @ coef if active else np.zeros_like(y)
+    selected = tuple(
+        SelectedTerm(name, float(b), (float(b - Z95 * math.sqrt(v)), float(b + Z95 * math.sqrt(v))),
+                     _contribution(b, columns[name], flux), tuple(aliases.get(name, ())))
+        for name, b, v in zip(active, coef, np.diag(cov) if cov is not None else [])
+    )
+    total = float(y @ y)
+    explained = 1.0 - float((y - fitted) @ (y - fitted)) / total if total > 0 else 0.0
+    return SparseFit(balance, selected, float(np.sqrt(np.mean(y * y))) if y.size else 0.0, flux, explained)
+
+
+def term_prediction(fit: SparseFit, data: Sequence[BalanceData]) -> tuple[np.ndarray, np.ndarray]:
+    """Residual and the fit's terms on other runs (held-out validation)."""
+    y = np.concatenate([d.residual for d in data])
+    pred = np.zeros_like(y)
+    for t in fit.selected:
+        pred += t.coefficient * np.concatenate([d.terms[t.name] for d in data])
+    return y, pred
+
+
+def _stack(balance: str, data: Sequence[BalanceData]) -> tuple[np.ndarray, dict[str, np.ndarray], list[int]]:
+    y = np.concatenate([d.residual for d in data])
+    columns = {}
+    for term in TERMS[balance]:
+        col = np.concatenate([d.terms[term.name] for d in data])
+        if np.any(col != 0):
+            columns[term.name] = col
+    return y, columns, [d.residual.size for d in data]
+
+
+def _merge_aliases(columns: dict[str, np.ndarray]) -> tuple[list[str], dict[str, list[str]]]:
+    kept: list[str] = []
+    aliases: dict[str, list[str]] = {}
+    for name, col in columns.items():
+        twin = next((k for k in kept if _cosine(col, columns[k]) > ALIAS_COSINE), None)
+        if twin is None:
+            kept.append(name)
+        else:
+            aliases.setdefault(twin, []).append(name)
+    return kept, aliases
+
+
+def _cosine(a: np.ndarray, b: np.ndarray) -> float:
+    return abs(float(a @ b)) / math.sqrt(float(a @ a) * float(b @ b))
+
+
+def _design(columns: dict[str, np.ndarray], names: Sequence[str]) -> np.ndarray:
+    return np.column_stack([columns[n] for n in names])
+
+
+def _coefficients(y: np.ndarray, columns: dict[str, np.ndarray], names: Sequence[str]) -> np.ndarray:
+    if not names:
+        return np.zeros(0)
+    return np.linalg.lstsq(_design(columns, names), y, rcond=None)[0]
+
+
+def _sse(y: np.ndarray, columns: dict[str, np.ndarray], names: Sequence[str]) -> float:
+    e = y - _design(columns, names) @ _coefficients(y, columns, names) if names else y
+    return float(e @ e)
+
+
+@dataclass(frozen=True)
+class _Noise:
+    """The noise a term's drop in the sum of squares is measured against."""
+
+    per_sample: float
+    """SSE_full / (N_eff - terms): the variance per sample, inflated by N / N_eff for the
+    autocorrelation (the drop a noise-only term causes is this times a chi-square(1))."""
+
+    @classmethod
+    def of_full_model(cls, y, columns, kept, blocks) -> "_Noise":
+        e = y - _design(columns, kept) @ _coefficients(y, columns, kept) if kept else y
+        return cls(float(e @ e) / max(_effective_samples(e, blocks) - len(kept), 1.0))
+
+    def f_statistic(self, drop: float) -> float:
+        return drop / self.per_sample if self.per_sample > 0 else math.inf
+
+
+def _passes(y, columns, with_term: list[str], term: str, noise: _Noise, flux: float) -> float | None:
+    """The term's partial F statistic in the model with_term, or None if it fails a test."""
+    without = [n for n in with_term if n != term]
+    f = noise.f_statistic(_sse(y, columns, without) - _sse(y, columns, with_term))
+    b = _coefficients(y, columns, with_term)[with_term.index(term)]
+    if f < F_MIN or _contribution(b, columns[term], flux) < MIN_CONTRIBUTION:
+        return None
+    return f
+
+
+def _best_addition(y, columns, kept, active, noise, flux) -> str | None:
+    candidates = [n for n in kept if n not in active]
+    if not candidates:
+        return None
+    best = min(candidates, key=lambda n: _sse(y, columns, [*active, n]))
+    return best if _passes(y, columns, [*active, best], best, noise, flux) is not None else None
+
+
+def _weakest(y, columns, active, noise, flux) -> str | None:
+    """The selected term that fails its tests with the lowest F, if any does."""
+    failing = [(noise.f_statistic(_sse(y, columns, [n for n in active if n != name]) - _sse(y, columns, active)), name)
+               for name in active if _passes(y, columns, list(active), name, noise, flux) is None]
+    return min(failing)[1] if failing else None
+
+
+def _contribution(coef: float, column: np.ndarray, flux: float) -> float:
+    return abs(coef) * float(np.sqrt(np.mean(column * column))) / flux if flux > 0 else 0.0
+
+
+def _effective_samples(e: np.ndarray, blocks: list[int]) -> float:
+    num = den = 0.0
+    start = 0
+    for size in blocks:
+        b = e[start:start + size]
+        start += size
+        num += float(b[1:] @ b[:-1])
+        den += float(b @ b)
+    rho = min(max(num / den if den > 0 else 0.0, 0.0), MAX_NOISE_RHO)
+    return e.size * (1.0 - rho) / (1.0 + rho)

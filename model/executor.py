@@ -1,0 +1,125 @@
+"""Where independent pieces of work run: local processes by default, a Dask cluster
+when a scheduler address is given.
+
+One small interface, two backends (as python-can has one bus and many interfaces):
+
+    with executor_for(None) as ex:                   # local processes
+        results = ex.map(fn, items)                  # in the order of items
+    with executor_for("tcp://10.0.0.5:8786") as ex:  # a Dask cluster
+        results = ex.map(fn, items)
+
+``fn`` must be a module-level function and ``items`` picklable (they travel to other
+processes). The diagnosis maps its candidate fits over an executor
+(model/diagnosis/diagnose.py); campaigns map their simulations with ``simulate_batch``.
+Local workers are started with the "spawn" method: a worker forked from a process that
+runs threads (a Dask client, h5py's) can inherit a held lock and hang.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Protocol, TypeVar
+
+from model.experiment import Experiment
+from model.parameters import ParameterSet
+from model.solution import Solution
+from model.solver import DEFAULT_SAMPLE_RATE_HZ, simulate
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+class Executor(Protocol):
+    """Runs fn over items, possibly in parallel; results in the order of items."""
+
+    description: str
+
+    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]: ...
+
+    def close(self) -> None: ...
+
+
+class SerialExecutor:
+    """Everything in this process, one after the other (for one worker, and debugging)."""
+
+    description = "this process"
+
+    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
+        return [fn(item) for item in items]
+
+    def close(self) -> None:
+        pass
+
+
+class LocalExecutor:
+    """A pool of local worker processes (concurrent.futures)."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or os.cpu_count() or 1
+        self.description = f"{self.workers} local processes"
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
+        return list(self._pool.map(fn, items))
+
+    def close(self) -> None:
+        self._pool.shutdown()
+
+
+class DaskExecutor:
+    """The workers of a running Dask scheduler (dask.distributed)."""
+
+    def __init__(self, address: str):
+        from distributed import Client
+
+        try:
+            self._client = Client(address, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ConnectionError(f"no Dask scheduler answers at {address} ({exc}); start one with "
+                                  "`dask scheduler` and workers with `dask worker ADDRESS`") from exc
+        workers = len(self._client.scheduler_info().get("workers", {}))
+        self.description = f"Dask scheduler {address} ({workers} workers)"
+
+    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
+        items = list(items)
+        futures = self._client.map(fn, items, pure=False)
+        return self._client.gather(futures)
+
+    def close(self) -> None:
+        self._client.close()
+
+
+class _Managed:
+    """An executor as a context manager that closes it."""
+
+    def __init__(self, executor: Executor):
+        self.executor = executor
+
+    def __enter__(self) -> Executor:
+        return self.executor
+
+    def __exit__(self, *exc) -> None:
+        self.executor.close()
+
+
+def executor_for(scheduler: str | None = None, workers: int | None = None) -> _Managed:
+    """Dask at ``scheduler`` if given; else local processes (one: this process)."""
+    if scheduler:
+        return _Managed(DaskExecutor(scheduler))
+    if workers == 1:
+        return _Managed(SerialExecutor())
+    return _Managed(LocalExecutor(workers))
+
+
+def _simulate_one(job: tuple[ParameterSet, Experiment, float]) -> Solution:
+    params, experiment, rate = job
+    return simulate(params, experiment, sample_rate_hz=rate)
+
+
+def simulate_batch(executor: Executor, jobs: Sequence[tuple[ParameterSet, Experiment]],
+                   sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) -> list[Solution]:
+    """Simulate many (parameters, experiment) pairs through an executor, in order."""
+    return executor.map(_simulate_one, [(p, e, sample_rate_hz) for p, e in jobs])
