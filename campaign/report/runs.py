@@ -1,0 +1,42 @@
+"""The archive predicted run by run: each run read, predicted, reduced to its metrics and
+its figure traces, and released before the next, so memory holds one run's samples."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+from campaign.identification import Skipped
+from campaign.report.metrics import run_metrics
+from campaign.report.prediction import NotComparable, compare_run
+from campaign.report.traces import RunTraces, run_traces
+from daq.archive import Archive
+from model.parameters import ParameterSet
+
+
+@dataclass
+class ArchiveComparison:
+    metrics: list[dict] = field(default_factory=list)
+    traces: list[RunTraces] = field(default_factory=list)
+    skipped: list[Skipped] = field(default_factory=list)
+
+    @property
+    def metrics_by_run(self) -> dict[str, dict]:
+        return {m["run_id"]: m for m in self.metrics}
+
+
+def compare_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveComparison:
+    """Every sine and open-circuit run predicted with params; the others listed as skipped
+    (offline runs silently: Figs 8a/8b show them)."""
+    out = ArchiveComparison()
+    for run in Archive(root).runs():
+        if run.kind == "offline_generator":
+            continue
+        try:
+            comparison = compare_run(run, params)
+        except NotComparable as exc:
+            out.skipped.append(Skipped(run.run_id, str(run.path), str(exc)))
+            continue
+        out.metrics.append(run_metrics(comparison, params))
+        out.traces.append(run_traces(comparison))
+    return out

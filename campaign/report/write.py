@@ -1,0 +1,125 @@
+"""`regen report` as a function: identify the archive, predict every run, write
+DIR/report.html (self-contained), DIR/<figure>.png and DIR/metrics.json.
+
+Everything that can fail on bad input (the parameter file, an archive that can neither be
+identified nor has a parameter file, an archive with nothing to compare) fails before
+the first file is written; each file is then written whole or not at all."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from campaign.atomic import write_atomic
+from campaign.cli_model import write_json
+from campaign.identification import ArchiveIdentification, Skipped, identification_json, identified_parameters, identify_archive
+from campaign.report import sections
+from campaign.report.html import Section, document
+from campaign.report.plotting import ReportFigure
+from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.runs import ArchiveComparison, compare_archive
+from model import load_parameters
+from model.identification import IdentificationError
+from model.parameters import ParameterSet
+
+HTML_NAME = "report.html"
+METRICS_NAME = "metrics.json"
+NRMSE_DEFINITION = ("sqrt(mean((predicted - measured)^2)) / (max(measured) - min(measured)) per channel over the "
+                    "run's settled whole cycles; null where the measured range is below 0.1 % of the sensor's "
+                    "full scale")
+
+
+class ReportError(ValueError):
+    """The archive cannot be reported on; the message says what to add or give."""
+
+
+@dataclass(frozen=True)
+class WrittenReport:
+    html: Path
+    metrics: Path
+    figures: list[Path]
+    runs_compared: int
+    skipped: list[Skipped]
+
+
+def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file: Path | None = None) -> WrittenReport:
+    base = load_parameters(params_file)
+    result, problem = _identified(archive, base)
+    if result is None and params_file is None:
+        raise ReportError(f"archive {archive} cannot identify the parameters the prediction needs:\n{problem}\n"
+                          "add those runs, or give a parameter set with --params")
+    params = base if params_file is not None else identified_parameters(base, result)
+    comparison = compare_archive(archive, params)
+    if not comparison.metrics:
+        reasons = "; ".join(f"{s.run_id}: {s.reason}" for s in comparison.skipped) or "it holds no such runs"
+        raise ReportError(f"archive {archive} has no complete sine or open-circuit run to compare ({reasons})")
+    origin = (f"the parameter file {params_file}" if params_file is not None
+              else f"the parameters identified from this archive (base: {base.name})")
+    skipped = _skipped(comparison, result)
+    body = _sections(result, problem, base, comparison, skipped, origin)
+    figures = [b for s in body for b in s.blocks if isinstance(b, ReportFigure)]
+    title = f"Validation report: {Path(archive).name}"
+    html = document(title, "Model of Wang, Gu, Cattley & Ball (Energies 2016, 9, 386) against the runs of the "
+                    "archive, figure by figure as in the paper's Sections 4 and 5.", _meta(archive, origin), body)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [write_atomic(out / f"{f.name}.png", f.png) for f in figures]
+    metrics_path = out / METRICS_NAME
+    write_json(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures))
+    html_path = write_atomic(out / HTML_NAME, html)
+    return WrittenReport(html_path, metrics_path, paths, len(comparison.metrics), skipped)
+
+
+def _identified(archive, base: ParameterSet) -> tuple[ArchiveIdentification | None, str]:
+    try:
+        return identify_archive(archive, base), ""
+    except IdentificationError as exc:
+        return None, str(exc)
+
+
+def _skipped(comparison: ArchiveComparison, result: ArchiveIdentification | None) -> list[Skipped]:
+    """Runs the prediction left out, then runs only the identification left out."""
+    listed = {s.run_id for s in comparison.skipped}
+    compared = {m["run_id"] for m in comparison.metrics}
+    later = [s for s in (result.skipped if result else []) if s.run_id not in listed | compared]
+    return [*comparison.skipped, *later]
+
+
+def _sections(result, problem: str, base: ParameterSet, comparison: ArchiveComparison, skipped: list[Skipped],
+              origin: str) -> list[Section]:
+    return [
+        sections.summary_section(comparison, skipped),
+        sections.method_section(origin),
+        *sections.identification_section(result, problem, base),
+        *sections.over_time_sections(comparison),
+        sections.accumulator_section(comparison),
+        sections.run_tables_section(comparison),
+        sections.skipped_section(skipped),
+    ]
+
+
+def _meta(archive, origin: str) -> list[tuple[str, str]]:
+    return [
+        ("archive", str(Path(archive).resolve())),
+        ("generated", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")),
+        ("prediction", origin),
+        ("files", f"{HTML_NAME} (this page), {METRICS_NAME}, one PNG per figure, in the same folder"),
+    ]
+
+
+def _metrics_json(archive, params: ParameterSet, origin: str, comparison: ArchiveComparison,
+                  result: ArchiveIdentification | None, problem: str, skipped: list[Skipped],
+                  figures: list[ReportFigure]) -> dict:
+    return {
+        "archive": str(archive),
+        "parameters": {"name": params.name, "origin": origin},
+        "nrmse_definition": NRMSE_DEFINITION,
+        "comparison": {"rate_hz_max": COMPARISON_RATE_HZ, "lead_in_cycles": LEAD_IN_CYCLES,
+                       "window": "settled whole cycles (model.identification.records.settled_window)"},
+        "runs": comparison.metrics,
+        "skipped": [vars(s) for s in skipped],
+        "identification": identification_json(result) if result else {"error": problem},
+        "figures": [f"{f.name}.png" for f in figures],
+    }
