@@ -23,6 +23,7 @@ def _register() -> None:
         "campaign.cli_run",
         "campaign.cli_demo",
         "campaign.cli_analysis",
+        "campaign.cli_report",
     ):
         try:
             mod = importlib.import_module(module)
