@@ -118,6 +118,9 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
         fail(str(exc), EXIT_BAD_INPUT)
     except PlanError as exc:
         fail(f"{exc}\n  nothing moved, nothing was written", EXIT_REFUSED)
+    except KeyboardInterrupt:
+        fail(f"interrupted before any run started; nothing was recorded. Start again with: regen run {file} --out {out}"
+             + (" --resume" if resume else ""), EXIT_INTERRUPTED)
     except Interrupted as exc:
         fail(f"{exc}; the rig is safe and what was recorded is kept. Continue with: regen run {file} --out {out} --resume",
              EXIT_INTERRUPTED)

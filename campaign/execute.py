@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -35,6 +36,7 @@ from campaign.plan import ManualStep, Plan, Run
 from campaign.spec import Campaign
 
 RPM = 2 * math.pi / 60
+INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
 SETTLE_POLL_S = 0.05
 AT_REST_TIMEOUT_S = 30.0
@@ -89,7 +91,7 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
              confirm: Callable[[str], bool]) -> Iterator[tuple[CanRig, Operator]]:
     """The rig the campaign runs on, connected, with its operator."""
     if backend == "can":
-        rig = CanRig.open(campaign.bus, name=campaign.rig.name)
+        rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits)
         try:
             yield rig, Operator(confirm, None)
         finally:
@@ -101,7 +103,7 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
                        hidden_overrides=options.hidden_overrides, realism=options.realism,
                        sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
     with sim:
-        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)")
+        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits)
         try:
             yield rig, Operator(confirm, sim)
         finally:
@@ -123,29 +125,34 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
     tripped interlock or a rig error the rig is made safe, the run's file is kept marked
     incomplete, the journal says why, and the exception propagates."""
-    with Journal.open_writer(folder.journal_path) as journal, _interrupts_raise():
+    stop = StopRequest()
+    with Journal.open_writer(folder.journal_path) as journal, stop.installed():
         try:
             for entry in journal.pending(plan):
+                stop.check()
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
                 else:
-                    _journalled_run(entry, plan, folder, rig, journal, progress)
+                    _journalled_run(entry, plan, folder, rig, journal, progress, stop)
         except KeyboardInterrupt:
             rig.make_safe()
-            raise Interrupted("interrupted by the operator (Ctrl-C)") from None
+            raise Interrupted(INTERRUPTED) from None
+        except Interrupted:
+            rig.make_safe()
+            raise
     rig.make_safe()
 
 
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
-                    progress: Progress) -> None:
+                    progress: Progress, stop: "StopRequest") -> None:
     attempt = journal.start(run.run_id)
     if attempt > 1:
         folder.set_aside(run.run_id, attempt - 1)
     progress.run_started(run, attempt)
     try:
-        _execute_run(run, plan, folder, rig, progress)
-    except KeyboardInterrupt:
-        _finish(journal, progress, run, "incomplete", "interrupted by the operator (Ctrl-C)")
+        _execute_run(run, plan, folder, rig, progress, stop)
+    except (KeyboardInterrupt, Interrupted):
+        _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
     except InterlockTripped as exc:
         _finish(journal, progress, run, "failed", f"interlock: {exc}")
@@ -161,19 +168,22 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
     progress.run_finished(run, state, reason)
 
 
-def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress) -> None:
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress,
+                 stop: "StopRequest") -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
     settle_samples, record_samples = round(run.settle_s * rate), round(run.record_s * rate)
-    writer = None
+    writer, clock = None, None
     try:
         _set_up(run, rig)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
+        _start_motion(run, rig)  # after the stream starts, so no start-up transient is missed
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
             progress.block(run, block.start_time_s, _live_values(block))
+            stop.check()
             if block.end_sample <= settle_samples:
                 continue
             writer = writer or _open_writer(run, plan, folder, block, settle_samples)
@@ -202,8 +212,8 @@ class _StreamClock:
 
 
 def _reason(exc: BaseException) -> str:
-    if isinstance(exc, KeyboardInterrupt):
-        return "interrupted by the operator (Ctrl-C)"
+    if isinstance(exc, (KeyboardInterrupt, Interrupted)):
+        return INTERRUPTED
     return f"{type(exc).__name__}: {exc}"
 
 
@@ -219,6 +229,10 @@ def _set_up(run: Run, rig: CanRig) -> None:
         rig.drive.set_speed_rad_s(run.conditions.drive_speed_rpm * RPM)
     else:
         rig.drive.release()
+
+
+def _start_motion(run: Run, rig: CanRig) -> None:
+    if not run.is_offline:
         rig.actuator.sine(run.conditions.frequency_hz, run.conditions.amplitude_m)
 
 
@@ -273,16 +287,35 @@ def _live_values(block: SensorBlock) -> dict[str, float]:
     return {name: float(values[-1]) for name, values in block.channels.items() if len(values)}
 
 
-@contextmanager
-def _interrupts_raise() -> Iterator[None]:
-    """SIGTERM behaves like Ctrl-C: the rig is made safe and the partial run is kept."""
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-    previous = signal.signal(signal.SIGTERM, on_term)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+class StopRequest:
+    """Ctrl-C and SIGTERM ask the executor to stop at its next safe point (after a sensor
+    block, between entries) rather than raising wherever the interpreter happens to be: a
+    KeyboardInterrupt raised inside a garbage-collector callback is silently lost. A
+    second Ctrl-C raises at once."""
+
+    def __init__(self) -> None:
+        self._requested = threading.Event()
+
+    def check(self) -> None:
+        if self._requested.is_set():
+            raise Interrupted(INTERRUPTED)
+
+    def _on_signal(self, signum, frame) -> None:
+        if self._requested.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self._requested.set()
+
+    @contextmanager
+    def installed(self) -> Iterator[None]:
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from campaign.spec import Limits
+from daq.hal import RigLimits
 
 if TYPE_CHECKING:
     from campaign.plan import Run
@@ -89,7 +89,7 @@ CHECKS = (
 )
 
 
-def find_violations(run: Run, prediction: Prediction, limits: Limits) -> list[Violation]:
+def find_violations(run: Run, prediction: Prediction, limits: RigLimits) -> list[Violation]:
     """Every limit the run would break; empty if it is safe to run."""
     violations = []
     for check in CHECKS:

@@ -28,6 +28,7 @@ from can.interfaces import VALID_INTERFACES
 from campaign import fields
 from campaign.fields import CampaignError
 from daq.bus import BusConfig
+from daq.hal import RigLimits
 
 __all__ = [
     "Block",
@@ -35,7 +36,7 @@ __all__ = [
     "Campaign",
     "CampaignError",
     "Excitation",
-    "Limits",
+    "RigLimits",
     "OfflineGeneratorBlock",
     "OpenCircuitBlock",
     "RigConfig",
@@ -122,22 +123,6 @@ class RigConfig:
 
 
 @dataclass(frozen=True)
-class Limits:
-    """What the rig must never see (Table 1 of the paper by default)."""
-
-    pressure_max_pa: float = 200e5
-    """Cylinder rating, 200 bar."""
-    motor_speed_max_rad_s: float = 245.0
-    generator_speed_max_rad_s: float = 215.0
-    current_max_a: float = 10.0
-    """Generator maximum current."""
-    velocity_max_m_s: float = 1.9
-    """Four-post simulator maximum velocity."""
-    displacement_max_m: float = 0.100
-    """Half the 200 mm stroke: ±100 mm from mid-stroke."""
-
-
-@dataclass(frozen=True)
 class Campaign:
     name: str
     description: str
@@ -146,7 +131,7 @@ class Campaign:
     """Time allowed for each manual step (an accumulator change, a set-up change)."""
     rig: RigConfig
     bus: BusConfig
-    limits: Limits
+    limits: RigLimits
     blocks: tuple[Block, ...]
     source: Path | None = None
 
@@ -258,10 +243,10 @@ def _channel(data: Mapping[str, Any], path: str) -> str | int:
     return channel
 
 
-def _limits(data: Mapping[str, Any], path: str) -> Limits:
-    defaults = asdict(Limits())
+def _limits(data: Mapping[str, Any], path: str) -> RigLimits:
+    defaults = asdict(RigLimits())
     fields.reject_unknown(data, defaults, path)
-    return Limits(**{key: fields.positive(
+    return RigLimits(**{key: fields.positive(
         data,
         key,
         path,

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from campaign.spec import CampaignError, Limits, load_campaign
+from campaign.spec import CampaignError, load_campaign
+from daq.hal import RigLimits
 from daq.bus import BusConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +45,7 @@ def test_shipped_campaigns_load_with_every_block_kind():
     quick = load_campaign(ROOT / "campaigns" / "quick.toml")
     assert [b.kind for b in paper.blocks].count("sweep") == 4
     assert {b.kind for b in quick.blocks} == {"sweep", "open_circuit", "offline_generator"}
-    assert paper.limits == Limits()
+    assert paper.limits == RigLimits()
     assert paper.sample_rate_hz == 10_000
 
 

@@ -146,15 +146,14 @@ def test_a_live_limit_violation_trips_the_interlock(tmp_path):
     from model import load_parameters
 
     from campaign.execute import InterlockTripped, SimOptions
-    from campaign.spec import Limits
+    from daq.hal import RigLimits
 
     campaign = load_campaign(SHORT)
-    campaign = type(campaign)(**{**campaign.__dict__, "limits": Limits(pressure_max_pa=75e5)})
+    campaign = type(campaign)(**{**campaign.__dict__, "limits": RigLimits(pressure_max_pa=75e5)})
     plan = build_plan(campaign, Predictor(load_parameters()))
     assert not plan.violations
     folder = start_folder(tmp_path / "a", SHORT, plan.as_json(), load_parameters().to_toml())
     with open_rig(campaign, "sim", SimOptions(hidden_overrides={"back_pressure_pa": 30e5}), lambda text: True) as (rig, operator):
-        rig.limits = type(rig.limits)(pressure_max_pa=campaign.limits.pressure_max_pa)
         with pytest.raises(InterlockTripped, match="p_"):
             execute_plan(plan, folder, rig, operator, Progress())
         time.sleep(0.1)

@@ -12,7 +12,8 @@ import pytest
 from campaign.limits import find_violations
 from campaign.plan import Conditions, ManualStep, PlanError, Run, build_plan, check_plan, expand
 from campaign.predict import FIRST_CYCLES, PREDICTION_SAMPLE_RATE_HZ, Prediction, Predictor, experiment, peaks
-from campaign.spec import Limits, load_campaign
+from campaign.spec import load_campaign
+from daq.hal import RigLimits
 from model import load_parameters, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,7 +151,7 @@ def test_runs_over_a_limit_are_refused_each_with_value_and_limit(tmp_path, param
 def test_excitation_limits_need_no_model():
     run = Run("sweep-3hz-120mm-20ohm-0.32l-r1", "sweep", Conditions(3.0, 0.12, 20.0, 0.32), 1, 1.0, 1.0, ("b",))
     calm = Prediction(peak_pressure_pa=50e5, peak_speed_rad_s=100.0, peak_current_a=3.0, peak_force_n=9e3)
-    fields = {v.limit_field: v for v in find_violations(run, calm, Limits())}
+    fields = {v.limit_field: v for v in find_violations(run, calm, RigLimits())}
     assert set(fields) == {"limits.displacement_max_m", "limits.velocity_max_m_s"}
     assert str(fields["limits.displacement_max_m"]).endswith("excitation amplitude 120 mm exceeds the limit 100 mm (limits.displacement_max_m)")
 

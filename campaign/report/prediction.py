@@ -7,11 +7,11 @@ their harmonics unchanged). The block-averaged displacement drives the model
 (model.MeasuredDisplacement, which low-pass filters and differentiates it), the model is
 output on the same grid, so predicted sample k is measured sample k: no interpolation.
 
-Lead-in: the model starts from rest, a recorded run usually does not (the rig settled
-before recording). The displacement is therefore preceded by LEAD_IN_CYCLES copies of the
-record's last whole cycle counted from its start, so the phase runs on without a jump: the
-0.75 L accumulator at 1 Hz/25 mm settles to 0.1 % of its mean speed within 15 cycles.
-Some settled responses repeat every two cycles, not every one (open circuit at 1 Hz/20 mm:
+Lead-in: the model starts from rest. A record that starts with the shaft at rest (below
+model.identification.records.MIN_SPEED_RAD_S) is simulated as it is. A record that starts
+in motion (the rig settled before recording) is preceded by LEAD_IN_CYCLES copies of its
+last whole cycle counted from its start, so the phase runs on without a jump: the 0.75 L
+accumulator at 1 Hz/25 mm settles to 0.1 % of its mean speed within 15 cycles. Some settled responses repeat every two cycles, not every one (open circuit at 1 Hz/20 mm:
 cycle mean speeds alternate 96 and 103 rad/s); which of the two phases a run is in depends
 on its history before the record, which the record does not hold. Both phases are
 simulated (LEAD_IN_CYCLES and one cycle more) and the one nearer the measured speed over
@@ -33,7 +33,7 @@ from daq.channels import CHANNEL_NAMES
 from daq.runfile import RunFile
 from model import Experiment, MeasuredDisplacement, ParameterSet, simulate
 from model.differentiate import smooth_derivatives
-from model.identification.records import settled_window
+from model.identification.records import MIN_SPEED_RAD_S, settled_window
 
 COMPARISON_RATE_HZ = 1000.0
 LEAD_IN_CYCLES = 20
@@ -94,12 +94,7 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison:
         window = settled_window(time_s, measured["speed_rad_s"], period_s)
     except ValueError as exc:  # shorter than a whole cycle and the filter's edges
         raise NotComparable(str(exc)) from exc
-    cycle = round(period_s * rate)
-    predicted = min(
-        (_predict(run, params, measured["displacement_m"], lead_in(measured["displacement_m"], cycle, cycles), rate,
-                  accumulator_l) for cycles in (LEAD_IN_CYCLES, LEAD_IN_CYCLES + 1)),
-        key=lambda p: float(np.mean((p["speed_rad_s"][window] - measured["speed_rad_s"][window]) ** 2)),
-    )
+    predicted = _best_prediction(run, params, measured, rate, round(period_s * rate), accumulator_l, window)
     measured["velocity_m_s"] = smooth_derivatives(measured["displacement_m"], rate)[1]
     channels = [n for n in names if n not in INPUTS and n in predicted]
     load = run.conditions.get("load_ohm")
@@ -150,6 +145,20 @@ def _measured(run: RunFile, names: list[str]) -> tuple[np.ndarray, dict[str, np.
     blocks = lambda v: v[lo:lo + n * step].reshape(n, step).mean(axis=1)  # noqa: E731
     time_s = run.t0_s + blocks(seq.astype(float)) / run.sample_rate_hz
     return time_s, {name: blocks(values.astype(float)) for name, values in data.items()}
+
+
+def lead_in_cycles(speed_rad_s: np.ndarray) -> tuple[int, ...]:
+    """None for a record that starts at rest; both phases of a two-cycle response otherwise."""
+    return (0,) if abs(speed_rad_s[0]) < MIN_SPEED_RAD_S else (LEAD_IN_CYCLES, LEAD_IN_CYCLES + 1)
+
+
+def _best_prediction(run: RunFile, params: ParameterSet, measured: dict[str, np.ndarray], rate_hz: float,
+                     cycle_samples: int, accumulator_l: float, window: slice) -> dict[str, np.ndarray]:
+    """Of the lead-ins lead_in_cycles allows, the prediction nearest the measured speed over the window."""
+    x, speed = measured["displacement_m"], measured["speed_rad_s"]
+    candidates = (_predict(run, params, x, lead_in(x, cycle_samples, cycles), rate_hz, accumulator_l)
+                  for cycles in lead_in_cycles(speed))
+    return min(candidates, key=lambda p: float(np.mean((p["speed_rad_s"][window] - speed[window]) ** 2)))
 
 
 def _predict(run: RunFile, params: ParameterSet, displacement_m: np.ndarray, lead: np.ndarray, rate_hz: float,
