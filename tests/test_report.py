@@ -10,7 +10,6 @@ import re
 import shutil
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,9 @@ from campaign.report.metrics import nrmse
 from campaign.report.prediction import LEAD_IN_CYCLES, lead_in, lead_in_cycles
 from campaign.report.runs import compare_archive
 from campaign.report.selection import by_accumulator, by_excitation, by_load
-from campaign.simulated_run import write_solution
+from campaign.simulated_run import run_conditions, write_solution
+from daq.channels import CHANNEL_NAMES
+from daq.runfile import write_run
 from model import Experiment, Hold, Sine, Solution, simulate
 
 RATE_HZ = 1000.0
@@ -51,17 +52,19 @@ def archive(tmp_path_factory, params) -> Path:
     for run_id, load, acc, start_s in SINE_RUNS:
         kind = "sine" if load else "open_circuit"
         solution = simulate(params, Experiment(kind, Sine(1.0, 0.025), load, acc, start_s + SINE_S), RATE_HZ)
-        write_solution(folder / f"{run_id}.h5", recorded_from(solution, start_s), params, run_id)
+        write_recorded(folder / f"{run_id}.h5", solution, run_id, start_s)
     for run_id, rpm, load in OFFLINE_RUNS:
         experiment = Experiment("offline_generator", Hold(), load, 0.16, 2.0, drive_speed_rad_s=rpm * np.pi / 30)
         write_solution(folder / f"{run_id}.h5", simulate(params, experiment, RATE_HZ), params, run_id)
     return folder
 
 
-def recorded_from(solution: Solution, start_s: float) -> Solution:
-    """The solution from start_s on, as a recording started then."""
+def write_recorded(path: Path, solution: Solution, run_id: str, start_s: float) -> None:
+    """A shock absorber run's measured channels from start_s on, as a recording started then."""
     k = int(round(start_s * solution.sample_rate_hz))
-    return replace(solution, time_s=solution.time_s[k:], channels={n: v[k:] for n, v in solution.channels.items()})
+    channels = {n: solution.channels[n][k:] for n in CHANNEL_NAMES if n != "torque_nm"}
+    write_run(path, solution.time_s[k:], channels, run_conditions(solution.conditions), kind=solution.conditions["kind"],
+              sample_rate_hz=solution.sample_rate_hz, run_id=run_id)
 
 
 @pytest.fixture(scope="session")
@@ -141,7 +144,10 @@ def test_true_parameters_predict_the_noise_free_runs_closely(true_metrics):
     for row in true_metrics["runs"]:
         values = {ch: v for ch, v in row["nrmse"].items() if v is not None}
         assert {"p_motor_pa", "speed_rad_s", "force_n"} <= set(values)
-        assert max(values.values()) < 0.02, (row["run_id"], values)
+        # an open-circuit run swings between two cycles near the accumulator's pre-charge: sensitive to the
+        # displacement's filtering, which the model's own run did not go through
+        assert max(values.values()) < (0.005 if row["kind"] == "sine" else 0.03), (row["run_id"], values)
+        assert row["eta_v"]["predicted"] == pytest.approx(row["eta_v"]["measured"], abs=0.005)
         if row["mean_power_w"]["measured"] is not None:
             assert row["mean_power_w"]["predicted"] == pytest.approx(row["mean_power_w"]["measured"], rel=0.01)
             assert row["efficiency"]["predicted"] == pytest.approx(row["efficiency"]["measured"], abs=0.005)
