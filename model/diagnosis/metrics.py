@@ -3,9 +3,10 @@
 - NRMSE: RMS of measured minus predicted over the measured range (max - min).
 - bias: the mean of measured minus predicted, in the channel's unit and as a fraction of
   the range.
-- phase lag: the shift that maximises the cross-correlation of the de-meaned measurement
-  with the de-meaned prediction, refined by a parabola through the peak; positive when the
-  measurement lags the prediction.
+- phase lag: the shift of the prediction that best aligns it with the measurement, in
+  the least-squares sense with the mean difference removed (a cross-correlation would
+  peak at the edge of a start-up ramp, a least-squares shift does not), refined by a
+  parabola through the minimum; positive when the measurement lags the prediction.
 - cycle-averaged residual: measured minus predicted folded on the excitation period and
   averaged over the run's whole cycles, in phase bins (periodic runs only).
 - condition dependence: for each channel, the least-squares slope of the per-run bias
@@ -55,29 +56,26 @@ def channel_metrics(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> di
 
 
 def phase_lag_s(measured: np.ndarray, predicted: np.ndarray, rate_hz: float, max_lag_s: float = MAX_LAG_S) -> float:
-    """Delay of the measurement behind the prediction (s) by cross-correlation."""
-    m = measured - measured.mean()
-    p = predicted - predicted.mean()
-    k_max = min(int(max_lag_s * rate_hz), m.size // 4)
-    if k_max < 1 or not np.any(p):
+    """Delay of the measurement behind the prediction (s): the least-squares shift."""
+    k_max = min(int(max_lag_s * rate_hz), measured.size // 4)
+    if k_max < 1:
         return 0.0
     lags = np.arange(-k_max, k_max + 1)
-    corr = np.array([_overlap(m, p, k) for k in lags])
-    i = int(np.argmax(corr))
+    misfit = np.array([_misfit(measured, predicted, k) for k in lags])
+    i = int(np.argmin(misfit))
     shift = float(lags[i])
     if 0 < i < lags.size - 1:
-        a, b, c = corr[i - 1], corr[i], corr[i + 1]
+        a, b, c = misfit[i - 1], misfit[i], misfit[i + 1]
         curvature = a - 2 * b + c
-        if curvature < 0:
+        if curvature > 0:
             shift += 0.5 * (a - c) / curvature
     return shift / rate_hz
 
 
-def _overlap(m: np.ndarray, p: np.ndarray, k: int) -> float:
-    """Mean of m[t] p[t - k] over the overlap."""
-    if k >= 0:
-        return float(m[k:] @ p[:m.size - k]) / (m.size - k)
-    return float(m[:k] @ p[-k:]) / (m.size + k)
+def _misfit(m: np.ndarray, p: np.ndarray, k: int) -> float:
+    """Variance of m[t] - p[t - k] over the overlap."""
+    d = m[k:] - p[:m.size - k] if k >= 0 else m[:k] - p[-k:]
+    return float(np.var(d))
 
 
 def cycle_residual(run: PreparedRun, predicted: Mapping[str, np.ndarray],

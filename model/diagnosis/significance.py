@@ -15,10 +15,11 @@ training runs' noise does worse, not better, on these.
 
 Beating the noise is necessary, not sufficient: with 10^4 samples per channel, a model
 can be significantly better by a hair. A finding must also be relevant: cut the weighted
-held-out error (sum of NRMSE^2) by at least ``MIN_RELATIVE_GAIN`` of itself, and the RMS
-NRMSE over runs and channels by at least ``MIN_NRMSE_GAIN`` (0.2 % of a channel's range:
-less than a test engineer reads off a plot, and about what a simulated rig's own
-integration error, at the default tolerance, amounts to).
+held-out error (sum of NRMSE^2) by at least ``MIN_RELATIVE_GAIN`` of itself, and some
+channel's held-out NRMSE (RMS over the runs) by at least ``MIN_NRMSE_GAIN``, 0.3 % of its
+range: less than that is below what a test engineer reads off a plot, and within what a
+simulated rig's own integration error (0.2-0.4 % of speed at the model's default
+tolerance) lets a wrong extension absorb.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from model.diagnosis.comparison import PreparedRun
 ALPHA = 0.01
 """Family-wise significance level; divided among the candidates tested together."""
 MIN_RELATIVE_GAIN = 0.2
-MIN_NRMSE_GAIN = 0.002
+MIN_NRMSE_GAIN = 0.003
 
 Predictions = Mapping[str, Mapping[str, np.ndarray]]
 """run_id -> channel -> prediction at the compared samples."""
@@ -49,20 +50,20 @@ class Comparison:
     """1 - (weighted held-out error of B) / (that of A)."""
     runs_improved: int
     runs: int
-    rms_nrmse_before: float
-    """RMS over runs and channels of model A's NRMSE."""
-    rms_nrmse_after: float
+    nrmse_drop: float
+    """The largest drop of a channel's held-out NRMSE (RMS over the runs)."""
 
     def significant(self, tests: int = 1) -> bool:
         """Beats the noise (Bonferroni over ``tests``) and is relevant."""
         return (self.p_value < ALPHA / max(tests, 1) and self.relative_gain >= MIN_RELATIVE_GAIN
-                and self.rms_nrmse_before - self.rms_nrmse_after >= MIN_NRMSE_GAIN)
+                and self.nrmse_drop >= MIN_NRMSE_GAIN)
 
 
 def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comparison:
     """Model B against model A on these runs."""
     drop = var = error_a = 0.0
-    improved = pairs = 0
+    improved = 0
+    squares: dict[str, list[tuple[float, float]]] = {}
     for run in runs:
         run_drop = 0.0
         for c in run.channels:
@@ -74,11 +75,15 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
             run_drop += w * d
             var += w * w * 4.0 * run.noise_std[c] ** 2 * float(delta @ delta)
             error_a += w * float(ea @ ea)
-            pairs += 1
+            squares.setdefault(c, []).append((w * float(ea @ ea), w * float(eb @ eb)))
         drop += run_drop
         improved += run_drop > 0
     z = drop / math.sqrt(var) if var > 0 else 0.0
-    pairs = max(pairs, 1)
     return Comparison(z=z, p_value=float(norm.sf(z)), relative_gain=drop / error_a if error_a > 0 else 0.0,
-                      runs_improved=improved, runs=len(runs), rms_nrmse_before=math.sqrt(error_a / pairs),
-                      rms_nrmse_after=math.sqrt(max(error_a - drop, 0.0) / pairs))
+                      runs_improved=improved, runs=len(runs), nrmse_drop=_largest_drop(squares))
+
+
+def _largest_drop(squares: Mapping[str, list[tuple[float, float]]]) -> float:
+    """Largest drop over channels of the RMS over runs of NRMSE (NRMSE^2 = w SSE)."""
+    drops = [math.sqrt(np.mean([a for a, _ in v])) - math.sqrt(np.mean([b for _, b in v])) for v in squares.values()]
+    return max(drops, default=0.0)
