@@ -103,7 +103,7 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison:
             series[POWER] = series["voltage_v"] ** 2 / load
         channels.append(POWER)
     return Comparison(run.run_id, run.kind, dict(run.conditions), period_s, time_s, measured,
-                      {n: predicted[n] for n in (*channels, *INPUTS)}, tuple(channels), window)
+                      {n: predicted[n].copy() for n in (*channels, *INPUTS)}, tuple(channels), window)
 
 
 def lead_in(displacement_m: np.ndarray, cycle_samples: int, cycles: int) -> np.ndarray:
@@ -171,4 +171,4 @@ def _predict(run: RunFile, params: ParameterSet, displacement_m: np.ndarray, lea
     experiment = Experiment(kind, excitation, load if kind == "displacement" else None, accumulator_l,
                             (displacement_m.size - 1) / rate_hz)
     channels = simulate(params, experiment, sample_rate_hz=rate_hz).channels
-    return {name: values[lead.size:] for name, values in channels.items()}
+    return {name: values[lead.size:] for name, values in channels.items()}  # views: Comparison copies what it keeps

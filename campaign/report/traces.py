@@ -47,4 +47,4 @@ def _series(c: Comparison, samples: slice, names: tuple[str, ...], points: int) 
         if name in c.measured and name in c.predicted:
             out[f"{name}/measured"] = c.measured[name][samples]
             out[f"{name}/predicted"] = c.predicted[name][samples]
-    return thinned(out, points)
+    return {name: values.copy() for name, values in thinned(out, points).items()}  # views would hold the run
