@@ -24,6 +24,7 @@ def _register() -> None:
         "campaign.cli_demo",
         "campaign.cli_analysis",
         "campaign.cli_report",
+        "campaign.cli_diagnose",
     ):
         try:
             mod = importlib.import_module(module)

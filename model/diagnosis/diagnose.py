@@ -126,9 +126,10 @@ def _ranking_row(rnd: Round) -> dict:
 
 
 def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Executor,
-             settings: Settings = Settings()) -> Diagnosis:
-    """The whole diagnosis of these runs against the nominal model."""
-    split = split_runs(runs, settings.train_fraction, settings.hold_out)
+             settings: Settings = Settings(), split: Split | None = None) -> Diagnosis:
+    """The whole diagnosis of these runs against the nominal model (split by the
+    settings unless given: a caller that calibrates on the training runs splits first)."""
+    split = split or split_runs(runs, settings.train_fraction, settings.hold_out)
     by_id = {r.run_id: r for r in runs}
     prepared = {r.run_id: prepare(r, settings.rate_hz) for r in runs}
     train_measured = tuple(by_id[r] for r in split.train)

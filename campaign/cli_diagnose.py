@@ -1,0 +1,146 @@
+"""`regen diagnose`: where the simulation departs from the rig, the cause, the extended
+model and its gain on held-out runs (issue 6; model/diagnosis/).
+
+Exit codes: 0 written; 2 bad input (not a folder, no usable run, a bad hold-out or
+parameter file, no Dask scheduler at the address), nothing written.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+
+console = Console(width=None if sys.stdout.isatty() else 160)
+EXIT_BAD_INPUT = 2
+EXTENDED_NAME = "extended_parameters.toml"
+
+
+def register(app: typer.Typer) -> None:
+    app.command("diagnose")(diagnose_command)
+
+
+def diagnose_command(
+    archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
+    json_out: Annotated[Path, typer.Option("--json", help="Write the diagnosis here (issue 6's JSON).")],
+    report: Annotated[Optional[Path], typer.Option(
+        "--report", help="Folder for diagnosis.html and the figures (PNG).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="Dask scheduler address (tcp://HOST:PORT); default: local processes.")] = None,
+    workers: Annotated[Optional[int], typer.Option(
+        "--workers", min=1, help="Local worker processes (default: one per core; 1: this process).")] = None,
+    train_fraction: Annotated[float, typer.Option(
+        "--train-fraction", help="Share of runs that calibrate and fit; whole conditions are held out.")] = 0.7,
+    hold_out: Annotated[Optional[str], typer.Option(
+        "--hold-out", help="Hold out one condition's levels, e.g. load_ohm=30 or accumulator_l=0.5,0.75 "
+                           "(load_ohm=open: the open-circuit runs).")] = None,
+    params: Annotated[Optional[Path], typer.Option(
+        "--params", help="Parameter set to start from (default: the paper's).")] = None,
+    identify: Annotated[bool, typer.Option(
+        "--identify/--no-identify", help="Re-identify the nominal parameters on the training runs (where they allow).")] = True,
+    out_params: Annotated[Optional[Path], typer.Option(
+        "--out-params", help=f"Where to write the extended parameter set (default: REPORT/{EXTENDED_NAME}, "
+                             "or beside the JSON).")] = None,
+    max_causes: Annotated[int, typer.Option("--max-causes", min=1, help="Causes forward selection may combine.")] = 2,
+) -> None:
+    """Diagnose the model against an archive: name the cause, extend the model, measure the gain."""
+    from campaign.cli_model import write_json
+    from campaign.diagnose_archive import read_archive
+    from campaign.diagnose_nominal import calibrate_nominal
+    from model import load_parameters
+    from model.diagnosis import Settings, SplitError, diagnose
+    from model.diagnosis.split import split_runs
+    from model.executor import executor_for
+    from model.parameters import ParameterError
+
+    if not archive.is_dir():
+        _fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+    runs, aside = read_archive(archive)
+    if not runs:
+        reasons = "; ".join(f"{a.run_id}: {a.reason}" for a in aside) or "no run files"
+        _fail(f"archive {archive} has no run the diagnosis can use ({reasons})")
+    try:
+        base = load_parameters(params)
+        settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
+        split = split_runs(runs, settings.train_fraction, settings.hold_out)
+    except (ParameterError, SplitError) as exc:
+        _fail(str(exc))
+    nominal = calibrate_nominal(archive, split.train, base, identify)
+    try:
+        with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):
+            diagnosis = diagnose(runs, nominal.params, executor, settings, split)
+            where = executor.description
+    except ConnectionError as exc:
+        _fail(str(exc))
+    extended_path = out_params or (report / EXTENDED_NAME if report else json_out.with_suffix(".extended.toml"))
+    payload = {**diagnosis.to_json(), "nominal": {"source": nominal.source},
+               "extended_parameters": str(extended_path), "executor": where,
+               "set_aside": [{"run_id": a.run_id, "reason": a.reason} for a in aside]}
+    _write_extended(extended_path, diagnosis, archive)
+    if report:
+        from campaign.diagnose_report import write_report
+
+        html = write_report(report, diagnosis, runs, payload, nominal.source)
+        console.print(f"wrote {html}", highlight=False)
+    write_json(json_out, payload)
+    _print_summary(payload)
+    console.print(f"wrote {json_out} and {extended_path}", highlight=False)
+
+
+def _hold_out(text: str | None) -> dict[str, list[float | None]] | None:
+    """'load_ohm=30,40' -> {'load_ohm': [30.0, 40.0]}; 'open' is the open circuit."""
+    from model.diagnosis import SplitError
+
+    if not text:
+        return None
+    name, sep, values = text.partition("=")
+    if not sep or not values.strip():
+        raise SplitError(f"--hold-out {text!r}: expected NAME=VALUE[,VALUE...], e.g. --hold-out load_ohm=30")
+    levels: list[float | None] = []
+    for v in values.split(","):
+        v = v.strip()
+        if v == "open":
+            levels.append(None)
+            continue
+        try:
+            levels.append(float(v))
+        except ValueError:
+            raise SplitError(f"--hold-out {text!r}: {v!r} is not a number; e.g. --hold-out load_ohm=30") from None
+    return {name.strip(): levels}
+
+
+def _write_extended(path: Path, diagnosis, archive: Path) -> None:
+    from campaign.atomic import write_atomic
+
+    causes = ", ".join(diagnosis.extension.mechanisms) or "none (no finding: the nominal set)"
+    skews = diagnosis.extension.skews_s()
+    title = (f"Parameter set extended by regen diagnose from {archive}\nextensions: {causes}"
+             + (f"\nmeasurement skews (not model parameters; applied when comparing): {skews}" if skews else ""))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, diagnosis.extended.to_toml(title))
+
+
+def _print_summary(payload: dict) -> None:
+    from rich.table import Table
+
+    console.print(payload["summary"], highlight=False)
+    table = Table(title="findings (held-out NRMSE of the most affected channel)")
+    for col in ("cause", "balance", "term", "parameters", "channel", "before", "after"):
+        table.add_column(col)
+    for f in payload["findings"]:
+        gain = f["gain"]
+        channel = max(gain, key=lambda c: gain[c]["nrmse_before"]) if gain else ""
+        before = f"{gain[channel]['nrmse_before']:.4f}" if gain else "-"
+        after = f"{gain[channel]['nrmse_after']:.4f}" if gain else "-"
+        values = ", ".join(f"{k}={v:.4g}" for k, v in f["parameters"].items() if math.isfinite(v))
+        table.add_row(f["cause"], f["balance"], f["term"], values, channel, before, after)
+    console.print(table)
+
+
+def _fail(message: str) -> None:
+    console.print(f"[red]error:[/red] {message}", highlight=False)
+    raise typer.Exit(EXIT_BAD_INPUT)

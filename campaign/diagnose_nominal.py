@@ -1,0 +1,44 @@
+"""The nominal model the diagnosis starts from: the paper's, re-identified by the
+paper's own methods on the training runs only (issue 5's identification,
+campaign/identification.py), so that the held-out runs stay unseen.
+
+Identification needs open-circuit, loaded and offline runs (Section 4). When the
+training share lacks them, the given parameter set is the nominal model as it is, and
+the diagnosis says so. Offline runs hold no condition a diagnosis holds out (they do not
+drive the hydraulics), so they always calibrate.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Collection
+from dataclasses import dataclass
+
+from campaign.identification import ArchiveIdentification, identified_parameters, read_records
+from model.identification import IdentificationError, identify
+from model.parameters import ParameterSet
+
+
+@dataclass(frozen=True)
+class Nominal:
+    params: ParameterSet
+    source: str
+    """How the nominal parameters were obtained, in a sentence."""
+
+
+def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str], base: ParameterSet,
+                      identify_parameters: bool = True) -> Nominal:
+    """base re-identified on the training runs (and the offline runs), where possible."""
+    if not identify_parameters:
+        return Nominal(base, f"the parameter set {base.name} as given (identification not asked for)")
+    plain = {run_id.rsplit("/", 1)[-1] for run_id in train_run_ids}
+    records, skipped = read_records(archive)
+    training = [r for r in records if r.run_id in plain or r.kind == "offline_generator"]
+    try:
+        result = ArchiveIdentification(str(archive), identify(training, base), training, skipped)
+    except IdentificationError as exc:
+        reason = " ".join(str(exc).split())
+        return Nominal(base, f"the parameter set {base.name} as given: the training runs cannot be identified ({reason})")
+    used = ", ".join(result.identification.runs_used)
+    return Nominal(identified_parameters(base, result),
+                   f"the parameter set {base.name} re-identified by the paper's methods (Section 4) on {used}")
