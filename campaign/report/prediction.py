@@ -53,7 +53,8 @@ class Comparison:
     """Measured and predicted series of one run on one grid (time_s, the run's clock).
 
     channels: compared channel names; measured/predicted hold them and the inputs
-    (velocity from the filtered measured displacement, the same for both).
+    (measured velocity_m_s from the filtered displacement, predicted the model's, which
+    comes from the same displacement through the same filter).
     window: the settled whole cycles. period_s: the excitation's.
     """
 
@@ -148,7 +149,7 @@ def _measured(run: RunFile, names: list[str]) -> tuple[np.ndarray, dict[str, np.
 
 
 def lead_in_cycles(speed_rad_s: np.ndarray) -> tuple[int, ...]:
-    """None for a record that starts at rest; both phases of a two-cycle response otherwise."""
+    """No lead-in for a record that starts at rest; otherwise both phases of a two-cycle response."""
     return (0,) if abs(speed_rad_s[0]) < MIN_SPEED_RAD_S else (LEAD_IN_CYCLES, LEAD_IN_CYCLES + 1)
 
 
