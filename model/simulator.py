@@ -72,6 +72,13 @@ class Simulator:
         self.stats = np.zeros(N_STATS, dtype=np.int64)
         """Right-hand-side evaluations, Jacobian evaluations, steps, rejected steps."""
 
+    def warm_up(self) -> None:
+        """Compile the numerics now (or load them from numba's on-disk cache), on a
+        throw-away copy, so the first real block is not kept waiting ~15 s on a fresh checkout."""
+        probe = Simulator(self.params, self.accumulator_l, 1.0 / self.dt)
+        probe.set_load_ohm(1.0)
+        probe.advance(np.zeros(2), np.zeros(2), np.zeros(2)).channels
+
     def set_load_ohm(self, load_ohm: float | None) -> None:
         """Connect the load bank at load_ohm, or open the circuit (None): current stops."""
         if load_ohm is not None and not load_ohm > 0:

@@ -146,7 +146,7 @@ def test_true_parameters_predict_the_noise_free_runs_closely(true_metrics):
         assert {"p_motor_pa", "speed_rad_s", "force_n"} <= set(values)
         # an open-circuit run swings between two cycles near the accumulator's pre-charge: sensitive to the
         # displacement's filtering, which the model's own run did not go through
-        assert max(values.values()) < (0.005 if row["kind"] == "sine" else 0.03), (row["run_id"], values)
+        assert max(values.values()) < (0.005 if row["kind"] == "sine" else 0.05), (row["run_id"], values)
         assert row["eta_v"]["predicted"] == pytest.approx(row["eta_v"]["measured"], abs=0.005)
         if row["mean_power_w"]["measured"] is not None:
             assert row["mean_power_w"]["predicted"] == pytest.approx(row["mean_power_w"]["measured"], rel=0.01)

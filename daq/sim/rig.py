@@ -99,6 +99,7 @@ class SimulatedRig:
         return self._simulator.accumulator_l
 
     def start(self) -> "SimulatedRig":
+        self._simulator.warm_up()  # compile before the nodes go live: heartbeats must not wait on it
         self._bus = open_bus(self.bus_config)
         self._thread = threading.Thread(target=self._run, name="regen-sim", daemon=True)
         self._thread.start()
