@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress as RichProgress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from campaign.execute import Interrupted, Progress, SimOptions, run_campaign
+from campaign.execute import Interrupted, Progress, SimOptions, realism_of, run_campaign
 from campaign.folder import ArchiveError
 from campaign.journal import JournalError
 from campaign.plan import PlanError
@@ -96,12 +96,11 @@ def run_command(
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     if yes and backend is Backend.can:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", EXIT_BAD_INPUT)
-    folder = execute(file, out, backend.value, resume, yes, params, SimOptions(realtime=realtime))
+    folder = execute(file, out, backend.value, resume, yes, params, realtime)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
 
 
-def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None,
-            sim_options: SimOptions | None):
+def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
     from model import ParameterError
 
@@ -109,8 +108,10 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
     try:
         from campaign.spec import load_campaign
 
-        total = sum(run.duration_s for run in _plan_runs(load_campaign(file)))
+        campaign = load_campaign(file)
+        total = sum(run.duration_s for run in _plan_runs(campaign))
         progress = TerminalProgress(total)
+        sim_options = SimOptions(realism=realism_of(campaign), realtime=realtime)
         with progress.bars:
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
                                 sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks())

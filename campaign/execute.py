@@ -24,7 +24,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from daq.adc import step
 from daq.bus import BusConfig
+from daq.channels import CHANNELS
 from daq.can_rig import CanRig
 from daq.hal import ActuatorState, LimitViolation, NodeLost, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
@@ -97,7 +99,7 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
         finally:
             rig.close()
         return
-    options = sim_options or SimOptions()
+    options = sim_options or SimOptions(realism=realism_of(campaign))
     bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
     sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0],
                        hidden_overrides=options.hidden_overrides, realism=options.realism,
@@ -108,6 +110,13 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
             yield rig, Operator(confirm, sim)
         finally:
             rig.close()
+
+
+def realism_of(campaign: Campaign) -> Realism:
+    """The campaign's [simulated_rig] table as the simulated sensor node's Realism."""
+    cfg = campaign.simulated_rig
+    return Realism(noise_std={c.name: cfg.noise_counts * step(c) for c in CHANNELS},
+                   frame_loss=cfg.frame_loss, seed=cfg.seed)
 
 
 def wait_at_rest(rig: CanRig) -> None:

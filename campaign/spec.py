@@ -123,6 +123,17 @@ class RigConfig:
 
 
 @dataclass(frozen=True)
+class SimulatedRigConfig:
+    """How imperfectly the simulated rig measures (the sim backend only; daq/sim/realism.py)."""
+
+    noise_counts: float = 0.0
+    """Gaussian noise on every channel, in ADC counts (1 count = 1/16383 of the range)."""
+    frame_loss: float = 0.0
+    """Probability that a sensor frame is lost on the bus (recorded as gaps)."""
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Campaign:
     name: str
     description: str
@@ -133,11 +144,12 @@ class Campaign:
     bus: BusConfig
     limits: RigLimits
     blocks: tuple[Block, ...]
+    simulated_rig: SimulatedRigConfig = SimulatedRigConfig()
     source: Path | None = None
 
 
 TOP_KEYS = (
-    "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks",
+    "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
     "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
 TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
@@ -187,6 +199,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
         "rig": _rig(fields.table(data, "rig", "")),
         "bus": _bus(fields.table(data, "bus", ""), "bus"),
         "limits": _limits(fields.table(data, "limits", ""), "limits"),
+        "simulated_rig": _simulated_rig(fields.table(data, "simulated_rig", "")),
     }
     defaults = _timing_defaults(data)
     blocks = tuple(
@@ -195,6 +208,22 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     )
     _reject_repeated_names(blocks)
     return Campaign(**header, blocks=blocks)
+
+
+def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:
+    fields.reject_unknown(data, ("noise_counts", "frame_loss", "seed"), "simulated_rig")
+    noise = data.get("noise_counts", 0.0)
+    if isinstance(noise, bool) or not isinstance(noise, int | float) or not 0 <= noise <= 1000:
+        raise CampaignError("simulated_rig.noise_counts", f"must be a number of ADC counts in [0, 1000], got {noise!r}",
+                            "noise_counts = 2.0")
+    loss = data.get("frame_loss", 0.0)
+    if isinstance(loss, bool) or not isinstance(loss, int | float) or not 0 <= loss < 1:
+        raise CampaignError("simulated_rig.frame_loss", f"must be a probability in [0, 1), got {loss!r}",
+                            "frame_loss = 0.001")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise CampaignError("simulated_rig.seed", f"must be a whole number, got {seed!r}", "seed = 1")
+    return SimulatedRigConfig(float(noise), float(loss), seed)
 
 
 def _rig(data: Mapping[str, Any]) -> RigConfig:
