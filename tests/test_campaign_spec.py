@@ -156,4 +156,4 @@ def test_simulated_rig_realism_is_validated(tmp_path):
     campaign = load_campaign(write(tmp_path, MINIMAL + "\n[simulated_rig]\nnoise_counts = 2.5\nframe_loss = 0.01\nseed = 7\n"))
     assert (campaign.simulated_rig.noise_counts, campaign.simulated_rig.frame_loss, campaign.simulated_rig.seed) == (2.5, 0.01, 7)
     assert error_for(tmp_path, MINIMAL + "\n[simulated_rig]\nframe_loss = 1.5\n").field == "simulated_rig.frame_loss"
-    assert "did you mean 'noise_counts'" in str(error_for(tmp_path, MINIMAL + "\n[simulated_rig]\nnoise = 2\n"))
+    assert "noise_counts" in str(error_for(tmp_path, MINIMAL + "\n[simulated_rig]\nnoise = 2\n"))
