@@ -1,10 +1,16 @@
-"""A simulated rig with hidden effects, recording small campaigns for the diagnosis tests.
+"""Small campaigns recorded with hidden effects, for the diagnosis tests and benchmark.
 
-The rig is the model with parameter overrides the diagnosis never sees (the run files
-carry the nominal parameter snapshot, and the diagnosis reads none), plus what the
-measurement does: an optional time offset per channel (a sensor skew), white noise, and
-the 14-bit ADC of daq/adc.py over each channel's contract range (daq/channels.py).
-Until campaign/execute.py records through the CAN path, this is how the tests record.
+``record_through_can`` is the real path: the campaign runs through campaign/execute.py on
+the simulated rig (the model with parameter overrides the host never sees, daq/sim/)
+over python-can's virtual CAN FD bus into HDF5 run files, with white noise on every
+channel and the 14-bit ADC. The run files carry the campaign's nominal parameter
+snapshot; the diagnosis reads none.
+
+``record_direct`` writes run files straight from model.simulate, with what a measurement
+adds that the simulated rig does not have: a time offset per channel (a sensor skew).
+Its rig is integrated tightly (``RIG_RTOL``): the rig is physics, not numerics, so its own
+integration error (about 0.3 % of speed at the model's default tolerance) is no effect
+to find.
 """
 
 from __future__ import annotations
@@ -13,34 +19,74 @@ from pathlib import Path
 
 import numpy as np
 
+from campaign.execute import SimOptions, run_campaign
 from campaign.simulated_run import run_conditions
 from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from daq.runfile import ChannelInfo, write_run
+from daq.sim import Realism
 from model import Experiment, Sine, load_parameters, simulate
 
 RECORDED = ("displacement_m", "velocity_m_s", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa",
             "speed_rad_s", "voltage_v", "current_a")
-LOADS_OHM = (11.0, 20.0, 30.0, 40.0)
+LOADS_OHM = (11.0, 20.0, 40.0)
 ACCUMULATORS_L = (0.16, 0.5)
 RIG_RTOL = 1e-6
-"""The rig is physics, not numerics: integrated tightly enough that its own integration
-error (about 0.3 % of speed at the model's default 1e-4) is not an effect to find."""
 NOISE_FRACTION = 2e-4
-"""White noise per channel, as a fraction of its full scale (0.5 LSB-ish at 14 bits: 3.3 counts)."""
+"""White noise per channel as a fraction of its full scale: about 3 ADC counts."""
+
+CAMPAIGN = """\
+name = "diagnose"
+description = "a small campaign with a hidden effect, for the diagnosis"
+sample_rate_hz = 10000
+settle_s = {settle_s}
+record_s = {record_s}
+manual_step_s = 60
+
+[rig]
+name = "simulated rig"
+accumulators_l = {accumulators}
+
+[bus]
+interface = "virtual"
+channel = "regen-diagnose-{tag}"
+
+[[blocks]]
+name = "sweep"
+kind = "sweep"
+excitations = [{{ frequency_hz = 1.0, amplitude_m = 0.025 }}]
+load_ohm = {loads}
+accumulator_l = {accumulators}
+"""
 
 
-def record_campaign(root: Path, hidden: dict[str, float] | None = None, skew_s: dict[str, float] | None = None,
-                    seed: int = 0, duration_s: float = 4.0, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L,
-                    frequency_hz: float = 1.0, amplitude_m: float = 0.025) -> Path:
-    """One run per load x accumulator, 10 kHz, into root; returns root."""
+def noise_std() -> dict[str, float]:
+    return {c: NOISE_FRACTION * (CHANNEL_BY_NAME[c].high - CHANNEL_BY_NAME[c].low) for c in RECORDED}
+
+
+def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed: int = 0, record_s: float = 3.0,
+                       settle_s: float = 0.5, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
+    """The campaign recorded by `regen run`'s code path on the simulated rig; returns the archive."""
+    root.mkdir(parents=True, exist_ok=True)
+    spec = root.parent / f"{root.name}.toml"
+    spec.write_text(CAMPAIGN.format(settle_s=settle_s, record_s=record_s, tag=f"{root.name}-{seed}",
+                                    loads=list(loads_ohm), accumulators=list(accumulators_l)))
+    options = SimOptions(hidden_overrides=hidden or {}, realism=Realism(noise_std=noise_std(), seed=seed))
+    archive = root / "archive"
+    run_campaign(spec, archive, sim_options=options)
+    return archive
+
+
+def record_direct(root: Path, hidden: dict[str, float] | None = None, skew_s: dict[str, float] | None = None,
+                  seed: int = 0, duration_s: float = 3.0, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
+    """One run per load x accumulator from rest, 10 kHz, straight into run files; returns root."""
     nominal = load_parameters()
     truth = nominal.with_values(hidden or {}, origin="hidden")
     rng = np.random.default_rng(seed)
     root.mkdir(parents=True, exist_ok=True)
     for acc in accumulators_l:
         for load in loads_ohm:
-            exp = Experiment("sine", Sine(frequency_hz, amplitude_m), load, acc, duration_s)
+            exp = Experiment("sine", Sine(1.0, 0.025), load, acc, duration_s)
             sol = simulate(truth, exp, rtol=RIG_RTOL)
             channels = {c: measure(c, sol.time_s, sol.channels[c], rng, (skew_s or {}).get(c, 0.0)) for c in RECORDED}
             run_id = f"r{int(load)}_{int(round(acc * 100)):03d}"

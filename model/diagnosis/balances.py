@@ -18,7 +18,13 @@ selected); what is left is what the model's equations do not account for:
                 valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
 
 The accumulator's port drop (Eq 15, ~0.01 bar at rated flow) is neglected, so its gas
-side is taken at the line pressure.
+side is taken at the line pressure. Where the line pressure is within ``PRECHARGE_GUARD_PA``
+of the pre-charge, the motor-node balance is left out (and ``GUARD_S`` either side, the
+band filter's reach): the gas compliance switches on within 0.2 bar there, so a few
+hundredths of a bar of measurement noise make the compliance, and the balance, wrong.
+It is also left out where the line is less than ``NODE_MIN_DRIVE_PA`` above the return
+pressure (a rig at rest or coasting down between runs): there every check valve sits
+near its cracking pressure and which chamber delivers is not decided by the signals.
 
 Signals are smoothed (zero-phase, ``SMOOTH_HZ``) before differentiating; the displacement
 is differentiated as for driving the model (model/differentiate.py). Every balance holds
@@ -47,6 +53,9 @@ from model.system import Constants, build_constants
 SMOOTH_HZ = 1000.0
 BAND_HZ = 20.0
 EDGE_S = 0.1
+PRECHARGE_GUARD_PA = 1.0e5
+NODE_MIN_DRIVE_PA = 3.0e5
+GUARD_S = 0.1
 PRECHARGE_STEP = 0.25
 """The pre-charge terms are secants over a quarter of the pre-charge, not tangents: the
 gas compliance switches on at the pre-charge, so a tangent sees only that edge."""
@@ -111,9 +120,10 @@ def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, f
             continue
         if balance == "generator_circuit" and run.load_ohm is None:
             continue
-        residual, terms, flux = _BUILDERS[balance](s, c)
-        out.append(BalanceData(run.run_id, balance, s.band(residual),
-                               {name: s.band(v) for name, v in terms.items()}, float(np.sqrt(np.mean(flux ** 2)))))
+        residual, terms, flux, valid = _BUILDERS[balance](s, c)
+        use = s.decimated_mask(valid)
+        out.append(BalanceData(run.run_id, balance, s.band(residual)[use],
+                               {name: s.band(v)[use] for name, v in terms.items()}, float(np.sqrt(np.mean(flux ** 2)))))
     return out
 
 
@@ -141,6 +151,12 @@ class _Signals:
     def band(self, y: np.ndarray) -> np.ndarray:
         return signal.sosfiltfilt(self._sos_band, y)[self._keep]
 
+    def decimated_mask(self, valid: np.ndarray) -> np.ndarray:
+        """Decimated samples at least GUARD_S away from any invalid one."""
+        reach = int(GUARD_S * self.fs)
+        bad = np.convolve((~valid).astype(float), np.ones(2 * reach + 1), mode="same") > 0
+        return ~bad[self._keep]
+
     def abs_pressure(self, name: str, c: Constants) -> np.ndarray:
         return self.values[name] + c.p_atm
 
@@ -151,7 +167,7 @@ def _on_grid(t_measured: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.nd
     return np.interp(t, t_measured[ok], v[ok])
 
 
-def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Eqs 24-26 from measured line pressure, speed and current."""
     omega, domega = s.values["speed_rad_s"], s.rates["speed_rad_s"]
     current = s.values.get("current_a", np.zeros_like(omega)) if c.load_connected else np.zeros_like(omega)
@@ -164,10 +180,10 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
         "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m, "dp": dp,
         "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
     }
-    return residual, terms, t_m
+    return residual, terms, t_m, np.ones(omega.size, bool)
 
 
-def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Eq 29 from measured speed and current."""
     omega = s.values["speed_rad_s"]
     current, di = s.values["current_a"], s.rates["current_a"]
@@ -177,10 +193,10 @@ def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndar
         "sign(i)": np.tanh(current / c.i_d), "1": np.ones_like(omega), "i": current, "omega": omega,
         "omega*|omega|": omega * np.abs(omega), "i*|i|": current * np.abs(current), "di/dt": di,
     }
-    return residual, terms, emf
+    return residual, terms, emf, np.ones(omega.size, bool)
 
 
-def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Eqs 10-17 from measured chamber and line pressures, speed and displacement."""
     p_line, dp_line = s.abs_pressure("p_acc_pa", c), s.rates["p_acc_pa"]
     p_cap, p_rod = s.abs_pressure("p_cap_pa", c), s.abs_pressure("p_rod_pa", c)
@@ -196,7 +212,8 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
         "1": np.ones_like(omega), "dp": dp, "omega": omega, "q_motor": q_m, "dp^2": dp * dp, "dp/dt": dp_line,
         "q_cylinder": q_cyl,
     }
-    return residual, terms, q_m
+    valid = (np.abs(p_line - c.p_pc) > PRECHARGE_GUARD_PA) & (p_line - c.p_return > NODE_MIN_DRIVE_PA)
+    return residual, terms, q_m, valid
 
 
 _BUILDERS = {"rotor": _rotor, "generator_circuit": _generator, "motor_node": _node}

@@ -9,7 +9,10 @@ one full fit:
    and a constant when the shaft never stops) are merged into the first, as its aliases;
 2. forward: add the term that lowers the residual sum of squares most, while its partial
    F statistic exceeds ``F_MIN`` and its contribution (RMS of coefficient times term) is
-   at least ``MIN_CONTRIBUTION`` of the balance's flux (motor torque, EMF or motor flow);
+   at least ``MIN_CONTRIBUTION`` of the balance's flux (motor torque, EMF or motor flow):
+   0.2 % for the rotor and the circuit, whose residuals close to 0.1 % on a rig without
+   effects, 1 % for the motor node, whose flows are pressure derivatives times
+   compliances and close to about 2 % on a simulated rig;
 3. backward: drop any selected term that no longer passes both tests, the weakest first.
 
 The F statistic measures a term's drop in the sum of squares against the noise, taken
@@ -35,7 +38,7 @@ from model.diagnosis.balances import TERMS, BalanceData
 ALIAS_COSINE = 0.9995
 F_MIN = 25.0
 """A t statistic of 5: far beyond what noise gives among a dozen terms."""
-MIN_CONTRIBUTION = 0.002
+MIN_CONTRIBUTION = {"rotor": 0.002, "generator_circuit": 0.002, "motor_node": 0.01}
 MAX_NOISE_RHO = 0.5
 Z95 = 1.959964
 
@@ -73,11 +76,11 @@ def sparse_fit(balance: str, data: Sequence[BalanceData]) -> SparseFit:
     y, columns, blocks = _stack(balance, data)
     flux = float(np.mean([d.flux_rms for d in data]))
     kept, aliases = _merge_aliases(columns)
-    noise = _Noise.of_full_model(y, columns, kept, blocks)
+    noise = _Noise.of_full_model(y, columns, kept, blocks, MIN_CONTRIBUTION[balance] * flux)
     active: list[str] = []
-    while (added := _best_addition(y, columns, kept, active, noise, flux)) is not None:
+    while (added := _best_addition(y, columns, kept, active, noise)) is not None:
         active.append(added)
-        while (weakest := _weakest(y, columns, active, noise, flux)) is not None:
+        while (weakest := _weakest(y, columns, active, noise)) is not None:
             active.remove(weakest)
         if added not in active:
             break
@@ -151,38 +154,40 @@ class _Noise:
     per_sample: float
     """SSE_full / (N_eff - terms): the variance per sample, inflated by N / N_eff for the
     autocorrelation (the drop a noise-only term causes is this times a chi-square(1))."""
+    min_contribution: float
+    """Smallest RMS of coefficient x term worth a term, in the balance's unit."""
 
     @classmethod
-    def of_full_model(cls, y, columns, kept, blocks) -> "_Noise":
+    def of_full_model(cls, y, columns, kept, blocks, min_contribution: float) -> "_Noise":
         e = y - _design(columns, kept) @ _coefficients(y, columns, kept) if kept else y
-        return cls(float(e @ e) / max(_effective_samples(e, blocks) - len(kept), 1.0))
+        return cls(float(e @ e) / max(_effective_samples(e, blocks) - len(kept), 1.0), min_contribution)
 
     def f_statistic(self, drop: float) -> float:
         return drop / self.per_sample if self.per_sample > 0 else math.inf
 
 
-def _passes(y, columns, with_term: list[str], term: str, noise: _Noise, flux: float) -> float | None:
+def _passes(y, columns, with_term: list[str], term: str, noise: _Noise) -> float | None:
     """The term's partial F statistic in the model with_term, or None if it fails a test."""
     without = [n for n in with_term if n != term]
     f = noise.f_statistic(_sse(y, columns, without) - _sse(y, columns, with_term))
     b = _coefficients(y, columns, with_term)[with_term.index(term)]
-    if f < F_MIN or _contribution(b, columns[term], flux) < MIN_CONTRIBUTION:
+    if f < F_MIN or _contribution(b, columns[term], 1.0) < noise.min_contribution:
         return None
     return f
 
 
-def _best_addition(y, columns, kept, active, noise, flux) -> str | None:
+def _best_addition(y, columns, kept, active, noise) -> str | None:
     candidates = [n for n in kept if n not in active]
     if not candidates:
         return None
     best = min(candidates, key=lambda n: _sse(y, columns, [*active, n]))
-    return best if _passes(y, columns, [*active, best], best, noise, flux) is not None else None
+    return best if _passes(y, columns, [*active, best], best, noise) is not None else None
 
 
-def _weakest(y, columns, active, noise, flux) -> str | None:
+def _weakest(y, columns, active, noise) -> str | None:
     """The selected term that fails its tests with the lowest F, if any does."""
     failing = [(noise.f_statistic(_sse(y, columns, [n for n in active if n != name]) - _sse(y, columns, active)), name)
-               for name in active if _passes(y, columns, list(active), name, noise, flux) is None]
+               for name in active if _passes(y, columns, list(active), name, noise) is None]
     return min(failing)[1] if failing else None
 
 
