@@ -1,0 +1,109 @@
+"""`regen diagnose` through real subprocesses: the JSON of issue 6, the report, the
+extended parameter set that `regen simulate` and `regen report` accept, a Dask scheduler,
+data that went through `regen export` and `regen import`, and refusals of bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from model import load_parameters
+from tests.diagnose_rig import record_through_can
+from tests.test_diagnose_hidden import SEED, hidden_effect
+
+REGEN = [sys.executable, "-m", "campaign.cli"]
+FINDING_KEYS = {"cause", "balance", "term", "parameters", "ci95", "gain", "alternatives", "separating_measurement",
+                "evidence"}
+
+
+def regen(*args, timeout=600):
+    return subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def rectifier_archive(tmp_path_factory):
+    hidden = hidden_effect("rectifier_drop", np.random.default_rng([SEED, 99]))
+    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", hidden, seed=SEED), hidden
+
+
+def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
+    from distributed import LocalCluster
+
+    archive, hidden = rectifier_archive
+    js_path, report = tmp_path / "diagnosis.json", tmp_path / "report"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        proc = regen("diagnose", str(archive), "--json", str(js_path), "--report", str(report),
+                     "--scheduler", cluster.scheduler_address)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "rectifier_drop" in proc.stdout
+    js = json.loads(js_path.read_text())
+    assert {"significant", "baseline", "findings", "unexplained"} <= set(js)
+    assert js["significant"] is True and "Dask scheduler" in js["executor"]
+    assert all(FINDING_KEYS <= set(f) for f in js["findings"])
+    first = js["findings"][0]
+    assert first["cause"] == "rectifier_drop" and first["balance"] == "generator_circuit"
+    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.1)
+    low, high = first["ci95"]["rectifier_drop_v"]
+    assert low < first["parameters"]["rectifier_drop_v"] < high
+    assert first["gain"]["voltage_v"]["nrmse_after"] <= 0.5 * first["gain"]["voltage_v"]["nrmse_before"]
+    assert set(js["baseline"]) >= {"p_motor_pa", "speed_rad_s", "voltage_v"}
+    power = js["power_efficiency"]["mean_power_w"]
+    assert power["error_after"] < 0.5 * power["error_before"]
+    assert js["split"]["condition"] == "load_ohm" and js["split"]["held_out"]
+
+    html = (report / "diagnosis.html").read_text()
+    assert "data:image/png;base64," in html and "http://" not in html and "<script" not in html
+    for name in ("heldout_nrmse", "ranking", "residuals", "cycle_residuals", "conditions", "balances"):
+        assert (report / f"{name}.png").stat().st_size > 1000, name
+
+    extended = report / "extended_parameters.toml"
+    assert load_parameters(extended)["rectifier_drop_v"] == pytest.approx(first["parameters"]["rectifier_drop_v"])
+    sim = regen("simulate", "--params", str(extended), "--duration-s", "2", "--json", str(tmp_path / "s.json"))
+    assert sim.returncode == 0, sim.stdout + sim.stderr
+    rep = regen("report", str(archive), "--out", str(tmp_path / "validation"), "--params", str(extended))
+    assert rep.returncode == 0, rep.stdout + rep.stderr
+
+
+@pytest.mark.slow
+def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive):
+    archive, hidden = rectifier_archive
+    exported, imported = tmp_path / "exported", tmp_path / "imported"
+    assert regen("export", str(archive), "--format", "csv", "--out", str(exported)).returncode == 0
+    proc = regen("import", str(exported), "--out", str(imported))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    js_path = tmp_path / "d.json"
+    proc = regen("diagnose", str(imported), "--json", str(js_path), "--workers", "2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    js = json.loads(js_path.read_text())
+    first = js["findings"][0]
+    assert first["cause"] == "rectifier_drop"
+    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.1)
+    assert first["gain"]["voltage_v"]["nrmse_after"] <= 0.5 * first["gain"]["voltage_v"]["nrmse_before"]
+    assert (tmp_path / "d.extended.toml").exists()
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--hold-out", "load_ohm=99"], "no run has that level"),
+    (["--hold-out", "load_ohm"], "NAME=VALUE"),
+    (["--train-fraction", "1.5"], "train_fraction must lie in (0, 1)"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers"),
+    (["--params", "missing.toml"], "no such parameter file"),
+])
+def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment):
+    archive, _ = rectifier_archive
+    js = tmp_path / "d.json"
+    proc = regen("diagnose", str(archive), "--json", str(js), *args)
+    assert proc.returncode == 2
+    assert fragment in " ".join((proc.stdout + proc.stderr).split())
+    assert not js.exists() and not (tmp_path / "d.extended.toml").exists()
+
+
+def test_diagnose_refuses_a_folder_without_runs(tmp_path):
+    proc = regen("diagnose", str(tmp_path), "--json", str(tmp_path / "d.json"))
+    assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stdout
+    proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))
+    assert proc.returncode == 2 and "is not a folder" in proc.stdout

@@ -1,0 +1,154 @@
+"""The diagnosis's parts on small, known inputs: split, noise, significance, sparse
+regression, the mechanism library, and the executor (local processes and a real Dask
+LocalCluster with process workers)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from model import Experiment, Sine, load_parameters
+from model.diagnosis.balances import TERMS, BalanceData
+from model.diagnosis.comparison import PreparedRun
+from model.diagnosis.noise import noise_std
+from model.diagnosis.runs import MeasuredRun
+from model.diagnosis.significance import compare
+from model.diagnosis.sparse import sparse_fit
+from model.diagnosis.split import SplitError, split_runs
+from model.executor import executor_for, simulate_batch
+from model.mechanisms import CONFOUNDED, MECHANISM_BY_ID, MECHANISMS, SKEWED_CHANNELS, skew_name
+
+
+def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:
+    t = np.arange(200) / 1000.0
+    return MeasuredRun(run_id, "sine", t, {"displacement_m": np.zeros_like(t)}, 1000.0, load, acc, 1.0, 0.025)
+
+
+def test_split_holds_out_the_median_level_of_the_most_varied_condition():
+    runs = [_run(f"r{l}_{a}", l, a) for l in (11.0, 20.0, 30.0, 40.0) for a in (0.16, 0.5)]
+    split = split_runs(runs, train_fraction=0.7)
+    assert split.condition == "load_ohm" and split.held_out_levels == (30.0,)
+    assert sorted(split.held_out) == ["r30.0_0.16", "r30.0_0.5"]
+    assert len(split.train) == 6 and "30" in split.rule
+
+
+def test_split_explicit_hold_out_and_open_circuit_level():
+    runs = [_run("a", 20.0, 0.16), _run("b", None, 0.16), _run("c", 40.0, 0.16)]
+    split = split_runs(runs, hold_out={"load_ohm": [None]})
+    assert split.held_out == ("b",) and split.train == ("a", "c") and "open circuit" in split.rule
+
+
+@pytest.mark.parametrize("hold_out, fragment", [
+    ({"load_ohm": [99.0]}, "no run has that level"),
+    ({"accumulator_l": [0.16]}, "leaves 0 training"),
+    ({"loads": [20.0]}, "unknown condition"),
+])
+def test_split_refuses_a_hold_out_that_cannot_work(hold_out, fragment):
+    runs = [_run("a", 20.0, 0.16), _run("c", 40.0, 0.16)]
+    with pytest.raises(SplitError, match=fragment):
+        split_runs(runs, hold_out=hold_out)
+
+
+def test_split_without_varying_conditions_holds_out_runs_and_says_so():
+    split = split_runs([_run(f"r{i}", 20.0, 0.32) for i in range(6)], train_fraction=0.7)
+    assert split.condition is None and len(split.held_out) == 2 and "no condition varies" in split.rule
+
+
+def test_noise_estimate_sees_white_noise_through_a_smooth_signal_and_its_quantisation():
+    rng = np.random.default_rng(1)
+    t = np.arange(40_000) / 10_000.0
+    signal = 40e5 + 10e5 * np.sin(2 * np.pi * t) + 20e5 * (np.sin(2 * np.pi * 1.0 * t) > 0.99)
+    step = 1526.0
+    noisy = np.round((signal + rng.normal(0, 5000.0, t.size)) / step) * step
+    assert noise_std(noisy, step) == pytest.approx(math.hypot(5000.0, step / math.sqrt(12)), rel=0.05)
+    quiet = np.round(signal / step) * step
+    assert noise_std(quiet, step) == pytest.approx(step / math.sqrt(12), rel=0.05)
+
+
+def _prepared(measured: np.ndarray, sigma: float) -> PreparedRun:
+    n = measured.size
+    return PreparedRun("r", "sine", 20.0, 0.32, 1.0, 0.025, 1000.0, (np.zeros(n),) * 3, {}, np.arange(n),
+                       {"speed_rad_s": measured}, {"speed_rad_s": sigma}, {"speed_rad_s": float(np.ptp(measured))})
+
+
+def test_significance_separates_a_real_improvement_from_fitted_noise():
+    rng = np.random.default_rng(2)
+    t = np.arange(3000) / 1000.0
+    truth = 100 + 20 * np.sin(2 * np.pi * t)
+    run = _prepared(truth + rng.normal(0, 0.05, t.size), 0.05)
+    nominal = {"r": {"speed_rad_s": truth - 1.0}}
+    better = compare([run], nominal, {"r": {"speed_rad_s": truth}})
+    assert better.significant(7) and better.relative_gain > 0.99 and better.z > 100
+    wiggle = truth - 1.0 + 0.01 * rng.normal(size=t.size)
+    assert not compare([run], nominal, {"r": {"speed_rad_s": wiggle}}).significant(7)
+    tiny = compare([run], nominal, {"r": {"speed_rad_s": truth - 0.999}})
+    assert tiny.p_value < 0.01 and not tiny.significant(1)  # beats the noise, but irrelevant
+
+
+def _balance(balance: str, y: np.ndarray, terms: dict[str, np.ndarray]) -> BalanceData:
+    full = {t.name: terms.get(t.name, np.zeros_like(y)) for t in TERMS[balance]}
+    return BalanceData("r", balance, y, full, 5.0)
+
+
+def test_sparse_regression_finds_the_one_term_and_nothing_in_noise():
+    rng = np.random.default_rng(3)
+    omega = np.concatenate([np.linspace(0, 140, 400), 100 + 30 * np.sin(np.linspace(0, 20, 400))])
+    current = omega * 0.036 + 0.1 * np.sin(np.linspace(0, 50, omega.size))
+    terms = {"sign(omega)": np.tanh(omega), "1": np.ones_like(omega), "omega": omega, "omega*|omega|": omega ** 2,
+             "omega^2": omega ** 2, "q_motor": 1.3e-6 * omega, "i": current, "domega/dt": np.gradient(omega)}
+    noise = rng.normal(0, 0.005, omega.size)
+    fit = sparse_fit("rotor", [_balance("rotor", 3e-5 * omega ** 2 + noise, terms)])
+    assert [t.name for t in fit.selected] == ["omega*|omega|"]
+    assert fit.selected[0].coefficient == pytest.approx(3e-5, rel=0.02)
+    assert "omega^2" in fit.selected[0].aliases
+    assert sparse_fit("rotor", [_balance("rotor", noise, terms)]).selected == ()
+
+
+def test_every_mechanism_is_a_set_of_known_parameters_within_the_schema():
+    params = load_parameters()
+    assert {m.id for m in MECHANISMS} >= {"motor_back_pressure", "shaft_misalignment", "rectifier_drop",
+                                          "entrained_air", "accumulator_precharge", "motor_leakage", "sensor_skew"}
+    for m in MECHANISMS:
+        assert m.origin and m.term and m.parameters
+        for p in m.parameters:
+            assert p.lower <= p.initial <= p.upper and p.scale > 0
+            if not m.is_measurement:
+                schema = params.parameters[p.name]
+                assert params[p.name] in (0.0, p.initial) or p.name == "p_precharge_gauge_pa"
+                assert schema.min is None or p.lower >= schema.min
+                assert schema.max is None or p.upper <= schema.max
+        for balance, terms in m.signatures.items():
+            assert set(terms) <= {t.name for t in TERMS[balance]}
+    assert "quadratic_drag_nm_s2_rad2" not in {p.name for m in MECHANISMS for p in m.parameters}
+    assert {p.name for p in MECHANISM_BY_ID["sensor_skew"].parameters} == {skew_name(c) for c in SKEWED_CHANNELS}
+    for c in CONFOUNDED:
+        assert set(c.members) <= set(MECHANISM_BY_ID) and c.separating_measurement
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_executors_map_in_order_locally_and_on_a_dask_cluster():
+    from distributed import LocalCluster
+
+    params = load_parameters()
+    jobs = [(params, Experiment("sine", Sine(1.0, 0.025), load, 0.32, 1.0)) for load in (11.0, 40.0)]
+    with executor_for(None, 1) as serial:
+        reference = [s.channels["speed_rad_s"][-1] for s in simulate_batch(serial, jobs, 1000.0)]
+    with executor_for(None, 2) as local:
+        assert local.map(_square, range(5)) == [0, 1, 4, 9, 16]
+        assert [s.channels["speed_rad_s"][-1] for s in simulate_batch(local, jobs, 1000.0)] == reference
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with executor_for(cluster.scheduler_address) as dask:
+            assert "2 workers" in dask.description
+            assert dask.map(_square, range(5)) == [0, 1, 4, 9, 16]
+            assert [s.channels["speed_rad_s"][-1] for s in simulate_batch(dask, jobs, 1000.0)] == reference
+
+
+def test_no_dask_scheduler_is_a_clear_error():
+    with pytest.raises(ConnectionError, match="no Dask scheduler answers at tcp://127.0.0.1:1"):
+        with executor_for("tcp://127.0.0.1:1"):
+            pass
