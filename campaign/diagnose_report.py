@@ -213,7 +213,7 @@ def _sections(d: Diagnosis, payload: dict, figures: dict[str, ReportFigure], nom
                 [_findings_table(payload), *fig("heldout_nrmse"), _power_table(d)]),
         Section("split", "Training and held-out runs", [d.split.rule], [_split_table(d)]),
         Section("residuals", "What the nominal model gets wrong", [],
-                [*fig("residuals"), *fig("cycle_residuals"), *fig("conditions"), _metrics_table(d)]),
+                [*fig("residuals"), *fig("cycle_residuals"), *fig("conditions"), _trend_table(d), _metrics_table(d)]),
         Section("causes", "Candidate causes", [], [*fig("ranking"), _ranking_table(payload)]),
         Section("balances", "Beyond the library: balance residuals", [], fig("balances")),
         Section("unexplained", "What is left", [u["description"] for u in payload["unexplained"]]
@@ -253,6 +253,21 @@ def _metrics_table(d: Diagnosis) -> Table:
     return Table("Per run and channel", ["run", "use", "channel", "NRMSE nominal", "NRMSE extended",
                                          "bias nominal (% range)", "phase lag nominal (ms)", "noise NRMSE"], rows,
                  text_columns=3, note="Phase lag: positive when the measurement lags the prediction.")
+
+
+def _trend_table(d: Diagnosis) -> Table | str:
+    runs = list(d.prepared.values())
+    rows = []
+    for label, outcome in (("nominal", d.baseline), ("extended", d.final)):
+        metrics = {r.run_id: channel_metrics(r, outcome.predictions[r.run_id]) for r in runs}
+        for channel, trends in condition_dependence(runs, metrics).items():
+            rows += [[label, channel, t.condition, f"{100 * t.slope:+.4g}", f"{t.correlation:+.2f}", str(t.runs)]
+                     for t in trends]
+    if not rows:
+        return "No condition varies over three or more runs: no trend to fit."
+    return Table("Trend of each channel's mean residual with the conditions (least-squares line over all runs)",
+                 ["model", "channel", "condition", "slope (% of range per unit)", "correlation", "runs"], rows,
+                 text_columns=3)
 
 
 def _shade(value: float, noise: float) -> str:

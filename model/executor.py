@@ -28,6 +28,7 @@ from model.parameters import ParameterSet
 from model.solution import Solution
 from model.solver import DEFAULT_SAMPLE_RATE_HZ, simulate
 
+CONNECT_TIMEOUT = "5s"
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -76,7 +77,7 @@ class DaskExecutor:
         from distributed import Client
 
         try:
-            self._client = Client(address, timeout="10s")
+            self._client = Client(address, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError) as exc:
             raise ConnectionError(f"no Dask scheduler answers at {address} ({exc}); start one with "
                                   "`dask scheduler` and workers with `dask worker ADDRESS`") from exc

@@ -63,9 +63,6 @@ class Mechanism:
     def is_measurement(self) -> bool:
         return self.balance == MEASUREMENT
 
-    def parameter_names(self) -> tuple[str, ...]:
-        return tuple(p.name for p in self.parameters)
-
 
 def signature_owners(balance: str, term: str) -> tuple[str, ...]:
     """The mechanisms whose signature in this balance includes this term."""

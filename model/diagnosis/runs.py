@@ -55,10 +55,6 @@ class MeasuredRun:
     def period_s(self) -> float | None:
         return 1.0 / self.frequency_hz if self.frequency_hz else None
 
-    @property
-    def duration_s(self) -> float:
-        return float(self.time_s[-1] - self.time_s[0])
-
     def compared(self) -> tuple[str, ...]:
         """The compared channels this run recorded (current only with a load)."""
         names = [c for c in COMPARED_CHANNELS if c in self.channels]

@@ -63,13 +63,6 @@ class SparseFit:
     explained: float
     """Fraction of the residual's sum of squares the selected terms explain."""
 
-    def names(self) -> set[str]:
-        """Selected terms and their aliases."""
-        return {n for t in self.selected for n in (t.name, *t.aliases)}
-
-    def coefficients(self) -> dict[str, float]:
-        return {t.name: t.coefficient for t in self.selected}
-
 
 def sparse_fit(balance: str, data: Sequence[BalanceData]) -> SparseFit:
     """The sparse model of one balance's residual over some runs."""
