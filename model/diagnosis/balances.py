@@ -135,7 +135,8 @@ class _Signals:
         self.fs = fs
         t, x = run.uniform_displacement()
         self.x, self.v, _ = smooth_derivatives(x, fs)
-        self._sos_smooth = signal.butter(2, SMOOTH_HZ / (0.5 * fs), output="sos")
+        # at most 0.4 of the sample rate: a 1 kHz recording is smoothed at 400 Hz
+        self._sos_smooth = signal.butter(2, min(SMOOTH_HZ, 0.4 * fs) / (0.5 * fs), output="sos")
         self._sos_band = signal.butter(4, BAND_HZ / (0.5 * fs), output="sos")
         seq = run.sequence()
         self.values, self.rates = {}, {}
