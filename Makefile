@@ -18,5 +18,10 @@ test: $(VENV)/.installed
 test-slow: $(VENV)/.installed
 	$(VENV)/bin/pytest -q -m slow
 
+PAPER_ARCHIVE ?= out/paper-archive
+
 bench: $(VENV)/.installed
-	for b in bench/*.py; do $(PY) $$b || exit 1; done
+	$(PY) bench/simulate.py
+	$(PY) bench/stream.py
+	$(PY) bench/report.py $(PAPER_ARCHIVE)
+	$(PY) bench/diagnose.py

@@ -26,13 +26,7 @@ def _register() -> None:
         "campaign.cli_report",
         "campaign.cli_diagnose",
     ):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue
-        mod.register(app)
+        importlib.import_module(module).register(app)
 
 
 _register()

@@ -1,6 +1,6 @@
 """`regen demo`: the README's first command. Plans and runs campaigns/quick.toml on the
 simulated rig, then identifies, reports and diagnoses the archive, and says where every
-result is. Each step is the same `regen` command a user would type."""
+result is. Each step is the same `regen` command a user would type, run in this process."""
 
 from __future__ import annotations
 
@@ -51,14 +51,10 @@ def demo_command(
         console.print(f"[red]error:[/red] {out} is not empty; give a new --out folder")
         raise typer.Exit(2)
     out.mkdir(parents=True, exist_ok=True)
-    known = set(app.registered_commands and [c.name for c in app.registered_commands])
     results = Table(title=f"regen demo: results in {out}")
     for column in ("step", "command", "result"):
         results.add_column(column)
     for what, args, where in demo_steps(campaign, out):
-        if args[0] not in known:
-            results.add_row(what, f"regen {args[0]}", "[dim]not available in this version[/dim]")
-            continue
         console.rule(f"[bold]{what}[/bold]: regen {' '.join(args)}")
         try:
             app(args=args, prog_name="regen", standalone_mode=False)

@@ -161,3 +161,14 @@ def test_a_live_limit_violation_trips_the_interlock(tmp_path):
         assert operator.sim.load_bank.load_ohm is None
     failed = [r for r in Journal(folder.journal_path).records().values() if r.state == "failed"]
     assert len(failed) == 1 and "interlock" in failed[0].reason and "pressure_max_pa" in failed[0].reason
+
+
+@pytest.mark.slow
+def test_demo_runs_every_step_and_says_where_the_results_are(tmp_path):
+    out = tmp_path / "demo"
+    proc = regen("demo", "--out", str(out), timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for result in ("plan.json", "status.json", "identified.toml", "etav.json", "report/report.html", "diagnosis.json"):
+        assert (out / result).exists(), result
+        assert str(out / result) in proc.stdout.replace("\n", "") or result.split("/")[0] in proc.stdout
+    assert json.loads((out / "diagnosis.json").read_text())["significant"] is False  # the simulated rig is the model
