@@ -42,7 +42,7 @@ def _unusable(run: RunFile) -> str | None:
     if run.state != "complete":
         return f"the run is {run.state}"
     if run.kind not in HYDRAULIC_KINDS:
-        return f"a {run.kind} run does not drive the hydraulics"
+        return f"{run.kind} runs do not drive the hydraulics"
     if "displacement_m" not in run.channel_names:
         return "no displacement_m channel to drive the model"
     if run.conditions.get("accumulator_l") is None:

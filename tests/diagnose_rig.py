@@ -58,6 +58,22 @@ excitations = [{{ frequency_hz = 1.0, amplitude_m = 0.025 }}]
 load_ohm = {loads}
 accumulator_l = {accumulators}
 """
+IDENTIFICATION_BLOCKS = """
+[[blocks]]
+name = "open-circuit"
+kind = "open_circuit"
+excitations = [{ frequency_hz = 1.0, amplitude_m = 0.020 }, { frequency_hz = 1.0, amplitude_m = 0.025 }]
+accumulator_l = [0.16]
+
+[[blocks]]
+name = "offline"
+kind = "offline_generator"
+drive_speed_rpm = [300, 600, 900]
+load_ohm = [20, 40]
+settle_s = 0.5
+record_s = 2.0
+"""
+"""The runs identification needs besides loaded ones (Section 4: open circuit, offline)."""
 
 
 def noise_std() -> dict[str, float]:
@@ -65,12 +81,15 @@ def noise_std() -> dict[str, float]:
 
 
 def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed: int = 0, record_s: float = 3.0,
-                       settle_s: float = 0.5, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
-    """The campaign recorded by `regen run`'s code path on the simulated rig; returns the archive."""
+                       settle_s: float = 0.5, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L,
+                       identifiable: bool = False) -> Path:
+    """The campaign recorded by `regen run`'s code path on the simulated rig (with the
+    open-circuit and offline runs identification needs, if identifiable); returns the archive."""
     root.mkdir(parents=True, exist_ok=True)
     spec = root.parent / f"{root.name}.toml"
     spec.write_text(CAMPAIGN.format(settle_s=settle_s, record_s=record_s, tag=f"{root.name}-{seed}",
-                                    loads=list(loads_ohm), accumulators=list(accumulators_l)))
+                                    loads=list(loads_ohm), accumulators=list(accumulators_l))
+                    + (IDENTIFICATION_BLOCKS if identifiable else ""))
     options = SimOptions(hidden_overrides=hidden or {}, realism=Realism(noise_std=noise_std(), seed=seed))
     archive = root / "archive"
     run_campaign(spec, archive, sim_options=options)

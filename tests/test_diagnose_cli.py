@@ -107,3 +107,21 @@ def test_diagnose_refuses_a_folder_without_runs(tmp_path):
     assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stdout
     proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))
     assert proc.returncode == 2 and "is not a folder" in proc.stdout
+
+
+@pytest.mark.slow
+def test_the_nominal_model_is_identified_on_the_training_runs_only(tmp_path, rectifier_archive):
+    from campaign.diagnose_nominal import calibrate_nominal
+    from daq.archive import Archive
+
+    archive = record_through_can(tmp_path / "identifiable", {}, seed=SEED, identifiable=True)
+    training = [r.run_id for r in Archive(archive).runs() if not r.run_id.startswith("sweep-1hz-25mm-40ohm")]
+    nominal = calibrate_nominal(archive, training, load_parameters())
+    assert "re-identified" in nominal.source and "offline" in nominal.source
+    assert "sweep-1hz-25mm-20ohm" in nominal.source and "sweep-1hz-25mm-40ohm" not in nominal.source
+    assert nominal.params["k_v"] == pytest.approx(0.9256, rel=0.01)
+    assert nominal.params.parameters["k_v"].status == "identified"
+    sine_only, _ = rectifier_archive
+    fallback = calibrate_nominal(sine_only, [r.run_id for r in Archive(sine_only).runs()], load_parameters())
+    assert "as given" in fallback.source and "open-circuit" in fallback.source
+    assert fallback.params["k_v"] == load_parameters()["k_v"]

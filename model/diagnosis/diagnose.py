@@ -98,18 +98,21 @@ class Diagnosis:
     def summary(self) -> str:
         named = [f["cause"] for f in self.findings if f["cause"] != "unknown"]
         unknown = [f"{f['term']} in the {f['balance']} balance" for f in self.findings if f["cause"] == "unknown"]
+        suspects = sorted({u["nominal_parameter"] for u in self.unexplained if u.get("nominal_parameter")})
+        recalibrate = (f" The balances point at the nominal {', '.join(suspects)}: re-identify before reading more "
+                       "into the residuals." if suspects else "")
         if not self.findings:
             best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
             tail = (f" The best candidate, {best.added}, cut the held-out error by {best.comparison.relative_gain:.0%} "
                     f"(z = {best.comparison.z:.1f}): not enough." if best else "")
             return ("Nothing the diagnosis can name beats the measurement noise on the held-out runs: no cause is "
-                    "claimed." + tail)
+                    "claimed." + tail + recalibrate)
         parts = []
         if named:
             parts.append("named cause(s): " + ", ".join(named))
         if unknown:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
-        return "Significant on held-out runs; " + "; ".join(parts) + "."
+        return "Significant on held-out runs; " + "; ".join(parts) + "." + recalibrate
 
 
 def _ranking_row(rnd: Round) -> dict:

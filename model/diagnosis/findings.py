@@ -152,6 +152,7 @@ def leftover_terms(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceDa
             owners = [o for n in (t.name, *t.aliases) for o in signature_owners(balance, n)]
             if kind == SIGNATURE and set(owners) & set(accepted):
                 continue
+            param = ""
             if kind == SIGNATURE:
                 why = f"the signature of {', '.join(sorted(set(owners)))}, which did not beat the noise on held-out runs"
             else:
@@ -159,5 +160,6 @@ def leftover_terms(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceDa
                              if calibrated_parameter(balance, n))
                 why = f"an error in the nominal {param}: re-identify it"
             out.append({"kind": "balance_term", "balance": balance, "term": t.name, "coefficient": t.coefficient,
+                        "nominal_parameter": param or None,
                         "description": f"the {balance} balance keeps {t.name} ({t.contribution:.2%} of its flux): {why}"})
     return out
