@@ -46,7 +46,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
     assert all(FINDING_KEYS <= set(f) for f in js["findings"])
     first = js["findings"][0]
     assert first["cause"] == "rectifier_drop" and first["balance"] == "generator_circuit"
-    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.1)
+    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.2)
     low, high = first["ci95"]["rectifier_drop_v"]
     assert low < first["parameters"]["rectifier_drop_v"] < high
     assert first["gain"]["voltage_v"]["nrmse_after"] <= 0.5 * first["gain"]["voltage_v"]["nrmse_before"]
@@ -81,7 +81,7 @@ def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectif
     js = json.loads(js_path.read_text())
     first = js["findings"][0]
     assert first["cause"] == "rectifier_drop"
-    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.1)
+    assert first["parameters"]["rectifier_drop_v"] == pytest.approx(hidden["rectifier_drop_v"], rel=0.2)
     assert first["gain"]["voltage_v"]["nrmse_after"] <= 0.5 * first["gain"]["voltage_v"]["nrmse_before"]
     assert (tmp_path / "d.extended.toml").exists()
 
