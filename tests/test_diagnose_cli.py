@@ -30,6 +30,7 @@ def rectifier_archive(tmp_path_factory):
     return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", hidden, seed=SEED), hidden
 
 
+@pytest.mark.slow  # 40 s, and under a loaded machine the CAN path's timing can blur a small drop (see docs/diagnosis.md)
 def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
     from distributed import LocalCluster
 
