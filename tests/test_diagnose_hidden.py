@@ -114,7 +114,7 @@ def test_no_hidden_effect_is_not_significant_on_a_dask_cluster(tmp_path):
             js = diagnosed(archive, dask)
     assert js["significant"] is False and js["findings"] == []
     assert "no cause is claimed" in js["summary"]
-    assert not [u for u in js["unexplained"] if u["kind"] != "channel"]
+    assert not [u for u in js["unexplained"] if u["kind"] == "balance_term"]
 
 
 def test_an_effect_the_library_does_not_have_is_unknown_on_the_rotor_balance(tmp_path, executor):

@@ -18,7 +18,7 @@ from typing import Mapping, Sequence
 
 from model.diagnosis.balances import BalanceData, balance_data
 from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare
-from model.diagnosis.evidence import balance_fits
+from model.diagnosis.evidence import balance_evidence
 from model.diagnosis.findings import held_out_nrmse, leftover_terms, named_finding, unknown_findings
 from model.diagnosis.fitting import FitOutcome
 from model.diagnosis.gain import held_out_errors
@@ -143,8 +143,8 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     accepted = [r for r in rounds if r.accepted]
     final = accepted[-1].accepted.outcome if accepted else baseline
     extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
-    nominal_fits = balance_fits(train_measured, nominal)
-    final_fits = balance_fits(train_measured, extended, final.extension.skews_s())
+    nominal_fits = balance_evidence(train_measured, nominal).fits
+    final_fits = balance_evidence(train_measured, extended, final.extension.skews_s()).fits
     held_balances = [d for r in split.held_out for d in balance_data(by_id[r], extended, final.extension.skews_s())]
     diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits)
     diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train))

@@ -13,11 +13,15 @@ kinds:
 A candidate is contradicted when, with its fitted extension in the model, its own
 balance still shows a generic term: it may lower the prediction error, but not for its
 own reason (a constant friction torque fitted to a drag growing as omega |omega| leaves
-the curvature behind).
+the curvature behind); or when its own balance closes worse with it than without it: it
+then lowers the prediction error by putting a term into the balance that the measured
+signals do not have (a back pressure fitted to a rig's numerical error in the pressures
+adds a torque the shaft never felt).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from model.diagnosis.balances import TERMS, balance_data
@@ -50,28 +54,46 @@ def selected_kind(balance: str, term: SelectedTerm) -> str:
     return GENERIC
 
 
-def balance_fits(runs: Sequence[MeasuredRun], params: ParameterSet,
-                 skews_s: Mapping[str, float] | None = None) -> dict[str, SparseFit]:
-    """The sparse model of every balance the runs allow."""
+@dataclass(frozen=True)
+class BalanceEvidence:
+    """The balances of some runs under one parameter set."""
+
+    fits: dict[str, SparseFit]
+    """The sparse model of each balance's residual."""
+    sums: dict[str, float]
+    """Each balance's residual sum of squares, in its unit squared."""
+
+
+def balance_evidence(runs: Sequence[MeasuredRun], params: ParameterSet,
+                     skews_s: Mapping[str, float] | None = None) -> BalanceEvidence:
+    """Every balance the runs allow: its sparse model and how well it closes."""
     data = [d for run in runs for d in balance_data(run, params, skews_s)]
-    return {b: sparse_fit(b, [d for d in data if d.balance == b]) for b in dict.fromkeys(d.balance for d in data)}
+    balances = list(dict.fromkeys(d.balance for d in data))
+    per = {b: [d for d in data if d.balance == b] for b in balances}
+    return BalanceEvidence({b: sparse_fit(b, per[b]) for b in balances},
+                           {b: float(sum(d.residual @ d.residual for d in per[b])) for b in balances})
 
 
 def generic_terms(fit: SparseFit) -> list[SelectedTerm]:
     return [t for t in fit.selected if selected_kind(fit.balance, t) == GENERIC]
 
 
-def contradiction(mechanism: Mechanism, fits: Mapping[str, SparseFit]) -> str | None:
-    """Why the balances contradict this mechanism (with it fitted), or None."""
-    fit = fits.get(mechanism.balance)
+def contradiction(mechanism: Mechanism, without: BalanceEvidence, with_it: BalanceEvidence) -> str | None:
+    """Why the balances contradict this mechanism (fitted: with_it; the model before it:
+    without), or None."""
+    b = mechanism.balance
+    fit = with_it.fits.get(b)
     if fit is None:
         return None
     left = generic_terms(fit)
-    if not left:
-        return None
-    names = ", ".join(t.name for t in left)
-    return (f"with {mechanism.id} fitted, the {mechanism.balance} balance still shows {names}, "
-            f"a term no mechanism in the library has")
+    if left:
+        names = ", ".join(t.name for t in left)
+        return f"with {mechanism.id} fitted, the {b} balance still shows {names}, a term no mechanism in the library has"
+    if with_it.sums[b] > without.sums[b]:
+        ratio = (with_it.sums[b] / without.sums[b]) ** 0.5 if without.sums[b] > 0 else float("inf")
+        return (f"with {mechanism.id} fitted, the {b} balance closes worse (residual RMS x{ratio:.2f}): the "
+                "measured signals do not have the term it adds")
+    return None
 
 
 def support(mechanism: Mechanism, nominal_fits: Mapping[str, SparseFit]) -> list[tuple[str, SelectedTerm]]:

@@ -5,7 +5,8 @@ through an executor) and compares each with the nominal model on the held-out ru
 (model/diagnosis/significance.py). Candidates are ranked by how much they cut the
 weighted held-out error. The first in rank that is significant (beats the noise,
 Bonferroni over the round's candidates, and is relevant) and not contradicted by its
-balance (model/diagnosis/evidence.py) is accepted. Each further round fits every
+balance (model/diagnosis/evidence.py: its balance, with it fitted, keeps a term no
+mechanism has, or closes worse than before it) is accepted. Each further round fits every
 remaining mechanism together with those accepted (all parameters free, starting from the
 accepted values) and compares with the model of the previous round, so a second cause is
 accepted only if it adds significantly to the first. Mechanisms declared confounded with
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from model.diagnosis.comparison import PreparedRun
-from model.diagnosis.evidence import balance_fits, contradiction
+from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction
 from model.diagnosis.fitting import FitOutcome, FitTask, fit
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
@@ -91,26 +92,35 @@ def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]
 
 def _round(number: int, inputs: SelectionInputs, reference: FitOutcome, pool: Sequence[str],
            outcomes: Sequence[FitOutcome]) -> Round:
-    ranked = sorted(
-        (Candidate(m, o, c := compare(inputs.held_out, reference.predictions, o.predictions),
-                   c.significant(len(pool))) for m, o in zip(pool, outcomes)),
-        key=lambda cand: -cand.comparison.relative_gain,
-    )
-    checked, accepted = [], None
+    ranked = sorted((_candidate(inputs, reference, len(pool), m, o) for m, o in zip(pool, outcomes)),
+                    key=lambda cand: -cand.comparison.relative_gain)
+    checked, accepted, before = [], None, None
     for cand in ranked:
         if accepted is None and cand.significant:
-            cand = _checked(cand, inputs)
+            before = before or _evidence(inputs, reference)
+            cand = _checked(cand, inputs, before)
             if cand.contradiction is None:
                 accepted = cand
         checked.append(cand)
     return Round(number, reference, tuple(checked), accepted)
 
 
-def _checked(cand: Candidate, inputs: SelectionInputs) -> Candidate:
+def _candidate(inputs: SelectionInputs, reference: FitOutcome, tests: int, mechanism: str,
+               outcome: FitOutcome) -> Candidate:
+    comparison = compare(inputs.held_out, reference.predictions, outcome.predictions)
+    return Candidate(mechanism, outcome, comparison, comparison.significant(tests))
+
+
+def _evidence(inputs: SelectionInputs, outcome: FitOutcome) -> BalanceEvidence:
+    """The training runs' balances under a fitted model."""
+    ext = outcome.extension
+    return balance_evidence(inputs.train_measured, inputs.nominal.with_values(ext.model_overrides(), "diagnosis"),
+                            ext.skews_s())
+
+
+def _checked(cand: Candidate, inputs: SelectionInputs, before: BalanceEvidence) -> Candidate:
     mechanism = MECHANISM_BY_ID[cand.added]
     if mechanism.is_measurement:
         return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, None, True)
-    ext = cand.outcome.extension
-    fits = balance_fits(inputs.train_measured, inputs.nominal.with_values(ext.model_overrides(), "diagnosis"),
-                        ext.skews_s())
-    return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, contradiction(mechanism, fits), True)
+    reason = contradiction(mechanism, before, _evidence(inputs, cand.outcome))
+    return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, reason, True)
