@@ -89,6 +89,7 @@ def test_hidden_mechanism_is_named_and_its_gain_measured(tmp_path, executor, mec
     assert_named(js, mechanism, hidden)
 
 
+@pytest.mark.slow  # keeps the default suite under 5 minutes on 2 cores; run with make test-slow
 def test_hidden_sensor_skew_is_found_on_its_channel(tmp_path, executor):
     rng = np.random.default_rng([SEED, 11])
     channel = str(rng.choice(["speed_rad_s", "p_motor_pa", "voltage_v"]))
