@@ -12,7 +12,10 @@ One small interface, two backends (as python-can has one bus and many interfaces
 processes). The diagnosis maps its candidate fits over an executor
 (model/diagnosis/diagnose.py); campaigns map their simulations with ``simulate_batch``.
 Local workers are started with the "spawn" method: a worker forked from a process that
-runs threads (a Dask client, h5py's) can inherit a held lock and hang.
+runs threads (a Dask client, h5py's) can inherit a held lock and hang. Like Dask's
+workers, each runs its linear algebra on one thread (``SINGLE_THREAD_ENV`` while the pool is
+open, which the workers inherit): N processes each spawning N BLAS threads on N cores run
+slower than one process.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from model.solution import Solution
 from model.solver import DEFAULT_SAMPLE_RATE_HZ, simulate
 
 CONNECT_TIMEOUT = "5s"
+SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -61,6 +65,8 @@ class LocalExecutor:
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
         self.description = f"{self.workers} local processes"
+        self._saved_env = {name: os.environ.get(name) for name in SINGLE_THREAD_ENV}
+        os.environ.update({name: "1" for name in SINGLE_THREAD_ENV})
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
 
     def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
@@ -68,6 +74,11 @@ class LocalExecutor:
 
     def close(self) -> None:
         self._pool.shutdown()
+        for name, value in self._saved_env.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 class DaskExecutor:
