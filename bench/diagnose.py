@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/diagnose_rig.py records the campaign
 
-from campaign.diagnose_archive import read_archive  # noqa: E402
+from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
 from model.diagnosis import diagnose  # noqa: E402
 from model.executor import executor_for  # noqa: E402

@@ -5,7 +5,7 @@ Stages, each run twice: once for its wall time, once under tracemalloc for its p
 memory (numpy's buffers are traced too); numba's cache is loaded before the first:
 - read: every channel of every run, one run held at a time (the floor of any run-by-run
   analysis);
-- identify: campaign.identification.identify_archive (regen identify without the files);
+- identify: campaign.analysis.identification.identify_archive (regen identify without the files);
 - report: campaign.report.write_report (regen report: identification again, every run
   predicted from its measured displacement, the figures, the HTML).
 Printed: wall time and peak memory per stage, and their ratio to the read stage; the
@@ -74,7 +74,7 @@ def main() -> None:
                         "--yes"], check=True, stdout=subprocess.DEVNULL)
     out = args.out or Path(tempfile.mkdtemp(prefix="regen-bench-report-"))
 
-    from campaign.identification import identify_archive
+    from campaign.analysis.identification import identify_archive
     from campaign.report import write_report
     from model import load_parameters
 

@@ -24,7 +24,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from model import Experiment, Sine, load_parameters, simulate
-from model.system import DERIVED_NAMES, STATE_NOMINALS, build_constants, derive_all, initial_state
+from model.system import (
+    DERIVED_NAMES,
+    STATE_NOMINALS,
+    build_constants,
+    derive_all,
+    initial_state,
+)
 
 DURATION_S = 10.0
 FS_HZ = 10_000.0

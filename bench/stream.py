@@ -84,7 +84,7 @@ def other_frames_load(bitrate: float, data_bitrate: float) -> float:
 def main(duration_s: float) -> None:
     n_samples = int(duration_s * RATE_HZ)
     config = BusConfig(channel="bench-stream")
-    with tempfile.TemporaryDirectory() as folder, SimulatedRig(config, accumulator_l=0.32) as sim, \
+    with tempfile.TemporaryDirectory() as folder, SimulatedRig(config, accumulator_l=0.32), \
             CanRig.open(config) as rig:
         rig.load_bank.set_resistance_ohm(20.0)
         rig.sensors.start(RATE_HZ)

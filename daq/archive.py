@@ -12,7 +12,7 @@ time, so an archive larger than memory is processed run by run::
 Run files are ``*.h5`` (complete) and ``*.h5.partial`` (incomplete or aborted, or still
 being written: they open in SWMR read mode). Hidden files and folders (names starting
 with ".", such as an import's staging folder) and ``superseded/`` folders (interrupted
-attempts a later attempt redid, campaign/folder.py) are not part of the archive.
+attempts a later attempt redid, campaign/execution/folder.py) are not part of the archive.
 """
 
 from __future__ import annotations

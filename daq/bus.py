@@ -1,6 +1,6 @@
 """The CAN bus from configuration: any python-can interface, no code changes.
 
-A campaign file's `[bus]` table (campaign/spec.py) gives the python-can interface and channel,
+A campaign file's `[bus]` table (campaign/planning/spec.py) gives the python-can interface and channel,
 the bit rates (docs/can-protocol.md: 1 Mbit/s arbitration, 5 Mbit/s data) and CAN FD.
 Interfaces that set bit timing from registers (PCAN, Kvaser, Vector with FD) get a
 `can.BitTimingFd` when `f_clock_hz` is given; SocketCAN takes its bit rates from

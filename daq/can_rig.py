@@ -23,8 +23,19 @@ from daq.adc import ChannelCalibration
 from daq.bus import BusConfig, open_bus
 from daq.can_link import NODE_PREFIXES, CanLink
 from daq.hal import (
-    ActuatorState, ActuatorStatus, DriveState, DriveStatus, Fault, LoadBankState, LoadBankStatus,
-    NodeLost, RigError, RigEvent, RigIdentity, RigLimits, SensorBlock,
+    ActuatorState,
+    ActuatorStatus,
+    DriveState,
+    DriveStatus,
+    Fault,
+    LoadBankState,
+    LoadBankStatus,
+    NodeLost,
+    RigError,
+    RigEvent,
+    RigIdentity,
+    RigLimits,
+    SensorBlock,
 )
 from daq.stream_decoder import StreamDecoder
 

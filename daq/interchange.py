@@ -42,7 +42,13 @@ import pandas as pd
 
 from daq.archive import Archive
 from daq.channels import CHANNEL_BY_NAME, CHANNEL_NAMES
-from daq.runfile import PARTIAL_SUFFIX, RunFile, TimeGridError, sequence_numbers, write_run
+from daq.runfile import (
+    PARTIAL_SUFFIX,
+    RunFile,
+    TimeGridError,
+    sequence_numbers,
+    write_run,
+)
 
 STANDARD_CONDITIONS = ("frequency_hz", "amplitude_m", "load_ohm", "accumulator_l", "drive_speed_rpm")
 OPTIONAL_KEYS = ("run_id", "started_utc", "notes", "campaign_id", "conditions_extra")

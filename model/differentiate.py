@@ -25,7 +25,9 @@ def smooth_derivatives(
     nyquist = 0.5 * sample_rate_hz
     if not 0 < cutoff_hz < nyquist:
         raise ValueError(f"cutoff_hz must lie in (0, {nyquist}) Hz, got {cutoff_hz}")
-    from scipy import signal  # imported here: scipy.signal takes a second to import, the CLI starts without it
+    from scipy import (
+        signal,  # imported here: scipy.signal takes a second to import, the CLI starts without it
+    )
 
     sos = signal.butter(4, cutoff_hz / nyquist, output="sos")
     padlen = min(x.size - 1, int(3 * sample_rate_hz / cutoff_hz))

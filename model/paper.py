@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 from model.components import bulk_modulus
-from model.experiment import Experiment
 from model.excitation import Sine
+from model.experiment import Experiment
 from model.parameters import ParameterSet
 from model.solution import Solution
 from model.solver import simulate

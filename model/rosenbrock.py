@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from model.compiled import jit
 
+from model.compiled import jit
 from model.system import N_STATES, evaluate
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)

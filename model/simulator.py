@@ -12,8 +12,17 @@ import numpy as np
 from model.parameters import ParameterSet
 from model.rosenbrock import N_STATS, integrate
 from model.system import (
-    DERIVED_NAMES, MODE_OFFLINE, Constants, N_STATES, STATE_NOMINALS, STATE_NAMES, Y_CURRENT, Y_OMEGA,
-    build_constants, derive_all, initial_state,
+    DERIVED_NAMES,
+    MODE_OFFLINE,
+    N_STATES,
+    STATE_NAMES,
+    STATE_NOMINALS,
+    Y_CURRENT,
+    Y_OMEGA,
+    Constants,
+    build_constants,
+    derive_all,
+    initial_state,
 )
 
 DEFAULT_RTOL = 1e-4

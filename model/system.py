@@ -16,9 +16,19 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from model.compiled import jit
 
-from model.components import accumulator, bulk_modulus, check_valve, chamber, cylinder, generator, motor, orifice, rotor
+from model.compiled import jit
+from model.components import (
+    accumulator,
+    bulk_modulus,
+    chamber,
+    check_valve,
+    cylinder,
+    generator,
+    motor,
+    orifice,
+    rotor,
+)
 from model.parameters import ParameterSet
 
 N_STATES = 6

@@ -3,7 +3,7 @@
 The true parameters are drawn at random (seeded) around the paper's; the runs are
 simulated with model.simulate, their measured channels given Gaussian noise and the
 14-bit ADC's quantisation (daq/adc.py), and written as run files by
-campaign.simulated_run.write_solution. The parameter snapshot a simulated run file
+campaign.execution.simulated_run.write_solution. The parameter snapshot a simulated run file
 carries is then removed: the identification sees nothing but what a rig records.
 
 Built once per test session into a folder shared by tests/test_identify.py and
@@ -21,7 +21,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from campaign.simulated_run import write_solution
+from campaign.execution.simulated_run import write_solution
 from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from model import Experiment, Hold, ParameterSet, Sine, load_parameters, simulate

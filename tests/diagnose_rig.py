@@ -1,6 +1,6 @@
 """Small campaigns recorded with hidden effects, for the diagnosis tests and benchmark.
 
-``record_through_can`` is the real path: the campaign runs through campaign/execute.py on
+``record_through_can`` is the real path: the campaign runs through campaign/execution/execute.py on
 the simulated rig (the model with parameter overrides the host never sees, daq/sim/)
 over python-can's virtual CAN FD bus into HDF5 run files, with white noise on every
 channel and the 14-bit ADC. The run files carry the campaign's nominal parameter
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from campaign.execute import SimOptions, run_campaign
-from campaign.simulated_run import run_conditions
+from campaign.execution.execute import SimOptions, run_campaign
+from campaign.execution.simulated_run import run_conditions
 from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from daq.runfile import ChannelInfo, write_run

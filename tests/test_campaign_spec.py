@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from campaign.spec import CampaignError, load_campaign
-from daq.hal import RigLimits
+from campaign.planning.spec import CampaignError, load_campaign
 from daq.bus import BusConfig
+from daq.hal import RigLimits
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = (ROOT / "campaigns" / "quick.toml").read_text()

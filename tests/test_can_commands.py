@@ -6,7 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from daq.hal import ActuatorState, CommandRejected, DriveState, Fault, LimitError, LoadBankState, SensorState
+from daq.hal import (
+    ActuatorState,
+    CommandRejected,
+    DriveState,
+    Fault,
+    LimitError,
+    LoadBankState,
+    SensorState,
+)
 from tests.sim_rig import Truth, simulated_rig, take, until
 
 

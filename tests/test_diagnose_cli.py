@@ -105,14 +105,14 @@ def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archi
 
 def test_diagnose_refuses_a_folder_without_runs(tmp_path):
     proc = regen("diagnose", str(tmp_path), "--json", str(tmp_path / "d.json"))
-    assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stdout
+    assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stderr
     proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))
-    assert proc.returncode == 2 and "is not a folder" in proc.stdout
+    assert proc.returncode == 2 and "is not a folder" in proc.stderr
 
 
 @pytest.mark.slow
 def test_the_nominal_model_is_identified_on_the_training_runs_only(tmp_path, rectifier_archive):
-    from campaign.diagnose_nominal import calibrate_nominal
+    from campaign.analysis.calibration import calibrate_nominal
     from daq.archive import Archive
 
     archive = record_through_can(tmp_path / "identifiable", {}, seed=SEED, identifiable=True)

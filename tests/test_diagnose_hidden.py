@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from campaign.diagnose_archive import read_archive
+from campaign.analysis.diagnosis import read_archive
 from model import load_parameters
 from model.diagnosis import diagnose
 from model.executor import executor_for

@@ -18,7 +18,13 @@ from model.diagnosis.significance import compare
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs
 from model.executor import executor_for, simulate_batch
-from model.mechanisms import CONFOUNDED, MECHANISM_BY_ID, MECHANISMS, SKEWED_CHANNELS, skew_name
+from model.mechanisms import (
+    CONFOUNDED,
+    MECHANISM_BY_ID,
+    MECHANISMS,
+    SKEWED_CHANNELS,
+    skew_name,
+)
 
 
 def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:

@@ -10,10 +10,19 @@ import json
 import numpy as np
 import pytest
 
-from campaign.identification import etav_archive, identified_parameters, identify_archive, read_records
+from campaign.analysis.identification import (
+    etav_archive,
+    identified_parameters,
+    identify_archive,
+    read_records,
+)
 from daq.archive import Archive
 from model import load_parameters
-from model.etav import by_accumulator, measured_volumetric_efficiency, predicted_volumetric_efficiency
+from model.etav import (
+    by_accumulator,
+    measured_volumetric_efficiency,
+    predicted_volumetric_efficiency,
+)
 from model.identification import reduce_run
 from tests.blind_archive import build, regen, round_trip, true_eta_v
 
@@ -129,4 +138,4 @@ def test_cli_etav_refuses_an_archive_without_shock_absorber_runs(blind, tmp_path
     (offline_only / "offline-300rpm-11ohm.h5").write_bytes((archive / "offline-300rpm-11ohm.h5").read_bytes())
     proc = regen("etav", str(offline_only))
     assert proc.returncode == 2
-    assert "add sine runs" in " ".join(proc.stdout.split())
+    assert "add sine runs" in " ".join(proc.stderr.split())

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from campaign.execute import Interrupted, Progress, open_rig, execute_plan
-from campaign.folder import start_folder
-from campaign.journal import Journal
-from campaign.plan import build_plan
-from campaign.predict import Predictor
-from campaign.spec import load_campaign
+from campaign.execution.execute import Interrupted, Progress, execute_plan, open_rig
+from campaign.execution.folder import start_folder
+from campaign.execution.journal import Journal
+from campaign.planning.plan import build_plan
+from campaign.planning.predict import Predictor
+from campaign.planning.spec import load_campaign
 from daq.archive import Archive
 
 QUICK = Path(__file__).resolve().parent.parent / "campaigns" / "quick.toml"
@@ -143,10 +143,9 @@ def test_a_plan_predicted_to_exceed_a_limit_is_refused_before_anything_moves(tmp
 def test_a_live_limit_violation_trips_the_interlock(tmp_path):
     """The rig differs from the prediction (hidden: 30 bar of motor back pressure): the
     live pressure passes a limit the plan respected; the run stops safely, failed."""
-    from model import load_parameters
-
-    from campaign.execute import InterlockTripped, SimOptions
+    from campaign.execution.execute import InterlockTripped, SimOptions
     from daq.hal import RigLimits
+    from model import load_parameters
 
     campaign = load_campaign(SHORT)
     campaign = type(campaign)(**{**campaign.__dict__, "limits": RigLimits(pressure_max_pa=75e5)})

@@ -11,7 +11,11 @@ import shutil
 import numpy as np
 import pytest
 
-from campaign.identification import identified_parameters, identify_archive, longest_clean_stretch
+from campaign.analysis.identification import (
+    identified_parameters,
+    identify_archive,
+    longest_clean_stretch,
+)
 from daq.archive import Archive
 from model import load_parameters
 from model.identification import IdentificationError, fit_electrical_grid, reduce_run
@@ -173,7 +177,7 @@ def test_an_archive_without_open_circuit_runs_and_one_load_is_refused(blind, tmp
         shutil.copy(archive / f"{run_id}.h5", partial)
     proc = regen("identify", str(partial), "--out", str(tmp_path / "p.toml"), "--json", str(tmp_path / "p.json"))
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    message = " ".join(proc.stdout.split())
+    message = " ".join(proc.stderr.split())
     assert "two or more loads" in message and "[20.0] ohm" in message
     assert "add open-circuit runs" in message
     assert "fit_offline_generator" in message and "add offline runs" in message

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from campaign.execute import SimOptions, run_campaign
+from campaign.execution.execute import SimOptions, run_campaign
 from daq.adc import step
 from daq.channels import CHANNELS
 from daq.sim import Realism

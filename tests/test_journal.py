@@ -12,10 +12,15 @@ from pathlib import Path
 
 import pytest
 
-from campaign.folder import ArchiveError, open_folder, resume_folder, start_folder
-from campaign.journal import INTERRUPTED, Journal, JournalError
-from campaign.plan import ManualStep, Run, expand
-from campaign.spec import load_campaign
+from campaign.execution.folder import (
+    ArchiveError,
+    open_folder,
+    resume_folder,
+    start_folder,
+)
+from campaign.execution.journal import INTERRUPTED, Journal, JournalError
+from campaign.planning.plan import ManualStep, Run, expand
+from campaign.planning.spec import load_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ROOT / "campaigns" / "quick.toml"
@@ -104,7 +109,7 @@ def test_a_corrupt_line_before_the_end_is_an_error(tmp_path):
 WRITER = textwrap.dedent(
     """
     import sys
-    from campaign.journal import Journal
+    from campaign.execution.journal import Journal
 
     journal = Journal.open_writer(sys.argv[1])
     for n in range(100_000):

@@ -9,10 +9,25 @@ from pathlib import Path
 
 import pytest
 
-from campaign.limits import find_violations
-from campaign.plan import Conditions, ManualStep, PlanError, Run, build_plan, check_plan, expand
-from campaign.predict import FIRST_CYCLES, PREDICTION_SAMPLE_RATE_HZ, Prediction, Predictor, experiment, peaks
-from campaign.spec import load_campaign
+from campaign.planning.limits import find_violations
+from campaign.planning.plan import (
+    Conditions,
+    ManualStep,
+    PlanError,
+    Run,
+    build_plan,
+    check_plan,
+    expand,
+)
+from campaign.planning.predict import (
+    FIRST_CYCLES,
+    PREDICTION_SAMPLE_RATE_HZ,
+    Prediction,
+    Predictor,
+    experiment,
+    peaks,
+)
+from campaign.planning.spec import load_campaign
 from daq.hal import RigLimits
 from model import load_parameters, simulate
 

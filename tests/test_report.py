@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from campaign.execution.simulated_run import run_conditions, write_solution
 from campaign.report import ReportError, write_report
 from campaign.report.metrics import nrmse
 from campaign.report.prediction import LEAD_IN_CYCLES, lead_in, lead_in_cycles
 from campaign.report.runs import compare_archive
 from campaign.report.selection import by_accumulator, by_excitation, by_load
-from campaign.simulated_run import run_conditions, write_solution
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import write_run
 from model import Experiment, Hold, Sine, Solution, simulate
@@ -184,7 +184,7 @@ def test_an_archive_that_cannot_be_identified_needs_params(archive, tmp_path):
     shutil.copy(archive / "sine-20ohm-016l.h5", small / "sine-20ohm-016l.h5")
     out = tmp_path / "out"
     proc = regen("report", str(small), "--out", str(out))
-    said = " ".join(proc.stdout.split())
+    said = " ".join(proc.stderr.split())
     assert proc.returncode == 2, said
     assert "give a parameter set with --params" in said and "open-circuit runs" in said
     assert not out.exists()

@@ -4,6 +4,6 @@ prediction (a run predicted from its measured displacement), metrics (the per-ru
 numbers), traces and selection (what each figure shows), the figures, sections (the
 text) and html (the page)."""
 
-from campaign.report.write import ReportError, WrittenReport, write_report
+from campaign.report.validation import ReportError, WrittenReport, write_report
 
 __all__ = ["ReportError", "WrittenReport", "write_report"]

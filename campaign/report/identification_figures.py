@@ -7,7 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from campaign.report.plotting import COLOURS, ReportFigure, estimate_text, new_figure, rendered
+from campaign.report.plotting import (
+    COLOURS,
+    ReportFigure,
+    estimate_text,
+    new_figure,
+    rendered,
+)
 from model.identification import Estimate, Fit, Identification
 
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)

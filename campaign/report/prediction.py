@@ -1,6 +1,6 @@
 """The model's prediction of one recorded run, driven by the run's measured displacement.
 
-Sampling: the run's longest clean stretch (campaign.identification.longest_clean_stretch:
+Sampling: the run's longest clean stretch (campaign.analysis.identification.longest_clean_stretch:
 no gaps, no NaN) is averaged in blocks down to at most COMPARISON_RATE_HZ (a 10 kHz run
 to 1 kHz: the block mean is the anti-alias filter, and it leaves 0.5-2 Hz signals and
 their harmonics unchanged). The block-averaged displacement drives the model
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from campaign.identification import longest_clean_stretch
+from campaign.analysis.identification import longest_clean_stretch
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import RunFile
 from model import Experiment, MeasuredDisplacement, ParameterSet, simulate

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from campaign.identification import Skipped
+from campaign.analysis.identification import Skipped
 from campaign.report.metrics import run_metrics
 from campaign.report.prediction import NotComparable, compare_run
 from campaign.report.traces import RunTraces, run_traces

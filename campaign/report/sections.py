@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from campaign.identification import ArchiveIdentification, Skipped
+from campaign.analysis.identification import ArchiveIdentification, Skipped
 from campaign.report import selection
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
@@ -15,7 +15,12 @@ from campaign.report.metrics import FLAT_FRACTION
 from campaign.report.plotting import conditions_label, decimals_for, unit_text
 from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
 from campaign.report.runs import ArchiveComparison
-from campaign.report.validation_figures import accumulator_figure, eta_v_figure, loops_figure, time_figure
+from campaign.report.validation_figures import (
+    accumulator_figure,
+    eta_v_figure,
+    loops_figure,
+    time_figure,
+)
 from model.identification import Estimate
 from model.parameters import ParameterSet
 

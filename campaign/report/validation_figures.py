@@ -10,7 +10,17 @@ from collections.abc import Sequence
 import numpy as np
 
 from campaign.report.plotting import (
-    COLOURS, MEASURED, PREDICTED, ReportFigure, conditions_label, label, legend_below, new_figure, new_mosaic, panel_letter, rendered,
+    COLOURS,
+    MEASURED,
+    PREDICTED,
+    ReportFigure,
+    conditions_label,
+    label,
+    legend_below,
+    new_figure,
+    new_mosaic,
+    panel_letter,
+    rendered,
     scaled,
 )
 from campaign.report.traces import TIME_CYCLES, RunTraces

@@ -13,13 +13,20 @@ from collections.abc import Mapping
 
 import can
 import numpy as np
-from model import Sine
-from model.differentiate import DEFAULT_CUTOFF_HZ, smooth_derivatives
 
 from daq.codec import Codec
 from daq.hal import ActuatorState, CommandResult, RigLimits
 from daq.sim.node import Node
-from daq.sim.trajectory import DECELERATION_M_S2, Decelerate, Play, Sampled, Trajectory, positioning
+from daq.sim.trajectory import (
+    DECELERATION_M_S2,
+    Decelerate,
+    Play,
+    Sampled,
+    Trajectory,
+    positioning,
+)
+from model import Sine
+from model.differentiate import DEFAULT_CUTOFF_HZ, smooth_derivatives
 
 PROFILE_POINTS_PER_FRAME = 30
 

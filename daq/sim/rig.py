@@ -23,7 +23,6 @@ from collections.abc import Mapping
 
 import can
 import numpy as np
-from model import ParameterSet, Simulator, load_parameters
 
 from daq.bus import BusConfig, open_bus
 from daq.channels import CHANNEL_NAMES
@@ -35,6 +34,7 @@ from daq.sim.load_bank import LoadBankNode
 from daq.sim.node import Node
 from daq.sim.realism import Realism
 from daq.sim.sensor_node import SensorNode, TruthSink
+from model import ParameterSet, Simulator, load_parameters
 
 BLOCK_S = 0.01
 HEARTBEAT_EVERY_BLOCKS = 2

@@ -17,7 +17,6 @@ volume V_agd (Table 2: 1 % of V_c). The port is an orifice (Eq 15):
 """
 
 from model.compiled import jit
-
 from model.components.check_valve import _smoothstep
 
 

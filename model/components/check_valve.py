@@ -11,7 +11,6 @@ leakage area does.
 """
 
 from model.compiled import jit
-
 from model.components.orifice import regularised_root
 
 

@@ -19,12 +19,22 @@ from typing import Mapping, Sequence
 from model.diagnosis.balances import BalanceData, balance_data
 from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare
 from model.diagnosis.evidence import balance_evidence
-from model.diagnosis.findings import held_out_nrmse, leftover_terms, named_finding, unknown_findings
+from model.diagnosis.findings import (
+    held_out_nrmse,
+    leftover_terms,
+    named_finding,
+    unknown_findings,
+)
 from model.diagnosis.fitting import FitOutcome
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
 from model.diagnosis.runs import MeasuredRun
-from model.diagnosis.selection import DEFAULT_MAX_CAUSES, Round, SelectionInputs, forward_selection
+from model.diagnosis.selection import (
+    DEFAULT_MAX_CAUSES,
+    Round,
+    SelectionInputs,
+    forward_selection,
+)
 from model.diagnosis.sparse import SparseFit
 from model.diagnosis.split import DEFAULT_TRAIN_FRACTION, Split, split_runs
 from model.executor import Executor

@@ -18,7 +18,13 @@ import numpy as np
 
 from model.diagnosis.balances import BALANCE_UNITS, TERMS, BalanceData
 from model.diagnosis.comparison import PreparedRun, nrmse
-from model.diagnosis.evidence import SIGNATURE, calibrated_parameter, generic_terms, selected_kind, support
+from model.diagnosis.evidence import (
+    SIGNATURE,
+    calibrated_parameter,
+    generic_terms,
+    selected_kind,
+    support,
+)
 from model.diagnosis.fitting import FitOutcome
 from model.diagnosis.selection import Candidate, Round
 from model.diagnosis.sparse import SelectedTerm, SparseFit, term_prediction

@@ -3,7 +3,7 @@ model by it.
 
 The diagnosis reads only what a rig records (time stamps, channels, the run's
 conditions); runs reach it as ``MeasuredRun`` values, built from run files by
-campaign/diagnose_archive.py. Recorded samples may have gaps (lost frames) and NaN
+campaign/analysis/diagnosis.py. Recorded samples may have gaps (lost frames) and NaN
 (values a sensor could not give); they are kept as recorded and never filled in, except
 that the displacement driving the model is interpolated across them (the actuator moved
 on while the frames were lost).
@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model.experiment import Experiment
 from model.excitation import MeasuredDisplacement
+from model.experiment import Experiment
 
 COMPARED_CHANNELS = (
     "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",

@@ -23,7 +23,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from model.etav import flow_runs, measured_volumetric_efficiency, predicted_volumetric_efficiency
+from model.etav import (
+    flow_runs,
+    measured_volumetric_efficiency,
+    predicted_volumetric_efficiency,
+)
 from model.identification.estimate import Estimate, Fit, IdentificationError
 from model.identification.records import RunRecord
 from model.identification.statistics import ci95_from_jacobian

@@ -1,6 +1,6 @@
 """The nominal model the diagnosis starts from: the paper's, re-identified by the
 paper's own methods on the training runs only (issue 5's identification,
-campaign/identification.py), so that the held-out runs stay unseen.
+campaign/analysis/identification.py), so that the held-out runs stay unseen.
 
 Identification needs open-circuit, loaded and offline runs (Section 4). When the
 training share lacks them, the given parameter set is the nominal model as it is, and
@@ -14,7 +14,11 @@ import os
 from collections.abc import Collection
 from dataclasses import dataclass
 
-from campaign.identification import ArchiveIdentification, identified_parameters, read_records
+from campaign.analysis.identification import (
+    ArchiveIdentification,
+    identified_parameters,
+    read_records,
+)
 from model.identification import IdentificationError, identify
 from model.parameters import ParameterSet
 

@@ -7,7 +7,7 @@ full model, daq/sim/) answers on it.
 Each run: set the load (or open it), set the drive (offline runs) or start the sine,
 start the sensor stream, let it settle (interlocks checked on every block), record the
 record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
-the file, which renames it to `<run_id>.h5`. The journal (campaign/journal.py) records
+the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
 the complete runs and redoes the interrupted one (its partial file is set aside in
 `superseded/`, never deleted).
@@ -24,18 +24,17 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from campaign.execution.folder import CampaignFolder
+from campaign.execution.journal import Journal
+from campaign.planning.plan import ManualStep, Plan, Run
+from campaign.planning.spec import Campaign
 from daq.adc import step
 from daq.bus import BusConfig
-from daq.channels import CHANNELS
 from daq.can_rig import CanRig
-from daq.hal import ActuatorState, LimitViolation, NodeLost, RigError, SensorBlock
+from daq.channels import CHANNELS
+from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
 from daq.sim import Realism, SimulatedRig
-
-from campaign.folder import CampaignFolder
-from campaign.journal import Journal
-from campaign.plan import ManualStep, Plan, Run
-from campaign.spec import Campaign
 
 RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
@@ -336,12 +335,11 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
     ParameterError, PlanError and ArchiveError before anything moves.
     """
+    from campaign.execution.folder import resume_folder, start_folder
+    from campaign.planning.plan import build_plan, check_plan
+    from campaign.planning.predict import Predictor
+    from campaign.planning.spec import load_campaign
     from model import load_parameters
-
-    from campaign.folder import resume_folder, start_folder
-    from campaign.plan import build_plan, check_plan
-    from campaign.predict import Predictor
-    from campaign.spec import load_campaign
 
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None

@@ -8,24 +8,27 @@ failed; 130 interrupted (Ctrl-C, SIGTERM). In every failure case the rig is left
 
 from __future__ import annotations
 
-import sys
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress as RichProgress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import Progress as RichProgress
 
-from campaign.execute import Interrupted, Progress, SimOptions, realism_of, run_campaign
-from campaign.folder import ArchiveError
-from campaign.journal import JournalError
-from campaign.plan import PlanError
-from campaign.spec import CampaignError
+from campaign.cli.common import ExitCode, console, fail
+from campaign.execution.execute import (
+    Interrupted,
+    Progress,
+    SimOptions,
+    realism_of,
+    run_campaign,
+)
+from campaign.execution.folder import ArchiveError
+from campaign.execution.journal import JournalError
+from campaign.planning.plan import PlanError
+from campaign.planning.spec import CampaignError
 from daq.hal import RigError
-
-EXIT_BAD_INPUT, EXIT_REFUSED, EXIT_RIG, EXIT_INTERRUPTED = 2, 3, 4, 130
-console = Console(width=None if sys.stdout.isatty() else 160)
 
 
 class Backend(str, Enum):
@@ -95,7 +98,7 @@ def run_command(
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     if yes and backend is Backend.can:
-        fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", EXIT_BAD_INPUT)
+        fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
     folder = execute(file, out, backend.value, resume, yes, params, realtime)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
 
@@ -106,7 +109,7 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
 
     progress = None
     try:
-        from campaign.spec import load_campaign
+        from campaign.planning.spec import load_campaign
 
         campaign = load_campaign(file)
         total = sum(run.duration_s for run in _plan_runs(campaign))
@@ -116,25 +119,23 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
                                 sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks())
     except (CampaignError, ParameterError, ArchiveError, JournalError) as exc:
-        fail(str(exc), EXIT_BAD_INPUT)
+        fail(str(exc), ExitCode.BAD_INPUT)
     except PlanError as exc:
-        fail(f"{exc}\n  nothing moved, nothing was written", EXIT_REFUSED)
+        fail(f"{exc}\n  nothing moved, nothing was written", ExitCode.REFUSED)
     except KeyboardInterrupt:
         fail(f"interrupted before any run started; nothing was recorded. Start again with: regen run {file} --out {out}"
-             + (" --resume" if resume else ""), EXIT_INTERRUPTED)
+             + (" --resume" if resume else ""), ExitCode.INTERRUPTED)
     except Interrupted as exc:
         fail(f"{exc}; the rig is safe and what was recorded is kept. Continue with: regen run {file} --out {out} --resume",
-             EXIT_INTERRUPTED)
+             ExitCode.INTERRUPTED)
     except RigError as exc:
-        fail(f"{exc}; the rig is safe. See regen status {out}", EXIT_RIG)
+        fail(f"{exc}; the rig is safe. See regen status {out}", ExitCode.RIG)
 
 
 def _plan_runs(campaign):
-    from campaign.plan import expand
+    from campaign.planning.plan import expand
 
     return expand(campaign).runs
 
 
-def fail(message: str, code: int) -> None:
-    console.print(f"[red]error:[/red] {message}")
-    raise typer.Exit(code)
+

@@ -11,14 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from campaign.planning.runs import Conditions, Run
 from model import Experiment, Hold, ParameterSet, Sine, simulate
-
-if TYPE_CHECKING:
-    from campaign.plan import Conditions, Run
 
 FIRST_CYCLES = 4
 MAX_CYCLES = 64

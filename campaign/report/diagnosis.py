@@ -13,14 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
-from campaign.atomic import write_atomic
 from campaign.report.html import Cell, Section, Table, document
 from campaign.report.plotting import COLOURS, ReportFigure, new_figure, rendered
+from daq.atomic import write_atomic
 from model.diagnosis import Diagnosis
 from model.diagnosis.balances import BALANCE_UNITS, balance_data
 from model.diagnosis.findings import held_out_nrmse
 from model.diagnosis.gain import power_efficiency
-from model.diagnosis.metrics import CONDITIONS, channel_metrics, condition_dependence, cycle_residual
+from model.diagnosis.metrics import (
+    CONDITIONS,
+    channel_metrics,
+    condition_dependence,
+    cycle_residual,
+)
 from model.diagnosis.runs import COMPARED_CHANNELS, MeasuredRun
 from model.diagnosis.sparse import term_prediction
 

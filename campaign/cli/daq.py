@@ -12,7 +12,7 @@ from typing import Annotated, NoReturn
 
 import typer
 
-EXIT_BAD_INPUT = 2
+from campaign.cli.common import fail
 
 
 class ExportFormat(str, enum.Enum):
@@ -25,11 +25,8 @@ def register(app: typer.Typer) -> None:
     app.command("export")(export_command)
 
 
-def fail(problems: list[str], what: str) -> NoReturn:
-    for problem in problems:
-        typer.echo(f"error: {problem}", err=True)
-    typer.echo(f"nothing {what}", err=True)
-    raise typer.Exit(EXIT_BAD_INPUT)
+def fail_all(problems: list[str], what: str) -> NoReturn:
+    fail("\n".join(problems) + f"\nnothing {what}")
 
 
 def import_command(
@@ -43,7 +40,7 @@ def import_command(
     try:
         paths = import_runs(source, out)
     except InterchangeError as exc:
-        fail(exc.problems, "imported")
+        fail_all(exc.problems, "imported")
     for path in paths:
         run = RunFile(path)
         gaps = run.gaps()
@@ -63,9 +60,9 @@ def export_command(
     try:
         written, skipped = export_runs(source, out, format.value)
     except InterchangeError as exc:
-        fail(exc.problems, "exported")
+        fail_all(exc.problems, "exported")
     except (RunFileError, FileNotFoundError) as exc:
-        fail([str(exc)], "exported")
+        fail_all([str(exc)], "exported")
     for run in skipped:
         typer.echo(f"skipped {run.run_id}: {run.state} ({run.path})")
     for path in written:

@@ -9,13 +9,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
+from campaign.planning.predict import Prediction
+from campaign.planning.runs import Run
 from daq.hal import RigLimits
-
-if TYPE_CHECKING:
-    from campaign.plan import Run
-    from campaign.predict import Prediction
 
 
 @dataclass(frozen=True)

@@ -8,15 +8,13 @@ parameter file, no Dask scheduler at the address), nothing written.
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 
-console = Console(width=None if sys.stdout.isatty() else 160)
-EXIT_BAD_INPUT = 2
+from campaign.cli.common import console, fail, write_json
+
 EXTENDED_NAME = "extended_parameters.toml"
 
 
@@ -48,9 +46,8 @@ def diagnose_command(
     max_causes: Annotated[int, typer.Option("--max-causes", min=1, help="Causes forward selection may combine.")] = 2,
 ) -> None:
     """Diagnose the model against an archive: name the cause, extend the model, measure the gain."""
-    from campaign.cli_model import write_json
-    from campaign.diagnose_archive import read_archive
-    from campaign.diagnose_nominal import calibrate_nominal
+    from campaign.analysis.calibration import calibrate_nominal
+    from campaign.analysis.diagnosis import read_archive
     from model import load_parameters
     from model.diagnosis import Settings, SplitError, diagnose
     from model.diagnosis.split import split_runs
@@ -58,31 +55,31 @@ def diagnose_command(
     from model.parameters import ParameterError
 
     if not archive.is_dir():
-        _fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+        fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     runs, aside = read_archive(archive)
     if not runs:
         reasons = "; ".join(f"{a.run_id}: {a.reason}" for a in aside) or "no run files"
-        _fail(f"archive {archive} has no run the diagnosis can use ({reasons})")
+        fail(f"archive {archive} has no run the diagnosis can use ({reasons})")
     try:
         base = load_parameters(params)
         settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
         split = split_runs(runs, settings.train_fraction, settings.hold_out)
     except (ParameterError, SplitError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     nominal = calibrate_nominal(archive, split.train, base, identify)
     try:
         with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):
             diagnosis = diagnose(runs, nominal.params, executor, settings, split)
             where = executor.description
     except ConnectionError as exc:
-        _fail(str(exc))
+        fail(str(exc))
     extended_path = out_params or (report / EXTENDED_NAME if report else json_out.with_suffix(".extended.toml"))
     payload = {**diagnosis.to_json(), "nominal": {"source": nominal.source},
                "extended_parameters": str(extended_path), "executor": where,
                "set_aside": [{"run_id": a.run_id, "reason": a.reason} for a in aside]}
     _write_extended(extended_path, diagnosis, archive)
     if report:
-        from campaign.diagnose_report import write_report
+        from campaign.report.diagnosis import write_report
 
         html = write_report(report, diagnosis, runs, payload, nominal.source)
         console.print(f"wrote {html}", highlight=False)
@@ -114,7 +111,7 @@ def _hold_out(text: str | None) -> dict[str, list[float | None]] | None:
 
 
 def _write_extended(path: Path, diagnosis, archive: Path) -> None:
-    from campaign.atomic import write_atomic
+    from daq.atomic import write_atomic
 
     causes = ", ".join(diagnosis.extension.mechanisms) or "none (no finding: the nominal set)"
     skews = diagnosis.extension.skews_s()
@@ -141,6 +138,4 @@ def _print_summary(payload: dict) -> None:
     console.print(table)
 
 
-def _fail(message: str) -> None:
-    console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(EXIT_BAD_INPUT)
+

@@ -6,7 +6,7 @@
       campaign.toml        the campaign file as it was when the campaign started
       plan.json            the plan, as `regen plan --json` writes it
       parameters.toml      the parameter set the predictions came from
-      journal.jsonl        every run's state (campaign.journal)
+      journal.jsonl        every run's state (campaign.execution.journal)
       <run_id>.h5          one run file per run (.h5.partial while written, or incomplete)
       superseded/          files of interrupted attempts that a later attempt redid
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from campaign.atomic import write_atomic
+from daq.atomic import write_atomic
 
 
 class ArchiveError(RuntimeError):

@@ -17,19 +17,17 @@ def _register() -> None:
     import importlib
 
     for module in (
-        "campaign.cli_model",
-        "campaign.cli_daq",
-        "campaign.cli_campaign",
-        "campaign.cli_run",
-        "campaign.cli_demo",
-        "campaign.cli_analysis",
-        "campaign.cli_report",
-        "campaign.cli_diagnose",
+        "campaign.cli.model",
+        "campaign.cli.daq",
+        "campaign.cli.campaign",
+        "campaign.cli.run",
+        "campaign.cli.demo",
+        "campaign.cli.analysis",
+        "campaign.cli.report",
+        "campaign.cli.diagnose",
     ):
         importlib.import_module(module).register(app)
 
 
 _register()
 
-if __name__ == "__main__":
-    app()

@@ -6,18 +6,15 @@ message says which runs to add; a bad parameter file), nothing written.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from campaign.cli_model import parameters_from_cli, write_json
+from campaign.cli.common import console, fail, write_json
+from campaign.cli.model import parameters_from_cli
 
-console = Console(width=None if sys.stdout.isatty() else 160)
-EXIT_BAD_INPUT = 2
 ROWS = (  # parameter, what it is, where in the paper
     ("k_v", "voltage constant", "Eq 32, Fig 5a"),
     ("r_in_ohm", "internal resistance", "Eq 32, Fig 5a"),
@@ -34,11 +31,6 @@ def register(app: typer.Typer) -> None:
     app.command("etav")(etav_command)
 
 
-def fail(message: str) -> None:
-    console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(EXIT_BAD_INPUT)
-
-
 def identify_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
     out: Annotated[Path, typer.Option("--out", help="Write the identified parameter set (TOML) here.")],
@@ -46,7 +38,11 @@ def identify_command(
     params: Annotated[Optional[Path], typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
 ) -> None:
     """Identify k_V, R_in, k_T, C_v, J_t and the leakage from an archive (Section 4)."""
-    from campaign.identification import identification_json, identified_parameters, identify_archive
+    from campaign.analysis.identification import (
+        identification_json,
+        identified_parameters,
+        identify_archive,
+    )
     from model.identification import IdentificationError
 
     base = parameters_from_cli(params, [])
@@ -75,7 +71,7 @@ def etav_command(
     params: Annotated[Optional[Path], typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
 ) -> None:
     """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
-    from campaign.identification import etav_archive
+    from campaign.analysis.identification import etav_archive
 
     parameter_set = parameters_from_cli(params, [])
     if not archive.is_dir():

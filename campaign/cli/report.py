@@ -6,15 +6,12 @@ can be neither identified nor given parameters, nothing to compare), nothing wri
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 
-console = Console(width=None if sys.stdout.isatty() else 160)
-EXIT_BAD_INPUT = 2
+from campaign.cli.common import console, fail
 
 
 def register(app: typer.Typer) -> None:
@@ -32,12 +29,12 @@ def report_command(
     from model.parameters import ParameterError
 
     if not archive.is_dir():
-        _fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+        fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     try:
         with console.status("identifying, predicting every run, drawing..."):
             written = write_report(archive, out, params)
     except (ReportError, ParameterError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     for s in written.skipped:
         console.print(f"not compared {s.run_id}: {s.reason}", highlight=False)
     console.print(f"{written.runs_compared} runs compared, {len(written.figures)} figures", highlight=False)
@@ -45,6 +42,4 @@ def report_command(
     console.print(f"wrote {written.metrics} and the figures in {written.html.parent}", highlight=False)
 
 
-def _fail(message: str) -> None:
-    console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(EXIT_BAD_INPUT)
+

@@ -10,10 +10,10 @@ from typing import Annotated, Optional
 
 import click
 import typer
-from rich.console import Console
 from rich.table import Table
 
-console = Console()
+from campaign.cli.common import console, fail
+
 QUICK = Path(__file__).resolve().parent.parent / "campaigns" / "quick.toml"
 
 
@@ -48,8 +48,7 @@ def demo_command(
 
     out = out or Path("demo-output") / time.strftime("%Y%m%d-%H%M%S")
     if out.exists() and any(out.iterdir()):
-        console.print(f"[red]error:[/red] {out} is not empty; give a new --out folder")
-        raise typer.Exit(2)
+        fail(f"{out} is not empty; give a new --out folder")
     out.mkdir(parents=True, exist_ok=True)
     results = Table(title=f"regen demo: results in {out}")
     for column in ("step", "command", "result"):

@@ -25,8 +25,8 @@ from typing import Any, Literal
 
 from can.interfaces import VALID_INTERFACES
 
-from campaign import fields
-from campaign.fields import CampaignError
+from campaign.planning import fields
+from campaign.planning.fields import CampaignError
 from daq.bus import BusConfig
 from daq.hal import RigLimits
 

@@ -12,14 +12,19 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from campaign.atomic import write_atomic
-from campaign.cli_model import write_json
-from campaign.identification import ArchiveIdentification, Skipped, identification_json, identified_parameters, identify_archive
+from campaign.analysis.identification import (
+    ArchiveIdentification,
+    Skipped,
+    identification_json,
+    identified_parameters,
+    identify_archive,
+)
 from campaign.report import sections
 from campaign.report.html import Section, document
 from campaign.report.plotting import ReportFigure
 from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
 from campaign.report.runs import ArchiveComparison, compare_archive
+from daq.atomic import write_atomic, write_json_atomic
 from model import load_parameters
 from model.identification import IdentificationError
 from model.parameters import ParameterSet
@@ -67,7 +72,7 @@ def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_atomic(out / f"{f.name}.png", f.png) for f in figures]
     metrics_path = out / METRICS_NAME
-    write_json(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures))
+    write_json_atomic(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures))
     html_path = write_atomic(out / HTML_NAME, html)
     return WrittenReport(html_path, metrics_path, paths, len(comparison.metrics), skipped)
 

@@ -19,7 +19,12 @@ import numpy as np
 
 from daq.archive import Archive
 from daq.runfile import RunFile
-from model.etav import by_accumulator, flow_runs, measured_volumetric_efficiency, predicted_volumetric_efficiency
+from model.etav import (
+    by_accumulator,
+    flow_runs,
+    measured_volumetric_efficiency,
+    predicted_volumetric_efficiency,
+)
 from model.identification import Identification, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet

@@ -33,8 +33,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
 
-from campaign.atomic import fsync_directory
-from campaign.plan import Entry, Plan
+from campaign.planning.plan import Entry, Plan
+from daq.atomic import fsync_directory
 
 FinishState = Literal["complete", "incomplete", "failed"]
 State = Literal["pending", "running", "complete", "incomplete", "failed"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from enum import Enum
 from pathlib import Path
@@ -10,13 +9,20 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from model import Experiment, Hold, ParameterError, RoadProfile, Sine, load_parameters, simulate
+from campaign.cli.common import console, fail, write_json
+from model import (
+    Experiment,
+    Hold,
+    ParameterError,
+    RoadProfile,
+    Sine,
+    load_parameters,
+    simulate,
+)
 from model.parameters import ParameterSet, parse_assignment
 
-console = Console()
 RPM = 2 * math.pi / 60
 
 
@@ -25,11 +31,6 @@ class Kind(str, Enum):
     open_circuit = "open-circuit"
     offline = "offline"
     road = "road"
-
-
-def fail(message: str, code: int = 2) -> None:
-    console.print(f"[red]error:[/red] {message}")
-    raise typer.Exit(code)
 
 
 def parameters_from_cli(params_file: Optional[Path], assignments: list[str]) -> ParameterSet:
@@ -102,25 +103,6 @@ def losses_table(audit: dict) -> Table:
     return table
 
 
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def write_json(path: Path, payload: dict) -> None:
-    """Write JSON atomically: a reader sees the old file or the whole new one."""
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
-    tmp.replace(path)
-
-
 def register(app: typer.Typer) -> None:
     app.command("simulate")(simulate_command)
     app.command("paper-check")(paper_check_command)
@@ -162,7 +144,7 @@ def simulate_command(
                               "cycles": solution.cycles(), "solver": solution.stats})
         console.print(f"summary written to {json_out}")
     if out is not None:
-        from campaign.simulated_run import write_solution
+        from campaign.execution.simulated_run import write_solution
 
         path = write_solution(out, solution, parameter_set)
         console.print(f"run written to {path}")

@@ -7,44 +7,34 @@ limit (each listed with the predicted value and the limit).
 
 from __future__ import annotations
 
-import json
-import sys
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from campaign.atomic import write_atomic
-from campaign.folder import ArchiveError, open_folder
-from campaign.journal import Journal, JournalError, RunRecord
-from campaign.plan import RUN_ID_PREFIX, ManualStep, Plan, PlanError, Run, build_plan
-from campaign.spec import CampaignError, load_campaign
+from campaign.cli.common import ExitCode, console, fail, write_json
+from campaign.execution.folder import ArchiveError, open_folder
+from campaign.execution.journal import Journal, JournalError, RunRecord
+from campaign.planning.plan import (
+    RUN_ID_PREFIX,
+    ManualStep,
+    Plan,
+    PlanError,
+    Run,
+    build_plan,
+)
+from campaign.planning.spec import CampaignError, load_campaign
 
-EXIT_BAD_INPUT = 2
-EXIT_REFUSED = 3
 STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
 
-console = Console(width=None if sys.stdout.isatty() else 160)
-"""Full-width lines when the output goes to a file or a pipe."""
 
 
 def register(app: typer.Typer) -> None:
     app.command("plan")(plan_command)
     app.command("status")(status_command)
-
-
-def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(code)
-
-
-def write_json(path: Path, document: dict[str, Any]) -> None:
-    write_atomic(path, json.dumps(document, indent=2) + "\n")
-    console.print(f"wrote {path}", markup=False, highlight=False)
 
 
 def plan_command(
@@ -63,7 +53,7 @@ def plan_command(
         console.print(f"manual step {number} ({step.step_id}): {step.instruction}", markup=False, highlight=False)
     console.print(plan_totals(plan), highlight=False)
     if plan.violations:
-        fail(f"{PlanError(plan.violations)}\n  nothing was written", EXIT_REFUSED)
+        fail(f"{PlanError(plan.violations)}\n  nothing was written", ExitCode.REFUSED)
     if json_path is not None:
         write_json(json_path, plan.as_json())
 
@@ -74,9 +64,8 @@ def make_plan(file: Path, params_path: Path | None) -> Plan:
     except CampaignError as exc:
         fail(str(exc))
     # The model (numba-compiled) is imported only once the campaign file is known to be good.
+    from campaign.planning.predict import Predictor
     from model.parameters import ParameterError, load_parameters
-
-    from campaign.predict import Predictor
 
     try:
         params = load_parameters(params_path)

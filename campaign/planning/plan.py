@@ -15,67 +15,25 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
-from campaign.limits import Violation, find_violations
-from campaign.spec import Block, Campaign, OfflineGeneratorBlock, OpenCircuitBlock, SweepBlock
-
-if TYPE_CHECKING:
-    from campaign.predict import Prediction
-
-RunKind = Literal["sweep", "open_circuit", "offline_generator"]
-RUN_ID_PREFIX = {"sweep": "sweep", "open_circuit": "open", "offline_generator": "offline"}
-
-
-@dataclass(frozen=True)
-class Conditions:
-    """What a run holds constant; None where it does not apply to the run's kind."""
-
-    frequency_hz: float | None = None
-    amplitude_m: float | None = None
-    load_ohm: float | None = None
-    """None on a hydraulic run = open circuit."""
-    accumulator_l: float | None = None
-    drive_speed_rpm: float | None = None
-
-    def as_dict(self) -> dict[str, float]:
-        """The conditions that apply, under their unit-named keys."""
-        return {key: value for key, value in self.__dict__.items() if value is not None}
-
-
-@dataclass(frozen=True)
-class Run:
-    run_id: str
-    kind: RunKind
-    conditions: Conditions
-    repetition: int
-    settle_s: float
-    record_s: float
-    blocks: tuple[str, ...]
-    """The campaign blocks that asked for this run."""
-
-    @property
-    def duration_s(self) -> float:
-        return self.settle_s + self.record_s
-
-    @property
-    def is_offline(self) -> bool:
-        return self.kind == "offline_generator"
-
-
-@dataclass(frozen=True)
-class ManualStep:
-    """Something the operator does by hand before the runs that follow it."""
-
-    step_id: str
-    action: Literal["fit_accumulator", "offline_setup"]
-    label: str
-    """A few words for a table row."""
-    instruction: str
-    accumulator_l: float | None = None
-
-
-Entry = Run | ManualStep
+from campaign.planning.limits import Violation, find_violations
+from campaign.planning.predict import Prediction
+from campaign.planning.runs import (
+    RUN_ID_PREFIX,
+    Conditions,
+    Entry,
+    ManualStep,
+    Run,
+    RunKind,
+)
+from campaign.planning.spec import (
+    Block,
+    Campaign,
+    OfflineGeneratorBlock,
+    OpenCircuitBlock,
+    SweepBlock,
+)
 
 
 @dataclass(frozen=True)
@@ -196,7 +154,7 @@ def expand(campaign: Campaign) -> Plan:
 def build_plan(campaign: Campaign, predict: Callable[[Run], Prediction]) -> Plan:
     """The ordered plan with a prediction for every run and every predicted limit violation.
 
-    `predict` is usually ``campaign.predict.Predictor(params)``; it caches identical conditions.
+    `predict` is usually ``campaign.planning.predict.Predictor(params)``; it caches identical conditions.
     """
     plan = expand(campaign)
     predictions = {run.run_id: predict(run) for run in plan.runs}
