@@ -21,7 +21,7 @@ import argparse
 import tempfile
 import threading
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +92,7 @@ def main(duration_s: float) -> None:
         path = Path(folder) / "bench.h5"
         writer = RunWriter(path, run_id="bench", campaign_id="bench", kind="sine",
                            conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
-                           sample_rate_hz=RATE_HZ, started_utc=datetime.now(timezone.utc),
+                           sample_rate_hz=RATE_HZ, started_utc=datetime.now(UTC),
                            channels=[ChannelInfo.nominal(name) for name in CHANNEL_NAMES])
         cpu_before, frames_before, wall_before = thread_cpu_s(), rig.frames_received, time.perf_counter()
         received, lost = record(rig, writer, n_samples)

@@ -10,8 +10,9 @@ python-can's own configuration files are ignored, so a run is defined by its cam
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import can
 

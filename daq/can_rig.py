@@ -189,7 +189,7 @@ class CanRig:
 
     @classmethod
     def open(cls, config: BusConfig, *, name: str = "regen rig", limits: RigLimits = RigLimits(),
-             calibration: Mapping[str, ChannelCalibration] | None = None) -> "CanRig":
+             calibration: Mapping[str, ChannelCalibration] | None = None) -> CanRig:
         bus = open_bus(config)
         link = CanLink(bus)
         link.start()
@@ -245,7 +245,7 @@ class CanRig:
         self._link.close()
         self._link.bus.shutdown()
 
-    def __enter__(self) -> "CanRig":
+    def __enter__(self) -> CanRig:
         return self
 
     def __exit__(self, *exc: object) -> None:

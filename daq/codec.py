@@ -141,7 +141,7 @@ class SensorFrameLayout:
     """Per word, the fields spilling into it from the word before."""
 
     @classmethod
-    def from_message(cls, message: Message) -> "SensorFrameLayout":
+    def from_message(cls, message: Message) -> SensorFrameLayout:
         if message.length % 8:
             raise ValueError(f"regen.dbc: {message.name} must be a whole number of 64-bit words long")
         samples_per_frame = int(message.get_signal_by_name("n_samples").maximum)

@@ -33,7 +33,7 @@ import tempfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Protocol
 
@@ -178,7 +178,7 @@ def _started_utc(value: object, source: str) -> tuple[datetime | None, str | Non
         moment = None
     if moment is None or moment.tzinfo is None:
         return None, f"{source} field 'started_utc': {value!r} is not a UTC time; {fix}"
-    return moment.astimezone(timezone.utc), None
+    return moment.astimezone(UTC), None
 
 
 def _extra_problems(extra: object, source: str) -> list[str]:

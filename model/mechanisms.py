@@ -20,8 +20,8 @@ one of them lists the others as alternatives, never picking one silently.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 MEASUREMENT = "measurement"
 BALANCES = ("rotor", "generator_circuit", "motor_node", MEASUREMENT)

@@ -6,8 +6,8 @@ and how the model's value is read off a simulated run.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from model.components import bulk_modulus
 from model.excitation import Sine

@@ -14,10 +14,10 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Iterator, Mapping
 
 DEFAULT_SET = "wang2016"
 
@@ -67,7 +67,7 @@ class ParameterSet:
     def values(self) -> dict[str, float]:
         return {n: p.value for n, p in self.parameters.items()}
 
-    def with_values(self, overrides: Mapping[str, float], origin: str = "override") -> "ParameterSet":
+    def with_values(self, overrides: Mapping[str, float], origin: str = "override") -> ParameterSet:
         """A copy with some values replaced, each checked against the schema's range."""
         updated = dict(self.parameters)
         for name, value in overrides.items():

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 
@@ -29,7 +29,7 @@ def main(path: str, blocks: int, block_samples: int) -> None:
     writer = RunWriter(
         path, run_id="killed", campaign_id="crash", kind="sine",
         conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
-        sample_rate_hz=10_000.0, started_utc=datetime.now(timezone.utc),
+        sample_rate_hz=10_000.0, started_utc=datetime.now(UTC),
     )
     for b in range(blocks):
         values = block_values(b, block_samples)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,7 @@ def archive(tmp_path) -> Archive:
     sine_run(tmp_path / ".regen-staging-x" / "half.h5", 20.0)
     writer = RunWriter(tmp_path / "b" / "stopped.h5", run_id="stopped", campaign_id="b", kind="sine",
                        conditions={"load_ohm": 11.0}, sample_rate_hz=FS_HZ,
-                       started_utc=datetime(2016, 3, 1, tzinfo=timezone.utc))
+                       started_utc=datetime(2016, 3, 1, tzinfo=UTC))
     writer.append({name: np.zeros(3) for name in CHANNEL_NAMES})
     writer.close(complete=False, reason="operator stop")
     return Archive(tmp_path)

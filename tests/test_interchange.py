@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,7 @@ def recorded_archive(root: Path) -> Archive:
     channels["p_acc_pa"][7] = np.nan
     write_run(root / "sine20.h5", time_s, channels, {**SINE_CONDITIONS, "source": "rig", "seed": 3},
               kind="sine", sample_rate_hz=FS_HZ, campaign_id="paper", notes="first try",
-              started_utc=datetime(2016, 3, 1, 10, 15, 30, 250000, tzinfo=timezone.utc))
+              started_utc=datetime(2016, 3, 1, 10, 15, 30, 250000, tzinfo=UTC))
     open_s = np.arange(50) / FS_HZ
     write_run(root / "open1.h5", open_s, {"p_acc_pa": open_s * 1e5, "speed_rad_s": open_s}, kind="open_circuit",
               conditions={"frequency_hz": 2.0, "amplitude_m": 0.01, "load_ohm": None, "accumulator_l": 0.16},

@@ -8,7 +8,7 @@ import signal
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import h5py
@@ -30,7 +30,7 @@ from tests.runfile_child import GAP_SAMPLES, block_values
 
 REPO = Path(__file__).resolve().parents[1]
 CONDITIONS = {"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": None, "accumulator_l": 0.32}
-STARTED = datetime(2016, 3, 1, 10, 15, tzinfo=timezone.utc)
+STARTED = datetime(2016, 3, 1, 10, 15, tzinfo=UTC)
 
 
 def writer(path: Path, **overrides) -> RunWriter:

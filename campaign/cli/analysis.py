@@ -7,7 +7,7 @@ message says which runs to add; a bad parameter file), nothing written.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.table import Table
@@ -34,8 +34,8 @@ def register(app: typer.Typer) -> None:
 def identify_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
     out: Annotated[Path, typer.Option("--out", help="Write the identified parameter set (TOML) here.")],
-    json_out: Annotated[Optional[Path], typer.Option("--json", help="Write the estimates, intervals and runs as JSON.")] = None,
-    params: Annotated[Optional[Path], typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write the estimates, intervals and runs as JSON.")] = None,
+    params: Annotated[Path | None, typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
 ) -> None:
     """Identify k_V, R_in, k_T, C_v, J_t and the leakage from an archive (Section 4)."""
     from campaign.analysis.identification import (
@@ -67,8 +67,8 @@ def identify_command(
 
 def etav_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    json_out: Annotated[Optional[Path], typer.Option("--json", help="Write per-run and per-accumulator eta_v as JSON.")] = None,
-    params: Annotated[Optional[Path], typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write per-run and per-accumulator eta_v as JSON.")] = None,
+    params: Annotated[Path | None, typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
 ) -> None:
     """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
     from campaign.analysis.identification import etav_archive

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import click
 import typer
@@ -40,7 +40,7 @@ def demo_steps(campaign: Path, out: Path) -> list[tuple[str, list[str], str]]:
 
 
 def demo_command(
-    out: Annotated[Optional[Path], typer.Option(help="folder for everything the demo writes (default: demo-output/<time>)")] = None,
+    out: Annotated[Path | None, typer.Option(help="folder for everything the demo writes (default: demo-output/<time>)")] = None,
     campaign: Annotated[Path, typer.Option(help="campaign file")] = QUICK,
 ) -> None:
     """Run the quick campaign end to end on the simulated rig and analyse it."""

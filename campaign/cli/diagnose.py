@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -25,22 +25,22 @@ def register(app: typer.Typer) -> None:
 def diagnose_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
     json_out: Annotated[Path, typer.Option("--json", help="Write the diagnosis here (issue 6's JSON).")],
-    report: Annotated[Optional[Path], typer.Option(
+    report: Annotated[Path | None, typer.Option(
         "--report", help="Folder for diagnosis.html and the figures (PNG).")] = None,
-    scheduler: Annotated[Optional[str], typer.Option(
+    scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Dask scheduler address (tcp://HOST:PORT); default: local processes.")] = None,
-    workers: Annotated[Optional[int], typer.Option(
+    workers: Annotated[int | None, typer.Option(
         "--workers", min=1, help="Local worker processes (default: one per core; 1: this process).")] = None,
     train_fraction: Annotated[float, typer.Option(
         "--train-fraction", help="Share of runs that calibrate and fit; whole conditions are held out.")] = 0.7,
-    hold_out: Annotated[Optional[str], typer.Option(
+    hold_out: Annotated[str | None, typer.Option(
         "--hold-out", help="Hold out one condition's levels, e.g. load_ohm=30 or accumulator_l=0.5,0.75 "
                            "(load_ohm=open: the open-circuit runs).")] = None,
-    params: Annotated[Optional[Path], typer.Option(
+    params: Annotated[Path | None, typer.Option(
         "--params", help="Parameter set to start from (default: the paper's).")] = None,
     identify: Annotated[bool, typer.Option(
         "--identify/--no-identify", help="Re-identify the nominal parameters on the training runs (where they allow).")] = True,
-    out_params: Annotated[Optional[Path], typer.Option(
+    out_params: Annotated[Path | None, typer.Option(
         "--out-params", help=f"Where to write the extended parameter set (default: REPORT/{EXTENDED_NAME}, "
                              "or beside the JSON).")] = None,
     max_causes: Annotated[int, typer.Option("--max-causes", min=1, help="Causes forward selection may combine.")] = 2,

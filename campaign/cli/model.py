@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -33,7 +33,7 @@ class Kind(str, Enum):
     road = "road"
 
 
-def parameters_from_cli(params_file: Optional[Path], assignments: list[str]) -> ParameterSet:
+def parameters_from_cli(params_file: Path | None, assignments: list[str]) -> ParameterSet:
     """The parameter set named on the command line, with --set overrides applied."""
     try:
         overrides = dict(parse_assignment(a) for a in assignments)
@@ -120,10 +120,10 @@ def simulate_command(
     vehicle_speed_m_s: Annotated[float, typer.Option(help="vehicle speed over the road (road runs)")] = 20.0,
     seed: Annotated[int, typer.Option(help="road profile seed (road runs)")] = 0,
     sample_rate_hz: Annotated[float, typer.Option(help="output sample rate")] = 10_000.0,
-    params: Annotated[Optional[Path], typer.Option("--params", help="parameter file (TOML)")] = None,
+    params: Annotated[Path | None, typer.Option("--params", help="parameter file (TOML)")] = None,
     set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
-    out: Annotated[Optional[Path], typer.Option(help="write the run as an HDF5 run file (FILE.h5)")] = None,
-    json_out: Annotated[Optional[Path], typer.Option("--json", help="write the summary as JSON")] = None,
+    out: Annotated[Path | None, typer.Option(help="write the run as an HDF5 run file (FILE.h5)")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the summary as JSON")] = None,
 ) -> None:
     """Simulate one run of the rig from rest and summarise its last whole cycles."""
     parameter_set = parameters_from_cli(params, set_)
@@ -160,10 +160,10 @@ def _describe(conditions: dict) -> str:
 
 
 def paper_check_command(
-    params: Annotated[Optional[Path], typer.Option("--params", help="parameter file (TOML)")] = None,
+    params: Annotated[Path | None, typer.Option("--params", help="parameter file (TOML)")] = None,
     set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
-    markdown: Annotated[Optional[Path], typer.Option(help="also write the table as Markdown")] = None,
-    json_out: Annotated[Optional[Path], typer.Option("--json", help="write the rows as JSON")] = None,
+    markdown: Annotated[Path | None, typer.Option(help="also write the table as Markdown")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the rows as JSON")] = None,
 ) -> None:
     """Run the paper's conditions and print the model beside the paper's reported values."""
     from model.paper import TOLERANCE, run_checks

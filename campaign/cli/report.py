@@ -7,7 +7,7 @@ can be neither identified nor given parameters, nothing to compare), nothing wri
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -21,7 +21,7 @@ def register(app: typer.Typer) -> None:
 def report_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
     out: Annotated[Path, typer.Option("--out", help="Folder for report.html, metrics.json and the figures (PNG).")],
-    params: Annotated[Optional[Path], typer.Option(
+    params: Annotated[Path | None, typer.Option(
         "--params", help="Parameter set of the prediction (default: identified from the archive).")] = None,
 ) -> None:
     """Validation report: every run predicted from its measured displacement, figures as in the paper."""

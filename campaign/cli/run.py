@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -93,7 +93,7 @@ def run_command(
     backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend.sim,
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted archive: skip complete runs, redo the interrupted one")] = False,
     yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
-    params: Annotated[Optional[Path], typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
+    params: Annotated[Path | None, typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""

@@ -152,7 +152,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
 
 
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
-                    progress: Progress, stop: "StopRequest") -> None:
+                    progress: Progress, stop: StopRequest) -> None:
     attempt = journal.start(run.run_id)
     if attempt > 1:
         folder.set_aside(run.run_id, attempt - 1)
@@ -177,7 +177,7 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
 
 
 def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress,
-                 stop: "StopRequest") -> None:
+                 stop: StopRequest) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from campaign.analysis.identification import (
@@ -108,7 +108,7 @@ def _sections(result, problem: str, base: ParameterSet, comparison: ArchiveCompa
 def _meta(archive, origin: str) -> list[tuple[str, str]]:
     return [
         ("archive", str(Path(archive).resolve())),
-        ("generated", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")),
+        ("generated", datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")),
         ("prediction", origin),
         ("files", f"{HTML_NAME} (this page), {METRICS_NAME}, one PNG per figure, in the same folder"),
     ]

@@ -12,7 +12,7 @@ import platform
 import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
@@ -111,7 +111,7 @@ def utc_iso(moment: datetime) -> str:
     """A timezone-aware moment as ISO 8601 UTC with microseconds and a Z."""
     if moment.tzinfo is None:
         raise ValueError(f"time {moment} has no timezone: give it in UTC (tzinfo=timezone.utc)")
-    return moment.astimezone(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return moment.astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 @lru_cache(maxsize=1)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Mapping, Sequence
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import h5py
@@ -205,7 +205,7 @@ class RunWriter:
             raise RuntimeError(f"writing {self.partial_path} failed in the flush thread") from self._error
 
     def _log(self, kind: str, message: str, t_s: float, source: str = "recorder") -> None:
-        utc = utc_iso(datetime.now(timezone.utc)).encode()
+        utc = utc_iso(datetime.now(UTC)).encode()
         row = (float(t_s), utc, source.encode(), kind.encode(), fit_message(message))
         _append_rows(self._h5["events"], np.array([row], dtype=EVENT_DTYPE))
         self._dirty = True

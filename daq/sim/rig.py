@@ -98,7 +98,7 @@ class SimulatedRig:
     def accumulator_l(self) -> float:
         return self._simulator.accumulator_l
 
-    def start(self) -> "SimulatedRig":
+    def start(self) -> SimulatedRig:
         self._simulator.warm_up()  # compile before the nodes go live: heartbeats must not wait on it
         self._bus = open_bus(self.bus_config)
         self._thread = threading.Thread(target=self._run, name="regen-sim", daemon=True)
@@ -112,7 +112,7 @@ class SimulatedRig:
         if self._bus is not None:
             self._bus.shutdown()
 
-    def __enter__(self) -> "SimulatedRig":
+    def __enter__(self) -> SimulatedRig:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

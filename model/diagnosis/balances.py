@@ -37,8 +37,8 @@ derivatives' noise without biasing the balance.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from scipy import signal

@@ -17,8 +17,8 @@ measured with delay tau_c is compared with the prediction at t - tau_c.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 

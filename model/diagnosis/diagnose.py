@@ -13,8 +13,8 @@ nominal parameter, so every term the paper does not have is a finding it must ju
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 from model.diagnosis.balances import BalanceData, balance_data
 from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare

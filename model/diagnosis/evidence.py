@@ -21,8 +21,8 @@ adds a torque the shaft never felt).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from model.diagnosis.balances import TERMS, balance_data
 from model.diagnosis.runs import MeasuredRun

@@ -12,7 +12,7 @@ since the model has no such term to simulate.
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

@@ -14,8 +14,8 @@ efficiency); the held-out error is the mean absolute error over held-out runs.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 

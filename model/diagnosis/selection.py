@@ -16,8 +16,8 @@ cause. Selection stops when a round accepts nothing or after ``max_causes``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from model.diagnosis.comparison import PreparedRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction

@@ -25,8 +25,8 @@ tolerance) lets a wrong extension absorb.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 from scipy.stats import norm

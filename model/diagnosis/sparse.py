@@ -28,8 +28,8 @@ a missing term would pass for correlated noise and hide every other one.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -151,7 +151,7 @@ class _Noise:
     """Smallest RMS of coefficient x term worth a term, in the balance's unit."""
 
     @classmethod
-    def of_full_model(cls, y, columns, kept, blocks, min_contribution: float) -> "_Noise":
+    def of_full_model(cls, y, columns, kept, blocks, min_contribution: float) -> _Noise:
         e = y - _design(columns, kept) @ _coefficients(y, columns, kept) if kept else y
         return cls(float(e @ e) / max(_effective_samples(e, blocks) - len(kept), 1.0), min_contribution)
 

@@ -15,8 +15,8 @@ An explicit hold-out, ``{"load_ohm": [30.0]}``, holds out the runs at those leve
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from model.diagnosis.runs import MeasuredRun
 

@@ -3,8 +3,9 @@ the runs they came from, and the data that draw the fit's figure."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 
 class IdentificationError(ValueError):
