@@ -8,12 +8,16 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $@
 
-.PHONY: demo test test-slow bench
+.PHONY: demo test test-slow bench lint
 demo: $(VENV)/.installed
 	$(VENV)/bin/regen demo
 
 test: $(VENV)/.installed
 	$(VENV)/bin/pytest -q
+
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 
 test-slow: $(VENV)/.installed
 	$(VENV)/bin/pytest -q -m slow
