@@ -53,7 +53,8 @@ def _acc_compliance(p: np.ndarray, c: Constants) -> np.ndarray:
     out = np.empty_like(p)
     for i, pi in enumerate(p):
         beta, dbeta = bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
-        out[i] = accumulator.compliance(pi, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+        out[i] = accumulator.compliance(pi, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band,
+                                        c.band_below)[0]
     return out
 
 

@@ -54,6 +54,7 @@ class Constants(NamedTuple):
     v_cyd: float
     valve_gain: float
     p_cv: float
+    p_cv_in: float
     p_t: float
     g_leak: float
     acc_gain: float
@@ -62,7 +63,9 @@ class Constants(NamedTuple):
     p_pc: float
     k_gas: float
     band: float
+    band_below: float
     v_line: float
+    node_acc: float
     beta_ref: float
     p_ref: float
     alpha: float
@@ -74,6 +77,7 @@ class Constants(NamedTuple):
     k_lk: float
     k_w: float
     r_p: float
+    hose_delivery: float
     p_b0: float
     r_b: float
     j_t: float
@@ -106,17 +110,19 @@ def build_constants(
     return Constants(
         a_cap=p["a_cap_m2"], a_rod=p["a_rod_m2"], s0=p["s0_m"],
         v_ic=p["v_ic_m3"], v_ir=p["v_ir_m3"], v_cyd=p["v_cyd_m3"],
-        valve_gain=p["cd"] * p["a_cv_m2"] * sqrt_2_rho, p_cv=p["p_cv_pa"],
+        valve_gain=p["cd"] * p["a_cv_m2"] * sqrt_2_rho, p_cv=p["p_cv_pa"], p_cv_in=p["p_cv_refill_pa"],
         p_t=p["p_transition_pa"], g_leak=p["valve_leak_m3_s_pa"],
         acc_gain=p["c_q"] * p["a_acc_m2"] * sqrt_2_rho, v_c=v_c,
         v_dead=p["v_agd_fraction"] * v_c, p_pc=p["p_precharge_gauge_pa"] + p["p_atm_pa"],
-        k_gas=p["k_gas"], band=p["precharge_band_pa"], v_line=p["a_p_m2"] * p["l_hose_m"],
+        k_gas=p["k_gas"], band=p["precharge_band_pa"], band_below=p["precharge_band_below"],
+        v_line=p["a_p_m2"] * p["l_hose_m"], node_acc=p["node_includes_accumulator_liquid"],
         beta_ref=p["beta_ref_pa"], p_ref=p["p_ref_pa"], alpha=p["air_ratio"], n_air=p["n_air"],
         p_atm=p["p_atm_pa"], p_return=p["return_gauge_pa"] + p["p_atm_pa"],
         d_m=p["d_m_m3_rev"], eta_m=p["eta_m"],
         k_lk=motor.leakage_coefficient(p["d_m_m3_rev"], p["speed_nominal_rad_s"], p["eta_v_nominal"], p["dp_nominal_pa"]),
         k_w=p["leak_speed_m3_s_pa_rad"],
         r_p=motor.hose_resistance(p["sigma_m2_s"], p["rho_kg_m3"], p["l_hose_m"], p["a_p_m2"]),
+        hose_delivery=p["hose_loss_on_delivery"],
         p_b0=p["back_pressure_pa"], r_b=p["back_pressure_pa_s_m3"],
         j_t=p["j_t_kg_m2"], c_v=p["c_v_nm_s_rad"], t_c=p["coulomb_torque_nm"],
         omega_c=p["coulomb_speed_rad_s"], c_w=p["quadratic_drag_nm_s2_rad2"],
@@ -149,8 +155,33 @@ def _valve(dp: float, c) -> tuple[float, float]:
 
 
 @jit
+def _refill_valve(dp: float, c) -> tuple[float, float]:
+    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv_in, c.p_t, c.g_leak)
+
+
+@jit
 def _motor(p_line: float, omega: float, c):
-    return motor.motor_flow(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, c.r_p, c.p_b0, c.r_b)
+    """Eqs 17-24 with the hose loss on the motor's own flow; the delivery-flow reading of
+    Eq 23 enters as a pressure drop already taken off p_line (see _hose_drop_on_delivery)."""
+    r_hose = c.r_p * (1.0 - c.hose_delivery)
+    return motor.motor_flow(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, r_hose, c.p_b0, c.r_b)
+
+
+@jit
+def _hose_drop_on_delivery(q_co: float, q_ro: float, c) -> float:
+    """Eq 23 as printed: the hose loss driven by the chambers' delivery Q_cout + Q_rout (Pa);
+    0 in the nominal reading (the loss on Q_m, inside _motor)."""
+    return c.hose_delivery * c.r_p * (q_co + q_ro)
+
+
+@jit
+def _node_volume(p_acc: float, c) -> tuple[float, float]:
+    """The motor node's volume V_T (m3, Eq 16) and dV_T/dP_acc: the hose, plus the
+    accumulator's liquid V_f when node_includes_accumulator_liquid = 1 (the printed Eq 16)."""
+    if c.node_acc == 0.0:
+        return c.v_line, 0.0
+    v_f, dv_f = accumulator.liquid_volume_and_slope(p_acc, c.v_c, c.p_pc, c.k_gas)
+    return c.v_line + c.node_acc * v_f, c.node_acc * dv_f
 
 
 @jit
@@ -178,10 +209,15 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
 
     q_co, dq_co = _valve(p_cap - p_line, c)
     q_ro, dq_ro = _valve(p_rod - p_line, c)
-    q_ci, dq_ci = _valve(c.p_return - p_cap, c)
-    q_ri, dq_ri = _valve(c.p_return - p_rod, c)
+    q_ci, dq_ci = _refill_valve(c.p_return - p_cap, c)
+    q_ri, dq_ri = _refill_valve(c.p_return - p_rod, c)
     q_a, dq_a = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)
-    q_m, dqm_dp, dqm_dw, dp_m, ddp_dp, ddp_dw = _motor(p_line, omega, c)
+    drop = _hose_drop_on_delivery(q_co, q_ro, c)
+    q_m, dqm_dp, dqm_dw, dp_m, ddp_dp, ddp_dw = _motor(p_line - drop, omega, c)
+    # d(p_line - drop)/dP of the cap, rod and line pressures (1, 0, 0 in the nominal reading)
+    de_cap = -c.hose_delivery * c.r_p * dq_co
+    de_rod = -c.hose_delivery * c.r_p * dq_ro
+    de_line = 1.0 + c.hose_delivery * c.r_p * (dq_co + dq_ro)
 
     # cap-end chamber (Eq 10)
     beta, dbeta = _beta(p_cap, c)
@@ -201,17 +237,18 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
 
     # motor node / hose (Eq 16)
     beta, dbeta = _beta(p_line, c)
-    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_line, beta, dbeta, q_co + q_ro - q_m - q_a, c.v_line)
+    v_node, dv_node = _node_volume(p_acc, c)
+    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_line, beta, dbeta, q_co + q_ro - q_m - q_a, v_node)
     f[Y_LINE] = r
-    jac[Y_LINE, Y_LINE] = dr_dy + dr_dq * (-dq_co - dq_ro - dqm_dp - dq_a) * p_line
-    jac[Y_LINE, Y_CAP] = dr_dq * dq_co * p_cap
-    jac[Y_LINE, Y_ROD] = dr_dq * dq_ro * p_rod
-    jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc
+    jac[Y_LINE, Y_LINE] = dr_dy + dr_dq * (-dq_co - dq_ro - dqm_dp * de_line - dq_a) * p_line
+    jac[Y_LINE, Y_CAP] = dr_dq * (dq_co - dqm_dp * de_cap) * p_cap
+    jac[Y_LINE, Y_ROD] = dr_dq * (dq_ro - dqm_dp * de_rod) * p_rod
+    jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc - r / v_node * dv_node * p_acc
     jac[Y_LINE, Y_OMEGA] = -dr_dq * dqm_dw
 
     # accumulator (Eqs 12-15)
     beta, dbeta = _beta(p_acc, c)
-    cmp, dcmp = accumulator.compliance(p_acc, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)
+    cmp, dcmp = accumulator.compliance(p_acc, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band, c.band_below)
     r, dr_dy, dr_dq = accumulator.log_pressure_rate(p_acc, cmp, dcmp, q_a)
     f[Y_ACC] = r
     jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
@@ -221,7 +258,9 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
     t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
     k_tm = c.d_m * c.eta_m / (2.0 * math.pi)
     f[Y_OMEGA] = rotor.angular_acceleration(k_tm * dp_m, generator.load_torque(current, c.k_t), t_f, c.j_t)
-    jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * p_line / c.j_t
+    jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * de_line * p_line / c.j_t
+    jac[Y_OMEGA, Y_CAP] = k_tm * ddp_dp * de_cap * p_cap / c.j_t
+    jac[Y_OMEGA, Y_ROD] = k_tm * ddp_dp * de_rod * p_rod / c.j_t
     jac[Y_OMEGA, Y_OMEGA] = (k_tm * ddp_dw - dt_f) / c.j_t
     jac[Y_OMEGA, Y_CURRENT] = -c.k_t / c.j_t
 
@@ -281,10 +320,12 @@ def derive(y, x, v, c, out) -> None:
     v_cap, v_rod = cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
     q_co = _valve(p_cap - p_line, c)[0]
     q_ro = _valve(p_rod - p_line, c)[0]
-    q_ci = _valve(c.p_return - p_cap, c)[0]
-    q_ri = _valve(c.p_return - p_rod, c)[0]
+    q_ci = _refill_valve(c.p_return - p_cap, c)[0]
+    q_ri = _refill_valve(c.p_return - p_rod, c)[0]
     q_a = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]
-    q_m, _, _, dp_m, _, _ = _motor(p_line, omega, c)
+    drop = _hose_drop_on_delivery(q_co, q_ro, c)
+    q_m, _, _, dp_m, _, _ = _motor(p_line - drop, omega, c)
+    hose_drop = drop + c.r_p * (1.0 - c.hose_delivery) * q_m
     q_geo = c.d_m * omega / (2.0 * math.pi)
     p_out = c.p_return + c.p_b0 + c.r_b * q_m
     force = cylinder.force(p_cap - c.p_atm, p_rod - c.p_atm, c.a_cap, c.a_rod)
@@ -292,7 +333,7 @@ def derive(y, x, v, c, out) -> None:
     out[D_P_CAP] = p_cap - c.p_atm
     out[D_P_ROD] = p_rod - c.p_atm
     out[D_P_ACC] = p_line - c.p_atm
-    out[D_P_MOTOR] = p_line - c.r_p * q_m - c.p_atm
+    out[D_P_MOTOR] = p_line - hose_drop - c.p_atm
     out[D_P_GAS] = p_acc - c.p_atm
     out[D_P_OUT] = p_out - c.p_atm
     out[D_FORCE] = force
@@ -313,7 +354,7 @@ def derive(y, x, v, c, out) -> None:
     out[D_L_VALVES] = ((p_cap - p_line) * q_co + (p_rod - p_line) * q_ro
                        + (c.p_return - p_cap) * q_ci + (c.p_return - p_rod) * q_ri)
     out[D_L_ACC] = (p_line - p_acc) * q_a
-    out[D_L_HOSE] = c.r_p * q_m * q_m
+    out[D_L_HOSE] = hose_drop * q_m
     out[D_L_LEAK] = dp_m * (q_m - q_geo)
     out[D_L_MECH] = (1.0 - c.eta_m) * dp_m * q_geo
     out[D_L_BACK] = (c.p_b0 + c.r_b * q_m) * q_m

@@ -19,12 +19,18 @@ def _eval(y, x, v, a, c):
     return f, jac, ft
 
 
+RIG_VARIANT_TERMS = {"p_cv_refill_pa": 0.0, "precharge_band_below": 0.5, "node_includes_accumulator_liquid": 1.0,
+                     "hose_loss_on_delivery": 1.0, "return_gauge_pa": 0.0}
+"""The rig variants' readings of the open choices (docs/model.md, Rig variants)."""
+
+
+@pytest.mark.parametrize("variant", [{}, RIG_VARIANT_TERMS], ids=["nominal", "variant"])
 @pytest.mark.parametrize("seed", range(6))
-def test_analytic_jacobian_matches_finite_differences(params, seed):
+def test_analytic_jacobian_matches_finite_differences(params, seed, variant):
     rng = np.random.default_rng(seed)
     p = params.with_values({"coulomb_torque_nm": 0.3, "rectifier_drop_v": 1.0, "air_ratio": 0.01,
                             "back_pressure_pa": 2e5, "back_pressure_pa_s_m3": 1e9,
-                            "leak_speed_m3_s_pa_rad": 1e-14, "quadratic_drag_nm_s2_rad2": 1e-5})
+                            "leak_speed_m3_s_pa_rad": 1e-14, "quadratic_drag_nm_s2_rad2": 1e-5, **variant})
     c = build_constants(p, 0.32, 20.0)
     pressures = rng.uniform(0.5e5, 60e5, 4)
     y = np.r_[np.log(pressures), rng.uniform(20, 150), rng.uniform(0.2, 5)]

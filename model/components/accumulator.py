@@ -29,10 +29,16 @@ def gas_compliance(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, 
 
 @jit
 def compliance(
-    p: float, beta: float, dbeta: float, v_c: float, v_dead: float, p_pc: float, k: float, band: float
+    p: float, beta: float, dbeta: float, v_c: float, v_dead: float, p_pc: float, k: float, band: float,
+    band_below: float,
 ) -> tuple[float, float]:
-    """Total liquid-side compliance C(P) (m3/Pa) and dC/dP."""
-    w, dw = _smoothstep((p - p_pc) / band)
+    """Total liquid-side compliance C(P) (m3/Pa) and dC/dP.
+
+    Eq 12's step at the pre-charge is a smoothstep over `band` (Pa), of which the fraction
+    `band_below` lies below P_pc: 0 switches the gas on one-sidedly above the pre-charge,
+    0.5 centres the switch on it.
+    """
+    w, dw = _smoothstep((p - p_pc) / band + band_below)
     cg, dcg = gas_compliance(p, v_c, p_pc, k)
     c = v_dead / beta + w * cg
     dc = -v_dead * dbeta / (beta * beta) + dw / band * cg + w * dcg
@@ -45,6 +51,14 @@ def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[floa
     h = 1.0 / (p * c)
     dh_dy = -(c + p * dc) * h * h * p
     return q_acc * h, q_acc * dh_dy, h
+
+
+@jit
+def liquid_volume_and_slope(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, float]:
+    """Liquid volume V_f (m3, Eqs 12-13, the printed step at P_pc) and dV_f/dP (m3/Pa)."""
+    if p <= p_pc:
+        return 0.0, 0.0
+    return v_c * (1.0 - (p_pc / p) ** (1.0 / k)), gas_compliance(p, v_c, p_pc, k)[0]
 
 
 @jit
