@@ -5,7 +5,8 @@ bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRi
 full model, daq/sim/) answers on it.
 
 Each run: set the load (or open it), set the drive (offline runs) or start the sine,
-start the sensor stream, let it settle (interlocks checked on every block), record the
+then start the sensor stream (the simulated rig begins its recording there, from rest:
+daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle (interlocks checked on every block), record the
 record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
 the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
@@ -27,7 +28,7 @@ from pathlib import Path
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import Journal
 from campaign.planning.plan import ManualStep, Plan, Run
-from campaign.planning.spec import Campaign
+from campaign.planning.spec import Campaign, SimulatedRigConfig
 from daq.adc import step
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
@@ -35,6 +36,8 @@ from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
 from daq.sim import Realism, SimulatedRig
+from daq.sim.variants import draw_variant
+from model import ParameterSet, load_parameters
 
 RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
@@ -53,13 +56,17 @@ class Interrupted(Exception):
 
 @dataclass
 class SimOptions:
-    """What the simulated rig does that the host side never sees."""
+    """What the simulated rig does that the host side never sees. None: as the
+    campaign's [simulated_rig] says."""
 
     hidden_overrides: Mapping[str, float] = field(default_factory=dict)
-    realism: Realism = field(default_factory=Realism)
+    """Parameter values of the rig on top of the campaign's truth (file, variant, table)."""
+    realism: Realism | None = None
     realtime: bool = False
     sim_rate_hz: float | None = None
     """Rate the simulated sensor node samples at; the campaign's rate by default."""
+    rtol: float | None = None
+    """The rig's integration tolerance; the campaign's simulated_rig.rtol by default."""
 
 
 @dataclass
@@ -78,6 +85,11 @@ class Operator:
     def __init__(self, confirm: Callable[[str], bool], sim: SimulatedRig | None) -> None:
         self.confirm = confirm
         self.sim = sim
+
+    def recording(self, run: Run) -> None:
+        """A run is about to start its stream: the simulated rig seeds its noise by the run id."""
+        if self.sim is not None:
+            self.sim.name_next_recording(run.run_id)
 
     def perform(self, step: ManualStep, rig: CanRig) -> None:
         wait_at_rest(rig)
@@ -98,17 +110,27 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
         finally:
             rig.close()
         return
-    options = sim_options or SimOptions(realism=realism_of(campaign))
+    options = sim_options or SimOptions()
     bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
-    sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0],
-                       hidden_overrides=options.hidden_overrides, realism=options.realism,
-                       sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
+    sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0], parameters=rig_truth(campaign.simulated_rig),
+                       hidden_overrides=options.hidden_overrides, realism=options.realism or realism_of(campaign),
+                       sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime,
+                       rtol=options.rtol or campaign.simulated_rig.rtol)
     with sim:
         rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits)
         try:
             yield rig, Operator(confirm, sim)
         finally:
             rig.close()
+
+
+def rig_truth(cfg: SimulatedRigConfig) -> ParameterSet:
+    """The simulated rig's own parameters: the truth file (or the packaged set), the random
+    variant drawn with the seed over it, the [simulated_rig.truth] values over both."""
+    truth = load_parameters(cfg.truth_file)
+    if cfg.variant == "random":
+        truth = truth.with_values(draw_variant(cfg.seed), origin="simulated_rig.variant")
+    return truth.with_values(cfg.truth_overrides, origin="simulated_rig.truth")
 
 
 def realism_of(campaign: Campaign) -> Realism:
@@ -141,7 +163,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
                 else:
-                    _journalled_run(entry, plan, folder, rig, journal, progress, stop)
+                    _journalled_run(entry, plan, folder, rig, operator, journal, progress, stop)
         except KeyboardInterrupt:
             rig.make_safe()
             raise Interrupted(INTERRUPTED) from None
@@ -151,14 +173,14 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     rig.make_safe()
 
 
-def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
-                    progress: Progress, stop: StopRequest) -> None:
+def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
+                    journal: Journal, progress: Progress, stop: StopRequest) -> None:
     attempt = journal.start(run.run_id)
     if attempt > 1:
         folder.set_aside(run.run_id, attempt - 1)
     progress.run_started(run, attempt)
     try:
-        _execute_run(run, plan, folder, rig, progress, stop)
+        _execute_run(run, plan, folder, rig, operator, progress, stop)
     except (KeyboardInterrupt, Interrupted):
         _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
@@ -176,8 +198,8 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
     progress.run_finished(run, state, reason)
 
 
-def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress,
-                 stop: StopRequest) -> None:
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
+                 progress: Progress, stop: StopRequest) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
@@ -185,16 +207,17 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, prog
     writer, clock = None, None
     try:
         _set_up(run, rig)
+        _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
+        operator.recording(run)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
-        _start_motion(run, rig)  # after the stream starts, so no start-up transient is missed
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
             progress.block(run, block.start_time_s, _live_values(block))
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -250,7 +273,8 @@ def _check_limits(rig: CanRig, block: SensorBlock) -> None:
         raise InterlockTripped("; ".join(str(v) for v in violations))
 
 
-def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int) -> RunWriter:
+def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
+                 operator: Operator) -> RunWriter:
     conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
@@ -260,7 +284,14 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
         started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
+        rig=_rig_record(plan.campaign) if operator.sim is not None else None,
     )
+
+
+def _rig_record(campaign: Campaign) -> dict[str, object]:
+    """What the run file says of a simulated rig: that it was, its variant and seed; never its values."""
+    cfg = campaign.simulated_rig
+    return {"simulated": True, "variant": cfg.variant, "seed": cfg.seed}
 
 
 def _record(writer: RunWriter, block: SensorBlock, first: int, end: int) -> None:
@@ -339,7 +370,6 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     from campaign.planning.plan import build_plan, check_plan
     from campaign.planning.predict import Predictor
     from campaign.planning.spec import load_campaign
-    from model import load_parameters
 
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None

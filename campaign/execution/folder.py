@@ -3,7 +3,8 @@
 ::
 
     ARCHIVE/
-      campaign.toml        the campaign file as it was when the campaign started
+      campaign.toml        the campaign file as it was when the campaign started, less the
+                           simulated rig's truth (sealed_campaign_text)
       plan.json            the plan, as `regen plan --json` writes it
       parameters.toml      the parameter set the predictions came from
       journal.jsonl        every run's state (campaign.execution.journal)
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from campaign.planning.spec import sealed_campaign_text
 from daq.atomic import write_atomic
 
 
@@ -84,14 +86,14 @@ def start_folder(
     folder.root.mkdir(parents=True, exist_ok=True)
     write_atomic(folder.parameters_path, parameters_toml)
     write_atomic(folder.plan_path, json.dumps(plan_json, indent=2) + "\n")
-    write_atomic(folder.campaign_path, campaign_file.read_bytes())
+    write_atomic(folder.campaign_path, sealed_campaign_text(campaign_file.read_text(encoding="utf-8")))
     return folder
 
 
 def resume_folder(root: str | Path, campaign_file: Path) -> CampaignFolder:
     """An archive folder to continue; refuses one started from a different campaign file."""
     folder = open_folder(root)
-    if folder.campaign_path.read_bytes() != campaign_file.read_bytes():
+    if folder.campaign_path.read_text(encoding="utf-8") != sealed_campaign_text(campaign_file.read_text(encoding="utf-8")):
         raise ArchiveError(
             f"{campaign_file} differs from the campaign {folder.root} was started with ({folder.campaign_path}); "
             "resume with that file, or start a new --out folder"

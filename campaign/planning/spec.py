@@ -17,9 +17,10 @@ the block sets its own. ``load_campaign`` returns a validated :class:`Campaign` 
 
 from __future__ import annotations
 
+import re
 import tomllib
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -122,15 +123,33 @@ class RigConfig:
     """The accumulators on the shelf: blocks may only ask for these."""
 
 
+VARIANTS = ("nominal", "random")
+SIMULATED_RIG_KEYS = ("noise_counts", "frame_loss", "seed", "variant", "truth", "rtol")
+TRUTH_FILE_KEY = "file"
+DEFAULT_RIG_RTOL = 1e-6
+"""The simulated rig's own integration tolerance (daq/sim/rig.py RIG_RTOL)."""
+
+
 @dataclass(frozen=True)
 class SimulatedRigConfig:
-    """How imperfectly the simulated rig measures (the sim backend only; daq/sim/realism.py)."""
+    """The simulated rig (the sim backend only): the rig it is, and how imperfectly it
+    measures (daq/sim/realism.py). The truth (truth_file, truth_overrides, a random
+    variant) is sealed: analysis code never reads it, the archive's copy of the campaign
+    leaves it out (sealed_campaign_text) and run files record only variant and seed."""
 
     noise_counts: float = 0.0
     """Gaussian noise on every channel, in ADC counts (1 count = 1/16383 of the range)."""
     frame_loss: float = 0.0
     """Probability that a sensor frame is lost on the bus (recorded as gaps)."""
     seed: int = 0
+    """Seeds the noise (with each run's id) and the random variant's draw."""
+    variant: Literal["nominal", "random"] = "nominal"
+    """random: the open choices and mechanisms drawn from daq/sim/variants.py with seed."""
+    truth_file: Path | None = None
+    """A parameter file with the rig's own values (relative paths: from the campaign file)."""
+    truth_overrides: Mapping[str, float] = field(default_factory=dict)
+    """Parameter values of the rig on top of the file and the variant."""
+    rtol: float = DEFAULT_RIG_RTOL
 
 
 @dataclass(frozen=True)
@@ -182,9 +201,26 @@ def load_campaign(path: str | Path) -> Campaign:
         ) from None
     try:
         campaign = parse_campaign(data)
+        sealed_campaign_text(path.read_text(encoding="utf-8"))
+        campaign = _with_truth_file_checked(campaign, path.parent)
     except CampaignError as exc:
         raise exc.in_file(str(path)) from None
     return replace(campaign, source=path)
+
+
+def _with_truth_file_checked(campaign: Campaign, folder: Path) -> Campaign:
+    """The truth file's path from the campaign's folder, read once to check it."""
+    truth_file = campaign.simulated_rig.truth_file
+    if truth_file is None:
+        return campaign
+    from model import ParameterError, load_parameters
+
+    resolved = truth_file if truth_file.is_absolute() else folder / truth_file
+    try:
+        load_parameters(resolved)
+    except ParameterError as exc:
+        raise CampaignError("simulated_rig.truth", str(exc), "give a parameter file like model/parameter_sets/wang2016.toml") from None
+    return replace(campaign, simulated_rig=replace(campaign.simulated_rig, truth_file=resolved))
 
 
 def parse_campaign(data: Mapping[str, Any]) -> Campaign:
@@ -211,7 +247,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
 
 
 def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:
-    fields.reject_unknown(data, ("noise_counts", "frame_loss", "seed"), "simulated_rig")
+    fields.reject_unknown(data, SIMULATED_RIG_KEYS, "simulated_rig")
     noise = data.get("noise_counts", 0.0)
     if isinstance(noise, bool) or not isinstance(noise, int | float) or not 0 <= noise <= 1000:
         raise CampaignError("simulated_rig.noise_counts", f"must be a number of ADC counts in [0, 1000], got {noise!r}",
@@ -223,7 +259,66 @@ def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise CampaignError("simulated_rig.seed", f"must be a whole number, got {seed!r}", "seed = 1")
-    return SimulatedRigConfig(float(noise), float(loss), seed)
+    variant = data.get("variant", "nominal")
+    if variant not in VARIANTS:
+        raise CampaignError("simulated_rig.variant", f"unknown variant {variant!r}", fields.did_you_mean(str(variant), VARIANTS))
+    rtol = data.get("rtol", DEFAULT_RIG_RTOL)
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 1e-10 <= rtol <= 1e-2:
+        raise CampaignError("simulated_rig.rtol", f"must be an integration tolerance in [1e-10, 1e-2], got {rtol!r}",
+                            "rtol = 1e-6")
+    truth_file, overrides = _truth(data.get("truth", {}))
+    return SimulatedRigConfig(float(noise), float(loss), seed, variant, truth_file, overrides, float(rtol))
+
+
+def _truth(truth: object) -> tuple[Path | None, dict[str, float]]:
+    """truth = "rig.toml", or a [simulated_rig.truth] table of parameter values with an
+    optional file = "rig.toml" under them."""
+    if isinstance(truth, str):
+        return Path(truth), {}
+    if not isinstance(truth, dict):
+        raise CampaignError("simulated_rig.truth", f"must be a parameter file's path or a table, got {truth!r}",
+                            'truth = "rig.toml", or a [simulated_rig.truth] table such as return_gauge_pa = 0.0')
+    table = dict(truth)
+    file = table.pop(TRUTH_FILE_KEY, None)
+    if file is not None and not isinstance(file, str):
+        raise CampaignError("simulated_rig.truth.file", f"must be a path, got {file!r}", 'file = "rig.toml"')
+    from model import ParameterError, load_parameters
+
+    schema = load_parameters()
+    for name, value in table.items():
+        try:
+            schema.with_values({name: value}, origin="simulated_rig.truth")
+        except ParameterError as exc:
+            raise CampaignError(fields.join("simulated_rig.truth", name), str(exc).removeprefix("simulated_rig.truth: "),
+                                "use a parameter name of model/parameter_sets/wang2016.toml, with a value in its range"
+                                ) from None
+    return (None if file is None else Path(file)), {name: float(value) for name, value in table.items()}
+
+
+_TABLE_HEADER = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-]+?)\s*\]\]?")
+
+
+def sealed_campaign_text(text: str) -> str:
+    """The campaign file without the simulated rig's truth (its `truth` key and
+    [simulated_rig.truth] table), as the archive keeps it. Raises CampaignError if the
+    truth is written in a form this cannot cut out."""
+    kept, table = [], ""
+    for line in text.splitlines(keepends=True):
+        header = _TABLE_HEADER.match(line)
+        if header:
+            table = header.group(1)
+        in_truth_table = table == "simulated_rig.truth" or table.startswith("simulated_rig.truth.")
+        truth_key = table == "simulated_rig" and re.match(r"\s*truth\s*[=.]", line) is not None
+        if in_truth_table or truth_key:
+            if header or truth_key:
+                kept.append("# (the simulated rig's truth is sealed: not kept in the archive)\n")
+            continue
+        kept.append(line)
+    sealed = "".join(kept)
+    if "truth" in tomllib.loads(sealed).get("simulated_rig", {}):
+        raise CampaignError("simulated_rig.truth", "is written in a form the archive cannot seal",
+                            'write truth = "rig.toml" or a [simulated_rig.truth] table')
+    return sealed
 
 
 def _rig(data: Mapping[str, Any]) -> RigConfig:

@@ -43,6 +43,8 @@ class RunFile:
             self.t0_s = float(attrs["t0_s"])
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
+            self.rig: dict[str, object] = json.loads(attrs.get("rig_json", "{}"))
+            """What recorded it: for the simulated rig {"simulated": true, "variant": ..., "seed": ...}."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}
             self.channel_info = {name: read_channel_info(ds) for name, ds in h5["channels"].items()}

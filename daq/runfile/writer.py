@@ -8,6 +8,7 @@ interpolated (docs/runfile.md).
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 from collections.abc import Mapping, Sequence
@@ -64,6 +65,7 @@ class RunWriter:
         parameters_toml: str | None = None,
         campaign_toml: str | None = None,
         notes: str | None = None,
+        rig: Mapping[str, object] | None = None,
         flush_interval_s: float = 0.5,
         chunk_samples: int = 10_000,
     ):
@@ -92,6 +94,7 @@ class RunWriter:
             **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
             "conditions_json": conditions_json(conditions),
             **({"notes": notes} if notes is not None else {}),
+            **({"rig_json": json.dumps(dict(rig))} if rig is not None else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
         self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples)

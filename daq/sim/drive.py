@@ -52,6 +52,12 @@ class DriveNode(Node):
         self._setpoint_rad_s = 0.0
         self._releasing = self.speed_rad_s is not None
 
+    def restart(self) -> None:
+        """The shaft from rest: a speed set-point is ramped to again from zero; a release
+        is complete."""
+        self.speed_rad_s = None if self._releasing or self.speed_rad_s is None else 0.0
+        self._releasing = False
+
     def ramp(self, duration_s: float) -> float | None:
         """The imposed speed for the next block of duration_s."""
         if self.speed_rad_s is None:

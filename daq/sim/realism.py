@@ -4,11 +4,14 @@ resolution and lost frames (docs/can-protocol.md, "Simulated rig").
 A transducer reads gain * true + offset + noise (its calibration error, unknown to the
 host unless calibrated out); the 14-bit ADC then rounds and clips that to counts, with
 `effective_bits` of them meaningful. Each SENSOR_DATA frame is lost with probability
-`frame_loss`. Everything random draws from one generator seeded with `seed`.
+`frame_loss`. Everything random in one recording draws from one generator seeded with
+(`seed`, the recording's key): the run id the executor names, so a run measures the same
+noise whenever and in whatever order it is recorded.
 """
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -44,9 +47,9 @@ class Realism:
 class Measurement:
     """The sensor node's transducers and ADC under a Realism."""
 
-    def __init__(self, realism: Realism):
+    def __init__(self, realism: Realism, key: str = ""):
         self.realism = realism
-        self.rng = np.random.default_rng(realism.seed)
+        self.rng = np.random.default_rng(np.random.SeedSequence([realism.seed, zlib.crc32(key.encode())]))
         self._gain = np.array([realism.gain.get(name, 1.0) for name in CHANNEL_NAMES])
         self._offset = np.array([realism.offset.get(name, 0.0) for name in CHANNEL_NAMES])
         self._noise_std = np.array([realism.noise_std.get(name, 0.0) for name in CHANNEL_NAMES])

@@ -11,8 +11,19 @@ rig time ahead of the latest HOST_HEARTBEAT.ack_time_s. The host-heartbeat timeo
 (100 ms) counts rig time. While the rig waits for the host, rig time stands still and
 nothing moves; a host silent for 1 s of wall time then is declared lost all the same.
 
-Hidden model extensions (parameter overrides) change the simulator only; nothing the
-rig sends over the bus reveals them.
+Reproducible to the sample. Each sensor START begins a recording from the model at rest
+in the configuration commanded so far (accumulator, load, drive set-point), the motion
+commanded so far replayed from its first sample, the measurement's noise seeded by
+(seed, recording key), at a block boundary; from there on everything is rig time. So a
+recording depends on the commands and their order, never on when they arrived or how
+fast the host is: pacing (above, and `realtime`) changes when frames are delivered, not
+what they hold. The executor commands a run's set-up and motion before its START and
+names the recording after the run (`name_next_recording`).
+
+The rig is its own parameter set (`parameters`, default the packaged one) with
+`hidden_overrides` on top, the sealed truth (daq/sim/variants.py draws random ones); it
+is integrated at `rtol` (default RIG_RTOL, below the measurement noise). Nothing the rig
+sends over the bus reveals either.
 """
 
 from __future__ import annotations
@@ -36,6 +47,10 @@ from daq.sim.realism import Realism
 from daq.sim.sensor_node import SensorNode, TruthSink
 from model import ParameterSet, Simulator, load_parameters
 
+RIG_RTOL = 1e-6
+"""The rig's integration tolerance: its own numerical error stays below the measurement
+noise (the model's default 1e-4 leaves 0.5-1 % pressure error; docs/model.md)."""
+
 BLOCK_S = 0.01
 HEARTBEAT_EVERY_BLOCKS = 2
 HOST_TIMEOUT_S = 0.1
@@ -52,24 +67,25 @@ class SimulatedRig:
     def __init__(self, bus_config: BusConfig = BusConfig(), *, accumulator_l: float = 0.32,
                  parameters: ParameterSet | None = None, hidden_overrides: Mapping[str, float] | None = None,
                  sample_rate_hz: float = 10_000.0, realism: Realism = Realism(), realtime: bool = False,
-                 limits: RigLimits = RigLimits(), truth_sink: TruthSink | None = None):
+                 limits: RigLimits = RigLimits(), truth_sink: TruthSink | None = None, rtol: float = RIG_RTOL):
         base = parameters if parameters is not None else load_parameters()
         self._parameters = base.with_values(hidden_overrides or {}, origin="hidden extension")
         self.bus_config = bus_config
         self.sample_rate_hz = sample_rate_hz
         self.realtime = realtime
+        self.rtol = rtol
         self.codec = Codec()
         self.actuator = ActuatorNode(self.codec, sample_rate_hz, limits)
         self.load_bank = LoadBankNode(self.codec, limits)
         self.drive = DriveNode(self.codec)
-        self.sensor = SensorNode(self.codec, sample_rate_hz, realism, truth_sink)
+        self.sensor = SensorNode(self.codec, sample_rate_hz, realism, truth_sink, on_start=self._begin_recording)
         self.nodes: tuple[Node, ...] = (self.actuator, self.load_bank, self.drive, self.sensor)
         self.log: list[tuple[float, str]] = []
         """(rig time, what happened) for host loss, emergency stops and ignored frames."""
         self.host_losses: list[tuple[float, float]] = []
         """(rig time the host was last heard, rig time it was declared lost)."""
         self.error: Exception | None = None
-        self._simulator = Simulator(self._parameters, accumulator_l, sample_rate_hz)
+        self._simulator = self._at_rest(accumulator_l)
         self._block_samples = round(BLOCK_S * sample_rate_hz)
         self._samples = 0
         self._blocks = 0
@@ -123,11 +139,28 @@ class SimulatedRig:
         with self._lock:
             if not self.actuator.trajectory.settled:
                 raise RuntimeError("change the accumulator only with the actuator at rest (hold or stop it first)")
-            simulator = Simulator(self._parameters, accumulator_l, self.sample_rate_hz,
-                                  initial_displacement_m=self.actuator.trajectory.position_m)
-            simulator.set_load_ohm(self.load_bank.load_ohm)
-            simulator.set_drive_speed_rad_s(self.drive.speed_rad_s)
-            self._simulator = simulator
+            self._simulator = self._at_rest(accumulator_l)
+
+    def name_next_recording(self, key: str) -> None:
+        """The key (a run id) that seeds the next recording's measurement noise."""
+        self.sensor.next_key = key
+
+    def _at_rest(self, accumulator_l: float) -> Simulator:
+        """The model at rest with this accumulator, the piston where the actuator is, the
+        load and drive as commanded."""
+        trajectory = self.actuator.trajectory
+        simulator = Simulator(self._parameters, accumulator_l, self.sample_rate_hz, rtol=self.rtol,
+                              initial_displacement_m=trajectory.position_m, initial_velocity_m_s=trajectory.velocity_m_s)
+        simulator.set_load_ohm(self.load_bank.load_ohm)
+        simulator.set_drive_speed_rad_s(self.drive.speed_rad_s)
+        return simulator
+
+    def _begin_recording(self) -> None:
+        """A sensor START (module docstring, "Reproducible to the sample")."""
+        with self._lock:
+            self.actuator.trajectory.restart()
+            self.drive.restart()
+            self._simulator = self._at_rest(self._simulator.accumulator_l)
 
     def _run(self) -> None:
         """The rig's thread; should it fail, the nodes fall silent and `error` says why."""

@@ -2,7 +2,9 @@
 
 START(rate_hz) samples every channel at rate_hz (a divisor of the ADC's base rate),
 numbering samples from 0, and sends them three to a SENSOR_DATA frame; STOP (the safe
-state) sends what is left in a last, shorter frame. Measurement realism and frame loss
+state) sends what is left in a last, shorter frame. Each START begins a recording: the
+measurement's random generator is seeded afresh from the realism's seed and the
+recording's key (`next_key`, else the count of recordings), and `on_start` tells the rig. Measurement realism and frame loss
 come from daq/sim/realism.py; lost frames are remembered in `lost` as (first sample,
 samples) so tests can hold the host's gaps against them.
 """
@@ -28,11 +30,17 @@ class SensorNode(Node):
     prefix = "SENSOR"
     safe_commands = frozenset({"STOP"})
 
-    def __init__(self, codec: Codec, base_rate_hz: float, realism: Realism, truth_sink: TruthSink | None = None):
+    def __init__(self, codec: Codec, base_rate_hz: float, realism: Realism, truth_sink: TruthSink | None = None,
+                 on_start: Callable[[], None] = lambda: None):
         super().__init__(codec)
         self.base_rate_hz = base_rate_hz
+        self.realism = realism
         self.measurement = Measurement(realism)
         self.truth_sink = truth_sink
+        self.on_start = on_start
+        self.next_key: str | None = None
+        """The next recording's key (the run id); None: 'recording-<n>'."""
+        self.recordings = 0
         self.rate_hz = 0
         self.samples_streamed = 0
         self.lost: list[tuple[int, int]] = []
@@ -91,6 +99,11 @@ class SensorNode(Node):
                                  base_rate_hz=int(self.base_rate_hz), **self.status_tail())
 
     def _begin(self, rate_hz: int) -> None:
+        key = self.next_key if self.next_key is not None else f"recording-{self.recordings}"
+        self.next_key = None
+        self.recordings += 1
+        self.measurement = Measurement(self.realism, key)
+        self.on_start()
         self.rate_hz = rate_hz
         self._decimation = int(self.base_rate_hz) // rate_hz
         self._skip = 0

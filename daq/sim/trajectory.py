@@ -112,17 +112,28 @@ class Sampled:
                      for series in (self.displacement_m, self.velocity_m_s, self.acceleration_m_s2))
 
 
+def _end_position_m(segment: Segment) -> float:
+    """Where a segment ends: a move exactly at its target (so a later plan starts from
+    the same position to the last bit, however the move was entered)."""
+    if isinstance(segment, Move):
+        return segment.end_m
+    return float(segment.sample(np.array([segment.duration_s]))[0][0])
+
+
 def positioning(start_m: float, end_m: float) -> list[Segment]:
     """A move from rest at start_m to rest at end_m; nothing if already there."""
     return [Move(start_m, end_m)] if abs(end_m - start_m) > 1e-9 else []
 
 
 class Trajectory:
-    """Plays segments sample by sample; `plan` replaces whatever is playing."""
+    """Plays segments sample by sample; `plan` replaces whatever is playing, `restart`
+    plays the present plan again from its beginning."""
 
     def __init__(self, position_m: float, sample_rate_hz: float):
         self.dt = 1.0 / sample_rate_hz
         self._segments: deque[Segment] = deque([Still(position_m)])
+        self._plan: tuple[Segment, ...] = tuple(self._segments)
+        self._plan_start = (position_m, 0.0)
         self._elapsed_samples = 0
         self.position_m = position_m
         self.velocity_m_s = 0.0
@@ -137,8 +148,19 @@ class Trajectory:
         self._segments = deque(segments)
         self._elapsed_samples = 0
         if not segments or not math.isinf(segments[-1].duration_s):
-            end = segments[-1].sample(np.array([segments[-1].duration_s]))[0][0] if segments else self.position_m
-            self._segments.append(Still(float(end)))
+            self._segments.append(Still(_end_position_m(segments[-1]) if segments else self.position_m))
+        self._plan = tuple(self._segments)
+        self._plan_start = (self.position_m, self.velocity_m_s)
+
+    def restart(self) -> None:
+        """Play the present plan again from its first sample, from where it began; once
+        settled, hold still where it is."""
+        if self.settled:
+            self._plan = (self._segments[0],)
+            self._plan_start = (self.position_m, 0.0)
+        self._segments = deque(self._plan)
+        self._elapsed_samples = 0
+        self.position_m, self.velocity_m_s = self._plan_start
 
     def next(self, n: int) -> Samples:
         """The next n samples (sample k lies (k + 1) dt after the last one played)."""
