@@ -77,16 +77,20 @@ def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveId
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:
-    """base with the identified values (online, and C_gen from the offline runs), each
-    with its source and interval."""
+    """base with the identified values (online, the return pressure where the runs
+    determine it, and C_gen from the offline runs), each with its source and interval;
+    an estimate on its parameter's bound says so in its source. Always a valid set: every
+    estimate lies within its parameter's range."""
     ident = result.identification
     chosen = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
-    methods = {name: fit.method for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods = {name: ident.method_of(name).method for name in ident.online}
     methods["c_gen_nm_s_rad"] = ident.offline.method
     params = base
     for name, estimate in chosen.items():
         lo, hi = estimate.ci95
         origin = f"identified from {result.archive} by regen identify ({methods[name]}), 95 % CI [{lo:.6g}, {hi:.6g}]"
+        if estimate.at_bound:
+            origin += f"; on its {estimate.at_bound} bound"
         params = params.with_values({name: estimate.value}, origin=origin)
     updated = {name: replace(params.parameters[name], status="identified") for name in chosen}
     return ParameterSet("identified", {**params.parameters, **updated})
@@ -94,15 +98,21 @@ def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> 
 
 def identification_json(result: ArchiveIdentification) -> dict:
     ident = result.identification
-    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
     friction = ident.fits["fit_viscous_friction_open_circuit"].figure
+
+    def described(name: str, e) -> dict:
+        fit = ident.method_of(name)
+        return {**e.as_dict(), "method": fit.method, "runs_used": list(fit.runs_used)}
+
     return {
         "archive": result.archive,
-        **{name: {**e.as_dict(), "method": methods[name].method, "runs_used": list(methods[name].runs_used)}
-           for name, e in ident.online.items()},
+        **{name: described(name, e) for name, e in ident.online.items()},
         "runs_used": ident.runs_used,
         "c_v_speed_range_rpm": list(friction["speed_range_rpm"]),
+        "evidence": {name: described(name, e) for name, e in ident.evidence.items()},
+        "open": {name: v.as_dict() for name, v in ident.open.items()},
         "offline": {**{name: e.as_dict() for name, e in ident.offline.estimates.items()},
+                    "evidence": {name: e.as_dict() for name, e in ident.offline.evidence.items()},
                     "runs_used": list(ident.offline.runs_used)},
         "runs": [e.as_dict() for e in ident.runs],
         "skipped": [vars(s) for s in result.skipped],

@@ -23,7 +23,13 @@ ROWS = (  # parameter, what it is, where in the paper
     ("j_t_kg_m2", "shaft inertia", "Eq 26"),
     ("eta_v_nominal", "nominal volumetric efficiency", "Eqs 18-19, Fig 18"),
     ("c_gen_nm_s_rad", "generator drag (offline)", "Fig 8b"),
+    ("return_gauge_pa", "tank (return) pressure", "not in the paper"),
 )
+EVIDENCE = {  # evidence term: what it is
+    "coulomb_torque_nm": "Coulomb torque beside C_v (shaft misalignment)",
+    "rectifier_drop_v": "rectifier forward drop beside k_V, R_in",
+    "p_cv_pa": "check-valve preload, from the chamber pressures",
+}
 
 
 def register(app: typer.Typer) -> None:
@@ -112,13 +118,21 @@ def _print_estimates(result, base) -> None:
     table = Table(title=f"identified from {result.archive} ({len(ident.runs_used)} runs)")
     for col in ("parameter", "what", "paper", "value", "95 % interval", "unit", "default", "method", "runs"):
         table.add_column(col, justify="right" if col in ("value", "95 % interval", "default", "runs") else "left")
-    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods = {name: ident.method_of(name) for name in ident.online}
     methods["c_gen_nm_s_rad"] = ident.offline
     for name, label, where in ROWS:
+        if name not in estimates:
+            continue
         e = estimates[name]
-        table.add_row(name, label, where, f"{e.value:.5g}", f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
+        table.add_row(name, label, where, f"{e.value:.5g}" + (" (bound)" if e.at_bound else ""),
+                      f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
                       f"{base[name]:.5g}", methods[name].method, str(len(methods[name].runs_used)))
     console.print(table)
+    for e in estimates.values():
+        if e.at_bound:
+            console.print(e.note, highlight=False)
+    _print_evidence(ident)
+    _print_open(ident)
     offline = Table(title="offline generator (Figs 7-8) beside the online values")
     for col in ("parameter", "offline", "95 % interval", "online"):
         offline.add_column(col, justify="left" if col == "parameter" else "right")
@@ -129,6 +143,27 @@ def _print_estimates(result, base) -> None:
     speed = ident.fits["fit_viscous_friction_open_circuit"].figure["speed_range_rpm"]
     console.print(f"C_v fitted over {speed[0]:.0f}-{speed[1]:.0f} rpm; rotor fits agreed after "
                   f"{ident.rotor_rounds} rounds", highlight=False)
+
+
+def _print_evidence(ident) -> None:
+    if not ident.evidence:
+        return
+    table = Table(title="evidence: terms fitted beside the paper's parameters, so that they stay unbiased")
+    for col in ("term", "what", "value", "95 % interval", "unit", "method"):
+        table.add_column(col, justify="right" if col in ("value", "95 % interval") else "left")
+    for name, e in ident.evidence.items():
+        table.add_row(name, EVIDENCE.get(name, ""), f"{e.value:.4g}" + (" (bound)" if e.at_bound else ""),
+                      f"[{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]", e.unit, ident.method_of(name).method)
+    console.print(table)
+
+
+def _print_open(ident) -> None:
+    table = Table(title="values the paper leaves open: does this archive determine them?")
+    for col in ("value", "determined", "method", "why, or which runs would"):
+        table.add_column(col)
+    for name, v in ident.open.items():
+        table.add_row(name, "yes" if v.determined else "no", v.method, " ".join(v.detail.split()))
+    console.print(table)
 
 
 def _print_runs(runs) -> None:

@@ -11,11 +11,11 @@ from model.identification.inertia import fit_shaft_inertia
 from model.identification.leakage import fit_leakage_etav
 from model.identification.offline import fit_offline_generator
 from model.identification.records import RunRecord, reduce_run
-from model.identification.sequence import Identification, identify
+from model.identification.sequence import Identification, OpenValue, identify
 from model.identification.torque_constant import fit_torque_constant
 
 __all__ = [
-    "Estimate", "Fit", "Identification", "IdentificationError", "RunEfficiency", "RunRecord",
+    "Estimate", "Fit", "Identification", "IdentificationError", "OpenValue", "RunEfficiency", "RunRecord",
     "fit_electrical_grid", "fit_leakage_etav", "fit_offline_generator", "fit_shaft_inertia",
     "fit_torque_constant", "fit_viscous_friction_open_circuit", "identify", "reduce_run", "run_efficiencies",
 ]

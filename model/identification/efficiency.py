@@ -7,8 +7,8 @@ Over the settled whole cycles of a loaded run:
     eta_v   = eta_cap / eta_m                                        (Eq 42)
 
 with T_m the mean motor torque (Eq 24, measured pressure), T_rf the friction torque as
-the shaft feels it on average, C_v mean(omega^2) / mean(omega) (friction power over mean
-speed), and P_in the mean of the measured force times the piston velocity (Eq 7 as
+the shaft feels it on average, T_c + C_v mean(omega^2) / mean(omega) (friction power over
+mean speed; T_c the Coulomb torque where identified, else 0), and P_in the mean of the measured force times the piston velocity (Eq 7 as
 F v; the velocity from the filtered displacement). R_in and C_v are the identified
 values. Eq 42's eta_v is a power ratio, not the flow ratio of Fig 18 (model/etav.py):
 it also carries the valves', hose's and accumulator's losses.
@@ -45,16 +45,17 @@ def efficiency_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
 
 def run_efficiencies(
     records: Sequence[RunRecord], *, r_in_ohm: float, c_v_nm_s_rad: float, d_m_m3_rev: float,
-    return_gauge_pa: float, eta_m: float = 1.0,
+    return_gauge_pa: float, eta_m: float = 1.0, coulomb_torque_nm: float = 0.0,
 ) -> list[RunEfficiency]:
     """eta_m, eta_cap and eta_v of every loaded sine run that recorded the channels needed."""
-    return [_one(r, r_in_ohm, c_v_nm_s_rad, d_m_m3_rev, return_gauge_pa, eta_m) for r in efficiency_runs(records)]
+    return [_one(r, r_in_ohm, c_v_nm_s_rad, coulomb_torque_nm, d_m_m3_rev, return_gauge_pa, eta_m)
+            for r in efficiency_runs(records)]
 
 
-def _one(r: RunRecord, r_in: float, c_v: float, d_m: float, p_return: float, eta_m: float) -> RunEfficiency:
+def _one(r: RunRecord, r_in: float, c_v: float, t_c: float, d_m: float, p_return: float, eta_m: float) -> RunEfficiency:
     ch = r.channels
     torque = r.mean(motor_torque_nm(ch["p_motor_pa"], p_return, d_m, eta_m))
-    friction = c_v * r.mean(ch["speed_rad_s"] ** 2) / r.mean(ch["speed_rad_s"])
+    friction = t_c + c_v * r.mean(ch["speed_rad_s"] ** 2) / r.mean(ch["speed_rad_s"])
     power_in = r.mean(ch["force_n"] * ch["velocity_m_s"])
     captured = r.mean(ch["current_a"] ** 2) * (r_in + r.load_ohm)
     mechanical = (torque - friction) / torque

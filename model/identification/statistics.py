@@ -10,8 +10,17 @@ the effective sample size is n_eff = sum over runs of n_run / tau_run, and the c
 is inflated by n / n_eff. The 95 % quantile is Student's t with n_eff - p degrees of
 freedom.
 
-These intervals cover random error only; a bias from a wrong fixed parameter (the return
-pressure, say) is not in them.
+That interval sees the random error within runs only. Model-form error (a term the fit
+lacks, a rig that is not the model) moves each run's estimate its own way, so the fits
+also compute the between-run interval, the cluster-robust ("sandwich") covariance with
+the runs as clusters,
+
+    cov = G/(G-1) (J^T J)^-1 [sum_g (J_g^T r_g)(J_g^T r_g)^T] (J^T J)^-1,
+
+with Student's t at G - 1 degrees of freedom (the analytic form of the run-level
+jackknife), and report, per parameter, the wider of the two (ci95). With fewer than
+MIN_RUNS_BETWEEN runs the between-run scatter cannot be estimated and the within-run
+interval stands alone.
 """
 
 from __future__ import annotations
@@ -19,7 +28,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
+from scipy import optimize, stats
+
+MIN_RUNS_BETWEEN = 3
 
 
 def integrated_autocorrelation_time(residuals: np.ndarray) -> float:
@@ -58,19 +69,64 @@ def ci95_from_jacobian(
     return [(float(v - h), float(v + h)) for v, h in zip(values, half)]
 
 
+def ci95_between_runs(
+    values: np.ndarray, jacobian: np.ndarray, residual_blocks: Sequence[np.ndarray]
+) -> list[tuple[float, float]] | None:
+    """95 % intervals from the scatter between runs (cluster-robust covariance, one
+    cluster per block); None with fewer than MIN_RUNS_BETWEEN blocks."""
+    blocks = [b for b in residual_blocks]
+    g = sum(1 for b in blocks if b.size)
+    if g < MIN_RUNS_BETWEEN:
+        return None
+    values = np.atleast_1d(np.asarray(values, dtype=float))
+    jac = np.atleast_2d(np.asarray(jacobian, dtype=float))
+    bread = np.linalg.pinv(jac.T @ jac)
+    edges = np.r_[0, np.cumsum([b.size for b in blocks])]
+    scores = np.array([jac[a:z].T @ r for a, z, r in zip(edges[:-1], edges[1:], blocks) if r.size])
+    covariance = g / (g - 1) * bread @ (scores.T @ scores) @ bread
+    half = stats.t.ppf(0.975, g - 1) * np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    return [(float(v - h), float(v + h)) for v, h in zip(values, half)]
+
+
+def ci95(values: np.ndarray, jacobian: np.ndarray, residual_blocks: Sequence[np.ndarray]) -> list[tuple[float, float]]:
+    """Per parameter the wider of the within-run (ci95_from_jacobian) and the between-run
+    (ci95_between_runs) 95 % interval, centred on the value."""
+    within = ci95_from_jacobian(values, jacobian, residual_blocks)
+    between = ci95_between_runs(values, jacobian, residual_blocks)
+    if between is None:
+        return within
+    return [w if w[1] - w[0] >= b[1] - b[0] else b for w, b in zip(within, between)]
+
+
 def linear_fit(
-    regressors: Sequence[np.ndarray], target: np.ndarray, blocks: Sequence[slice]
+    regressors: Sequence[np.ndarray], target: np.ndarray, blocks: Sequence[slice],
+    bounds: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> tuple[np.ndarray, list[tuple[float, float]], np.ndarray]:
     """Least squares of target = sum_j c_j regressor_j (no intercept unless a regressor
-    is constant); blocks cut the samples into runs for the autocorrelation.
+    is constant), each c_j within bounds (lower, upper) if given (scipy's lsq_linear);
+    blocks cut the samples into runs for the autocorrelation and the between-run scatter.
 
-    Returns the coefficients, their 95 % intervals and the residuals.
+    Returns the coefficients, their 95 % intervals (ci95) and the residuals.
     """
     x = np.column_stack(regressors)
-    coefficients, *_ = np.linalg.lstsq(x, target, rcond=None)
+    coefficients = bounded_lstsq(x, target, bounds)
     residuals = target - x @ coefficients
-    ci = ci95_from_jacobian(coefficients, -x, [residuals[b] for b in blocks])
+    ci = ci95(coefficients, -x, [residuals[b] for b in blocks])
     return coefficients, ci, residuals
+
+
+def bounded_lstsq(x: np.ndarray, target: np.ndarray, bounds: tuple[Sequence[float], Sequence[float]] | None) -> np.ndarray:
+    """argmin |x c - target| with lower <= c <= upper (plain least squares without bounds
+    or when the plain optimum is inside them)."""
+    coefficients, *_ = np.linalg.lstsq(x, target, rcond=None)
+    if bounds is None:
+        return coefficients
+    lower, upper = np.asarray(bounds[0], float), np.asarray(bounds[1], float)
+    if np.all(coefficients >= lower) and np.all(coefficients <= upper):
+        return coefficients
+    scale = np.maximum(np.linalg.norm(x, axis=0), np.finfo(float).tiny)
+    result = optimize.lsq_linear(x / scale, target, bounds=(lower * scale, upper * scale), method="bvls")
+    return np.clip(result.x / scale, lower, upper)
 
 
 def stacked(parts: Sequence[Sequence[np.ndarray]]) -> tuple[list[np.ndarray], list[slice]]:
