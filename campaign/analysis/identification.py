@@ -30,7 +30,8 @@ from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
 
 KINDS = ("sine", "open_circuit", "offline_generator")
-IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a", "torque_nm")
+IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
+                           "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
 RPM = 2.0 * math.pi / 60.0

@@ -57,6 +57,9 @@ class RunRecord:
     amplitude_m: float | None = None
     accumulator_l: float | None = None
     drive_speed_rad_s: float | None = None
+    start: Mapping[str, float] = field(default_factory=dict)
+    """Each channel's first sample as recorded (unfiltered): a run recorded from rest
+    shows the circuit at the tank pressure there (return_pressure.py)."""
 
     @property
     def sample_rate_hz(self) -> float:
@@ -114,6 +117,7 @@ def reduce_run(
         dynamic=inside & (np.abs(reduced["speed_rad_s"]) > MIN_SPEED_RAD_S),
         load_ohm=load_ohm, frequency_hz=frequency_hz, amplitude_m=amplitude_m,
         accumulator_l=accumulator_l, drive_speed_rad_s=drive_speed_rad_s,
+        start={name: float(values[0]) for name, values in channels.items() if len(values)},
     )
 
 

@@ -1,17 +1,25 @@
 """The tank (return) pressure P_r from the chamber pressures (not given in the paper).
 
-Each chamber refills from the tank through its inlet check valve and delivers into the
-line through its outlet valve (Eqs 8-9: Q = C_d A_cv sqrt(2 (dp - P_cv) / rho) above the
-preload P_cv). Away from the stroke's ends the chamber's flow is the piston's, Q = A |v|
-(A_cap or A_rod; the oil's compression is a fraction of a per cent there), so
+At rest the whole circuit settles at the tank pressure (the chambers through their
+refill valves, the line through the motor): a run recorded from rest reads P_r on every
+pressure transducer at its first sample (RunRecord.start). Those readings, where the
+shaft is still and the transducers agree within REST_SPREAD_PA, give P_r directly.
 
-    refilling:   P_r - p_chamber  = P_cv + a Q^2                 (inlet valve open)
-    delivering:  p_chamber - p_line = P_cv + a Q^2               (outlet valve open)
+In motion each chamber refills from the tank through its inlet check valve and delivers
+into the line through its outlet valve (Eqs 8-9: Q = C_d A_cv sqrt(2 (dp - P_cv) / rho)
+above the preload). Away from the stroke's ends the chamber's flow is the piston's,
+Q = A |v| (A_cap or A_rod; the oil's compression is a fraction of a per cent there), so
 
-with a = rho / (2 (C_d A_cv)^2). Both chambers, both valves of a kind: one linear least
-squares in (P_r, P_cv, a) over every run, p_cap_pa and p_rod_pa against p_acc_pa (the
-line at the accumulator port), gauge. The delivering rows fix P_cv and a, the refilling
-rows then P_r; refilling alone would fix only P_r - P_cv.
+    refilling:   p_chamber = (P_r - P_cv,refill) - a Q^2            (inlet valve open)
+    delivering:  p_chamber - p_line = P_cv + a Q^2                  (outlet valve open)
+
+with a = rho / (2 (C_d A_cv)^2), one valve type. Both chambers: one linear least squares
+in (P_r - P_cv,refill, P_cv, a) over every run, p_cap_pa and p_rod_pa against p_acc_pa
+(the line at the accumulator port), gauge. The refilling rows fix only the difference
+P_r - P_cv,refill: the refill valves' preload is evidence where a run recorded from rest
+gives P_r. Without such a run P_r is bracketed, between that difference (a refill valve
+without preload) and the difference plus the outlet valves' preload (the same valve
+type), and reported as not determined.
 
 Samples used: the run's dynamic samples where the piston moves at 30 % of its peak speed
 or more (away from the reversals, where the chamber's oil decompresses or compresses),
@@ -22,23 +30,30 @@ standard deviations) are dropped, twice, as the selection's edges (a valve crack
 not follow the law.
 
 Identifiability: the refilling chamber must not cavitate at the speeds recorded. With an
-open tank (P_r = 0 gauge) the 0.7 bar preload leaves 0.3 bar, so a fast run (1 Hz/25 mm)
-cavitates through most of its refill and only the slower parts of the stroke count;
-0.5 Hz runs refill without cavitating.
+open tank (P_r = 0 gauge) a 0.7 bar refill preload leaves 0.3 bar, so a fast run
+(1 Hz/25 mm) cavitates through most of its refill and only the slower parts of the
+stroke count; 0.5 Hz runs refill without cavitating.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy import stats
 
-from model.identification.estimate import Bounds, Fit, IdentificationError, bounded_estimate
+from model.identification.estimate import Bounds, Estimate, Fit, IdentificationError, bounded_estimate
 from model.identification.records import RunRecord
 from model.identification.statistics import bounded_lstsq, ci95
 from model.thinning import thinned
 
 CHANNELS = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "velocity_m_s")
+PRESSURES = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa")
+REST_SPEED_RAD_S = 1.0
+REST_SPREAD_PA = 0.2e5
+REST_RESOLUTION_PA = 0.02e5
+"""Floor of the rest reading's half-interval: a few ADC counts of a 250 bar transducer."""
 ATMOSPHERE_PA = 101325.0
 MIN_ABSOLUTE_PA = 0.25e5
 MIN_SPEED_FRACTION = 0.3
@@ -55,21 +70,81 @@ def refill_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
 def fit_return_pressure_refill(
     records: Sequence[RunRecord], *, a_cap_m2: float, a_rod_m2: float, bounds: Bounds | None = None,
 ) -> Fit:
-    """return_gauge_pa (Pa) from the refilling and delivering chambers, with the valves'
-    preload P_cv (p_cv_pa) as evidence.
+    """return_gauge_pa (Pa) from runs recorded from rest and from the refilling and
+    delivering chambers, with the valves' preloads (p_cv_pa, p_cv_refill_pa) as evidence.
 
     figure: refill flow_m3_s and chamber_pa (thinned, refilling rows), the fitted
-    drop coefficient valve_pa_s2_m6, and rows (refilling, delivering) used.
+    drop coefficient valve_pa_s2_m6, rows (refilling, delivering) used, rest_readings,
+    determined and detail (a sentence: how, or which runs would determine it).
     """
     bounds = bounds or {}
+    rest = _rest(records, bounds)
+    valves = _valve_fit(records, a_cap_m2, a_rod_m2)
+    if rest is None and isinstance(valves, str):
+        raise IdentificationError(valves + "; or record a run from rest (settle_s = 0), whose first sample reads "
+                                  "the tank pressure")
+    evidence: dict[str, Estimate] = {}
+    figure: dict = {"rest_readings": 0 if rest is None else rest[1]}
+    if not isinstance(valves, str):
+        (difference, p_cv, used), valve_figure = valves
+        figure.update(valve_figure)
+        evidence["p_cv_pa"] = bounded_estimate("p_cv_pa", p_cv.value, p_cv.ci95, "Pa", bounds)
+    if rest is not None:
+        p_r, readings, runs = rest
+        if not isinstance(valves, str):
+            refill = (p_r.value - difference.value, _hypot_interval(p_r, difference, -1.0))
+            evidence["p_cv_refill_pa"] = bounded_estimate("p_cv_refill_pa", refill[0], refill[1], "Pa", bounds)
+            runs = tuple(dict.fromkeys((*runs, *used)))
+        figure.update(determined=True, detail=f"determined from {readings} readings at rest")
+    else:
+        lo, hi = difference.ci95[0], difference.ci95[1] + p_cv.value
+        value = difference.value + p_cv.value / 2.0
+        p_r = bounded_estimate("return_gauge_pa", value, (lo, hi), "Pa", bounds)
+        runs = used
+        figure.update(determined=False, detail=(
+            "not determined: in motion the refilling chambers fix only P_r less the refill valves' preload "
+            f"({difference.value / 1e5:.3f} bar), so P_r is bracketed by that and the outlet valves' preload "
+            f"({p_cv.value / 1e5:.3f} bar); record a run from rest (settle_s = 0), whose first sample reads P_r"))
+    return Fit("fit_return_pressure_refill", {"return_gauge_pa": p_r}, tuple(runs), figure, evidence)
+
+
+def _rest(records: Sequence[RunRecord], bounds: Bounds) -> tuple[Estimate, int, tuple[str, ...]] | None:
+    """P_r from the first samples of runs recorded from rest (shaft still, transducers
+    agreeing), the number of readings and the runs; None without any."""
+    per_run, runs = [], []
+    for r in records:
+        values = [r.start[name] for name in PRESSURES if name in r.start and math.isfinite(r.start[name])]
+        speed = r.start.get("speed_rad_s", math.nan)
+        if len(values) >= 2 and abs(speed) < REST_SPEED_RAD_S and max(values) - min(values) < REST_SPREAD_PA:
+            per_run.append(values)
+            runs.append(r.run_id)
+    if not per_run:
+        return None
+    means = np.array([np.mean(v) for v in per_run])
+    readings = np.concatenate([np.asarray(v, float) for v in per_run])
+    value = float(np.mean(readings))
+    half = REST_RESOLUTION_PA
+    if means.size >= 2:
+        half = max(half, float(stats.t.ppf(0.975, means.size - 1) * np.std(means, ddof=1) / math.sqrt(means.size)))
+    estimate = bounded_estimate("return_gauge_pa", value, (value - half, value + half), "Pa", bounds)
+    return estimate, int(readings.size), tuple(runs)
+
+
+def _hypot_interval(a: Estimate, b: Estimate, sign: float) -> tuple[float, float]:
+    value = a.value + sign * b.value
+    half = math.hypot(a.half_width, b.half_width)
+    return value - half, value + half
+
+
+def _valve_fit(records: Sequence[RunRecord], a_cap_m2: float, a_rod_m2: float):
+    """((P_r - P_cv,refill, P_cv, run ids), figure) from the valve law, or why not."""
     runs = refill_runs(records)
     used = [(r, b) for r, b in ((r, _rows(r, a_cap_m2, a_rod_m2)) for r in runs) if b[1].size]
     x = np.concatenate([np.zeros((0, 3)), *(b[0] for _, b in used)])
     y = np.concatenate([np.zeros(0), *(b[1] for _, b in used)])
     run_of = np.concatenate([np.zeros(0, int), *(np.full(b[1].size, i) for i, (_, b) in enumerate(used))])
     keep = np.ones(y.size, bool)
-    lower = [bounds.get("return_gauge_pa", (0.0, np.inf))[0], 0.0, 0.0]
-    upper = [bounds.get("return_gauge_pa", (0.0, np.inf))[1], np.inf, np.inf]
+    lower, upper = [-ATMOSPHERE_PA, 0.0, 0.0], [np.inf, np.inf, np.inf]
     for _ in range(3 if y.size else 0):
         values = bounded_lstsq(x[keep], y[keep], (lower, upper))
         residuals = y - x @ values
@@ -77,7 +152,7 @@ def fit_return_pressure_refill(
         keep = np.abs(residuals) <= OUTLIER_SIGMAS * max(sigma, 1.0)
     refills, deliveries = int(np.sum(keep & (x[:, 0] > 0))), int(np.sum(keep & (x[:, 0] == 0)))
     if refills < MIN_ROWS or deliveries < MIN_ROWS:
-        raise IdentificationError(
+        return (
             "fit_return_pressure_refill needs sine or open-circuit runs recording p_cap_pa, p_rod_pa, p_acc_pa and "
             f"displacement_m in which a chamber refills without cavitating; the archive has {refills} refilling and "
             f"{deliveries} delivering samples that follow the valve law: add slow sine runs (e.g. 0.5 Hz/25 mm at "
@@ -89,19 +164,21 @@ def fit_return_pressure_refill(
     kept_runs = run_of[keep][order]
     splits = np.flatnonzero(np.diff(kept_runs)) + 1
     intervals = ci95(values, -x[keep][order], np.split(residuals[keep][order], splits))
-    p_r = bounded_estimate("return_gauge_pa", float(values[0]), intervals[0], "Pa", bounds)
-    p_cv = bounded_estimate("p_cv_pa", float(values[1]), intervals[1], "Pa", bounds)
+    difference = Estimate(float(values[0]), intervals[0], "Pa")
+    p_cv = Estimate(float(values[1]), intervals[1], "Pa")
     refill = keep & (x[:, 0] > 0)
     figure = {
         **thinned({"flow_m3_s": np.sqrt(-x[refill, 2]), "chamber_pa": y[refill]}),
         "valve_pa_s2_m6": float(values[2]), "rows": (int(refill.sum()), int((keep & (x[:, 0] == 0)).sum())),
+        "refill_difference_pa": difference.value,
     }
-    return Fit("fit_return_pressure_refill", {"return_gauge_pa": p_r}, tuple(r.run_id for r, _ in used), figure,
-               {"p_cv_pa": p_cv})
+    return (difference, p_cv, tuple(r.run_id for r, _ in used)), figure
+
+
 
 
 def _rows(r: RunRecord, a_cap_m2: float, a_rod_m2: float) -> tuple[np.ndarray, np.ndarray]:
-    """Design rows [P_r, P_cv, a] and targets of one run: refilling rows p = P_r - P_cv - a Q^2,
+    """Design rows [P_r - P_cv,refill, P_cv, a] and targets of one run: refilling rows p = (P_r - P_cv,refill) - a Q^2,
     delivering rows p - p_line = P_cv + a Q^2."""
     ch = r.channels
     v = ch["velocity_m_s"]
@@ -112,7 +189,7 @@ def _rows(r: RunRecord, a_cap_m2: float, a_rod_m2: float) -> tuple[np.ndarray, n
         q2 = (area * v) ** 2
         refill = fast & expanding & (p + ATMOSPHERE_PA > MIN_ABSOLUTE_PA) & (p < line - MIN_REFILL_BELOW_LINE_PA)
         deliver = fast & ~expanding & (p - line > 0.0) & (p - line < MAX_DELIVERY_DROP_PA)
-        rows += [np.column_stack([np.ones(refill.sum()), -np.ones(refill.sum()), -q2[refill]]),
+        rows += [np.column_stack([np.ones(refill.sum()), np.zeros(refill.sum()), -q2[refill]]),
                  np.column_stack([np.zeros(deliver.sum()), np.ones(deliver.sum()), q2[deliver]])]
         targets += [p[refill], (p - line)[deliver]]
     return np.concatenate(rows), np.concatenate(targets)

@@ -109,7 +109,7 @@ def identify(records: Sequence[RunRecord], params: ParameterSet) -> Identificati
     electrical = _attempt(problems, lambda: fit_electrical_grid(
         records, l_in_h=params["l_in_h"], bounds=bounds, rectifier_current_a=params["rectifier_current_a"]))
     returned: Fit | str = _return_pressure(records, params, bounds)
-    p_r: Estimate | float = returned[RETURN] if isinstance(returned, Fit) else params[RETURN]
+    p_r = returned[RETURN] if isinstance(returned, Fit) else _undetermined(params, bounds)
     rotor = _attempt(problems, lambda: _rotor(records, motor, p_r))
     offline = _attempt(problems, lambda: fit_offline_generator(records, bounds))
     if not leakage_runs(records):
@@ -126,7 +126,7 @@ def identify(records: Sequence[RunRecord], params: ParameterSet) -> Identificati
     coulomb = evidence.get("coulomb_torque_nm")
     runs = run_efficiencies(records, r_in_ohm=online["r_in_ohm"].value, c_v_nm_s_rad=online["c_v_nm_s_rad"].value,
                             d_m_m3_rev=params["d_m_m3_rev"], eta_m=params["eta_m"],
-                            return_gauge_pa=p_r.value if isinstance(p_r, Estimate) else p_r,
+                            return_gauge_pa=p_r.value,
                             coulomb_torque_nm=coulomb.value if coulomb else 0.0)
     order = (*ONLINE, *((RETURN,) if RETURN in online else ()))
     return Identification(fits, {name: online[name] for name in order}, offline, runs, rounds, evidence,
@@ -139,8 +139,8 @@ def open_values(fits: Mapping[str, Fit], returned: Fit | str, offline: Fit) -> d
     electrical = fits["fit_electrical_grid"].figure
     c_gen = offline["c_gen_nm_s_rad"]
     values = [
-        OpenValue(RETURN, isinstance(returned, Fit), "fit_return_pressure_refill",
-                  "determined from the refilling and delivering chambers' pressures" if isinstance(returned, Fit)
+        OpenValue(RETURN, isinstance(returned, Fit) and bool(returned.figure["determined"]), "fit_return_pressure_refill",
+                  returned.figure["detail"] if isinstance(returned, Fit)
                   else f"not determined, the parameter set's value is used: {returned}"),
         OpenValue("c_gen_nm_s_rad", True, offline.method,
                   "determined from the offline runs' torque" + (f"; {c_gen.note}" if c_gen.at_bound else "")),
@@ -171,11 +171,20 @@ def _return_pressure(records: Sequence[RunRecord], params: ParameterSet, bounds:
         return str(exc)
 
 
+def _undetermined(params: ParameterSet, bounds: Bounds) -> Estimate:
+    """The parameter set's return pressure where the runs cannot determine it, its
+    interval its whole physical range (so that what it biases is widened honestly)."""
+    lo, hi = bounds[RETURN]
+    return Estimate(params[RETURN], (lo, hi), "Pa")
+
+
 def _rotor(records: Sequence[RunRecord], motor: dict, p_r: Estimate | float) -> tuple[tuple[Fit, Fit, Fit], int]:
     """C_v (and T_0), k_T, J_t alternated from J_t = 0 until they agree with each other."""
     j_t: Estimate | float = 0.0
     previous = None
-    for rounds in range(1, MAX_ROTOR_ROUNDS + 1):
+    rounds = 0
+    while rounds < MAX_ROTOR_ROUNDS:
+        rounds += 1
         friction = fit_viscous_friction_open_circuit(records, j_t_kg_m2=j_t, return_gauge_pa=p_r, **motor)
         c_v, constant = friction["c_v_nm_s_rad"], friction.figure["constant_torque"]
         torque = fit_torque_constant(records, c_v_nm_s_rad=c_v, j_t_kg_m2=j_t, constant_torque_nm=constant, **motor)
