@@ -63,10 +63,10 @@ def params():
 def test_paper_matrix_expands_to_every_distinct_run():
     plan = expand(load_campaign(PAPER))
     kinds = [run.kind for run in plan.runs]
-    # Section 4.1: 3 excitations × 4 loads online, 3 open circuit, 6 speeds × 4 loads offline;
+    # Section 4.1: 3 excitations × 4 loads online, 4 open circuit, 6 speeds × 4 loads offline;
     # Section 5: 2 + 4 + 4 validation runs, of which 4 repeat an identification condition.
-    assert (kinds.count("sweep"), kinds.count("open_circuit"), kinds.count("offline_generator")) == (18, 3, 24)
-    assert len({run.run_id for run in plan.runs}) == 45
+    assert (kinds.count("sweep"), kinds.count("open_circuit"), kinds.count("offline_generator")) == (18, 4, 24)
+    assert len({run.run_id for run in plan.runs}) == 46
     shared = plan.run("sweep-1hz-25mm-20ohm-0.32l-r1")
     assert shared.blocks == ("validate-load", "validate-accumulator")
     assert plan.run("sweep-0.5hz-25mm-11ohm-0.16l-r1").duration_s == 60.0  # 10 + 20 cycles at 0.5 Hz
@@ -184,7 +184,7 @@ def test_cli_plan_writes_runs_as_json(tmp_path):
     runs = {run["run_id"]: run for run in document["runs"]}
     sweep_run = runs["sweep-1hz-25mm-20ohm-0.32l-r1"]
     assert (sweep_run["kind"], sweep_run["frequency_hz"], sweep_run["amplitude_m"], sweep_run["load_ohm"], sweep_run["accumulator_l"]) == ("sweep", 1.0, 0.025, 20.0, 0.32)
-    assert "load_ohm" not in runs["open-1hz-20mm-0.32l-r1"]
+    assert "load_ohm" not in runs["open-1hz-25mm-0.32l-r1"]
     assert runs["offline-300rpm-20ohm-r1"]["drive_speed_rpm"] == 300.0
     assert document["totals"]["manual_steps"] == 3
 
