@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from model.compiled import jit
 from model.components import accumulator, bulk_modulus
 from model.system import Constants
 
@@ -37,8 +38,13 @@ def _integral(y: np.ndarray, t: np.ndarray) -> float:
     return float(np.trapezoid(y, t))
 
 
-def _beta(p: np.ndarray, c: Constants) -> np.ndarray:
-    return np.array([bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0] for pi in p])
+@jit
+def _beta(p, c):
+    """The effective bulk modulus (Pa) at each absolute pressure of p (Eqs 43-44)."""
+    out = np.empty(p.size)
+    for k in range(p.size):
+        out[k] = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+    return out
 
 
 def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) -> float:
@@ -49,11 +55,13 @@ def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) ->
     return _integral((grid - c.p_atm) * compliance(grid), grid)
 
 
-def _acc_compliance(p: np.ndarray, c: Constants) -> np.ndarray:
-    out = np.empty_like(p)
-    for i, pi in enumerate(p):
-        beta, dbeta = bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
-        out[i] = accumulator.compliance(pi, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+@jit
+def _acc_compliance(p, c):
+    """The accumulator's liquid-side compliance C(P) (m3/Pa) at each pressure of p (Eqs 12-15)."""
+    out = np.empty(p.size)
+    for k in range(p.size):
+        beta, dbeta = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        out[k] = accumulator.compliance(p[k], beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
     return out
 
 

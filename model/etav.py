@@ -28,13 +28,13 @@ from rest until its per-cycle eta_v settles, the same ratio from its own flows.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.components import motor
 from model.excitation import Sine
 from model.experiment import Experiment
 from model.parameters import ParameterSet
@@ -59,7 +59,7 @@ def theoretical_flow_m3_s(velocity_m_s: np.ndarray, a_cap_m2: float, a_rod_m2: f
 
 def motor_flow_m3_s(speed_rad_s: np.ndarray, d_m_m3_rev: float) -> np.ndarray:
     """Geometric motor flow D_m omega / (2 pi) (Eq 17 without leakage)."""
-    return d_m_m3_rev * speed_rad_s / (2.0 * math.pi)
+    return motor.geometric_flow(np.asarray(speed_rad_s, dtype=float), d_m_m3_rev)
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from model.derived import DERIVED_NAMES
+from model.derived_kernel import N_CHANNELS, derive
 from model.parameters import ParameterSet
 from model.rosenbrock import N_STATS, integrate
 from model.system import (
-    DERIVED_NAMES,
     MODE_OFFLINE,
     N_STATES,
     STATE_NAMES,
@@ -21,7 +22,6 @@ from model.system import (
     Y_OMEGA,
     Constants,
     build_constants,
-    derive_all,
     initial_state,
 )
 
@@ -31,30 +31,19 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 class Block:
     """Consecutive output samples: time, states, and every channel (measured names +
-    internals). The channels are derived from the states when first asked for: the
-    integration alone does not pay for 39 derived series it may not need."""
+    internals), computed by the integrator in the same compiled pass as the states."""
 
     def __init__(self, time_s: np.ndarray, states: np.ndarray, displacement_m: np.ndarray,
-                 velocity_m_s: np.ndarray, constants: Constants) -> None:
+                 velocity_m_s: np.ndarray, derived: np.ndarray) -> None:
         self.time_s = time_s
         self.states = states
-        self._inputs = (displacement_m, velocity_m_s)
-        self._constants = constants
-        self._channels: dict[str, np.ndarray] | None = None
+        self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
+        """Every derived channel (model/derived.py), displacement_m and velocity_m_s."""
+        self.channels["displacement_m"] = displacement_m
+        self.channels["velocity_m_s"] = velocity_m_s
 
     def __len__(self) -> int:
         return self.time_s.size
-
-    @property
-    def channels(self) -> dict[str, np.ndarray]:
-        if self._channels is None:
-            xs, vs = self._inputs
-            derived = np.empty((len(DERIVED_NAMES), self.states.shape[0]))
-            derive_all(self.states, xs, vs, self._constants, derived)
-            self._channels = dict(zip(DERIVED_NAMES, derived))
-            self._channels["displacement_m"] = xs
-            self._channels["velocity_m_s"] = vs
-        return self._channels
 
 
 class Simulator:
@@ -86,7 +75,7 @@ class Simulator:
         throw-away copy, so the first real block is not kept waiting ~15 s on a fresh checkout."""
         probe = Simulator(self.params, self.accumulator_l, 1.0 / self.dt)
         probe.set_load_ohm(1.0)
-        probe.advance(np.zeros(2), np.zeros(2), np.zeros(2)).channels
+        probe.advance(np.zeros(2), np.zeros(2), np.zeros(2))
 
     def set_load_ohm(self, load_ohm: float | None) -> None:
         """Connect the load bank at load_ohm, or open the circuit (None): current stops."""
@@ -132,13 +121,16 @@ class Simulator:
         accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
         states = np.empty((n + 1, N_STATES))
         states[0] = self.y
-        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], self.stats)
+        derived = np.empty((N_CHANNELS, n + 1))
         first = 0 if include_present else 1
+        if include_present:
+            derive(self.y, x0, v0, self._constants, derived, 0)
+        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
+                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], derived[:, 1:], self.stats)
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return Block(time_s, states[first:], xs[first:], vs[first:], self._constants)
+        return Block(time_s, states[first:], xs[first:], vs[first:], derived[:, first:])
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

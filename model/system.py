@@ -1,4 +1,4 @@
-"""The assembled rig: states, right-hand side, analytic Jacobian and derived quantities.
+"""The assembled rig: states, right-hand side and analytic Jacobian.
 
 States (see docs/model.md):
 
@@ -7,7 +7,13 @@ States (see docs/model.md):
 with absolute pressures in Pa. P_line is the motor node (hose) pressure, measured at the
 accumulator port; P_acc the accumulator's liquid-side (= gas) pressure behind its port
 orifice. The excitation (x, v, a) enters as a known input. Everything here is compiled
-with numba; the component laws live in model/components/, one file each.
+with numba; the component laws live in model/components/, one file each. The channels
+derived from the states are one table, model/derived.py.
+
+The kernel's contract (what model/rosenbrock.py relies on): evaluate(y, x, v, a, c, f,
+jac, ft) writes f = dy/dt, jac = df/dy and ft = df/dt at time-fixed inputs, into
+preallocated arrays, allocating nothing; it is pure (the same arguments, the same
+outputs).
 """
 
 from __future__ import annotations
@@ -219,113 +225,9 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
 
     # rotor (Eqs 24-26)
     t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
-    k_tm = c.d_m * c.eta_m / (2.0 * math.pi)
-    f[Y_OMEGA] = rotor.angular_acceleration(k_tm * dp_m, generator.load_torque(current, c.k_t), t_f, c.j_t)
+    k_tm = motor.torque_per_pressure(c.d_m, c.eta_m)
+    f[Y_OMEGA] = rotor.angular_acceleration(motor.motor_torque(dp_m, c.d_m, c.eta_m),
+                                            generator.load_torque(current, c.k_t), t_f, c.j_t)
     jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * p_line / c.j_t
     jac[Y_OMEGA, Y_OMEGA] = (k_tm * ddp_dw - dt_f) / c.j_t
     jac[Y_OMEGA, Y_CURRENT] = -c.k_t / c.j_t
-
-
-# ---- derived quantities at the output samples --------------------------------------
-
-DERIVED_NAMES = (
-    "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "p_gas_pa", "p_motor_out_pa",
-    "force_n", "speed_rad_s", "current_a", "voltage_v", "emf_v", "torque_nm", "torque_motor_nm",
-    "q_cap_out_m3_s", "q_rod_out_m3_s", "q_cap_in_m3_s", "q_rod_in_m3_s", "q_acc_m3_s",
-    "q_motor_m3_s", "q_motor_geometric_m3_s", "q_leak_m3_s", "acc_liquid_m3",
-    "v_cap_m3", "v_rod_m3", "beta_line_pa",
-    "power_in_w", "power_reg_w", "power_captured_w",
-    "loss_valves_w", "loss_acc_port_w", "loss_hose_w", "loss_leakage_w", "loss_motor_mech_w",
-    "loss_back_pressure_w", "power_return_w", "loss_friction_w", "loss_copper_w",
-    "loss_rectifier_w", "loss_conversion_w",
-)
-"""Gauge pressures (Pa), SI everywhere; losses and powers in W (see model/energy.py)."""
-_D = {name: i for i, name in enumerate(DERIVED_NAMES)}
-(D_P_CAP, D_P_ROD, D_P_ACC, D_P_MOTOR, D_P_GAS, D_P_OUT, D_FORCE, D_SPEED, D_CURRENT, D_VOLTAGE,
- D_EMF, D_TORQUE, D_TORQUE_M, D_Q_CO, D_Q_RO, D_Q_CI, D_Q_RI, D_Q_ACC, D_Q_M, D_Q_GEO, D_Q_LEAK,
- D_V_ACC, D_V_CAP, D_V_ROD, D_BETA, D_P_IN, D_P_REG, D_P_CAPT, D_L_VALVES, D_L_ACC, D_L_HOSE,
- D_L_LEAK, D_L_MECH, D_L_BACK, D_P_RETURN, D_L_FRICTION, D_L_COPPER, D_L_RECT, D_L_CONV) = range(len(DERIVED_NAMES))
-
-
-@jit
-def derive(y, x, v, c, out) -> None:
-    """Every measured channel, flow, power and loss at one state (Eqs 6-7, 17-31).
-
-    In the offline set-up the hydraulics are disconnected: their channels are NaN.
-    """
-    out[:] = 0.0
-    omega = y[Y_OMEGA]
-    current = y[Y_CURRENT]
-    out[D_SPEED] = omega
-    out[D_CURRENT] = current
-    out[D_EMF] = c.k_v * omega
-    out[D_VOLTAGE] = current * c.r_load if c.load_connected > 0.0 else c.k_v * omega
-    out[D_TORQUE] = c.k_t * current + c.c_gen * omega
-    r_total = c.r_in + c.r_load
-    if c.load_connected > 0.0:
-        out[D_P_REG] = current * current * c.r_load
-        out[D_P_CAPT] = current * current * r_total
-        out[D_L_COPPER] = current * current * c.r_in
-        out[D_L_RECT] = c.v_d * math.tanh(current / c.i_d) * current
-    out[D_L_CONV] = (c.k_t - c.k_v) * current * omega
-    if c.mode == MODE_OFFLINE:
-        for i in range(D_P_CAP, D_FORCE + 1):
-            out[i] = math.nan
-        for i in range(D_TORQUE_M, D_BETA + 1):
-            out[i] = math.nan
-        return
-    p_cap = math.exp(y[Y_CAP])
-    p_rod = math.exp(y[Y_ROD])
-    p_line = math.exp(y[Y_LINE])
-    p_acc = math.exp(y[Y_ACC])
-    v_cap, v_rod = cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
-    q_co = _valve(p_cap - p_line, c)[0]
-    q_ro = _valve(p_rod - p_line, c)[0]
-    q_ci = _valve(c.p_return - p_cap, c)[0]
-    q_ri = _valve(c.p_return - p_rod, c)[0]
-    q_a = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]
-    q_m, _, _, dp_m, _, _ = _motor(p_line, omega, c)
-    q_geo = c.d_m * omega / (2.0 * math.pi)
-    p_out = c.p_return + c.p_b0 + c.r_b * q_m
-    force = cylinder.force(p_cap - c.p_atm, p_rod - c.p_atm, c.a_cap, c.a_rod)
-
-    out[D_P_CAP] = p_cap - c.p_atm
-    out[D_P_ROD] = p_rod - c.p_atm
-    out[D_P_ACC] = p_line - c.p_atm
-    out[D_P_MOTOR] = p_line - c.r_p * q_m - c.p_atm
-    out[D_P_GAS] = p_acc - c.p_atm
-    out[D_P_OUT] = p_out - c.p_atm
-    out[D_FORCE] = force
-    out[D_TORQUE_M] = motor.motor_torque(dp_m, c.d_m, c.eta_m)
-    out[D_Q_CO] = q_co
-    out[D_Q_RO] = q_ro
-    out[D_Q_CI] = q_ci
-    out[D_Q_RI] = q_ri
-    out[D_Q_ACC] = q_a
-    out[D_Q_M] = q_m
-    out[D_Q_GEO] = q_geo
-    out[D_Q_LEAK] = q_m - q_geo
-    out[D_V_ACC] = accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)
-    out[D_V_CAP] = v_cap
-    out[D_V_ROD] = v_rod
-    out[D_BETA] = _beta(p_line, c)[0]
-    out[D_P_IN] = force * v
-    out[D_L_VALVES] = ((p_cap - p_line) * q_co + (p_rod - p_line) * q_ro
-                       + (c.p_return - p_cap) * q_ci + (c.p_return - p_rod) * q_ri)
-    out[D_L_ACC] = (p_line - p_acc) * q_a
-    out[D_L_HOSE] = c.r_p * q_m * q_m
-    out[D_L_LEAK] = dp_m * (q_m - q_geo)
-    out[D_L_MECH] = (1.0 - c.eta_m) * dp_m * q_geo
-    out[D_L_BACK] = (c.p_b0 + c.r_b * q_m) * q_m
-    out[D_P_RETURN] = (c.p_return - c.p_atm) * (q_m - q_ci - q_ri)
-    out[D_L_FRICTION] = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega
-
-
-@jit
-def derive_all(ys, xs, vs, c, out) -> None:
-    """derive() for every sample: ys (n, N_STATES), xs and vs (n,), out (len(DERIVED_NAMES), n),
-    so that each channel is a contiguous row."""
-    row = np.empty(out.shape[0])
-    for k in range(ys.shape[0]):
-        derive(ys[k], xs[k], vs[k], c, row)
-        out[:, k] = row

@@ -13,7 +13,6 @@ tests/test_etav.py (a marker file says it is complete).
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -25,13 +24,13 @@ from campaign.execution.simulated_run import write_solution
 from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from model import Experiment, Hold, ParameterSet, Sine, load_parameters, simulate
+from model.units import rpm_to_rad_s
 
 SEED = 20160386
 NOISE_COUNTS = 2.0
 """Gaussian noise on every measured channel, in ADC counts (1 count = 1/16383 of the range)."""
 SINE_S = 6.0
 OFFLINE_S = 2.0
-RPM = 2.0 * math.pi / 60.0
 SPREAD = {
     "k_v": 0.10, "k_t": 0.10, "r_in_ohm": 0.20, "c_v_nm_s_rad": 0.25, "j_t_kg_m2": 0.30, "c_gen_nm_s_rad": 0.30,
 }
@@ -64,7 +63,7 @@ def experiments() -> dict[str, Experiment]:
         for run_id, f, s, load, acc in SINE_RUNS
     }
     for run_id, rpm, load in OFFLINE_RUNS:
-        runs[run_id] = Experiment("offline_generator", Hold(), load, 0.16, OFFLINE_S, drive_speed_rad_s=rpm * RPM)
+        runs[run_id] = Experiment("offline_generator", Hold(), load, 0.16, OFFLINE_S, drive_speed_rad_s=rpm_to_rad_s(rpm))
     return runs
 
 

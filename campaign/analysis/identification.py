@@ -10,7 +10,6 @@ longest stretch of consecutive, finite samples.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -28,12 +27,12 @@ from model.etav import (
 from model.identification import Identification, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
+from model.units import rpm_to_rad_s
 
 KINDS = ("sine", "open_circuit", "offline_generator")
 IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
-RPM = 2.0 * math.pi / 60.0
 
 
 @dataclass(frozen=True)
@@ -161,7 +160,7 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
             run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
             frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
-            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm * RPM,
+            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)

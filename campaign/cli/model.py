@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from enum import Enum
 from pathlib import Path
 from typing import Annotated
@@ -22,8 +21,7 @@ from model import (
     simulate,
 )
 from model.parameters import ParameterSet, parse_assignment
-
-RPM = 2 * math.pi / 60
+from model.units import rpm_to_rad_s
 
 
 class Kind(str, Enum):
@@ -52,7 +50,7 @@ def experiment_from_cli(kind: Kind, frequency_hz: float, amplitude_mm: float, lo
         return Experiment("open_circuit", Sine(frequency_hz, amplitude_mm / 1e3), None, accumulator_l, duration_s)
     if kind is Kind.offline:
         return Experiment("offline_generator", Hold(), load_ohm, accumulator_l, duration_s,
-                          drive_speed_rad_s=speed_rpm * RPM)
+                          drive_speed_rad_s=rpm_to_rad_s(speed_rpm))
     return Experiment("road", RoadProfile(road_class, vehicle_speed_m_s, seed), load_ohm, accumulator_l, duration_s)
 
 
@@ -103,8 +101,18 @@ def losses_table(audit: dict) -> Table:
     return table
 
 
+def channels_command() -> None:
+    """Regenerate the derived-channel kernel and docs/model.md's channel table from
+    model/derived.py (for developers)."""
+    from model.derived import ROOT, write_generated
+
+    for path in write_generated():
+        console.print(f"wrote {path.relative_to(ROOT)}")
+
+
 def register(app: typer.Typer) -> None:
     app.command("simulate")(simulate_command)
+    app.command("channels", hidden=True)(channels_command)
     app.command("paper-check")(paper_check_command)
 
 

@@ -15,7 +15,6 @@ the complete runs and redoes the interrupted one (its partial file is set aside 
 
 from __future__ import annotations
 
-import math
 import signal
 import threading
 import time
@@ -35,8 +34,8 @@ from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
 from daq.sim import Realism, SimulatedRig
+from model.units import rpm_to_rad_s
 
-RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
 SETTLE_POLL_S = 0.05
@@ -234,7 +233,7 @@ def _set_up(run: Run, rig: CanRig) -> None:
     else:
         rig.load_bank.set_resistance_ohm(load)
     if run.is_offline:
-        rig.drive.set_speed_rad_s(run.conditions.drive_speed_rpm * RPM)
+        rig.drive.set_speed_rad_s(rpm_to_rad_s(run.conditions.drive_speed_rpm))
     else:
         rig.drive.release()
 

@@ -3,7 +3,6 @@ simulated and measured runs are read, identified and reported alike."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import write_run
 from model import ParameterSet, Solution
+from model.units import rad_s_to_rpm
 
 RUN_KINDS = {"sine": "sine", "road": "road", "open_circuit": "open_circuit",
              "offline_generator": "offline_generator", "displacement": "sine"}
@@ -24,7 +24,7 @@ def run_conditions(conditions: dict) -> dict:
         "amplitude_m": conditions.get("amplitude_m"),
         "load_ohm": conditions.get("load_ohm"),
         "accumulator_l": conditions.get("accumulator_l"),
-        "drive_speed_rpm": None if speed is None else speed * 60 / (2 * math.pi),
+        "drive_speed_rpm": None if speed is None else rad_s_to_rpm(speed),
         "source": "simulation",
     }
     for key in ("road_class", "speed_m_s", "seed"):

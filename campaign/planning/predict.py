@@ -9,13 +9,13 @@ are taken over the whole window, the spin-up included, since the real run starts
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from campaign.planning.runs import Conditions, Run
 from model import Experiment, Hold, ParameterSet, Sine, simulate
+from model.units import rpm_to_rad_s
 
 FIRST_CYCLES = 4
 MAX_CYCLES = 64
@@ -52,7 +52,7 @@ def experiment(kind: str, conditions: Conditions, cycles: int = FIRST_CYCLES) ->
             load_ohm=c.load_ohm,
             accumulator_l=OFFLINE_ACCUMULATOR_L,
             duration_s=OFFLINE_PREDICTION_S,
-            drive_speed_rad_s=c.drive_speed_rpm * 2.0 * math.pi / 60.0,
+            drive_speed_rad_s=rpm_to_rad_s(c.drive_speed_rpm),
         )
     return Experiment(
         kind="sine" if kind == "sweep" else "open_circuit",

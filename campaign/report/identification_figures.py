@@ -15,8 +15,7 @@ from campaign.report.plotting import (
     rendered,
 )
 from model.identification import Estimate, Fit, Identification
-
-RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
+from model.units import RAD_S_PER_RPM
 
 
 def identification_figures(ident: Identification) -> list[ReportFigure]:
@@ -91,7 +90,7 @@ def viscous_friction(fit: Fit) -> ReportFigure:
     ax.plot(speed, f["slope_nm_s_rad"] * speed, color=COLOURS[1],
             label=f"fit, C_v = {f['slope_nm_s_rad']:.4g} N·m·s/rad")
     ax.set(xlabel="shaft speed ω (rad/s)", ylabel="friction torque T_rf (N·m)")
-    top = ax.secondary_xaxis("top", functions=(lambda w: w * RPM_PER_RAD_S, lambda n: n / RPM_PER_RAD_S))
+    top = ax.secondary_xaxis("top", functions=(lambda w: w / RAD_S_PER_RPM, lambda n: n * RAD_S_PER_RPM))
     top.set_xlabel("shaft speed (rpm)")
     ax.legend(loc="upper left")
     rpm = f["speed_range_rpm"]

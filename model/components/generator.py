@@ -15,10 +15,16 @@ from model.compiled import jit
 
 
 @jit
+def emf(omega: float, k_v: float) -> float:
+    """Back-EMF E (V) at shaft speed omega (rad/s), k_V in V s/rad. Eq 28."""
+    return k_v * omega
+
+
+@jit
 def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in: float, v_d: float, i_d: float) -> tuple[float, float, float]:
     """dI/dt (A/s), d/domega and d/dI. Eq 29."""
     th = math.tanh(current / i_d)
-    rate = (k_v * omega - r_total * current - v_d * th) / l_in
+    rate = (emf(omega, k_v) - r_total * current - v_d * th) / l_in
     return rate, k_v / l_in, -(r_total + v_d * (1.0 - th * th) / i_d) / l_in
 
 

@@ -53,8 +53,7 @@ def motor_flow(
     r_total = r_p + r_b
     drive = p_line - p_return - p_b0
     den = 1.0 + k_eff * r_total
-    q_geo = d_m * omega / (2.0 * math.pi)
-    q = (q_geo + k_eff * drive) / den
+    q = (geometric_flow(omega, d_m) + k_eff * drive) / den
     dq_dp = k_eff / den
     dq_dw = (d_m / (2.0 * math.pi) + k_w * drive - q * k_w * r_total) / den
     dp = drive - r_total * q
@@ -62,6 +61,20 @@ def motor_flow(
 
 
 @jit
+def geometric_flow(omega: float, d_m: float) -> float:
+    """Flow the motor's displacement sweeps (m3/s) at shaft speed omega (rad/s), D_m the
+    displacement per revolution (m3/rev). Eq 17 without its leakage."""
+    return d_m * omega / (2.0 * math.pi)
+
+
+@jit
+def torque_per_pressure(d_m: float, eta_m: float) -> float:
+    """dT_m/d(dp) (N m/Pa): D_m eta_m / (2 pi). Eq 24."""
+    return d_m * eta_m / (2.0 * math.pi)
+
+
+@jit
 def motor_torque(dp: float, d_m: float, eta_m: float) -> float:
-    """Motor shaft torque (N m). Eq 24."""
-    return d_m * dp * eta_m / (2.0 * math.pi)
+    """Motor shaft torque T_m (N m) across the pressure drop dp (Pa), D_m in m3/rev,
+    eta_m the mechanical efficiency. Eq 24. dp may be an array."""
+    return torque_per_pressure(d_m, eta_m) * dp

@@ -36,7 +36,6 @@ derivatives' noise without biasing the balance.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -173,7 +172,7 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
     omega, domega = s.values["speed_rad_s"], s.rates["speed_rad_s"]
     current = s.values.get("current_a", np.zeros_like(omega)) if c.load_connected else np.zeros_like(omega)
     q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c), omega, c)
-    t_m = c.d_m * c.eta_m * dp / (2.0 * math.pi)
+    t_m = motor.motor_torque(dp, c.d_m, c.eta_m)
     t_rf = _friction(omega, c)
     residual = t_m - c.k_t * current - t_rf - c.j_t * domega
     terms = {

@@ -14,15 +14,13 @@ Identifiable from open-circuit runs alone; two or more excitations widen the spe
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 from model.identification.estimate import Fit, IdentificationError
 from model.identification.records import RunRecord
 from model.identification.rotor import Known, balance_columns, solve_term
 from model.thinning import thinned
-
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+from model.units import rad_s_to_rpm
 
 
 def open_circuit_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
@@ -51,7 +49,7 @@ def fit_viscous_friction_open_circuit(
     figure = {
         **thinned({"speed_rad_s": speed, "friction_torque_nm": torque}),
         "speed_range_rad_s": speed_range,
-        "speed_range_rpm": tuple(s * RPM_PER_RAD_S for s in speed_range),
+        "speed_range_rpm": tuple(rad_s_to_rpm(s) for s in speed_range),
         "slope_nm_s_rad": estimate.value,
     }
     return Fit("fit_viscous_friction_open_circuit", {"c_v_nm_s_rad": estimate}, tuple(r.run_id for r in runs), figure)

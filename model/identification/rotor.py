@@ -23,6 +23,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from model.components import motor
 from model.identification.estimate import Estimate
 from model.identification.records import RunRecord
 from model.identification.statistics import ci95_from_jacobian, stacked
@@ -35,7 +36,7 @@ UNITS = {"k_t": "N*m/A", "c_v_nm_s_rad": "N*m*s/rad", "j_t_kg_m2": "kg*m2"}
 
 def motor_torque_nm(p_motor_pa: np.ndarray, return_gauge_pa: float, d_m_m3_rev: float, eta_m: float = 1.0) -> np.ndarray:
     """Motor shaft torque from the measured inlet pressure (Eq 24), gauge pressures."""
-    return d_m_m3_rev * (p_motor_pa - return_gauge_pa) * eta_m / (2.0 * math.pi)
+    return motor.motor_torque(np.asarray(p_motor_pa, dtype=float) - return_gauge_pa, d_m_m3_rev, eta_m)
 
 
 def balance_columns(record: RunRecord, samples: slice | np.ndarray, *, d_m_m3_rev: float,

@@ -1,0 +1,226 @@
+"""The derived channels: every quantity the model outputs besides its states, in one table.
+
+Each entry is one quantity: its name (with its unit in it, as at every boundary), unit,
+the paper's equation, the expression that computes it, and what it is. As PyBaMM keeps
+its model's variables, this table is the one place a channel is written:
+
+- the compiled kernel that computes the channels at every output sample
+  (model/derived_kernel.py) is generated from it, in the table's order;
+- the channel-to-equation table of docs/model.md is generated from it.
+
+`regen channels` (a hidden command) rewrites both; tests/test_model_channels.py fails if
+either is out of date.
+
+An expression is numba-compilable Python over the state vector `y`, the excitation's
+displacement `x` and velocity `v`, the run's `Constants` `c` (model/system.py), the
+component modules (model/components/), the right-hand side's own component calls
+(`_valve`, `_motor`, `_beta` of model/system.py, so that a channel and the right-hand
+side evaluate the same law) and the quantities above it in the table. Intermediate
+quantities (`output=False`) are computed but not output. A `hydraulic` quantity needs the
+hydraulic circuit: in the offline set-up (the generator alone at an imposed speed) it is
+not computed, and its channel is NaN (0 for a power or a loss: nothing flows).
+
+Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One row of the table."""
+
+    name: str
+    unit: str
+    equation: str
+    """The paper's equation(s) it implements, "Eq 10", "Eqs 8-9", or "" (a definition)."""
+    expression: str
+    description: str
+    offline: str | None = "math.nan"
+    """Its value in the offline set-up, where the hydraulics are disconnected: NaN for a
+    hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
+    output: bool = True
+
+    @property
+    def hydraulic(self) -> bool:
+        return self.offline is not None
+
+
+def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
+       offline: str | None = "math.nan", output: bool = True) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output)
+
+
+def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
+           output: bool = True) -> Quantity:
+    """A quantity of the shaft or the generator, computed in the offline set-up too."""
+    return _q(name, unit, equation, expression, description, offline=None, output=output)
+
+
+def _power(name: str, equation: str, expression: str, description: str) -> Quantity:
+    """A hydraulic power or loss (W): 0 in the offline set-up, where nothing flows."""
+    return _q(name, "W", equation, expression, description, offline="0.0")
+
+
+QUANTITIES: tuple[Quantity, ...] = (
+    # ---- the shaft and the generator (also in the offline set-up) --------------------
+    _shaft("omega", "rad/s", "", "y[Y_OMEGA]", "shaft speed (state)", output=False),
+    _shaft("current", "A", "", "y[Y_CURRENT]", "generator current (state)", output=False),
+    _shaft("speed_rad_s", "rad/s", "Eq 26", "omega", "shaft speed"),
+    _shaft("current_a", "A", "Eq 29", "current", "generator (load) current"),
+    _shaft("emf_v", "V", "Eq 28", "generator.emf(omega, c.k_v)", "generator back-EMF"),
+    _shaft("voltage_v", "V", "Eq 30", "current * c.r_load if c.load_connected > 0.0 else emf_v",
+       "load voltage (the EMF on open circuit)"),
+    _shaft("torque_nm", "N*m", "Eq 27", "generator.load_torque(current, c.k_t) + c.c_gen * omega",
+       "generator torque on the shaft, with the generator's own drag c_gen"),
+    _shaft("power_reg_w", "W", "Eq 31", "current * current * c.r_load if c.load_connected > 0.0 else 0.0",
+       "regenerated power, into the load"),
+    _shaft("power_captured_w", "W", "Eqs 29-31",
+       "current * current * (c.r_in + c.r_load) if c.load_connected > 0.0 else 0.0",
+       "electrical power the generator delivers (load and winding)"),
+    _shaft("loss_copper_w", "W", "Eq 29", "current * current * c.r_in if c.load_connected > 0.0 else 0.0",
+       "winding (copper) loss"),
+    _shaft("loss_rectifier_w", "W", "Eq 29",
+       "c.v_d * math.tanh(current / c.i_d) * current if c.load_connected > 0.0 else 0.0",
+       "rectifier forward-drop loss (the `rectifier_drop` extension)"),
+    _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
+       "mechanical power the k_T/k_V mismatch converts to no electrical power"),
+    # ---- the hydraulic circuit -------------------------------------------------------
+    _q("p_cap", "Pa", "Eq 10", "math.exp(y[Y_CAP])", "cap-end chamber, absolute (state)", output=False),
+    _q("p_rod", "Pa", "Eq 11", "math.exp(y[Y_ROD])", "rod-end chamber, absolute (state)", output=False),
+    _q("p_line", "Pa", "Eq 16", "math.exp(y[Y_LINE])", "motor node (hose), absolute (state)", output=False),
+    _q("p_acc", "Pa", "Eqs 12-14", "math.exp(y[Y_ACC])", "accumulator liquid (= gas), absolute (state)",
+       output=False),
+    _q("motor_state", "", "Eqs 17-23", "_motor(p_line, omega, c)",
+       "(Q_m, dQ_m/dP_line, dQ_m/domega, dp, ...) of the motor and hose", output=False),
+    _q("q_m", "m3/s", "Eqs 17-23", "motor_state[0]", "flow through the motor", output=False),
+    _q("dp_m", "Pa", "Eqs 20-23", "motor_state[3]", "pressure drop across the motor", output=False),
+    _q("p_cap_pa", "Pa", "Eq 10", "p_cap - c.p_atm", "cap-end chamber pressure"),
+    _q("p_rod_pa", "Pa", "Eq 11", "p_rod - c.p_atm", "rod-end chamber pressure"),
+    _q("p_acc_pa", "Pa", "Eq 16", "p_line - c.p_atm", "line pressure, measured at the accumulator port"),
+    _q("p_motor_pa", "Pa", "Eqs 20-23", "p_line - c.r_p * q_m - c.p_atm",
+       "motor inlet pressure, the line's less the hose loss"),
+    _q("p_gas_pa", "Pa", "Eqs 12-14", "p_acc - c.p_atm", "accumulator gas pressure, behind its port"),
+    _q("p_motor_out_pa", "Pa", "Section 5.3", "c.p_return + c.p_b0 + c.r_b * q_m - c.p_atm",
+       "motor outlet pressure (P_r in the paper; the `motor_back_pressure` extension adds to it)"),
+    _q("force_n", "N", "Eq 6", "cylinder.force(p_cap_pa, p_rod_pa, c.a_cap, c.a_rod)",
+       "absorber force, + in compression"),
+    _q("torque_motor_nm", "N*m", "Eq 24", "motor.motor_torque(dp_m, c.d_m, c.eta_m)", "motor shaft torque"),
+    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
+    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
+    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_valve(c.p_return - p_cap, c)[0]", "cap-end inlet check valve"),
+    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_valve(c.p_return - p_rod, c)[0]", "rod-end inlet check valve"),
+    _q("q_acc_m3_s", "m3/s", "Eq 15", "orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]",
+       "into the accumulator through its port"),
+    _q("q_motor_m3_s", "m3/s", "Eqs 17-23", "q_m", "through the motor"),
+    _q("q_motor_geometric_m3_s", "m3/s", "Eq 17", "motor.geometric_flow(omega, c.d_m)",
+       "the motor's displacement flow D_m omega / (2 pi)"),
+    _q("q_leak_m3_s", "m3/s", "Eqs 18-19", "q_m - q_motor_geometric_m3_s", "motor internal leakage"),
+    _q("acc_liquid_m3", "m3", "Eqs 12-13", "accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)",
+       "liquid volume in the accumulator"),
+    _q("v_cap_m3", "m3", "Eq 4", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]",
+       "cap-end chamber volume"),
+    _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
+       "rod-end chamber volume"),
+    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose"),
+    _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
+    _power("loss_valves_w", "Eqs 8-9",
+       "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"
+       " + (c.p_return - p_cap) * q_cap_in_m3_s + (c.p_return - p_rod) * q_rod_in_m3_s)",
+       "the four check valves: pressure drop times flow"),
+    _power("loss_acc_port_w", "Eq 15", "(p_line - p_acc) * q_acc_m3_s", "accumulator port orifice"),
+    _power("loss_hose_w", "Eqs 20-23", "c.r_p * q_m * q_m", "hose (Hagen-Poiseuille)"),
+    _power("loss_leakage_w", "Eqs 18-19", "dp_m * q_leak_m3_s", "motor internal leakage"),
+    _power("loss_motor_mech_w", "Eq 24", "(1.0 - c.eta_m) * dp_m * q_motor_geometric_m3_s",
+       "motor mechanical loss (1 - eta_m)"),
+    _power("loss_back_pressure_w", "Section 5.3", "(c.p_b0 + c.r_b * q_m) * q_m",
+       "motor outlet back pressure (the `motor_back_pressure` extension)"),
+    _power("power_return_w", "Eqs 9, 17", "(c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)",
+       "power exchanged with the return reservoir at P_r"),
+    _power("loss_friction_w", "Eqs 25-26",
+       "rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega", "shaft friction"),
+)
+"""Every derived quantity, in the order it is computed."""
+
+CHANNELS: tuple[Quantity, ...] = tuple(q for q in QUANTITIES if q.output)
+DERIVED_NAMES: tuple[str, ...] = tuple(q.name for q in CHANNELS)
+"""The derived channels' names, in the order of the kernel's output rows."""
+CHANNEL_BY_NAME: dict[str, Quantity] = {q.name: q for q in CHANNELS}
+
+ROOT = Path(__file__).resolve().parent.parent
+KERNEL_PATH = ROOT / "model" / "derived_kernel.py"
+DOC_PATH = ROOT / "docs" / "model.md"
+DOC_BEGIN = "<!-- channel table: generated by `regen channels` from model/derived.py -->"
+DOC_END = "<!-- end of channel table -->"
+
+_KERNEL_HEAD = '''"""Derived channels at one output sample: GENERATED from model/derived.py by
+`regen channels`. Do not edit; change the table.
+
+derive() is called by the integrator (model/rosenbrock.py) at every output sample, in
+the same compiled pass that interpolates the states.
+"""
+
+import math
+
+from model.compiled import jit
+from model.components import accumulator, cylinder, generator, motor, orifice, rotor
+from model.system import MODE_OFFLINE, Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD, _beta, _motor, _valve
+
+N_CHANNELS = {n}
+
+
+@jit
+def derive(y, x, v, c, out, k) -> None:
+    """Every derived channel at state y, displacement x, velocity v into out[:, k]."""'''
+
+
+def kernel_source() -> str:
+    """The source of model/derived_kernel.py, from the table."""
+    row = {q.name: i for i, q in enumerate(CHANNELS)}
+    lines = [_KERNEL_HEAD.format(n=len(CHANNELS))]
+
+
+    def emit(q: Quantity) -> None:
+        tag = ", ".join(part for part in (q.unit, q.equation) if part)
+        lines.append(f"    {q.name} = {q.expression}  # {tag}")
+        if q.output:
+            lines.append(f"    out[{row[q.name]}, k] = {q.name}")
+
+    for q in QUANTITIES:
+        if not q.hydraulic:
+            emit(q)
+    lines.append("    if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected")
+    lines += [f"        out[{row[q.name]}, k] = {q.offline}" for q in CHANNELS if q.hydraulic]
+    lines.append("        return")
+    for q in QUANTITIES:
+        if q.hydraulic:
+            emit(q)
+    return "\n".join(lines) + "\n"
+
+
+def doc_table() -> str:
+    """The channel-to-equation table of docs/model.md, between its markers."""
+    rows = [DOC_BEGIN, "", "| channel | unit | paper | expression | what |", "|---|---|---|---|---|"]
+    for q in CHANNELS:
+        offline = {None: " (also offline)", "0.0": " (0 offline)"}.get(q.offline, "")
+        rows.append(f"| `{q.name}` | {q.unit} | {q.equation or '-'} | `{q.expression}` | {q.description}{offline} |")
+    return "\n".join([*rows, "", DOC_END])
+
+
+def doc_with_table(doc: str) -> str:
+    """docs/model.md with its channel table replaced by the table's present form."""
+    head, begin, rest = doc.partition(DOC_BEGIN)
+    _, end, tail = rest.partition(DOC_END)
+    if not begin or not end:
+        raise ValueError(f"{DOC_PATH} lacks the markers {DOC_BEGIN!r} ... {DOC_END!r}")
+    return head + doc_table() + tail
+
+
+def write_generated() -> list[Path]:
+    """Rewrite the generated kernel and the docs' channel table from the table."""
+    KERNEL_PATH.write_text(kernel_source())
+    DOC_PATH.write_text(doc_with_table(DOC_PATH.read_text()))
+    return [KERNEL_PATH, DOC_PATH]

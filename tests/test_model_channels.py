@@ -1,0 +1,86 @@
+"""The table of derived channels (model/derived.py): what is generated from it is current,
+and each output row holds the quantity its name says."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from daq.channels import CHANNEL_NAMES
+from model import Experiment, Hold, Sine, load_parameters, simulate
+from model.components import motor
+from model.derived import (
+    CHANNELS,
+    DERIVED_NAMES,
+    DOC_PATH,
+    KERNEL_PATH,
+    QUANTITIES,
+    doc_with_table,
+    kernel_source,
+)
+
+UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
+               "A": "_a", "rad/s": "_rad_s"}
+
+
+def test_generated_kernel_is_current():
+    assert KERNEL_PATH.read_text() == kernel_source(), "model/derived.py changed: run `regen channels`"
+
+
+def test_docs_channel_table_is_current():
+    doc = DOC_PATH.read_text()
+    assert doc_with_table(doc) == doc, "model/derived.py changed: run `regen channels`"
+    for name in DERIVED_NAMES:
+        assert f"| `{name}` |" in doc
+
+
+def test_names_are_unique_and_carry_their_unit():
+    names = [q.name for q in QUANTITIES]
+    assert len(names) == len(set(names))
+    for q in CHANNELS:
+        assert q.name.endswith(UNIT_SUFFIX[q.unit]), q.name
+        assert q.description
+
+
+def test_every_measured_channel_is_modelled():
+    assert set(CHANNEL_NAMES) <= {*DERIVED_NAMES, "displacement_m", "velocity_m_s"}
+
+
+@pytest.fixture(scope="module")
+def coupled():
+    return simulate(load_parameters(), Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 1.0), 2000.0)
+
+
+def test_rows_hold_what_their_names_say(coupled):
+    """Relations between channels that hold only if each row is the quantity named."""
+    ch = coupled.channels
+    c = coupled.constants
+    assert np.allclose(ch["power_reg_w"], ch["current_a"] ** 2 * c.r_load)
+    assert np.allclose(ch["voltage_v"], ch["current_a"] * c.r_load)
+    assert np.allclose(ch["emf_v"], c.k_v * ch["speed_rad_s"])
+    assert np.allclose(ch["q_leak_m3_s"], ch["q_motor_m3_s"] - ch["q_motor_geometric_m3_s"])
+    assert np.allclose(ch["q_motor_geometric_m3_s"], c.d_m * ch["speed_rad_s"] / (2 * math.pi))
+    assert np.allclose(ch["p_acc_pa"] - ch["p_motor_pa"], c.r_p * ch["q_motor_m3_s"])
+    dp = ch["p_motor_pa"] - ch["p_motor_out_pa"]
+    assert np.allclose(ch["torque_motor_nm"], motor.motor_torque(dp, c.d_m, c.eta_m), rtol=1e-9, atol=1e-9)
+    assert np.allclose(ch["force_n"], ch["p_cap_pa"] * c.a_cap - ch["p_rod_pa"] * c.a_rod)
+    assert np.allclose(ch["power_in_w"], ch["force_n"] * ch["velocity_m_s"])
+    assert np.allclose(ch["loss_hose_w"], c.r_p * ch["q_motor_m3_s"] ** 2)
+    assert ch["p_cap_pa"].max() > 1e6 and ch["speed_rad_s"].max() > 10.0  # the run is not at rest
+
+
+def test_offline_setup_blanks_the_hydraulics_by_flag():
+    sol = simulate(load_parameters(), Experiment("offline_generator", Hold(), 20.0, 0.32, 0.2,
+                                                 drive_speed_rad_s=60.0), 2000.0)
+    for q in CHANNELS:
+        values = sol.channels[q.name]
+        if q.offline is None:
+            assert np.all(np.isfinite(values)), q.name
+        elif q.offline == "0.0":
+            assert np.all(values == 0.0), q.name
+        else:
+            assert np.all(np.isnan(values)), q.name
+    assert sol.channels["speed_rad_s"][-1] == pytest.approx(60.0)
+    assert sol.channels["power_reg_w"][-1] > 0.0
