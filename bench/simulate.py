@@ -1,14 +1,27 @@
-"""Benchmark: the model's integrator against a plain scipy reference, in one process.
+"""Benchmark: `regen simulate`'s work against a compiled Rosenbrock peer, in one process.
 
-Simulates 10 s of 1 Hz / 25 mm / 20 ohm / 0.32 L with 10 kHz output and prints
-- simulated seconds per wall second (integration plus every derived channel);
-- the same model (the same component functions, executed as plain Python: numba's
-  decorator replaced by the identity) integrated by scipy.integrate.solve_ivp (Radau,
-  rtol 1e-8, analytic Jacobian) as the reference, with the ratio of the two times and the
-  relative difference in mean regenerated power over the last 5 s.
+Simulates 10 s of 1 Hz / 25 mm / 20 ohm / 0.32 L with 10 kHz output, and times, best of
+several, each of:
 
-Targets (issue 2): >= 30x faster than the reference, mean power within 0.1 % of it,
->= 250x faster than real time on one core.
+- ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes (the
+  states and every derived channel at 10 kHz in one compiled pass, the per-cycle
+  summary and the energy audit);
+- ours, integration alone: the same integrator asked for the states only;
+- the peer: a compiled Rosenbrock integrator written the way a peer project would write
+  one, on the same compiled model (the same right-hand side, analytic Jacobian, ROS2
+  tableau, tolerance and Hermite output, so both take the same steps): each stage solved
+  with `numpy.linalg.solve` (LAPACK, factorising per solve), the states stored at 10 kHz
+  and the derived channels computed from them in a second compiled pass, then the same
+  summary;
+- the reference: the same model as plain Python (numba's decorator replaced by the
+  identity) integrated by scipy.integrate.solve_ivp (Radau, rtol 1e-8, analytic
+  Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
+
+Prints the throughput of each (simulated seconds per wall second) and the ratios:
+ours / peer (issue 14's target: >= 2), ours / our integration alone (what the derived
+channels and the summary cost), the peer's integration / ours (issue 14 measured a
+compiled Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44),
+ours / reference, and the power's difference from the reference (target within 0.1 %).
 
 Run: .venv/bin/python bench/simulate.py
 """
@@ -16,25 +29,149 @@ Run: .venv/bin/python bench/simulate.py
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 import time
+from collections.abc import Callable
 
 import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from model import Experiment, Sine, load_parameters, simulate
-from model.system import (
-    DERIVED_NAMES,
-    STATE_NOMINALS,
-    build_constants,
-    derive_all,
-    initial_state,
-)
+from model.compiled import jit
+from model.derived import DERIVED_NAMES
+from model.derived_kernel import N_CHANNELS, derive
+from model.rosenbrock import GAMMA, N_STATS, _hermite, _input, integrate
+from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
+from model.solution import Solution
+from model.system import N_STATES, STATE_NOMINALS, build_constants, evaluate, initial_state
 
 DURATION_S = 10.0
 FS_HZ = 10_000.0
 EXCITATION = Sine(1.0, 0.025)
+REPEATS = 7
+
+
+@jit
+def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
+    """ROS2 as a peer writes it: the stages solved by numpy.linalg.solve; states only."""
+    n_out = len(xs) - 1
+    t_end = n_out * dt
+    f = np.empty(N_STATES)
+    ft = np.empty(N_STATES)
+    jac = np.empty((N_STATES, N_STATES))
+    f1 = np.empty(N_STATES)
+    ft1 = np.empty(N_STATES)
+    jac1 = np.empty((N_STATES, N_STATES))
+    f_new = np.empty(N_STATES)
+    ft_new = np.empty(N_STATES)
+    jac_new = np.empty((N_STATES, N_STATES))
+    t = 0.0
+    x, v, a = _input(t, 0.0, dt, xs, vs, accs)
+    evaluate(y, x, v, a, c, f, jac, ft)
+    stats[0] += 1
+    next_out = 0
+    while next_out < n_out:
+        h = min(h, h_max, t_end - t)
+        if t_end - t - h < 1e-12 * dt:
+            h = t_end - t
+        m = np.eye(N_STATES) - GAMMA * h * jac
+        k1 = np.linalg.solve(m, f + GAMMA * h * ft)
+        x, v, a = _input(t + h, 0.0, dt, xs, vs, accs)
+        evaluate(y + h * k1, x, v, a, c, f1, jac1, ft1)
+        stats[0] += 1
+        k2 = np.linalg.solve(m, f1 - 2.0 * k1 - GAMMA * h * ft)
+        y_new = y + 1.5 * h * k1 + 0.5 * h * k2
+        err = math.sqrt(np.mean((0.5 * h * (k1 + k2) / (rtol * nominals)) ** 2))
+        if err <= 1.0 or h <= 1e-12:
+            evaluate(y_new, x, v, a, c, f_new, jac_new, ft_new)
+            stats[0] += 1
+            stats[2] += 1
+            while next_out < n_out and (next_out + 1) * dt <= t + h + 1e-9 * dt:
+                _hermite(y, f, y_new, f_new, t, h, (next_out + 1) * dt, out_y[next_out])
+                next_out += 1
+            t += h
+            y[:] = y_new
+            f[:] = f_new
+            ft[:] = ft_new
+            jac[:, :] = jac_new
+        else:
+            stats[3] += 1
+        h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
+    return h
+
+
+@jit
+def peer_channels(ys, xs, vs, c, out) -> None:
+    """The peer's second pass: every derived channel from the stored states."""
+    for k in range(ys.shape[0]):
+        derive(ys[k], xs[k], vs[k], c, out, k)
+
+
+def best(run: Callable[[], object]) -> tuple[float, object]:
+    """The shortest of REPEATS wall times of run(), after one untimed call (compilation)."""
+    result = run()
+    fastest = math.inf
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        result = run()
+        fastest = min(fastest, time.perf_counter() - t0)
+    return fastest, result
+
+
+def ours(params) -> dict:
+    exp = Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S)
+
+    def run():
+        sol = simulate(params, exp, FS_HZ)
+        return sol, sol.summary()
+
+    return run
+
+
+def _samples(params):
+    n = int(round(DURATION_S * FS_HZ))
+    t = np.arange(n + 1) / FS_HZ
+    x, v, a = EXCITATION.sample(t)
+    return t, x, v, a, build_constants(params, 0.32, 20.0)
+
+
+def ours_states_only(params):
+    t, x, v, a, c = _samples(params)
+
+    def run():
+        y = initial_state(c)
+        states = np.empty((t.size - 1, N_STATES))
+        stats = np.zeros(N_STATS, dtype=np.int64)
+        integrate(y, 0.0, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+                  states, np.empty((0, 0)), stats)
+        return stats
+
+    return run
+
+
+def peer(params):
+    """The peer's whole job: states, then channels, then the same summary as ours."""
+    t, x, v, a, c = _samples(params)
+    exp = Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S)
+
+    def run():
+        y = initial_state(c)
+        states = np.empty((t.size, N_STATES))
+        states[0] = y
+        stats = np.zeros(N_STATS, dtype=np.int64)
+        peer_integrate(y, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+                       states[1:], stats)
+        derived = np.empty((N_CHANNELS, t.size))
+        peer_channels(states, x, v, c, derived)
+        sol = Solution(time_s=t, channels={**dict(zip(DERIVED_NAMES, derived)), "displacement_m": x,
+                                           "velocity_m_s": v},
+                       conditions={}, constants=c, j_t=params["j_t_kg_m2"], l_in=params["l_in_h"],
+                       period_s=exp.period_s)
+        return sol, sol.summary(), stats
+
+    return run
 
 
 @contextlib.contextmanager
@@ -56,24 +193,8 @@ def _pure_python_model():
         sys.modules.update(saved)
 
 
-def ours(params) -> tuple[float, float, float, dict]:
-    """Best of 5: the integration with every state at 10 kHz, and the same plus all 39
-    derived channels (pressures, flows, powers, losses) at 10 kHz."""
-    exp = Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S)
-    simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, 0.1)).channels  # compile / load cache
-    states_only, with_channels = np.inf, np.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        sol = simulate(params, exp, FS_HZ)
-        t1 = time.perf_counter()
-        power = sol.channels["power_reg_w"]
-        t2 = time.perf_counter()
-        states_only, with_channels = min(states_only, t1 - t0), min(with_channels, t2 - t0)
-    m = sol.time_s >= DURATION_S - 5.0
-    return states_only, with_channels, float(np.mean(power[m])), sol.stats
-
-
-def reference(params) -> tuple[float, float, int]:
+def reference(params) -> tuple[float, float]:
+    """solve_ivp (Radau, rtol 1e-8) on the plain-Python model: wall time, mean power."""
     c = build_constants(params, 0.32, 20.0)
     with _pure_python_model() as pure:
         n = pure.N_STATES
@@ -100,26 +221,44 @@ def reference(params) -> tuple[float, float, int]:
         elapsed = time.perf_counter() - t0
     ys = np.ascontiguousarray(res.y.T)
     x, v, _ = EXCITATION.sample(t_eval)
-    out = np.empty((len(DERIVED_NAMES), len(t_eval)))
-    derive_all(ys, x, v, c, out)
+    out = np.empty((N_CHANNELS, len(t_eval)))
+    peer_channels(ys, x, v, c, out)
     m = t_eval >= DURATION_S - 5.0
-    return elapsed, float(np.mean(out[DERIVED_NAMES.index("power_reg_w"), m])), res.nfev
+    return elapsed, float(np.mean(out[DERIVED_NAMES.index("power_reg_w"), m]))
+
+
+def _power(sol) -> float:
+    m = sol.time_s >= DURATION_S - 5.0
+    return float(np.mean(sol.channels["power_reg_w"][m]))
 
 
 def main() -> None:
     params = load_parameters()
-    t_states, t_all, p_ours, stats = ours(params)
-    t_ref, p_ref, nfev_ref = reference(params)
-    print(f"model (ROS2, numba, analytic Jacobian), {DURATION_S:g} s simulated, 10 kHz output:")
-    print(f"  states only:            {t_states * 1e3:7.1f} ms  -> {DURATION_S / t_states:5.0f} x real time"
-          f"   ({stats['rhs_evaluations']} RHS, {stats['jacobian_evaluations']} Jacobian evaluations, {stats['steps']} steps)")
-    print(f"  with all 39 channels:   {t_all * 1e3:7.1f} ms  -> {DURATION_S / t_all:5.0f} x real time")
-    print(f"reference (solve_ivp Radau rtol 1e-8, pure Python RHS, states only): {t_ref:.2f} s ({nfev_ref} RHS evaluations)")
-    print(f"speed-up over the reference: {t_ref / t_states:.0f} x (states), {t_ref / t_all:.0f} x (with channels)"
-          f"   (target >= 30 x)")
-    print(f"mean regenerated power: model {p_ours:.3f} W, reference {p_ref:.3f} W, "
-          f"difference {100 * (p_ours - p_ref) / p_ref:+.4f} %   (target within 0.1 %)")
-    print("real-time target: >= 250 x on one core")
+    t_ours, (sol, _) = best(ours(params))
+    t_states, stats = best(ours_states_only(params))
+    t_peer, (peer_sol, _, peer_stats) = best(peer(params))
+    t_peer_states, _ = best(lambda: peer_integrate(
+        initial_state(build_constants(params, 0.32, 20.0)), 1.0 / FS_HZ, *_samples(params)[1:4],
+        build_constants(params, 0.32, 20.0), DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+        np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)))
+    t_ref, p_ref = reference(params)
+    rt = lambda seconds: DURATION_S / seconds  # noqa: E731
+    print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}:")
+    print(f"  ours (simulate + summary, {len(DERIVED_NAMES)} channels): {t_ours * 1e3:7.1f} ms  {rt(t_ours):6.0f} x real time"
+          f"   ({sol.stats['rhs_evaluations']} RHS, {sol.stats['jacobian_evaluations']} Jacobian evaluations,"
+          f" {sol.stats['steps']} steps)")
+    print(f"  ours, integration alone:              {t_states * 1e3:7.1f} ms  {rt(t_states):6.0f} x real time")
+    print(f"  peer (compiled ROS2, LAPACK solves, channels after, same summary): {t_peer * 1e3:7.1f} ms"
+          f"  {rt(t_peer):6.0f} x real time   ({peer_stats[2]} steps)")
+    print(f"  peer, integration alone:              {t_peer_states * 1e3:7.1f} ms  {rt(t_peer_states):6.0f} x real time")
+    print(f"  reference (solve_ivp Radau rtol 1e-8, pure Python, states only): {t_ref:.2f} s")
+    print(f"ratio ours / peer:                      {t_peer / t_ours:5.2f}   (target >= 2)")
+    print(f"ratio ours / our integration alone:     {t_states / t_ours:5.2f}   (1 = channels and summary free)")
+    print(f"ratio peer / our integration alone:     {t_states / t_peer_states:5.2f}   (issue 14's peer: 176/400 = 0.44)")
+    print(f"ratio ours / reference:                 {t_ref / t_ours:5.0f}")
+    p_ours, p_peer = _power(sol), _power(peer_sol)
+    print(f"mean regenerated power: ours {p_ours:.3f} W, peer {p_peer:.3f} W, reference {p_ref:.3f} W,"
+          f" ours - reference {100 * (p_ours - p_ref) / p_ref:+.4f} %   (target within 0.1 %)")
 
 
 if __name__ == "__main__":

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import can
+if TYPE_CHECKING:
+    import can
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,8 @@ class BusConfig:
 
 
 def open_bus(config: BusConfig) -> can.BusABC:
+    import can  # here, not at the top: python-can takes a second to import (regen simulate does not)
+
     """An open python-can bus for the configuration (the caller shuts it down)."""
     kwargs: dict[str, Any] = {"fd": config.fd, **config.options}
     if config.f_clock_hz is not None and config.fd:

@@ -34,8 +34,17 @@ LOSS_CHANNELS = (
 )
 
 
+@jit
+def integral(y, t):
+    """The trapezoidal rule: np.trapezoid(y, t), in one pass without temporaries."""
+    total = 0.0
+    for k in range(1, t.size):
+        total += 0.5 * (y[k] + y[k - 1]) * (t[k] - t[k - 1])
+    return total
+
+
 def _integral(y: np.ndarray, t: np.ndarray) -> float:
-    return float(np.trapezoid(y, t))
+    return float(integral(y, t))
 
 
 @jit
@@ -65,12 +74,19 @@ def _acc_compliance(p, c):
     return out
 
 
-def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
+@jit
+def _chamber_energy(p_gauge, volume, c):
     """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
     the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
-    p = p_gauge + c.p_atm
-    integrand = p_gauge * volume * p / _beta(p, c)
-    return float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(np.log(p))))
+    total = 0.0
+    previous = 0.0
+    for k in range(p_gauge.size):
+        p = p_gauge[k] + c.p_atm
+        integrand = p_gauge[k] * volume[k] * p / bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+        if k > 0:
+            total += 0.5 * (integrand + previous) * (math.log(p) - math.log(p_gauge[k - 1] + c.p_atm))
+        previous = integrand
+    return total
 
 
 def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:

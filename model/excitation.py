@@ -37,7 +37,8 @@ class Sine:
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         w = 2.0 * math.pi * self.frequency_hz
         s = self.amplitude_m
-        return -s * np.cos(w * t), s * w * np.sin(w * t), s * w * w * np.cos(w * t)
+        cos = np.cos(w * t)
+        return -s * cos, s * w * np.sin(w * t), (s * w * w) * cos
 
 
 @dataclass(frozen=True)

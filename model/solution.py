@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from model import energy
-from model.simulator import Block
 from model.system import Constants
 
 SUMMARY_CYCLES = 5
@@ -19,18 +18,14 @@ class Solution:
     """time_s and channels (measured names, internals, powers) of one run."""
 
     time_s: np.ndarray
-    block: Block = field(repr=False)
+    channels: dict[str, np.ndarray] = field(repr=False)
+    """Every channel (model/derived.py), displacement_m and velocity_m_s, at time_s."""
     conditions: dict
     constants: Constants = field(repr=False)
     j_t: float = field(repr=False)
     l_in: float = field(repr=False)
     period_s: float | None = None
     stats: dict = field(default_factory=dict)
-
-    @property
-    def channels(self) -> dict[str, np.ndarray]:
-        """Every channel, derived from the states on first access (model/simulator.py)."""
-        return self.block.channels
 
     @property
     def sample_rate_hz(self) -> float:
@@ -69,11 +64,11 @@ class Solution:
     def _metrics(self, sl: slice) -> dict:
         ch = {k: v[sl] for k, v in self.channels.items()}
         t = self.time_s[sl]
-        mean = lambda name: float(np.trapezoid(ch[name], t) / (t[-1] - t[0]))  # noqa: E731
+        mean = lambda name: float(energy.integral(ch[name], t) / (t[-1] - t[0]))  # noqa: E731
         p_in, p_reg, p_capt = mean("power_in_w"), mean("power_reg_w"), mean("power_captured_w")
         v = ch["velocity_m_s"]
         q_t = np.where(v > 0, self.constants.a_cap * v, -self.constants.a_rod * v)
-        q_t_mean = float(np.trapezoid(q_t, t) / (t[-1] - t[0]))
+        q_t_mean = float(energy.integral(q_t, t) / (t[-1] - t[0]))
         dp_shaft = mean("torque_motor_nm")
         t_rf = mean("loss_friction_w") / max(mean("speed_rad_s"), 1e-9)
         eta_m = (dp_shaft - t_rf) / dp_shaft if dp_shaft > 0 else math.nan

@@ -38,7 +38,7 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
     }
     stats = dict(zip(("rhs_evaluations", "jacobian_evaluations", "steps", "rejected_steps"),
                      (int(s) for s in sim.stats)))
-    return Solution(time_s=t, block=block, conditions=conditions, constants=sim.constants,
+    return Solution(time_s=t, channels=block.channels, conditions=conditions, constants=sim.constants,
                     j_t=params["j_t_kg_m2"], l_in=params["l_in_h"], period_s=experiment.period_s,
                     stats=stats)
 

@@ -10,25 +10,21 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.progress import Progress as RichProgress
 
 from campaign.cli.common import ExitCode, console, fail
-from campaign.execution.execute import (
-    Interrupted,
-    Progress,
-    SimOptions,
-    realism_of,
-    run_campaign,
-)
 from campaign.execution.folder import ArchiveError
 from campaign.execution.journal import JournalError
 from campaign.planning.plan import PlanError
 from campaign.planning.spec import CampaignError
 from daq.hal import RigError
+
+if TYPE_CHECKING:
+    from campaign.execution.execute import Progress
 
 
 class Backend(str, Enum):
@@ -62,6 +58,8 @@ class TerminalProgress:
         self._done_s = 0.0
 
     def callbacks(self) -> Progress:
+        from campaign.execution.execute import Progress
+
         return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
                         message=lambda text: self.bars.console.print(text))
 
@@ -105,6 +103,7 @@ def run_command(
 
 def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
+    from campaign.execution.execute import Interrupted, SimOptions, realism_of, run_campaign
     from model import ParameterError
 
     progress = None

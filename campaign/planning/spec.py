@@ -23,8 +23,6 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from can.interfaces import VALID_INTERFACES
-
 from campaign.planning import fields
 from campaign.planning.fields import CampaignError
 from daq.bus import BusConfig
@@ -239,6 +237,8 @@ def _rig(data: Mapping[str, Any]) -> RigConfig:
 def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
     fields.reject_unknown(data, ("interface", "channel", "bitrate", "fd", "data_bitrate"), path)
     interface = fields.text(data, "interface", path, default=BusConfig.interface)
+    from can.interfaces import VALID_INTERFACES  # python-can is slow to import: only when a bus is named
+
     if interface not in VALID_INTERFACES:
         raise CampaignError(
             fields.join(path, "interface"),
