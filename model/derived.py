@@ -14,8 +14,8 @@ either is out of date.
 An expression is numba-compilable Python over the state vector `y`, the excitation's
 displacement `x` and velocity `v`, the run's `Constants` `c` (model/system.py), the
 component modules (model/components/), the right-hand side's own component calls
-(`_valve`, `_motor`, `_beta` of model/system.py, so that a channel and the right-hand
-side evaluate the same law) and the quantities above it in the table. Intermediate
+(`_valve`, `_refill_valve`, `_motor`, `_hose_drop_on_delivery`, `_beta` of
+model/system.py, so that a channel and the right-hand side evaluate the same law) and the quantities above it in the table. Intermediate
 quantities (`output=False`) are computed but not output. A `hydraulic` quantity needs the
 hydraulic circuit: in the offline set-up (the generator alone at an imposed speed) it is
 not computed, and its channel is NaN (0 for a power or a loss: nothing flows).
@@ -94,14 +94,22 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("p_line", "Pa", "Eq 16", "math.exp(y[Y_LINE])", "motor node (hose), absolute (state)", output=False),
     _q("p_acc", "Pa", "Eqs 12-14", "math.exp(y[Y_ACC])", "accumulator liquid (= gas), absolute (state)",
        output=False),
-    _q("motor_state", "", "Eqs 17-23", "_motor(p_line, omega, c)",
+    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
+    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
+    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_cap, c)[0]", "cap-end inlet (refill) check valve"),
+    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_rod, c)[0]", "rod-end inlet (refill) check valve"),
+    _q("delivery_drop", "Pa", "Eq 23", "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)",
+       "hose loss driven by the chambers' delivery (0 in the nominal reading)", output=False),
+    _q("motor_state", "", "Eqs 17-23", "_motor(p_line - delivery_drop, omega, c)",
        "(Q_m, dQ_m/dP_line, dQ_m/domega, dp, ...) of the motor and hose", output=False),
     _q("q_m", "m3/s", "Eqs 17-23", "motor_state[0]", "flow through the motor", output=False),
     _q("dp_m", "Pa", "Eqs 20-23", "motor_state[3]", "pressure drop across the motor", output=False),
+    _q("hose_drop", "Pa", "Eqs 20-23", "delivery_drop + c.r_p * (1.0 - c.hose_delivery) * q_m",
+       "pressure lost in the hose, line to motor inlet", output=False),
     _q("p_cap_pa", "Pa", "Eq 10", "p_cap - c.p_atm", "cap-end chamber pressure"),
     _q("p_rod_pa", "Pa", "Eq 11", "p_rod - c.p_atm", "rod-end chamber pressure"),
     _q("p_acc_pa", "Pa", "Eq 16", "p_line - c.p_atm", "line pressure, measured at the accumulator port"),
-    _q("p_motor_pa", "Pa", "Eqs 20-23", "p_line - c.r_p * q_m - c.p_atm",
+    _q("p_motor_pa", "Pa", "Eqs 20-23", "p_line - hose_drop - c.p_atm",
        "motor inlet pressure, the line's less the hose loss"),
     _q("p_gas_pa", "Pa", "Eqs 12-14", "p_acc - c.p_atm", "accumulator gas pressure, behind its port"),
     _q("p_motor_out_pa", "Pa", "Section 5.3", "c.p_return + c.p_b0 + c.r_b * q_m - c.p_atm",
@@ -109,10 +117,6 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("force_n", "N", "Eq 6", "cylinder.force(p_cap_pa, p_rod_pa, c.a_cap, c.a_rod)",
        "absorber force, + in compression"),
     _q("torque_motor_nm", "N*m", "Eq 24", "motor.motor_torque(dp_m, c.d_m, c.eta_m)", "motor shaft torque"),
-    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
-    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
-    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_valve(c.p_return - p_cap, c)[0]", "cap-end inlet check valve"),
-    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_valve(c.p_return - p_rod, c)[0]", "rod-end inlet check valve"),
     _q("q_acc_m3_s", "m3/s", "Eq 15", "orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]",
        "into the accumulator through its port"),
     _q("q_motor_m3_s", "m3/s", "Eqs 17-23", "q_m", "through the motor"),
@@ -132,7 +136,7 @@ QUANTITIES: tuple[Quantity, ...] = (
        " + (c.p_return - p_cap) * q_cap_in_m3_s + (c.p_return - p_rod) * q_rod_in_m3_s)",
        "the four check valves: pressure drop times flow"),
     _power("loss_acc_port_w", "Eq 15", "(p_line - p_acc) * q_acc_m3_s", "accumulator port orifice"),
-    _power("loss_hose_w", "Eqs 20-23", "c.r_p * q_m * q_m", "hose (Hagen-Poiseuille)"),
+    _power("loss_hose_w", "Eqs 20-23", "hose_drop * q_m", "hose (Hagen-Poiseuille)"),
     _power("loss_leakage_w", "Eqs 18-19", "dp_m * q_leak_m3_s", "motor internal leakage"),
     _power("loss_motor_mech_w", "Eq 24", "(1.0 - c.eta_m) * dp_m * q_motor_geometric_m3_s",
        "motor mechanical loss (1 - eta_m)"),
@@ -167,7 +171,20 @@ import math
 
 from model.compiled import jit
 from model.components import accumulator, cylinder, generator, motor, orifice, rotor
-from model.system import MODE_OFFLINE, Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD, _beta, _motor, _valve
+from model.system import (
+    MODE_OFFLINE,
+    Y_ACC,
+    Y_CAP,
+    Y_CURRENT,
+    Y_LINE,
+    Y_OMEGA,
+    Y_ROD,
+    _beta,
+    _hose_drop_on_delivery,
+    _motor,
+    _refill_valve,
+    _valve,
+)
 
 N_CHANNELS = {n}
 

@@ -9,7 +9,20 @@ import math
 
 from model.compiled import jit
 from model.components import accumulator, cylinder, generator, motor, orifice, rotor
-from model.system import MODE_OFFLINE, Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD, _beta, _motor, _valve
+from model.system import (
+    MODE_OFFLINE,
+    Y_ACC,
+    Y_CAP,
+    Y_CURRENT,
+    Y_LINE,
+    Y_OMEGA,
+    Y_ROD,
+    _beta,
+    _hose_drop_on_delivery,
+    _motor,
+    _refill_valve,
+    _valve,
+)
 
 N_CHANNELS = 39
 
@@ -74,33 +87,35 @@ def derive(y, x, v, c, out, k) -> None:
     p_rod = math.exp(y[Y_ROD])  # Pa, Eq 11
     p_line = math.exp(y[Y_LINE])  # Pa, Eq 16
     p_acc = math.exp(y[Y_ACC])  # Pa, Eqs 12-14
-    motor_state = _motor(p_line, omega, c)  # Eqs 17-23
+    q_cap_out_m3_s = _valve(p_cap - p_line, c)[0]  # m3/s, Eq 8
+    out[10, k] = q_cap_out_m3_s
+    q_rod_out_m3_s = _valve(p_rod - p_line, c)[0]  # m3/s, Eq 8
+    out[11, k] = q_rod_out_m3_s
+    q_cap_in_m3_s = _refill_valve(c.p_return - p_cap, c)[0]  # m3/s, Eq 9
+    out[12, k] = q_cap_in_m3_s
+    q_rod_in_m3_s = _refill_valve(c.p_return - p_rod, c)[0]  # m3/s, Eq 9
+    out[13, k] = q_rod_in_m3_s
+    delivery_drop = _hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)  # Pa, Eq 23
+    motor_state = _motor(p_line - delivery_drop, omega, c)  # Eqs 17-23
     q_m = motor_state[0]  # m3/s, Eqs 17-23
     dp_m = motor_state[3]  # Pa, Eqs 20-23
+    hose_drop = delivery_drop + c.r_p * (1.0 - c.hose_delivery) * q_m  # Pa, Eqs 20-23
     p_cap_pa = p_cap - c.p_atm  # Pa, Eq 10
-    out[10, k] = p_cap_pa
+    out[14, k] = p_cap_pa
     p_rod_pa = p_rod - c.p_atm  # Pa, Eq 11
-    out[11, k] = p_rod_pa
+    out[15, k] = p_rod_pa
     p_acc_pa = p_line - c.p_atm  # Pa, Eq 16
-    out[12, k] = p_acc_pa
-    p_motor_pa = p_line - c.r_p * q_m - c.p_atm  # Pa, Eqs 20-23
-    out[13, k] = p_motor_pa
+    out[16, k] = p_acc_pa
+    p_motor_pa = p_line - hose_drop - c.p_atm  # Pa, Eqs 20-23
+    out[17, k] = p_motor_pa
     p_gas_pa = p_acc - c.p_atm  # Pa, Eqs 12-14
-    out[14, k] = p_gas_pa
+    out[18, k] = p_gas_pa
     p_motor_out_pa = c.p_return + c.p_b0 + c.r_b * q_m - c.p_atm  # Pa, Section 5.3
-    out[15, k] = p_motor_out_pa
+    out[19, k] = p_motor_out_pa
     force_n = cylinder.force(p_cap_pa, p_rod_pa, c.a_cap, c.a_rod)  # N, Eq 6
-    out[16, k] = force_n
+    out[20, k] = force_n
     torque_motor_nm = motor.motor_torque(dp_m, c.d_m, c.eta_m)  # N*m, Eq 24
-    out[17, k] = torque_motor_nm
-    q_cap_out_m3_s = _valve(p_cap - p_line, c)[0]  # m3/s, Eq 8
-    out[18, k] = q_cap_out_m3_s
-    q_rod_out_m3_s = _valve(p_rod - p_line, c)[0]  # m3/s, Eq 8
-    out[19, k] = q_rod_out_m3_s
-    q_cap_in_m3_s = _valve(c.p_return - p_cap, c)[0]  # m3/s, Eq 9
-    out[20, k] = q_cap_in_m3_s
-    q_rod_in_m3_s = _valve(c.p_return - p_rod, c)[0]  # m3/s, Eq 9
-    out[21, k] = q_rod_in_m3_s
+    out[21, k] = torque_motor_nm
     q_acc_m3_s = orifice.orifice_flow(p_line - p_acc, c.acc_gain, c.p_t)[0]  # m3/s, Eq 15
     out[22, k] = q_acc_m3_s
     q_motor_m3_s = q_m  # m3/s, Eqs 17-23
@@ -123,7 +138,7 @@ def derive(y, x, v, c, out, k) -> None:
     out[31, k] = loss_valves_w
     loss_acc_port_w = (p_line - p_acc) * q_acc_m3_s  # W, Eq 15
     out[32, k] = loss_acc_port_w
-    loss_hose_w = c.r_p * q_m * q_m  # W, Eqs 20-23
+    loss_hose_w = hose_drop * q_m  # W, Eqs 20-23
     out[33, k] = loss_hose_w
     loss_leakage_w = dp_m * q_leak_m3_s  # W, Eqs 18-19
     out[34, k] = loss_leakage_w

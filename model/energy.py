@@ -70,7 +70,8 @@ def _acc_compliance(p, c):
     out = np.empty(p.size)
     for k in range(p.size):
         beta, dbeta = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
-        out[k] = accumulator.compliance(p[k], beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+        out[k] = accumulator.compliance(p[k], beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band,
+                                        c.band_below)[0]
     return out
 
 
