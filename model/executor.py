@@ -10,7 +10,7 @@ One small interface, two backends (as python-can has one bus and many interfaces
 
 ``fn`` must be a module-level function and ``items`` picklable (they travel to other
 processes). The diagnosis maps its candidate fits over an executor
-(model/diagnosis/diagnose.py); campaigns map their simulations with ``simulate_batch``.
+(model/diagnosis/diagnose.py).
 Local workers are started with the "spawn" method: a worker forked from a process that
 runs threads (a Dask client, h5py's) can inherit a held lock and hang. Like Dask's
 workers, each runs its linear algebra on one thread (``SINGLE_THREAD_ENV`` while the pool is
@@ -22,14 +22,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Protocol, TypeVar
 
-from model.experiment import Experiment
-from model.parameters import ParameterSet
-from model.solution import Solution
-from model.solver import DEFAULT_SAMPLE_RATE_HZ, simulate
 
 CONNECT_TIMEOUT = "5s"
 SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
@@ -125,13 +121,3 @@ def executor_for(scheduler: str | None = None, workers: int | None = None) -> _M
         return _Managed(SerialExecutor())
     return _Managed(LocalExecutor(workers))
 
-
-def _simulate_one(job: tuple[ParameterSet, Experiment, float]) -> Solution:
-    params, experiment, rate = job
-    return simulate(params, experiment, sample_rate_hz=rate)
-
-
-def simulate_batch(executor: Executor, jobs: Sequence[tuple[ParameterSet, Experiment]],
-                   sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) -> list[Solution]:
-    """Simulate many (parameters, experiment) pairs through an executor, in order."""
-    return executor.map(_simulate_one, [(p, e, sample_rate_hz) for p, e in jobs])

@@ -24,7 +24,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 MEASUREMENT = "measurement"
-BALANCES = ("rotor", "generator_circuit", "motor_node", MEASUREMENT)
 
 SKEWED_CHANNELS = (
     "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from model import Experiment, Sine, load_parameters
+from model import Experiment, Sine, load_parameters, simulate
 from model.diagnosis.balances import TERMS, BalanceData
 from model.diagnosis.comparison import PreparedRun
 from model.diagnosis.noise import noise_std
@@ -17,7 +17,7 @@ from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import compare
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs
-from model.executor import executor_for, simulate_batch
+from model.executor import executor_for
 from model.mechanisms import (
     CONFOUNDED,
     MECHANISM_BY_ID,
@@ -137,21 +137,26 @@ def _square(x: int) -> int:
     return x * x
 
 
+def _final_speed(job: tuple) -> float:
+    params, experiment = job
+    return float(simulate(params, experiment, sample_rate_hz=1000.0).channels["speed_rad_s"][-1])
+
+
 def test_executors_map_in_order_locally_and_on_a_dask_cluster():
     from distributed import LocalCluster
 
     params = load_parameters()
     jobs = [(params, Experiment("sine", Sine(1.0, 0.025), load, 0.32, 1.0)) for load in (11.0, 40.0)]
     with executor_for(None, 1) as serial:
-        reference = [s.channels["speed_rad_s"][-1] for s in simulate_batch(serial, jobs, 1000.0)]
+        reference = serial.map(_final_speed, jobs)
     with executor_for(None, 2) as local:
         assert local.map(_square, range(5)) == [0, 1, 4, 9, 16]
-        assert [s.channels["speed_rad_s"][-1] for s in simulate_batch(local, jobs, 1000.0)] == reference
+        assert local.map(_final_speed, jobs) == reference
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with executor_for(cluster.scheduler_address) as dask:
             assert "2 workers" in dask.description
             assert dask.map(_square, range(5)) == [0, 1, 4, 9, 16]
-            assert [s.channels["speed_rad_s"][-1] for s in simulate_batch(dask, jobs, 1000.0)] == reference
+            assert dask.map(_final_speed, jobs) == reference
 
 
 def test_no_dask_scheduler_is_a_clear_error():

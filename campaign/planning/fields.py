@@ -78,10 +78,6 @@ def positive_value(value: Any, field: str, example: str) -> float:
     return float(value)
 
 
-def optional_positive(parent: Mapping[str, Any], key: str, path: str, example: str) -> float | None:
-    return None if parent.get(key) is None else positive(parent, key, path, example)
-
-
 def count(parent: Mapping[str, Any], key: str, path: str, default: int) -> int:
     value = parent.get(key, default)
     if not isinstance(value, int) or isinstance(value, bool) or value < 1:

@@ -36,8 +36,3 @@ def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: fl
         dq += gain * (ds / p_t * r + s * dr)
     return q, dq
 
-
-@jit
-def check_valve_loss(dp: float, q: float) -> float:
-    """Power dissipated in a valve (W): pressure drop times flow."""
-    return dp * q
