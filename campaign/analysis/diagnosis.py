@@ -11,28 +11,22 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 
 import numpy as np
 
+from campaign.analysis.usable import Unusable
 from daq.archive import Archive
 from daq.runfile import RunFile
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
 
 
-@dataclass(frozen=True)
-class SetAside:
-    run_id: str
-    reason: str
-
-
-def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[SetAside]]:
+def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[Unusable]]:
     """Every run of the archive the diagnosis can use, and those it cannot, with why."""
     used, aside = [], []
     for run in Archive(root).runs():
         reason = _unusable(run)
         if reason:
-            aside.append(SetAside(run.run_id, reason))
+            aside.append(Unusable(run.run_id, str(run.path), reason))
         else:
             used.append(measured_run(run))
     return used, aside

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from campaign.analysis.usable import Unusable
 from daq.archive import Archive
 from daq.runfile import RunFile
 from model.etav import (
@@ -36,34 +37,27 @@ MIN_DURATION_S = 1.0 + 2 * EDGE_S
 
 
 @dataclass(frozen=True)
-class Skipped:
-    run_id: str
-    path: str
-    reason: str
-
-
-@dataclass(frozen=True)
 class ArchiveIdentification:
     archive: str
     identification: Identification
     records: list[RunRecord]
-    skipped: list[Skipped]
+    skipped: list[Unusable]
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Skipped]]:
+                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
     (offline runs, which have no shock absorber, are left out silently where not asked for)."""
     records, skipped = [], []
     for run in Archive(root).runs():
         reason = _unusable(run, kinds)
         if reason and not (run.kind == "offline_generator" and run.kind not in kinds):
-            skipped.append(Skipped(run.run_id, str(run.path), reason))
+            skipped.append(Unusable(run.run_id, str(run.path), reason))
         if reason:
             continue
         record = _reduced(run, [name for name in channels if name in run.channel_info])
         if isinstance(record, str):
-            skipped.append(Skipped(run.run_id, str(run.path), record))
+            skipped.append(Unusable(run.run_id, str(run.path), record))
         else:
             records.append(record)
     return records, skipped
@@ -108,12 +102,12 @@ def identification_json(result: ArchiveIdentification) -> dict:
     }
 
 
-def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Skipped]]:
+def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Unusable]]:
     """Fig 18 per run (measured beside predicted by params), Fig 19 by accumulator, and
     the runs left out."""
     records, skipped = read_records(root, ETAV_CHANNELS, ("sine", "open_circuit"))
     runs = flow_runs(records)
-    skipped += [Skipped(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
+    skipped += [Unusable(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
                 if "displacement_m" not in r.channels]
     geometry = {"a_cap_m2": params["a_cap_m2"], "a_rod_m2": params["a_rod_m2"], "d_m_m3_rev": params["d_m_m3_rev"]}
     predictions: dict[tuple, float] = {}

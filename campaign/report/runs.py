@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from campaign.analysis.identification import Skipped
+from campaign.analysis.usable import Unusable
 from campaign.report.metrics import run_metrics
 from campaign.report.prediction import NotComparable, compare_run
 from campaign.report.traces import RunTraces, run_traces
@@ -18,7 +18,7 @@ from model.parameters import ParameterSet
 class ArchiveComparison:
     metrics: list[dict] = field(default_factory=list)
     traces: list[RunTraces] = field(default_factory=list)
-    skipped: list[Skipped] = field(default_factory=list)
+    skipped: list[Unusable] = field(default_factory=list)
 
     @property
     def metrics_by_run(self) -> dict[str, dict]:
@@ -35,7 +35,7 @@ def compare_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveCom
         try:
             comparison = compare_run(run, params)
         except NotComparable as exc:
-            out.skipped.append(Skipped(run.run_id, str(run.path), str(exc)))
+            out.skipped.append(Unusable(run.run_id, str(run.path), str(exc)))
             continue
         out.metrics.append(run_metrics(comparison, params))
         out.traces.append(run_traces(comparison))

@@ -7,7 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from campaign.analysis.identification import ArchiveIdentification, Skipped
+from campaign.analysis.identification import ArchiveIdentification
+from campaign.analysis.usable import Unusable
 from campaign.report import selection
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
@@ -57,7 +58,7 @@ def method_section(params_origin: str) -> Section:
     ])
 
 
-def summary_section(comparison: ArchiveComparison, skipped: Sequence[Skipped]) -> Section:
+def summary_section(comparison: ArchiveComparison, skipped: Sequence[Unusable]) -> Section:
     channels = [c for c in CHANNEL_HEADINGS if any(c in m["nrmse"] for m in comparison.metrics)]
     rows = []
     for label, pick in (("median", np.median), ("worst", np.max)):
@@ -182,7 +183,7 @@ def run_tables_section(comparison: ArchiveComparison) -> Section:
     ])
 
 
-def skipped_section(skipped: Sequence[Skipped]) -> Section:
+def skipped_section(skipped: Sequence[Unusable]) -> Section:
     if not skipped:
         return Section("skipped", "Runs not compared", ["Every run of the archive was used."])
     return Section("skipped", "Runs not compared", [], [

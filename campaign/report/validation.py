@@ -14,11 +14,11 @@ from pathlib import Path
 
 from campaign.analysis.identification import (
     ArchiveIdentification,
-    Skipped,
     identification_json,
     identified_parameters,
     identify_archive,
 )
+from campaign.analysis.usable import Unusable
 from campaign.report import sections
 from campaign.report.html import Section, document
 from campaign.report.plotting import ReportFigure
@@ -46,7 +46,7 @@ class WrittenReport:
     metrics: Path
     figures: list[Path]
     runs_compared: int
-    skipped: list[Skipped]
+    skipped: list[Unusable]
 
 
 def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file: Path | None = None) -> WrittenReport:
@@ -84,7 +84,7 @@ def _identified(archive, base: ParameterSet) -> tuple[ArchiveIdentification | No
         return None, str(exc)
 
 
-def _skipped(comparison: ArchiveComparison, result: ArchiveIdentification | None) -> list[Skipped]:
+def _skipped(comparison: ArchiveComparison, result: ArchiveIdentification | None) -> list[Unusable]:
     """Runs the prediction left out, then runs only the identification left out."""
     listed = {s.run_id for s in comparison.skipped}
     compared = {m["run_id"] for m in comparison.metrics}
@@ -92,7 +92,7 @@ def _skipped(comparison: ArchiveComparison, result: ArchiveIdentification | None
     return [*comparison.skipped, *later]
 
 
-def _sections(result, problem: str, base: ParameterSet, comparison: ArchiveComparison, skipped: list[Skipped],
+def _sections(result, problem: str, base: ParameterSet, comparison: ArchiveComparison, skipped: list[Unusable],
               origin: str) -> list[Section]:
     return [
         sections.summary_section(comparison, skipped),
@@ -115,7 +115,7 @@ def _meta(archive, origin: str) -> list[tuple[str, str]]:
 
 
 def _metrics_json(archive, params: ParameterSet, origin: str, comparison: ArchiveComparison,
-                  result: ArchiveIdentification | None, problem: str, skipped: list[Skipped],
+                  result: ArchiveIdentification | None, problem: str, skipped: list[Unusable],
                   figures: list[ReportFigure]) -> dict:
     return {
         "archive": str(archive),
