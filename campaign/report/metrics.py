@@ -1,10 +1,10 @@
 """The numbers of the report's per-run table, measured beside predicted, over the
 comparison window (the settled whole cycles, campaign/report/prediction.py).
 
-NRMSE of a channel: the root-mean-square of predicted minus measured, divided by the
-range (max - min) of the measured channel over the window,
+NRMSE of a channel: model/comparison.py's, the one regen uses everywhere (residual =
+measured - predicted, RMS over the measured range max - min), over the window,
 
-    NRMSE = sqrt(mean((y_pred - y_meas)^2)) / (max(y_meas) - min(y_meas)).
+    NRMSE = sqrt(mean((y_meas - y_pred)^2)) / (max(y_meas) - min(y_meas)).
 
 It is 0 for a perfect prediction and about 0.3 for a prediction that is right on average
 but misses the ripple. A channel whose measured range is below FLAT_FRACTION of its
@@ -26,6 +26,7 @@ import numpy as np
 
 from campaign.report.prediction import POWER, Comparison
 from daq.channels import CHANNEL_BY_NAME
+from model import comparison
 from model.etav import measured_volumetric_efficiency
 from model.identification.records import reduce_run
 from model.parameters import ParameterSet
@@ -37,10 +38,10 @@ POWER_FULL_SCALE_W = 2450.0
 
 def nrmse(measured: np.ndarray, predicted: np.ndarray, full_scale: float) -> float | None:
     """RMS error over the measured range (the module's definition); None when flat."""
-    span = float(measured.max() - measured.min())
+    span = comparison.measured_range(measured)
     if span < FLAT_FRACTION * full_scale:
         return None
-    return float(np.sqrt(np.mean((predicted - measured) ** 2)) / span)
+    return comparison.nrmse(measured, predicted, span)
 
 
 def full_scale(channel: str) -> float:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from model import comparison
 from model.diagnosis.noise import noise_std
 from model.diagnosis.runs import MeasuredRun
 
@@ -106,7 +107,7 @@ def _finite(values: np.ndarray) -> np.ndarray:
 
 
 def _range(values: np.ndarray) -> float:
-    span = float(np.max(values) - np.min(values))
+    span = comparison.measured_range(values)
     return span if span > 0 else 1.0
 
 
@@ -124,10 +125,10 @@ def at_samples(run: PreparedRun, grid: Mapping[str, np.ndarray], skews_s: Mappin
 
 
 def residuals(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Measured minus predicted, per channel, at the compared samples."""
-    return {c: run.measured[c] - predicted[c] for c in run.channels}
+    """Measured minus predicted (model/comparison.py), per channel, at the compared samples."""
+    return {c: comparison.residual(run.measured[c], predicted[c]) for c in run.channels}
 
 
 def nrmse(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> dict[str, float]:
-    """RMS error over the measured range, per channel."""
-    return {c: float(np.sqrt(np.mean(e * e)) / run.scale[c]) for c, e in residuals(run, predicted).items()}
+    """The NRMSE (model/comparison.py), per channel."""
+    return {c: comparison.nrmse(run.measured[c], predicted[c], run.scale[c]) for c in run.channels}

@@ -1,6 +1,7 @@
 """What the simulation gets wrong, per run and channel.
 
-- NRMSE: RMS of measured minus predicted over the measured range (max - min).
+- NRMSE: RMS of measured minus predicted over the measured range (max - min), as
+  model/comparison.py defines it for every comparison in regen.
 - bias: the mean of measured minus predicted, in the channel's unit and as a fraction of
   the range.
 - phase lag: the shift of the prediction that best aligns it with the measurement, in
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model import comparison
 from model.diagnosis.comparison import PreparedRun
 
 MAX_LAG_S = 0.05
@@ -44,10 +46,10 @@ def channel_metrics(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> di
     """Every compared channel's metrics for one run."""
     out = {}
     for c in run.channels:
-        e = run.measured[c] - predicted[c]
+        e = comparison.residual(run.measured[c], predicted[c])
         scale = run.scale[c]
         out[c] = ChannelMetrics(
-            nrmse=float(np.sqrt(np.mean(e * e)) / scale), bias=float(np.mean(e)),
+            nrmse=comparison.nrmse(run.measured[c], predicted[c], scale), bias=float(np.mean(e)),
             bias_fraction=float(np.mean(e) / scale),
             phase_lag_s=phase_lag_s(run.measured[c], predicted[c], run.rate_hz),
             noise_nrmse=run.noise_std[c] / scale,
