@@ -24,11 +24,11 @@ intervals). eta_m is lumped into C_v, as in the paper (Eqs 33-37).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from model.components import motor
 from model.identification.estimate import Bounds, Estimate, bounded_estimate
 from model.identification.records import RunRecord
 from model.identification.statistics import bounded_lstsq, ci95, stacked
@@ -46,12 +46,12 @@ CONSTANT_TORQUE_RANGE_NM = (-10.0, 10.0)
 
 def motor_torque_nm(p_motor_pa: np.ndarray, return_gauge_pa: float, d_m_m3_rev: float, eta_m: float = 1.0) -> np.ndarray:
     """Motor shaft torque from the measured inlet pressure (Eq 24), gauge pressures."""
-    return d_m_m3_rev * (p_motor_pa - return_gauge_pa) * eta_m / (2.0 * math.pi)
+    return motor.motor_torque(np.asarray(p_motor_pa, dtype=float) - return_gauge_pa, d_m_m3_rev, eta_m)
 
 
 def return_torque_nm(return_gauge_pa: float, d_m_m3_rev: float, eta_m: float = 1.0) -> float:
     """The constant torque the return pressure takes off the motor (Eq 24)."""
-    return d_m_m3_rev * return_gauge_pa * eta_m / (2.0 * math.pi)
+    return float(motor.motor_torque(return_gauge_pa, d_m_m3_rev, eta_m))
 
 
 def balance_columns(record: RunRecord, samples: slice | np.ndarray, *, d_m_m3_rev: float,
