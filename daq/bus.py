@@ -37,19 +37,27 @@ class BusConfig:
         return f"{self.interface}:{self.channel} ({'CAN FD' if self.fd else 'CAN'} {rates})"
 
 
-def open_bus(config: BusConfig) -> can.BusABC:
-    """An open python-can bus for the configuration (the caller shuts it down)."""
-    kwargs: dict[str, Any] = {"fd": config.fd, **config.options}
-    if config.f_clock_hz is not None and config.fd:
-        kwargs["timing"] = can.BitTimingFd.from_sample_point(
+def bit_timing(config: BusConfig) -> can.BitTiming | can.BitTimingFd | None:
+    """The controller's bit timing for `f_clock_hz` (None without it); ValueError if none fits."""
+    if config.f_clock_hz is None:
+        return None
+    if config.fd:
+        return can.BitTimingFd.from_sample_point(
             f_clock=config.f_clock_hz,
             nom_bitrate=config.bitrate,
             nom_sample_point=config.sample_point_pct,
             data_bitrate=config.data_bitrate,
             data_sample_point=config.data_sample_point_pct,
         )
-    elif config.f_clock_hz is not None:
-        kwargs["timing"] = can.BitTiming.from_sample_point(config.f_clock_hz, config.bitrate, config.sample_point_pct)
+    return can.BitTiming.from_sample_point(config.f_clock_hz, config.bitrate, config.sample_point_pct)
+
+
+def open_bus(config: BusConfig) -> can.BusABC:
+    """An open python-can bus for the configuration (the caller shuts it down)."""
+    kwargs: dict[str, Any] = {"fd": config.fd, **config.options}
+    timing = bit_timing(config)
+    if timing is not None:
+        kwargs["timing"] = timing
     else:
         kwargs["bitrate"] = config.bitrate
         if config.fd:

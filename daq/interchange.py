@@ -285,6 +285,24 @@ def _first_bad_cell(path: Path, names: list[str]) -> str:
     return f"{path}: a cell is not a number; write decimal numbers only"
 
 
+def header_comment(run: RunFile) -> str:
+    """The MF4 header comment (HDcomment XML): what the run is, its conditions and the
+    campaign's metadata as common properties, each value under its unit-named key."""
+    from xml.etree import ElementTree as ET
+
+    root = ET.Element("HDcomment")
+    ET.SubElement(root, "TX").text = f"regen run {run.run_id} ({run.kind}) of campaign {run.campaign_id or '-'}"
+    common = ET.SubElement(root, "common_properties")
+    for name, value in (("run_id", run.run_id), ("campaign_id", run.campaign_id), ("kind", run.kind),
+                        ("started_utc", run.started_utc or "")):
+        ET.SubElement(common, "e", name=name).text = value
+    for tree, values in (("conditions", run.conditions), ("metadata", run.metadata)):
+        element = ET.SubElement(common, "tree", name=tree)
+        for key, value in values.items():
+            ET.SubElement(element, "e", name=key).text = "null" if value is None else str(value)
+    return ET.tostring(root, encoding="unicode")
+
+
 class Mf4Format:
     suffix = ".mf4"
 
@@ -294,6 +312,7 @@ class Mf4Format:
         mdf = MDF(version="4.10")
         if run.started_utc:
             mdf.header.start_time = datetime.fromisoformat(run.started_utc)
+        mdf.header.comment = header_comment(run)
         signals = [
             Signal(values, time_s, name=name, unit=run.channel_info[name].unit, comment=run.channel_info[name].description)
             for name, values in channels.items()

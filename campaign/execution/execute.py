@@ -22,6 +22,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 from campaign.execution.folder import CampaignFolder
@@ -251,15 +252,22 @@ def _check_limits(rig: CanRig, block: SensorBlock) -> None:
 
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int) -> RunWriter:
+    """The run's file, opened when the first block of the record window arrives. Sample 0 of
+    the file is stream sample `first_sample`, at run time t0_s = first_sample / rate (run
+    time counts from the stream's start, when the motion starts); its wall-clock time is
+    now less the time the block's samples after it span (the block arrives once complete)."""
+    after_s = (block.end_sample - first_sample) / block.sample_rate_hz
+    started_utc = datetime.now(UTC) - timedelta(seconds=after_s)
     conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
     return RunWriter(
         folder.run_path(run.run_id), run_id=run.run_id, campaign_id=plan.campaign.name,
         kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
-        started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
+        started_utc=started_utc, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
+        metadata=plan.campaign.metadata,
     )
 
 

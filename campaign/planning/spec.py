@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -145,12 +145,14 @@ class Campaign:
     limits: RigLimits
     blocks: tuple[Block, ...]
     simulated_rig: SimulatedRigConfig = SimulatedRigConfig()
+    metadata: Mapping[str, str | int | float | bool] = field(default_factory=dict)
+    """The `[metadata]` table (operator, dut_serial, oil_temperature_c, ...), stored in every run file."""
     source: Path | None = None
 
 
 TOP_KEYS = (
     "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
-    "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+    "metadata", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
 TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
 BLOCK_KEYS = {
@@ -200,6 +202,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
         "bus": _bus(fields.table(data, "bus", ""), "bus"),
         "limits": _limits(fields.table(data, "limits", ""), "limits"),
         "simulated_rig": _simulated_rig(fields.table(data, "simulated_rig", "")),
+        "metadata": _metadata(fields.table(data, "metadata", "")),
     }
     defaults = _timing_defaults(data)
     blocks = tuple(
@@ -236,8 +239,12 @@ def _rig(data: Mapping[str, Any]) -> RigConfig:
     )
 
 
+BUS_KEYS = ("interface", "channel", "bitrate", "fd", "data_bitrate", "f_clock_hz", "sample_point_pct",
+            "data_sample_point_pct", "options")
+
+
 def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
-    fields.reject_unknown(data, ("interface", "channel", "bitrate", "fd", "data_bitrate"), path)
+    fields.reject_unknown(data, BUS_KEYS, path)
     interface = fields.text(data, "interface", path, default=BusConfig.interface)
     if interface not in VALID_INTERFACES:
         raise CampaignError(
@@ -252,13 +259,56 @@ def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
             "the 10 kHz sensor stream needs CAN FD (docs/can-protocol.md, bus load)",
             "set fd = true, with a data_bitrate of at least 5000000",
         )
-    return BusConfig(
+    f_clock = data.get("f_clock_hz")
+    config = BusConfig(
         interface=interface,
         channel=_channel(data, path),
         fd=fd,
         bitrate=int(fields.positive(data, "bitrate", path, "1000000", default=BusConfig.bitrate)),
         data_bitrate=int(fields.positive(data, "data_bitrate", path, "5000000", default=BusConfig.data_bitrate)),
+        f_clock_hz=None if f_clock is None else int(fields.positive(data, "f_clock_hz", path, "80000000")),
+        sample_point_pct=_percent(data, "sample_point_pct", path, BusConfig.sample_point_pct),
+        data_sample_point_pct=_percent(data, "data_sample_point_pct", path, BusConfig.data_sample_point_pct),
+        options=dict(fields.table(data, "options", path)),
     )
+    _check_bit_timing(config, path)
+    return config
+
+
+def _percent(data: Mapping[str, Any], key: str, path: str, default: float) -> float:
+    value = fields.positive(data, key, path, f"{default:g}", default=default)
+    if not 50 <= value < 100:
+        raise CampaignError(fields.join(path, key), f"must be a sample point in [50, 100) %, got {value!r}",
+                            f"write {key} = {default:g}")
+    return value
+
+
+def _check_bit_timing(config: BusConfig, path: str) -> None:
+    """With f_clock_hz, the bit timing must exist for the rates and sample points (PCAN, Kvaser)."""
+    if config.f_clock_hz is None:
+        return
+    from daq.bus import bit_timing
+
+    try:
+        bit_timing(config)
+    except ValueError as exc:
+        raise CampaignError(
+            fields.join(path, "f_clock_hz"),
+            f"no bit timing at {config.f_clock_hz} Hz for {config.describe()}: {exc}",
+            "give the controller clock the interface documents (PCAN-USB FD: f_clock_hz = 80000000)",
+        ) from None
+
+
+def _metadata(data: Mapping[str, Any]) -> dict[str, str | int | float | bool]:
+    """Free keys with text, number or true/false values; unit-named keys (oil_temperature_c) encouraged."""
+    for key, value in data.items():
+        if not key.isidentifier():
+            raise CampaignError(fields.join("metadata", key), "is not a plain name",
+                                "use letters, digits and _, with the unit in the name: oil_temperature_c = 40")
+        if isinstance(value, Mapping | list) or not isinstance(value, str | int | float | bool):
+            raise CampaignError(fields.join("metadata", key), f"must be text, a number or true/false, got {value!r}",
+                                f'write {key} = "..." (one value per key)')
+    return dict(data)
 
 
 def _channel(data: Mapping[str, Any], path: str) -> str | int:

@@ -44,6 +44,7 @@ class RunFile:
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
+            self.metadata: dict[str, object] = json.loads(attrs.get("metadata_json", "{}"))
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}
             self.channel_info = {name: read_channel_info(ds) for name, ds in h5["channels"].items()}
             self.channel_names = tuple(self.channel_info)
@@ -91,7 +92,12 @@ class RunFile:
             return pd.DataFrame(h5["gaps"][:])
 
     def events(self) -> pd.DataFrame:
-        """One row per event: t_s, utc, source, kind, message."""
+        """One row per event: t_s, utc, source, kind, message, in the order they were logged.
+
+        The rig's events of the settling period are logged after "recording started" (the
+        file opens when recording starts); ``t_s`` and ``utc`` give each event's own time,
+        on one clock: sort by either for a timeline.
+        """
         with self._open() as h5:
             rows = h5["events"][:]
         frame = pd.DataFrame({"t_s": rows["t_s"]})
@@ -119,7 +125,11 @@ class RunFile:
     def frame(
         self, names: Sequence[str] | None = None, start_s: float | None = None, stop_s: float | None = None
     ) -> pd.DataFrame:
-        """Channels as columns, indexed by time_s, for samples in [start_s, stop_s)."""
+        """Channels as columns, indexed by time_s, for samples in [start_s, stop_s).
+
+        ``frame.attrs`` carries ``units`` (column, and ``time_s``, to SI unit), ``run_id``,
+        ``kind``, ``started_utc``, ``conditions`` and ``metadata``.
+        """
         names = list(self.channel_names if names is None else names)
         for name in names:
             self._check_channel(name)
@@ -127,7 +137,13 @@ class RunFile:
             lo, hi = self._index_range(h5, start_s, stop_s)
             time_s = self.t0_s + h5["seq"][lo:hi] / self.sample_rate_hz
             data = {name: h5["channels"][name][lo:hi] for name in names}
-        return pd.DataFrame(data, index=pd.Index(time_s, name="time_s"))
+        frame = pd.DataFrame(data, index=pd.Index(time_s, name="time_s"))
+        frame.attrs.update({
+            "units": {"time_s": "s", **{name: self.channel_info[name].unit for name in names}},
+            "run_id": self.run_id, "kind": self.kind, "started_utc": self.started_utc,
+            "conditions": dict(self.conditions), "metadata": dict(self.metadata),
+        })
+        return frame
 
     def _check_channel(self, name: str) -> None:
         if name not in self.channel_info:
@@ -181,8 +197,11 @@ class _LazyColumn:
 
 
 def stored_samples(h5: h5py.File) -> int:
-    """Samples present in /seq and every channel (they can differ after a kill)."""
-    return min([h5["seq"].shape[0], *(ds.shape[0] for ds in h5["channels"].values())])
+    """Samples present in /seq, /time_s and every channel (they can differ after a kill)."""
+    lengths = [h5["seq"].shape[0], *(ds.shape[0] for ds in h5["channels"].values())]
+    if "time_s" in h5:  # absent from files written before regen stored the time axis
+        lengths.append(h5["time_s"].shape[0])
+    return min(lengths)
 
 
 def read_channel_info(ds: h5py.Dataset) -> ChannelInfo:

@@ -219,6 +219,14 @@ def conditions_json(conditions: Mapping[str, object]) -> str:
         ) from None
 
 
+def metadata_json(metadata: Mapping[str, object]) -> str:
+    """The campaign's [metadata] table as a JSON object (free, preferably unit-named, keys)."""
+    try:
+        return json.dumps(dict(metadata), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"metadata {dict(metadata)} must be text, numbers or true/false: {exc}") from None
+
+
 def fit_message(message: str) -> bytes:
     """UTF-8 bytes of at most MESSAGE_BYTES, cut at a character boundary and marked."""
     data = message.encode()

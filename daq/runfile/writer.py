@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Mapping, Sequence
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import h5py
@@ -31,6 +31,7 @@ from daq.runfile.schema import (
     checked_samples,
     conditions_json,
     fit_message,
+    metadata_json,
     run_path,
     sequence_numbers,
     software_versions,
@@ -42,6 +43,10 @@ class RunWriter:
     """Streams one run into ``NAME.h5.partial``; ``close(complete=True)`` renames it.
 
     ``started_utc`` is when sample 0 was taken (None: unknown); ``t0_s`` its run time.
+    With ``started_utc`` known, every event's ``utc`` is the moment of its ``t_s`` on that
+    clock (``started_utc + t_s - t0_s``), so the two stamps always agree; without it,
+    ``utc`` is when the recorder logged the event. ``metadata`` is the campaign's
+    ``[metadata]`` table (operator, DUT serial, oil temperature...), stored as JSON.
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
     ``chunk_samples`` samples and, from a background thread, at least every
@@ -64,6 +69,7 @@ class RunWriter:
         parameters_toml: str | None = None,
         campaign_toml: str | None = None,
         notes: str | None = None,
+        metadata: Mapping[str, object] | None = None,
         flush_interval_s: float = 0.5,
         chunk_samples: int = 10_000,
     ):
@@ -79,6 +85,7 @@ class RunWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.sample_rate_hz = float(sample_rate_hz)
         self.t0_s = float(t0_s)
+        self._started_utc = started_utc
         self._infos = tuple(channels) if channels else tuple(map(ChannelInfo.nominal, CHANNEL_NAMES))
         self._names = tuple(info.name for info in self._infos)
         self._chunk_samples = chunk_samples
@@ -92,6 +99,7 @@ class RunWriter:
             **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
             "conditions_json": conditions_json(conditions),
             **({"notes": notes} if notes is not None else {}),
+            **({"metadata_json": metadata_json(metadata)} if metadata else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
         self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples)
@@ -205,10 +213,16 @@ class RunWriter:
             raise RuntimeError(f"writing {self.partial_path} failed in the flush thread") from self._error
 
     def _log(self, kind: str, message: str, t_s: float, source: str = "recorder") -> None:
-        utc = utc_iso(datetime.now(UTC)).encode()
+        utc = utc_iso(self._utc_of(t_s)).encode()
         row = (float(t_s), utc, source.encode(), kind.encode(), fit_message(message))
         _append_rows(self._h5["events"], np.array([row], dtype=EVENT_DTYPE))
         self._dirty = True
+
+    def _utc_of(self, t_s: float) -> datetime:
+        """The wall-clock moment of run time `t_s` (now, if the run's start is unknown)."""
+        if self._started_utc is None:
+            return datetime.now(UTC)
+        return self._started_utc + timedelta(seconds=float(t_s) - self.t0_s)
 
     def _record_gap(self, first_missing_seq: int, count: int, t_s: float | None) -> None:
         t_s = self.t0_s + first_missing_seq / self.sample_rate_hz if t_s is None else float(t_s)
@@ -216,12 +230,13 @@ class RunWriter:
         self._log("gap", f"{count} samples missing from sequence {first_missing_seq}", t_s)
 
     def _write_pending(self) -> None:
-        """Move the buffer into the datasets; /seq grows last."""
+        """Move the buffer into the datasets: channels, then /time_s, /seq last."""
         if not self._pending:
             return
         seq = np.concatenate([np.arange(s, s + len(a[self._names[0]]), dtype=np.uint64) for s, a in self._pending])
         for name in self._names:
             _append_rows(self._h5["channels"][name], np.concatenate([a[name] for _, a in self._pending]))
+        _append_rows(self._h5["time_s"], self.t0_s + seq / self.sample_rate_hz)
         _append_rows(self._h5["seq"], seq)
         self._pending.clear()
         self._pending_samples = 0
@@ -261,6 +276,7 @@ def write_run(
     parameters_toml: str | None = None,
     campaign_toml: str | None = None,
     notes: str | None = None,
+    metadata: Mapping[str, object] | None = None,
 ) -> Path:
     """Write a whole run (simulated or imported) in the run-file format; returns its path.
 
@@ -288,7 +304,7 @@ def write_run(
         path, run_id=run_id or run_path(path).stem, campaign_id=campaign_id, kind=kind,
         conditions=conditions, sample_rate_hz=sample_rate_hz, channels=infos,
         started_utc=started_utc, t0_s=float(time_s[0]),
-        parameters_toml=parameters_toml, campaign_toml=campaign_toml, notes=notes,
+        parameters_toml=parameters_toml, campaign_toml=campaign_toml, notes=notes, metadata=metadata,
         chunk_samples=max(1, min(len(time_s), 100_000)),
     ) as writer:
         for lo, hi in zip(np.r_[0, starts], np.r_[starts, len(seq)]):
@@ -296,20 +312,31 @@ def write_run(
     return writer.path
 
 
+LIBVER = ("v110", "v110")
+"""The HDF5 file format written: that of HDF5 1.10, the oldest with SWMR (docs/runfile.md).
+HDF5 1.10 to 2.x, h5dump included, read every object; "latest" under HDF5 2.0 would
+write datatype messages that 1.14 and older cannot read."""
+
+
 def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
-    h5 = h5py.File(creating, "w", libver="latest")
+    h5 = h5py.File(creating, "w", libver=LIBVER)
     h5.attrs.update(header)
     h5.create_group("software").attrs.update(software_versions())
     h5.create_dataset("state", data=np.bytes_(b"incomplete"), dtype="S16")
     h5.create_dataset("end_reason", data=np.bytes_(b""), dtype=f"S{MESSAGE_BYTES}")
     h5.create_dataset("seq", shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<u8")
+    time_s = h5.create_dataset("time_s", shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<f8")
+    time_s.attrs.update({"unit": "s", "description": "run time of each sample: t0_s + seq / sample_rate_hz"})
+    time_s.make_scale("time_s")
     group = h5.create_group("channels", track_order=True)
     for info in infos:
         ds = group.create_dataset(info.name, shape=(0,), maxshape=(None,), chunks=(chunk_samples,), dtype="<f8")
         ds.attrs.update({k: v for k, v in vars(info).items() if k != "name"})
         ds.attrs["quantisation_step"] = info.quantisation_step
+        ds.dims[0].attach_scale(time_s)
+        ds.dims[0].label = "time_s"
     h5.create_dataset("gaps", shape=(0,), maxshape=(None,), chunks=(256,), dtype=GAP_DTYPE)
     h5.create_dataset("events", shape=(0,), maxshape=(None,), chunks=(64,), dtype=EVENT_DTYPE)
     group = h5.create_group("snapshots")
