@@ -137,7 +137,7 @@ def regen(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 def test_cli_plan_prints_the_error_and_exits_2(tmp_path):
-    path = write(tmp_path, QUICK.replace("load_ohm = [20, 40]", "load_ohms = [20, 40]"))
+    path = write(tmp_path, QUICK.replace("load_ohm = [20, 30, 40]", "load_ohms = [20, 30, 40]"))
     result = regen("plan", str(path), "--json", str(tmp_path / "plan.json"), cwd=ROOT)
     assert result.returncode == 2, result.stderr
     assert "blocks[0].load_ohms: unknown key" in result.stderr

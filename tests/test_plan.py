@@ -130,8 +130,8 @@ def test_predictions_simulate_each_distinct_condition_once(tmp_path, params):
     campaign = load_campaign(campaign_file(tmp_path, text))
     predictor = Predictor(params)
     plan = build_plan(campaign, predictor)
-    assert len(plan.runs) == 24  # 8 conditions x 3 repetitions
-    assert predictor.predictions_made == 8
+    assert len(plan.runs) == 27  # 9 conditions x 3 repetitions
+    assert predictor.predictions_made == 9
     sweep_run = plan.predictions["sweep-1hz-25mm-20ohm-0.32l-r2"]
     assert 20e5 < sweep_run.peak_pressure_pa < 200e5  # above the 20 bar pre-charge (Table 1)
     assert sweep_run.peak_current_a > 0 and sweep_run.peak_force_n > 1e3

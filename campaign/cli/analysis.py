@@ -10,9 +10,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import console, fail, json_to_stdout, write_json
 from campaign.cli.model import parameters_from_cli
 
 ROWS = (  # parameter, what it is, where in the paper
@@ -33,9 +32,11 @@ def register(app: typer.Typer) -> None:
 
 def identify_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    out: Annotated[Path, typer.Option("--out", help="Write the identified parameter set (TOML) here.")],
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write the estimates, intervals and runs as JSON.")] = None,
-    params: Annotated[Path | None, typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
+    out: Annotated[Path, typer.Option("--out", metavar="FILE.toml", help="Write the identified parameter set here.")],
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write the estimates, intervals and runs as JSON (- = stdout).")] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params", metavar="FILE.toml", help="Base parameter file (default: the paper's set).")] = None,
 ) -> None:
     """Identify k_V, R_in, k_T, C_v, J_t and the leakage from an archive (Section 4)."""
     from campaign.analysis.identification import (
@@ -43,8 +44,10 @@ def identify_command(
         identified_parameters,
         identify_archive,
     )
+    from daq.atomic import write_atomic
     from model.identification import IdentificationError
 
+    json_to_stdout(json_out)
     base = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -58,21 +61,25 @@ def identify_command(
     _print_runs(result.identification.runs)
     for s in result.skipped:
         console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
-    out.write_text(identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
-    console.print(f"wrote {out}", highlight=False)
+    write_atomic(out, identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
+    console.print(f"wrote {out}", highlight=False, markup=False)
     if json_out is not None:
         write_json(json_out, identification_json(result))
-        console.print(f"wrote {json_out}", highlight=False)
 
 
 def etav_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write per-run and per-accumulator eta_v as JSON.")] = None,
-    params: Annotated[Path | None, typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write per-run and per-accumulator eta_v as JSON (- = stdout).")] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params", metavar="FILE.toml", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
 ) -> None:
     """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
+    from rich.table import Table
+
     from campaign.analysis.identification import etav_archive
 
+    json_to_stdout(json_out)
     parameter_set = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -103,10 +110,11 @@ def etav_command(
     if json_out is not None:
         write_json(json_out, {"archive": str(archive), "parameters": parameter_set.name, "runs": rows,
                               "by_accumulator": groups, "skipped": [vars(s) for s in skipped]})
-        console.print(f"wrote {json_out}", highlight=False)
 
 
 def _print_estimates(result, base) -> None:
+    from rich.table import Table
+
     ident = result.identification
     estimates = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
     table = Table(title=f"identified from {result.archive} ({len(ident.runs_used)} runs)")
@@ -132,6 +140,8 @@ def _print_estimates(result, base) -> None:
 
 
 def _print_runs(runs) -> None:
+    from rich.table import Table
+
     table = Table(title="per-run efficiencies over the settled cycles (Eqs 39-42)")
     for col in ("run", "eta_m", "eta_cap", "eta_v", "P_in (W)", "P_cap (W)", "window (s)"):
         table.add_column(col, justify="left" if col == "run" else "right")

@@ -1,16 +1,43 @@
-"""The `regen` command line: one typer app; each area registers its own commands."""
+"""The `regen` command line: one typer app; each area registers its own commands.
+
+Command modules import numpy, scipy, h5py, matplotlib and the model inside their commands,
+never at the top, so `regen --help`, `--version` and bad-input errors answer at once
+(tests/test_cli_conventions.py checks that importing this module loads none of them).
+"""
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
+
+from campaign.cli.common import EXIT_CODES_HELP
 
 app = typer.Typer(
     name="regen",
     help="Run, record, identify and diagnose a regenerative hydraulic shock absorber rig.",
+    epilog=EXIT_CODES_HELP,
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib import metadata
+
+        typer.echo(f"regen {metadata.version('regen')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print regen's version and exit.")] = False,
+) -> None:
+    """Run, record, identify and diagnose a regenerative hydraulic shock absorber rig."""
 
 
 def _register() -> None:
@@ -30,4 +57,3 @@ def _register() -> None:
 
 
 _register()
-

@@ -9,27 +9,20 @@ from __future__ import annotations
 
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
-from rich.text import Text
 
-from campaign.cli.common import ExitCode, console, fail, write_json
-from campaign.execution.folder import ArchiveError, open_folder
-from campaign.execution.journal import Journal, JournalError, RunRecord
-from campaign.planning.plan import (
-    RUN_ID_PREFIX,
-    ManualStep,
-    Plan,
-    PlanError,
-    Run,
-    build_plan,
-)
-from campaign.planning.spec import CampaignError, load_campaign
+from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from campaign.execution.journal import RunRecord
+    from campaign.planning.plan import Plan, Run
+    from rich.text import Text
 
 STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
-
 
 
 def register(app: typer.Typer) -> None:
@@ -40,13 +33,18 @@ def register(app: typer.Typer) -> None:
 def plan_command(
     file: Annotated[Path, typer.Argument(help="Campaign TOML file, e.g. campaigns/quick.toml.")],
     json_path: Annotated[
-        Path | None, typer.Option("--json", help="Write the plan as JSON (runs with run_id, kind, conditions).")
+        Path | None, typer.Option("--json", metavar="FILE",
+                                  help="Write the plan as JSON (runs with run_id, kind, conditions; - = stdout).")
     ] = None,
     params: Annotated[
-        Path | None, typer.Option("--params", help="Parameter set TOML for the predictions (default: the paper's).")
+        Path | None, typer.Option("--params", metavar="FILE.toml",
+                                  help="Parameter set for the predictions (default: the paper's).")
     ] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
+    from campaign.planning.plan import PlanError
+
+    json_to_stdout(json_path)
     plan = make_plan(file, params)
     console.print(plan_table(plan))
     for number, step in enumerate(plan.manual_steps, start=1):
@@ -59,11 +57,14 @@ def plan_command(
 
 
 def make_plan(file: Path, params_path: Path | None) -> Plan:
+    from campaign.planning.spec import CampaignError, load_campaign
+
     try:
         campaign = load_campaign(file)
     except CampaignError as exc:
         fail(str(exc))
     # The model (numba-compiled) is imported only once the campaign file is known to be good.
+    from campaign.planning.plan import build_plan
     from campaign.planning.predict import Predictor
     from model.parameters import ParameterError, load_parameters
 
@@ -88,6 +89,11 @@ def conditions_text(run: Run) -> str:
 
 
 def plan_table(plan: Plan) -> Table:
+    from rich.table import Table
+    from rich.text import Text
+
+    from campaign.planning.plan import RUN_ID_PREFIX, ManualStep
+
     table = Table(title=Text(f"{plan.campaign.name}: {plan.campaign.description}"), title_justify="left")
     for header in ("#", "run id", "kind", "conditions"):
         table.add_column(header, no_wrap=True)
@@ -116,6 +122,8 @@ def plan_table(plan: Plan) -> Table:
 
 
 def prediction_cells(plan: Plan, run: Run) -> list[Text]:
+    from rich.text import Text
+
     p = plan.predictions[run.run_id]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
     cells = (
@@ -147,22 +155,32 @@ def plan_totals(plan: Plan) -> str:
 def status_command(
     archive: Annotated[Path, typer.Argument(help="A campaign archive folder (the --out of regen run).")],
     json_path: Annotated[
-        Path | None, typer.Option("--json", help="Write runs with run_id, state and reason as JSON.")
+        Path | None, typer.Option("--json", metavar="FILE", help="Write runs with run_id, state and reason as JSON (- = stdout).")
     ] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
-    try:
-        folder = open_folder(archive)
-        records = Journal(folder.journal_path).status(folder.planned_run_ids())
-    except (ArchiveError, JournalError) as exc:
-        fail(str(exc))
+    json_to_stdout(json_path)
+    records = archive_records(archive)
     console.print(status_table(archive, records))
     console.print(", ".join(f"{n} {state}" for state, n in state_counts(records).items()))
     if json_path is not None:
-        write_json(
-            json_path,
-            {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)},
-        )
+        write_json(json_path, status_json(archive, records))
+
+
+def archive_records(archive: Path) -> list[RunRecord]:
+    """Every planned run of the archive with its state, from the journal."""
+    from campaign.execution.folder import ArchiveError, open_folder
+    from campaign.execution.journal import Journal, JournalError
+
+    try:
+        folder = open_folder(archive)
+        return Journal(folder.journal_path).status(folder.planned_run_ids())
+    except (ArchiveError, JournalError) as exc:
+        fail(str(exc))
+
+
+def status_json(archive: Path, records: list[RunRecord]) -> dict:
+    return {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)}
 
 
 def state_counts(records: list[RunRecord]) -> dict[str, int]:
@@ -170,6 +188,9 @@ def state_counts(records: list[RunRecord]) -> dict[str, int]:
 
 
 def status_table(archive: Path, records: list[RunRecord]) -> Table:
+    from rich.table import Table
+    from rich.text import Text
+
     table = Table(title=Text(str(archive)), title_justify="left")
     for header in ("run id", "state", "attempts", "finished", "reason"):
         table.add_column(header)

@@ -1,7 +1,9 @@
 """What every `regen` command shares: the console, the exit codes, the one error path, JSON out.
 
 Errors go to stderr as ``error: ...`` lines, and the command exits with one of `ExitCode`.
-Results and progress go to stdout. ``--json -`` writes the JSON document to stdout.
+Results and progress go to stdout. ``--json -`` writes the JSON document to stdout, and
+then everything else the command prints goes to stderr (`json_to_stdout`). Nothing here
+imports numpy, scipy, h5py or the model: `regen --help` and errors answer at once.
 """
 
 from __future__ import annotations
@@ -33,6 +35,20 @@ class ExitCode(enum.IntEnum):
     """Ctrl-C or SIGTERM: stopped at the next safe point; `--resume` goes on."""
 
 
+EXIT_CODES_HELP = (
+    "Exit codes: 0 done; 2 bad input (a file, flag, field or archive: the message names it and the fix; "
+    "nothing written); 3 refused (a run predicted to exceed a rig limit); 4 the rig faulted or tripped an "
+    "interlock (the rig was made safe); 130 interrupted (Ctrl-C, SIGTERM: regen run --resume goes on). "
+    "Errors go to stderr, results to stdout; --json FILE writes the result as JSON (--json - to stdout)."
+)
+
+
+def json_to_stdout(path: Path | None) -> None:
+    """With ``--json -`` stdout carries the JSON document alone: the console moves to stderr."""
+    if path is not None and str(path) == "-":
+        console.file = sys.stderr
+
+
 def fail(message: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
     """Print ``error: message`` on stderr and exit with `code`."""
     typer.echo(f"error: {message}", err=True)
@@ -40,13 +56,20 @@ def fail(message: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
 
 
 def write_json(path: Path, document: Any) -> None:
-    """`document` to `path` atomically, or to stdout when `path` is ``-``."""
+    """`document` to `path` atomically; to stdout when `path` is ``-``; written through (never
+    replaced) when `path` is a link or not a regular file, such as /dev/stdout or a pipe."""
+    import json
+
     from daq.atomic import jsonable, write_json_atomic
 
+    text = json.dumps(jsonable(document), indent=2) + "\n"
     if str(path) == "-":
-        import json
-
-        sys.stdout.write(json.dumps(jsonable(document), indent=2) + "\n")
+        sys.stdout.write(text)
+        sys.stdout.flush()
         return
-    write_json_atomic(path, document)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        with open(path, "w", encoding="utf-8") as file:
+            file.write(text)
+    else:
+        write_json_atomic(path, document)
     console.print(f"wrote {path}", markup=False)

@@ -12,7 +12,7 @@ from typing import Annotated, NoReturn
 
 import typer
 
-from campaign.cli.common import fail
+from campaign.cli.common import console, fail, json_to_stdout, write_json
 
 
 class ExportFormat(str, enum.Enum):
@@ -31,32 +31,47 @@ def fail_all(problems: list[str], what: str) -> NoReturn:
 
 def import_command(
     source: Annotated[Path, typer.Argument(help="Folder of runs: NAME.csv (or NAME.mf4) + NAME.json each.")],
-    out: Annotated[Path, typer.Option("--out", help="Archive folder to write the run files into (created if missing).")],
+    out: Annotated[Path, typer.Option("--out", metavar="ARCHIVE",
+                                      help="Archive folder to write the run files into (created if missing).")],
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write the imported runs (run_id, path, samples, gaps) as JSON (- = stdout).")] = None,
 ) -> None:
     """Convert runs recorded by other DAQ software into run files; all of them or none."""
     from daq.interchange import InterchangeError, import_runs
     from daq.runfile import RunFile
 
+    json_to_stdout(json_out)
     try:
         paths = import_runs(source, out)
     except InterchangeError as exc:
         fail_all(exc.problems, "imported")
+    imported = []
     for path in paths:
         run = RunFile(path)
         gaps = run.gaps()
-        gap_note = f", {len(gaps)} gaps ({int(gaps['count'].sum())} missing samples)" if len(gaps) else ""
-        typer.echo(f"imported {run.run_id}: {run.n_samples} samples at {run.sample_rate_hz:g} Hz{gap_note} -> {path}")
+        missing = int(gaps["count"].sum())
+        gap_note = f", {len(gaps)} gaps ({missing} missing samples)" if len(gaps) else ""
+        console.print(f"imported {run.run_id}: {run.n_samples} samples at {run.sample_rate_hz:g} Hz{gap_note} -> {path}",
+                      markup=False)
+        imported.append({"run_id": run.run_id, "path": str(path), "n_samples": run.n_samples,
+                         "sample_rate_hz": run.sample_rate_hz, "n_gaps": len(gaps), "missing_samples": missing})
+    if json_out is not None:
+        write_json(json_out, {"source": str(source), "archive": str(out), "imported": imported})
 
 
 def export_command(
     source: Annotated[Path, typer.Argument(help="An archive folder (every complete run) or one run file.")],
     format: Annotated[ExportFormat, typer.Option("--format", help="csv: NAME.csv + NAME.json; mf4: ASAM MDF4 + NAME.json.")],
-    out: Annotated[Path, typer.Option("--out", help="Folder to write into; existing files are never replaced.")],
+    out: Annotated[Path, typer.Option("--out", metavar="FOLDER",
+                                      help="Folder to write into; existing files are never replaced.")],
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write the files exported and the runs skipped as JSON (- = stdout).")] = None,
 ) -> None:
     """Write runs in the interchange form, under their run ids."""
     from daq.interchange import InterchangeError, export_runs
     from daq.runfile import RunFileError
 
+    json_to_stdout(json_out)
     try:
         written, skipped = export_runs(source, out, format.value)
     except InterchangeError as exc:
@@ -64,6 +79,9 @@ def export_command(
     except (RunFileError, FileNotFoundError) as exc:
         fail_all([str(exc)], "exported")
     for run in skipped:
-        typer.echo(f"skipped {run.run_id}: {run.state} ({run.path})")
+        console.print(f"skipped {run.run_id}: {run.state} ({run.path})", markup=False)
     for path in written:
-        typer.echo(f"exported {path}")
+        console.print(f"exported {path}", markup=False)
+    if json_out is not None:
+        write_json(json_out, {"source": str(source), "format": format.value, "exported": [str(p) for p in written],
+                              "skipped": [{"run_id": r.run_id, "state": r.state, "path": str(r.path)} for r in skipped]})

@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import console, fail, json_to_stdout, write_json
 
 EXTENDED_NAME = "extended_parameters.toml"
 
@@ -24,9 +24,9 @@ def register(app: typer.Typer) -> None:
 
 def diagnose_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    json_out: Annotated[Path, typer.Option("--json", help="Write the diagnosis here (issue 6's JSON).")],
+    json_out: Annotated[Path, typer.Option("--json", metavar="FILE", help="Write the diagnosis here (issue 6's JSON; - = stdout).")],
     report: Annotated[Path | None, typer.Option(
-        "--report", help="Folder for diagnosis.html and the figures (PNG).")] = None,
+        "--report", metavar="FOLDER", help="Folder for diagnosis.html and the figures (PNG).")] = None,
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Dask scheduler address (tcp://HOST:PORT); default: local processes.")] = None,
     workers: Annotated[int | None, typer.Option(
@@ -37,11 +37,11 @@ def diagnose_command(
         "--hold-out", help="Hold out one condition's levels, e.g. load_ohm=30 or accumulator_l=0.5,0.75 "
                            "(load_ohm=open: the open-circuit runs).")] = None,
     params: Annotated[Path | None, typer.Option(
-        "--params", help="Parameter set to start from (default: the paper's).")] = None,
+        "--params", metavar="FILE.toml", help="Parameter set to start from (default: the paper's).")] = None,
     identify: Annotated[bool, typer.Option(
         "--identify/--no-identify", help="Re-identify the nominal parameters on the training runs (where they allow).")] = True,
     out_params: Annotated[Path | None, typer.Option(
-        "--out-params", help=f"Where to write the extended parameter set (default: REPORT/{EXTENDED_NAME}, "
+        "--out-params", metavar="FILE.toml", help=f"Where to write the extended parameter set (default: REPORT/{EXTENDED_NAME}, "
                              "or beside the JSON).")] = None,
     max_causes: Annotated[int, typer.Option("--max-causes", min=1, help="Causes forward selection may combine.")] = 2,
 ) -> None:
@@ -54,6 +54,9 @@ def diagnose_command(
     from model.executor import executor_for
     from model.parameters import ParameterError
 
+    json_to_stdout(json_out)
+    if str(json_out) == "-" and report is None and out_params is None:
+        fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     runs, aside = read_archive(archive)
@@ -85,7 +88,7 @@ def diagnose_command(
         console.print(f"wrote {html}", highlight=False)
     write_json(json_out, payload)
     _print_summary(payload)
-    console.print(f"wrote {json_out} and {extended_path}", highlight=False)
+    console.print(f"wrote {extended_path}", highlight=False, markup=False)
 
 
 def _hold_out(text: str | None) -> dict[str, list[float | None]] | None:

@@ -3,56 +3,57 @@
 from __future__ import annotations
 
 import math
-from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 
-from campaign.cli.common import console, fail, write_json
-from model import (
-    Experiment,
-    Hold,
-    ParameterError,
-    RoadProfile,
-    Sine,
-    load_parameters,
-    simulate,
-)
-from model.parameters import ParameterSet, parse_assignment
+from campaign.cli.common import console, fail, json_to_stdout, write_json
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from model import Experiment
+    from model.parameters import ParameterSet
 
 RPM = 2 * math.pi / 60
+KINDS = ("sine", "open_circuit", "offline_generator", "road")
+"""The run kinds, spelled as in run files, campaign files and JSON."""
+KIND_ALIASES = {"open-circuit": "open_circuit", "offline": "offline_generator", "offline-generator": "offline_generator"}
 
 
-class Kind(str, Enum):
-    sine = "sine"
-    open_circuit = "open-circuit"
-    offline = "offline"
-    road = "road"
+def canonical_kind(value: str) -> str:
+    """``--kind``: one of KINDS; the older spellings (open-circuit, offline) are accepted."""
+    kind = KIND_ALIASES.get(value, value)
+    if kind not in KINDS:
+        raise typer.BadParameter(f"{value!r} is not a kind; give one of {', '.join(KINDS)}")
+    return kind
 
 
 def parameters_from_cli(params_file: Path | None, assignments: list[str]) -> ParameterSet:
     """The parameter set named on the command line, with --set overrides applied."""
+    from model import ParameterError, load_parameters
+    from model.parameters import parse_assignment
+
     try:
         overrides = dict(parse_assignment(a) for a in assignments)
         return load_parameters(params_file, overrides)
     except ParameterError as exc:
         fail(str(exc))
-        raise
 
 
-def experiment_from_cli(kind: Kind, frequency_hz: float, amplitude_mm: float, load_ohm: float,
-                        accumulator_l: float, speed_rpm: float, duration_s: float,
+def experiment_from_cli(kind: str, frequency_hz: float, amplitude_m: float, load_ohm: float,
+                        accumulator_l: float, drive_speed_rpm: float, duration_s: float,
                         road_class: str, vehicle_speed_m_s: float, seed: int) -> Experiment:
-    if kind is Kind.sine:
-        return Experiment("sine", Sine(frequency_hz, amplitude_mm / 1e3), load_ohm, accumulator_l, duration_s)
-    if kind is Kind.open_circuit:
-        return Experiment("open_circuit", Sine(frequency_hz, amplitude_mm / 1e3), None, accumulator_l, duration_s)
-    if kind is Kind.offline:
+    from model import Experiment, Hold, RoadProfile, Sine
+
+    if kind == "sine":
+        return Experiment("sine", Sine(frequency_hz, amplitude_m), load_ohm, accumulator_l, duration_s)
+    if kind == "open_circuit":
+        return Experiment("open_circuit", Sine(frequency_hz, amplitude_m), None, accumulator_l, duration_s)
+    if kind == "offline_generator":
         return Experiment("offline_generator", Hold(), load_ohm, accumulator_l, duration_s,
-                          drive_speed_rad_s=speed_rpm * RPM)
+                          drive_speed_rad_s=drive_speed_rpm * RPM)
     return Experiment("road", RoadProfile(road_class, vehicle_speed_m_s, seed), load_ohm, accumulator_l, duration_s)
 
 
@@ -77,6 +78,9 @@ SUMMARY_ROWS = (
 
 
 def summary_table(summary: dict, title: str) -> Table:
+    import numpy as np
+    from rich.table import Table
+
     table = Table(title=title)
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -89,6 +93,8 @@ def summary_table(summary: dict, title: str) -> Table:
 
 
 def losses_table(audit: dict) -> Table:
+    from rich.table import Table
+
     table = Table(title="energy audit over the summary window")
     table.add_column("term")
     table.add_column("energy (J)", justify="right")
@@ -109,31 +115,40 @@ def register(app: typer.Typer) -> None:
 
 
 def simulate_command(
-    kind: Annotated[Kind, typer.Option(help="sine | open-circuit | offline (generator alone) | road")] = Kind.sine,
+    kind: Annotated[str, typer.Option(
+        callback=canonical_kind, metavar="KIND",
+        help="sine | open_circuit | offline_generator (the generator alone on the drive) | road")] = "sine",
     frequency_hz: Annotated[float, typer.Option(help="sine excitation frequency")] = 1.0,
-    amplitude_mm: Annotated[float, typer.Option(help="sine excitation amplitude S")] = 25.0,
+    amplitude_m: Annotated[float, typer.Option(help="sine excitation amplitude S, metres")] = 0.025,
+    amplitude_mm: Annotated[float | None, typer.Option(hidden=True, help="the amplitude in mm (old spelling)")] = None,
     load_ohm: Annotated[float, typer.Option(help="load resistance R_L")] = 20.0,
     accumulator_l: Annotated[float, typer.Option(help="accumulator capacity V_c")] = 0.32,
-    speed_rpm: Annotated[float, typer.Option(help="drive speed, offline generator runs")] = 600.0,
+    drive_speed_rpm: Annotated[float, typer.Option(
+        "--drive-speed-rpm", "--speed-rpm", help="drive speed, offline_generator runs")] = 600.0,
     duration_s: Annotated[float, typer.Option(help="simulated time from rest")] = 20.0,
     road_class: Annotated[str, typer.Option(help="ISO 8608 road class A-F (road runs)")] = "C",
     vehicle_speed_m_s: Annotated[float, typer.Option(help="vehicle speed over the road (road runs)")] = 20.0,
     seed: Annotated[int, typer.Option(help="road profile seed (road runs)")] = 0,
     sample_rate_hz: Annotated[float, typer.Option(help="output sample rate")] = 10_000.0,
-    params: Annotated[Path | None, typer.Option("--params", help="parameter file (TOML)")] = None,
+    params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
     set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
-    out: Annotated[Path | None, typer.Option(help="write the run as an HDF5 run file (FILE.h5)")] = None,
-    json_out: Annotated[Path | None, typer.Option("--json", help="write the summary as JSON")] = None,
+    out: Annotated[Path | None, typer.Option(metavar="FILE.h5", help="write the run as an HDF5 run file")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the summary as JSON (- = stdout)")] = None,
 ) -> None:
     """Simulate one run of the rig from rest and summarise its last whole cycles."""
-    parameter_set = parameters_from_cli(params, set_)
-    try:
-        experiment = experiment_from_cli(kind, frequency_hz, amplitude_mm, load_ohm, accumulator_l,
-                                         speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
-    except ValueError as exc:
-        fail(str(exc))
+    json_to_stdout(json_out)
+    if amplitude_mm is not None:
+        amplitude_m = amplitude_mm / 1e3
     if out is not None and out.suffix != ".h5":
         fail(f"--out {out}: a run file ends in .h5, e.g. --out run.h5")
+    parameter_set = parameters_from_cli(params, set_)
+    try:
+        experiment = experiment_from_cli(kind, frequency_hz, amplitude_m, load_ohm, accumulator_l,
+                                         drive_speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
+    except ValueError as exc:
+        fail(str(exc))
+    from model import simulate
+
     solution = simulate(parameter_set, experiment, sample_rate_hz)
     summary = solution.summary()
     console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
@@ -142,12 +157,11 @@ def simulate_command(
     if json_out is not None:
         write_json(json_out, {"conditions": solution.conditions, **summary,
                               "cycles": solution.cycles(), "solver": solution.stats})
-        console.print(f"summary written to {json_out}")
     if out is not None:
         from campaign.execution.simulated_run import write_solution
 
         path = write_solution(out, solution, parameter_set)
-        console.print(f"run written to {path}")
+        console.print(f"run written to {path}", markup=False)
 
 
 def _describe(conditions: dict) -> str:
@@ -160,13 +174,17 @@ def _describe(conditions: dict) -> str:
 
 
 def paper_check_command(
-    params: Annotated[Path | None, typer.Option("--params", help="parameter file (TOML)")] = None,
+    params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
     set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
-    markdown: Annotated[Path | None, typer.Option(help="also write the table as Markdown")] = None,
-    json_out: Annotated[Path | None, typer.Option("--json", help="write the rows as JSON")] = None,
+    markdown: Annotated[Path | None, typer.Option(metavar="FILE.md", help="also write the table as Markdown")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the rows as JSON (- = stdout)")] = None,
 ) -> None:
     """Run the paper's conditions and print the model beside the paper's reported values."""
+    from rich.table import Table
+
     from model.paper import TOLERANCE, run_checks
+
+    json_to_stdout(json_out)
 
     rows = run_checks(parameters_from_cli(params, set_))
     table = Table(title=f"model vs paper (Wang et al. 2016); tolerance {TOLERANCE:.0%}")

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail
+from campaign.cli.common import console, fail, json_to_stdout, write_json
 
 
 def register(app: typer.Typer) -> None:
@@ -20,14 +20,18 @@ def register(app: typer.Typer) -> None:
 
 def report_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    out: Annotated[Path, typer.Option("--out", help="Folder for report.html, metrics.json and the figures (PNG).")],
+    out: Annotated[Path, typer.Option("--out", metavar="FOLDER",
+                                      help="Folder for report.html, metrics.json and the figures (PNG).")],
     params: Annotated[Path | None, typer.Option(
-        "--params", help="Parameter set of the prediction (default: identified from the archive).")] = None,
+        "--params", metavar="FILE.toml", help="Parameter set of the prediction (default: identified from the archive).")] = None,
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write what was written and the verdict as JSON (- = stdout).")] = None,
 ) -> None:
     """Validation report: every run predicted from its measured displacement, figures as in the paper."""
     from campaign.report import ReportError, write_report
     from model.parameters import ParameterError
 
+    json_to_stdout(json_out)
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     try:
@@ -36,10 +40,11 @@ def report_command(
     except (ReportError, ParameterError) as exc:
         fail(str(exc))
     for s in written.skipped:
-        console.print(f"not compared {s.run_id}: {s.reason}", highlight=False)
+        console.print(f"not compared {s.run_id}: {s.reason}", highlight=False, markup=False)
     console.print(f"{written.runs_compared} runs compared, {len(written.figures)} figures", highlight=False)
-    console.print(f"wrote {written.html}", highlight=False)
-    console.print(f"wrote {written.metrics} and the figures in {written.html.parent}", highlight=False)
-
-
-
+    console.print(f"wrote {written.html}", highlight=False, markup=False)
+    console.print(f"wrote {written.metrics} and the figures in {written.html.parent}", highlight=False, markup=False)
+    if json_out is not None:
+        write_json(json_out, {"archive": str(archive), "html": str(written.html), "metrics": str(written.metrics),
+                              "figures": [str(f) for f in written.figures], "runs_compared": written.runs_compared,
+                              "not_compared": [vars(s) for s in written.skipped]})

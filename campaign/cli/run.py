@@ -10,25 +10,14 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-from rich.progress import Progress as RichProgress
 
-from campaign.cli.common import ExitCode, console, fail
-from campaign.execution.execute import (
-    Interrupted,
-    Progress,
-    SimOptions,
-    realism_of,
-    run_campaign,
-)
-from campaign.execution.folder import ArchiveError
-from campaign.execution.journal import JournalError
-from campaign.planning.plan import PlanError
-from campaign.planning.spec import CampaignError
-from daq.hal import RigError
+from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+
+if TYPE_CHECKING:
+    from campaign.execution.execute import Progress
 
 
 class Backend(str, Enum):
@@ -55,6 +44,9 @@ class TerminalProgress:
     """Campaign and run progress bars with a live line of key channels."""
 
     def __init__(self, total_s: float) -> None:
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import Progress as RichProgress
+
         self.bars = RichProgress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
                                  TimeRemainingColumn(), TextColumn("{task.fields[live]}"), console=console)
         self.campaign = self.bars.add_task("campaign", total=total_s, live="")
@@ -62,6 +54,8 @@ class TerminalProgress:
         self._done_s = 0.0
 
     def callbacks(self) -> Progress:
+        from campaign.execution.execute import Progress
+
         return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
                         message=lambda text: self.bars.console.print(text))
 
@@ -89,28 +83,39 @@ def confirmation(yes: bool):
 
 def run_command(
     file: Annotated[Path, typer.Argument(help="campaign TOML file, e.g. campaigns/quick.toml")],
-    out: Annotated[Path, typer.Option(help="archive folder (one per campaign)")],
+    out: Annotated[Path, typer.Option(metavar="ARCHIVE", help="archive folder (one per campaign)")],
     backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend.sim,
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted archive: skip complete runs, redo the interrupted one")] = False,
     yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
-    params: Annotated[Path | None, typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
+    params: Annotated[Path | None, typer.Option(metavar="FILE.toml", help="parameter set for the predictions (default: the paper's)")] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="write the archive's runs with run_id, state and reason as JSON (- = stdout)")] = None,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
+    json_to_stdout(json_out)
     if yes and backend is Backend.can:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
     folder = execute(file, out, backend.value, resume, yes, params, realtime)
-    console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
+    console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
+    if json_out is not None:
+        from campaign.cli.campaign import archive_records, status_json
+
+        write_json(json_out, status_json(folder.root, archive_records(folder.root)))
 
 
 def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
+    from campaign.execution.execute import Interrupted, SimOptions, realism_of, run_campaign
+    from campaign.execution.folder import ArchiveError
+    from campaign.execution.journal import JournalError
+    from campaign.planning.plan import PlanError
+    from campaign.planning.spec import CampaignError, load_campaign
+    from daq.hal import RigError
     from model import ParameterError
 
     progress = None
     try:
-        from campaign.planning.spec import load_campaign
-
         campaign = load_campaign(file)
         total = sum(run.duration_s for run in _plan_runs(campaign))
         progress = TerminalProgress(total)
