@@ -17,10 +17,10 @@ from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_j
 
 if TYPE_CHECKING:
     from rich.table import Table
+    from rich.text import Text
 
     from campaign.execution.journal import RunRecord
     from campaign.planning.plan import Plan, Run
-    from rich.text import Text
 
 STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
 

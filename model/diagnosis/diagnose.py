@@ -113,8 +113,7 @@ class Diagnosis:
                        "into the residuals." if suspects else "")
         if not self.findings:
             best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
-            tail = (f" The best candidate, {best.added}, cut the held-out error by {best.comparison.relative_gain:.0%} "
-                    f"(z = {best.comparison.z:.1f}): not enough." if best else "")
+            tail = f" {_why_not(best.added, best.comparison)}" if best else ""
             return ("Nothing the diagnosis can name beats the measurement noise on the held-out runs: no cause is "
                     "claimed." + tail + recalibrate)
         parts = []
@@ -123,6 +122,18 @@ class Diagnosis:
         if unknown:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
         return "Significant on held-out runs; " + "; ".join(parts) + "." + recalibrate
+
+
+def _why_not(cause: str, c) -> str:
+    """Why the best candidate is no finding, in the terms of significance.py's two rules."""
+    from model.diagnosis.significance import ALPHA, MIN_NRMSE_GAIN, MIN_RELATIVE_GAIN
+
+    if c.p_value >= ALPHA:
+        return (f"The best candidate, {cause}, does not beat the measurement noise on the held-out runs "
+                f"(z = {c.z:.1f}, p = {c.p_value:.2g}; a finding needs p < {ALPHA:g}).")
+    return (f"The best candidate, {cause}, beats the measurement noise (z = {c.z:.1f}) but by too little to matter: "
+            f"it cut the held-out error by {c.relative_gain:.0%} (a finding needs {MIN_RELATIVE_GAIN:.0%}) and the "
+            f"most improved channel's NRMSE by {c.nrmse_drop:.2%} of its range (a finding needs {MIN_NRMSE_GAIN:.1%}).")
 
 
 def _ranking_row(rnd: Round) -> dict:
