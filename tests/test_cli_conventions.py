@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import stat
 import subprocess
 import sys
@@ -150,3 +152,29 @@ def test_one_vocabulary_for_kinds_and_amplitudes_with_the_old_spellings_accepted
     millimetres = regen(*common, "--kind", "open-circuit", "--amplitude-mm", "20")
     assert json.loads(metres.stdout)["conditions"] == json.loads(millimetres.stdout)["conditions"]
     assert json.loads(metres.stdout)["conditions"]["amplitude_m"] == pytest.approx(0.02)
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def chromium(url: str, *args: str, profile: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                           "--disable-component-update", "--disable-sync", "--no-first-run",
+                           f"--user-data-dir={profile}", *args, url], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium absent: `make test` installs it (apt-get install chromium, as root)")
+def test_the_report_in_a_headless_browser_is_titled_by_the_campaign_with_unique_ids(archive, tmp_path):
+    path, _ = archive
+    result = regen("report", str(path), "--out", str(tmp_path / "report"), "--params",
+                   str(ROOT / "model" / "parameter_sets" / "wang2016.toml"))
+    assert result.returncode == 0, result.stderr
+    url = (tmp_path / "report" / "report.html").as_uri()
+    dom = chromium(url, "--dump-dom", profile=tmp_path / "profile")
+    assert dom.returncode == 0, dom.stderr
+    assert re.search(r"<title>Validation report: interop</title>", dom.stdout)
+    ids = re.findall(r'\sid="([^"]+)"', dom.stdout)
+    assert ids and len(ids) == len(set(ids))
+    shot = chromium(url, f"--screenshot={tmp_path / 'report.png'}", "--window-size=1200,2400", profile=tmp_path / "profile")
+    assert shot.returncode == 0 and (tmp_path / "report.png").stat().st_size > 10_000
+    shutil.copy(tmp_path / "report.png", Path(os.environ.get("REGEN_SCREENSHOTS", tmp_path)) / "report.png")

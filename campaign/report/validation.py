@@ -65,7 +65,7 @@ def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file
     skipped = _skipped(comparison, result)
     body = _sections(result, problem, base, comparison, skipped, origin)
     figures = [b for s in body for b in s.blocks if isinstance(b, ReportFigure)]
-    title = f"Validation report: {Path(archive).name}"
+    title = f"Validation report: {_campaign_name(archive)}"
     html = document(title, "Model of Wang, Gu, Cattley & Ball (Energies 2016, 9, 386) against the runs of the "
                     "archive, figure by figure as in the paper's Sections 4 and 5.", _meta(archive, origin), body)
     out = Path(out)
@@ -75,6 +75,14 @@ def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file
     write_json_atomic(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures))
     html_path = write_atomic(out / HTML_NAME, html)
     return WrittenReport(html_path, metrics_path, paths, len(comparison.metrics), skipped)
+
+
+def _campaign_name(archive) -> str:
+    """The campaign the archive's runs belong to (their campaign_id); the folder's name if none say."""
+    from daq.archive import Archive
+
+    names = sorted({run.campaign_id for run in Archive(archive).runs() if run.campaign_id})
+    return ", ".join(names) if names else Path(archive).name
 
 
 def _identified(archive, base: ParameterSet) -> tuple[ArchiveIdentification | None, str]:

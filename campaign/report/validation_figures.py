@@ -130,7 +130,7 @@ def eta_v_figure(rows: Sequence[dict], which: str) -> ReportFigure:
     values = [v for g in groups for v in (g["eta_v_measured"], g["eta_v_predicted"])]
     ax.set(xticks=x, xticklabels=[f"{g['accumulator_l']:g} L ({g['runs']} run{'s' * (g['runs'] > 1)})" for g in groups],
            xlabel="accumulator capacity", ylabel="volumetric efficiency η_v (%)",
-           ylim=(max(0.0, 100 * min(values) - 10), min(100 * max(values) + 8, 110)))
+           ylim=(0.0, min(100 * max(values) + 12, 115)))  # from zero, as bars must: heights are compared
     ax.legend(loc="upper right", ncols=2)
     caption = (
         "Volumetric efficiency η_v = mean(Q_m) / mean(Q_T) over the settled cycles (Fig 18): Q_T from the piston "
