@@ -10,7 +10,9 @@ time, so an archive larger than memory is processed run by run::
         df = run.frame(["speed_rad_s", "voltage_v"])  # pandas, indexed by time_s
 
 Run files are ``*.h5`` (complete) and ``*.h5.partial`` (incomplete or aborted, or still
-being written: they open in SWMR read mode). Hidden files and folders (names starting
+being written: those are followed in SWMR read mode). ``runs()`` raises RunFileError on a
+damaged file (truncated, random bytes); ``scan()`` lists it as a DamagedRun and goes on,
+which is how the analyses name each damaged run and use the others. Hidden files and folders (names starting
 with ".", such as an import's staging folder) and ``superseded/`` folders (interrupted
 attempts a later attempt redid, campaign/execution/folder.py) are not part of the archive.
 """
@@ -19,14 +21,28 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from daq.runfile import PARTIAL_SUFFIX, RunFile
+from daq.runfile import PARTIAL_SUFFIX, RunFile, RunFileError
 
 SKIPPED_FOLDERS = ("superseded",)
 RUN_SUFFIXES = (".h5", ".h5" + PARTIAL_SUFFIX)
+
+
+@dataclass(frozen=True)
+class DamagedRun:
+    """A run file that cannot be read: its path and why."""
+
+    path: Path
+    reason: str
+
+    @property
+    def name(self) -> str:
+        """The file's run id as its name gives it (the file itself cannot say)."""
+        return self.path.name.split(".h5")[0]
 
 
 class Archive:
@@ -54,6 +70,14 @@ class Archive:
             yield RunFile(path)
 
     __iter__ = runs
+
+    def scan(self) -> Iterator[RunFile | DamagedRun]:
+        """A handle on each readable run, and a DamagedRun for each file that is not."""
+        for path in self.paths():
+            try:
+                yield RunFile(path)
+            except RunFileError as exc:
+                yield DamagedRun(path, str(exc))
 
     def run(self, run_id: str, campaign_id: str | None = None) -> RunFile:
         """The one run with this id (and campaign id, when two campaigns share run ids)."""

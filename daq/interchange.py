@@ -40,8 +40,10 @@ from typing import Protocol
 import numpy as np
 import pandas as pd
 
-from daq.archive import Archive
+from daq.archive import Archive, DamagedRun
 from daq.channels import CHANNEL_BY_NAME, CHANNEL_NAMES
+from daq.hal import RigLimits
+from daq.plausibility import SENSOR_RANGE_MARGIN, out_of_range
 from daq.runfile import (
     PARTIAL_SUFFIX,
     RunFile,
@@ -107,7 +109,7 @@ def parse_meta(raw: object, source: str, default_run_id: str) -> RunMeta:
     elif "load_ohm" not in raw:
         problems.append(f"{source} field 'load_ohm' is missing: give the load in ohm, or null for open circuit")
     else:
-        problems += _condition_problems(raw, KIND_RULES[kind], source)
+        problems += _condition_problems(raw, KIND_RULES[kind], source) or _implausible_conditions(raw, source)
     rate = raw.get("sample_rate_hz")
     if not _positive_number(rate):
         problems.append(f"{source} field 'sample_rate_hz': {rate!r} must be a positive number (samples per second)")
@@ -159,6 +161,53 @@ def _condition_problems(raw: Mapping[str, object], rule: KindRule, source: str) 
             problems.append(f"{source} field {key!r} is missing: a {raw['kind']} run needs it (a positive number)")
         elif value is not None and not _positive_number(value):
             problems.append(f"{source} field {key!r}: {value!r} must be a positive number in {key.rsplit('_', 1)[-1]}")
+    return problems
+
+
+ACCUMULATOR_MAX_L = 10.0
+"""Larger than any accumulator this rig takes (the paper's are 0.16 and 0.32 L)."""
+RPM = 2 * math.pi / 60
+
+
+def _implausible_conditions(raw: Mapping[str, object], source: str) -> list[str]:
+    """Conditions beyond the rig's limits (Table 1, daq/hal.py RigLimits): unit slips, mostly."""
+    limits = RigLimits()
+    checks = [
+        ("amplitude_m", raw.get("amplitude_m"), "m", limits.displacement_max_m, "the stroke"),
+        ("accumulator_l", raw.get("accumulator_l"), "L", ACCUMULATOR_MAX_L, "any accumulator of the rig"),
+        ("drive_speed_rpm", raw.get("drive_speed_rpm"), "rpm", limits.generator_speed_max_rad_s / RPM,
+         "the generator's speed limit"),
+    ]
+    problems = [
+        f"{source} field {key!r}: {out_of_range(float(value), unit, 0.0, high)}; that is beyond {what} "
+        f"({high:g} {unit}): give the value in {unit}"
+        for key, value, unit, high, what in checks
+        if value is not None and value > high
+    ]
+    frequency, amplitude = raw.get("frequency_hz"), raw.get("amplitude_m")
+    if not problems and frequency is not None and amplitude is not None:
+        velocity = 2 * math.pi * float(frequency) * float(amplitude)
+        if velocity > limits.velocity_max_m_s:
+            problems.append(f"{source} fields 'frequency_hz' and 'amplitude_m': {frequency:g} Hz at {amplitude:g} m "
+                            f"peaks at {velocity:.3g} m/s, beyond the rig's {limits.velocity_max_m_s:g} m/s; "
+                            "check both are in Hz and m")
+    return problems
+
+
+def implausible_samples(channels: Mapping[str, np.ndarray], source: str) -> list[str]:
+    """Channels whose samples lie well outside the sensor's range (daq/channels.py): the
+    column is in other units (mm, bar), or not the quantity its name says."""
+    problems = []
+    for name, values in channels.items():
+        info = CHANNEL_BY_NAME[name]
+        margin = SENSOR_RANGE_MARGIN * (info.high - info.low)
+        low, high = info.low - margin, info.high + margin
+        bad = np.flatnonzero((values < low) | (values > high))
+        if bad.size:
+            row = int(bad[np.argmax(np.abs(values[bad]))])
+            problems.append(f"{source} row {row + 1}, column {name!r}: "
+                            f"{out_of_range(float(values[row]), info.unit, low, high)} (the {name} sensor's range "
+                            f"with {SENSOR_RANGE_MARGIN:.0%} margin); give the column in {info.unit}")
     return problems
 
 
@@ -372,6 +421,8 @@ def _load(source: _Source) -> tuple[RunMeta, np.ndarray, dict[str, np.ndarray]]:
         time_s, channels = source.format.read(source.data_path)
     except UnicodeDecodeError as exc:
         raise InterchangeError([_not_utf8(source.data_path, exc)]) from None
+    if problems := implausible_samples(channels, str(source.data_path)):
+        raise InterchangeError(problems)
     try:
         sequence_numbers(time_s, meta.sample_rate_hz)
     except TimeGridError as exc:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from daq.archive import Archive
-from daq.channels import CHANNEL_NAMES
+from daq.channels import CHANNEL_NAMES, CHANNELS
 from daq.interchange import KIND_RULES, InterchangeError, export_runs, import_runs
 from daq.runfile import RUN_KINDS, RunFile, RunWriter, write_run
 
@@ -38,7 +38,8 @@ def recorded_archive(root: Path) -> Archive:
     """Runs of three kinds, one with gaps, a NaN value and extra conditions; one aborted."""
     root.mkdir()
     time_s = 0.5 + np.delete(np.arange(300), [100, 101, 102, 250]) / FS_HZ
-    channels = {name: np.sin(time_s * (i + 1)) * 10 ** (i % 5) for i, name in enumerate(CHANNEL_NAMES)}
+    channels = {c.name: (c.low + c.high) / 2 + (c.high - c.low) / 2 * np.sin(time_s * (i + 1) * 10)
+                for i, c in enumerate(CHANNELS)}  # within each sensor's range (import checks it)
     channels["p_acc_pa"][7] = np.nan
     write_run(root / "sine20.h5", time_s, channels, {**SINE_CONDITIONS, "source": "rig", "seed": 3},
               kind="sine", sample_rate_hz=FS_HZ, campaign_id="paper", notes="first try",

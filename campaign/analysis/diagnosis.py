@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from daq.archive import Archive
-from daq.runfile import RunFile
+from daq.archive import Archive, DamagedRun
+from daq.runfile import RunFile, RunFileError
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
 
 
@@ -29,12 +29,15 @@ class SetAside:
 def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[SetAside]]:
     """Every run of the archive the diagnosis can use, and those it cannot, with why."""
     used, aside = [], []
-    for run in Archive(root).runs():
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun):
+            aside.append(SetAside(run.name, f"damaged: {run.reason}"))
+            continue
         reason = _unusable(run)
-        if reason:
-            aside.append(SetAside(run.run_id, reason))
-        else:
-            used.append(measured_run(run))
+        try:
+            used.append(measured_run(run)) if not reason else aside.append(SetAside(run.run_id, reason))
+        except RunFileError as exc:
+            aside.append(SetAside(run.run_id, f"damaged: {exc}"))
     return used, aside
 
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from daq.archive import Archive
-from daq.runfile import RunFile
+from daq.archive import Archive, DamagedRun
+from daq.runfile import RunFile, RunFileError
 from model.etav import (
     by_accumulator,
     flow_runs,
@@ -56,18 +56,29 @@ def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATI
     """Every usable run of the archive reduced, and the runs left out with the reason
     (offline runs, which have no shock absorber, are left out silently where not asked for)."""
     records, skipped = [], []
-    for run in Archive(root).runs():
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun):
+            skipped.append(damaged(run))
+            continue
         reason = _unusable(run, kinds)
         if reason and not (run.kind == "offline_generator" and run.kind not in kinds):
             skipped.append(Skipped(run.run_id, str(run.path), reason))
         if reason:
             continue
-        record = _reduced(run, [name for name in channels if name in run.channel_info])
+        try:
+            record = _reduced(run, [name for name in channels if name in run.channel_info])
+        except RunFileError as exc:
+            record = f"damaged: {exc}"
         if isinstance(record, str):
             skipped.append(Skipped(run.run_id, str(run.path), record))
         else:
             records.append(record)
     return records, skipped
+
+
+def damaged(run: DamagedRun) -> Skipped:
+    """A run file that cannot be read, as a skipped run named by its file."""
+    return Skipped(run.name, str(run.path), f"damaged: {run.reason}")
 
 
 def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:

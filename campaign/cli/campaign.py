@@ -116,7 +116,9 @@ def plan_table(plan: Plan) -> Table:
 
 
 def prediction_cells(plan: Plan, run: Run) -> list[Text]:
-    p = plan.predictions[run.run_id]
+    p = plan.predictions.get(run.run_id)
+    if p is None:  # refused on its excitation before the model was asked
+        return [Text("–", style="bold red") for _ in range(4)]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
     cells = (
         (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),

@@ -2,12 +2,17 @@
 
 Errors go to stderr as ``error: ...`` lines, and the command exits with one of `ExitCode`.
 Results and progress go to stdout. ``--json -`` writes the JSON document to stdout.
+An exception no command caught still ends as one ``error:`` line (`unexpected_error`);
+``regen --debug`` shows its traceback instead. docs/errors.md lists the codes and cases.
 """
 
 from __future__ import annotations
 
 import enum
+import errno
+import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -20,15 +25,19 @@ error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160,
 
 
 class ExitCode(enum.IntEnum):
-    """The exit codes of every `regen` command (listed in `regen --help` and the README)."""
+    """The exit codes of every `regen` command (listed in docs/errors.md)."""
 
     OK = 0
+    INTERNAL = 1
+    """An error regen did not foresee (a bug): one line says what; --debug shows the traceback."""
     BAD_INPUT = 2
     """A bad file, flag, field or archive: the message names it and the fix; nothing written."""
     REFUSED = 3
     """A plan predicted to exceed a rig limit: each run listed with its value and the limit."""
     RIG = 4
     """The rig faulted or tripped an interlock mid-run; the rig was made safe."""
+    NO_SPACE = 5
+    """No space left on the disk written to: free some and run again (recorded runs are kept)."""
     INTERRUPTED = 130
     """Ctrl-C or SIGTERM: stopped at the next safe point; `--resume` goes on."""
 
@@ -50,3 +59,85 @@ def write_json(path: Path, document: Any) -> None:
         return
     write_json_atomic(path, document)
     console.print(f"wrote {path}", markup=False)
+
+
+class _Debug:
+    enabled = False
+    """Set by ``regen --debug``: unexpected errors show their traceback."""
+
+
+debug = _Debug()
+
+NO_SPACE_ERRNOS = (errno.ENOSPC, errno.EDQUOT)
+
+
+def is_no_space(exc: BaseException) -> bool:
+    """An OSError of a full disk, also when HDF5 only says so in its message."""
+    return isinstance(exc, OSError) and (exc.errno in NO_SPACE_ERRNOS or "No space left" in str(exc))
+
+
+def no_space_message(where: object) -> str:
+    return (f"no space left on the archive's disk ({where}); free some space and run the command again. "
+            "Files already recorded are kept and were not changed")
+
+
+def unexpected_error(exc: Exception) -> ExitCode:
+    """Print one ``error:`` line for an exception no command caught; the exit code to use."""
+    if is_no_space(exc):
+        typer.echo(f"error: {no_space_message(getattr(exc, 'filename', None) or 'writing failed')}", err=True)
+        return ExitCode.NO_SPACE
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        typer.echo(f"error: {where}{exc.strerror or exc}; check the path and its permissions", err=True)
+        return ExitCode.BAD_INPUT
+    typer.echo(f"error: unexpected {type(exc).__name__}: {exc}. This is a bug in regen; "
+               "run again with regen --debug ... for the traceback and report it", err=True)
+    return ExitCode.INTERNAL
+
+
+def check_free_space(folder: Path, needed_bytes: float) -> None:
+    """Fail before any work if the disk holding `folder` has less than `needed_bytes` free."""
+    import shutil
+
+    existing = _nearest_existing(folder)
+    free = shutil.disk_usage(existing).free
+    if free < needed_bytes:
+        fail(no_space_message(f"{free / 1e6:.1f} MB free at {existing}, about {needed_bytes / 1e6:.1f} MB needed"),
+             ExitCode.NO_SPACE)
+
+
+def check_output_file(path: Path | None, option: str = "--out") -> None:
+    """Fail now, before any work, if `path` cannot be written as a file (``-`` is stdout)."""
+    if path is None or str(path) == "-":
+        return
+    if path.is_dir():
+        fail(f"{option} {path} is a folder; give a file name, e.g. {path / 'out'}")
+    parent = path.parent
+    if not parent.exists():
+        fail(f"{option} {path}: the folder {parent} does not exist; create it (mkdir -p {parent}) or give another path")
+    _check_writable_folder(parent, option, path)
+
+
+def check_output_folder(path: Path, option: str = "--out") -> None:
+    """Fail now if `path` cannot be a folder written into (it is created if missing)."""
+    if path.exists() and not path.is_dir():
+        fail(f"{option} {path} is a file, not a folder; give a folder (it is created if missing)")
+    _check_writable_folder(_nearest_existing(path), option, path)
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = Path(os.path.abspath(path))
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+def _check_writable_folder(folder: Path, option: str, path: Path) -> None:
+    if not folder.is_dir():
+        fail(f"{option} {path}: {folder} is a file, not a folder; give a path in a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".regen-probe-")
+    except OSError as exc:
+        fail(f"{option} {path}: cannot write in {folder} ({exc.strerror}); give a folder you can write to")
+    os.close(fd)
+    os.unlink(probe)

@@ -53,18 +53,22 @@ class Check:
     unit: str
     display_unit: str
     display_scale: float
-    value: Callable[[Run, Prediction], float | None]
+    value: Callable[[Run, Prediction | None], float | None]
     """The run's value of the quantity, SI; None where it does not apply."""
+    predicted: bool = True
+    """Whether the value comes from the model's prediction (False: from the excitation)."""
 
 
-def _excitation_peak_velocity(run: Run, _: Prediction) -> float | None:
+def _excitation_peak_velocity(run: Run, _: Prediction | None) -> float | None:
     c = run.conditions
     return None if c.frequency_hz is None else 2.0 * math.pi * c.frequency_hz * c.amplitude_m
 
 
 CHECKS = (
-    Check("excitation amplitude", "displacement_max_m", "m", "mm", 1e3, lambda run, _: run.conditions.amplitude_m),
-    Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity),
+    Check("excitation amplitude", "displacement_max_m", "m", "mm", 1e3, lambda run, _: run.conditions.amplitude_m,
+          predicted=False),
+    Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity,
+          predicted=False),
     Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, lambda _, p: p.peak_pressure_pa),
     Check(
         "predicted peak motor speed",
@@ -86,10 +90,14 @@ CHECKS = (
 )
 
 
-def find_violations(run: Run, prediction: Prediction, limits: RigLimits) -> list[Violation]:
-    """Every limit the run would break; empty if it is safe to run."""
+def find_violations(run: Run, prediction: Prediction | None, limits: RigLimits) -> list[Violation]:
+    """Every limit the run would break; empty if it is safe to run. Without a prediction,
+    only the excitation's own limits (amplitude, velocity) are checked: a run that breaks
+    them is refused before the model is asked, which could not simulate it anyway."""
     violations = []
     for check in CHECKS:
+        if check.predicted and prediction is None:
+            continue
         value = check.value(run, prediction)
         limit = getattr(limits, check.limit_field)
         if value is not None and value > limit:

@@ -157,9 +157,11 @@ def build_plan(campaign: Campaign, predict: Callable[[Run], Prediction]) -> Plan
     `predict` is usually ``campaign.planning.predict.Predictor(params)``; it caches identical conditions.
     """
     plan = expand(campaign)
-    predictions = {run.run_id: predict(run) for run in plan.runs}
-    violations = tuple(v for run in plan.runs for v in find_violations(run, predictions[run.run_id], campaign.limits))
-    return replace(plan, predictions=predictions, violations=violations)
+    violations = {run.run_id: find_violations(run, None, campaign.limits) for run in plan.runs}
+    predictions = {run.run_id: predict(run) for run in plan.runs if not violations[run.run_id]}
+    for run_id, prediction in predictions.items():
+        violations[run_id] = find_violations(plan.run(run_id), prediction, campaign.limits)
+    return replace(plan, predictions=predictions, violations=tuple(v for vs in violations.values() for v in vs))
 
 
 def check_plan(plan: Plan) -> Plan:

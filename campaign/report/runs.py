@@ -6,11 +6,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from campaign.analysis.identification import Skipped
+from campaign.analysis.identification import Skipped, damaged
 from campaign.report.metrics import run_metrics
 from campaign.report.prediction import NotComparable, compare_run
 from campaign.report.traces import RunTraces, run_traces
-from daq.archive import Archive
+from daq.archive import Archive, DamagedRun
+from daq.runfile import RunFileError
 from model.parameters import ParameterSet
 
 
@@ -29,13 +30,19 @@ def compare_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveCom
     """Every sine and open-circuit run predicted with params; the others listed as skipped
     (offline runs silently: Figs 8a/8b show them)."""
     out = ArchiveComparison()
-    for run in Archive(root).runs():
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun):
+            out.skipped.append(damaged(run))
+            continue
         if run.kind == "offline_generator":
             continue
         try:
             comparison = compare_run(run, params)
         except NotComparable as exc:
             out.skipped.append(Skipped(run.run_id, str(run.path), str(exc)))
+            continue
+        except RunFileError as exc:
+            out.skipped.append(Skipped(run.run_id, str(run.path), f"damaged: {exc}"))
             continue
         out.metrics.append(run_metrics(comparison, params))
         out.traces.append(run_traces(comparison))

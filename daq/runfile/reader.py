@@ -25,9 +25,10 @@ from daq.runfile.schema import (
 class RunFile:
     """A lightweight handle on one run file: metadata read once, samples on demand.
 
-    Works on a file that is still being written (SWMR read): ``state`` and ``n_samples``
-    are read afresh on each access, and the handle follows ``NAME.h5.partial`` to
-    ``NAME.h5`` when the run completes.
+    Opens the file normally, so a truncated or damaged file raises RunFileError at once.
+    Works on a file that is still being written (followed in SWMR read, open_run_file):
+    ``state`` and ``n_samples`` are read afresh on each access, and the handle follows
+    ``NAME.h5.partial`` to ``NAME.h5`` when the run completes.
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -154,16 +155,45 @@ class RunFile:
             completed = self.path.with_name(self.path.name[: -len(PARTIAL_SUFFIX)])
             if completed.exists():
                 self.path = completed
-        try:
-            h5 = h5py.File(self.path, "r", libver="latest", swmr=True)
-        except OSError as exc:
-            raise RunFileError(f"{self.path} cannot be read as a regen run file: {exc}") from exc
+        h5 = open_run_file(self.path)
         try:
             yield h5
         except KeyError as exc:
-            raise RunFileError(f"{self.path} lacks {exc}: it is not a regen run file") from exc
+            raise RunFileError(f"{self.path} lacks {exc}: it is not a regen run file, or it is damaged") from exc
         finally:
             h5.close()
+
+
+def open_run_file(path: Path) -> h5py.File:
+    """The file opened for reading: normally, so that a truncated file fails at once.
+
+    Only a ``.h5.partial`` file whose writer is still attached, or was killed, carries
+    HDF5's "open for write" flag; that one is followed in SWMR read mode. SWMR skips the
+    end-of-file check (a truncated file would then block on its first missing chunk), so
+    the size the file says it has is compared with its size on disk here instead.
+    """
+    try:
+        return h5py.File(path, "r")
+    except FileNotFoundError:
+        raise RunFileError(f"{path} is missing") from None
+    except OSError as exc:
+        if not (path.name.endswith(PARTIAL_SUFFIX) and "already open for write" in str(exc)):
+            raise RunFileError(f"{path} is damaged or not a run file ({_reason(exc)})") from None
+    try:
+        h5 = h5py.File(path, "r", libver="latest", swmr=True)
+    except OSError as exc:
+        raise RunFileError(f"{path} is damaged or not a run file ({_reason(exc)})") from None
+    expected, actual = h5.id.get_filesize(), path.stat().st_size
+    if actual < expected:
+        h5.close()
+        raise RunFileError(f"{path} is damaged (truncated file: {actual} of {expected} bytes)")
+    return h5
+
+
+def _reason(exc: OSError) -> str:
+    """HDF5's reason without its "Unable to synchronously open file" preamble."""
+    text = str(exc)
+    return text[text.index("(") + 1 : text.rindex(")")] if "(" in text and text.endswith(")") else text
 
 
 class _LazyColumn:
