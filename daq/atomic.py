@@ -8,9 +8,11 @@ be able to read a report.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -71,3 +73,33 @@ def fsync_directory(directory: str | Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+class NoSpaceLeft(OSError):
+    """The disk a file would go to has too little free space; nothing was written."""
+
+
+RUN_FILE_OVERHEAD = 1.25
+"""A run file's size over its raw samples (chunk slack, /seq, metadata), with a margin."""
+RUN_FILE_FIXED_BYTES = 2e6
+"""Headers, snapshots and events of one run file, with a margin."""
+
+
+def run_file_bytes(n_samples: float, n_channels: int) -> float:
+    """About how large a run file of float64 samples grows (a little more, never less)."""
+    return RUN_FILE_OVERHEAD * n_samples * 8 * (n_channels + 1) + RUN_FILE_FIXED_BYTES
+
+
+def require_free_space(folder: str | Path, needed_bytes: float) -> None:
+    """NoSpaceLeft unless the disk that holds (or will hold) `folder` has `needed_bytes` free.
+
+    HDF5 does not survive a full disk gracefully (h5py can die by SIGBUS or SIGSEGV in
+    the middle of a write), so writers check first instead of finding out.
+    """
+    existing = Path(os.path.abspath(folder))
+    while not existing.exists():
+        existing = existing.parent
+    free = shutil.disk_usage(existing).free
+    if free < needed_bytes:
+        raise NoSpaceLeft(errno.ENOSPC, f"no space left on the archive's disk: {free / 1e6:.1f} MB free at "
+                          f"{existing}, about {needed_bytes / 1e6:.1f} MB needed; free some space or write elsewhere")

@@ -192,6 +192,11 @@ _LIVE_LIMITS = (
 )
 
 
+SENSOR_RATE_RANGE_HZ = (1, 10_000)
+"""The sensor node samples at a whole number of hertz in this range (daq/regen.dbc,
+SENSOR_COMMAND.rate_hz)."""
+
+
 @dataclass(frozen=True)
 class RigLimits:
     """What the rig must never see: Table 1 of the paper (same names as campaign limits)."""

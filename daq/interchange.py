@@ -40,7 +40,7 @@ from typing import Protocol
 import numpy as np
 import pandas as pd
 
-from daq.archive import Archive, DamagedRun
+from daq.archive import Archive
 from daq.channels import CHANNEL_BY_NAME, CHANNEL_NAMES
 from daq.hal import RigLimits
 from daq.plausibility import SENSOR_RANGE_MARGIN, out_of_range

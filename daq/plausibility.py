@@ -16,10 +16,18 @@ SENSOR_RANGE_MARGIN = 0.1
 sensor is not the one daq/channels.py names) before it is called implausible."""
 
 
+SLIP_FACTOR = 10.0
+"""A value is taken for a unit slip only when it misses its range by more than this factor
+(120 mm on a 100 mm stroke is a wrong amplitude, not 0.12 mm)."""
+
+
 def unit_slip(value: float, unit: str, low: float, high: float) -> str:
-    """``"; did you mean 25 mm = 0.025 m?"`` when a prefix puts `value` in (low, high]; else ""."""
+    """``"; did you mean 25 mm = 0.025 m?"`` when `value` misses [low, high] by more than
+    SLIP_FACTOR and a prefix puts it inside; else ""."""
+    size = max(abs(low), abs(high))
     for prefix, factor in PREFIXES:
-        if prefix in PREFIXED_UNITS.get(unit, ()) and low < value * factor <= high:
+        far = abs(value) > SLIP_FACTOR * size if factor < 1 else SLIP_FACTOR * abs(value) < low
+        if prefix in PREFIXED_UNITS.get(unit, ()) and far and low < value * factor <= high:
             return f"; did you mean {value:g} {prefix}{unit} = {value * factor:g} {unit}?"
     return ""
 

@@ -10,6 +10,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from campaign.execution.folder import (
@@ -21,6 +22,7 @@ from campaign.execution.folder import (
 from campaign.execution.journal import INTERRUPTED, Journal, JournalError
 from campaign.planning.plan import ManualStep, Run, expand
 from campaign.planning.spec import load_campaign
+from daq.runfile import write_run
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ROOT / "campaigns" / "quick.toml"
@@ -173,6 +175,9 @@ def regen(*args: str) -> subprocess.CompletedProcess[str]:
 def test_cli_status_reports_every_state(tmp_path, plan):
     folder = start_folder(tmp_path / "archive", QUICK, plan.as_json(), "")
     ids = [run.run_id for run in plan.runs]
+    time_s = np.arange(round(plan.runs[0].record_s * plan.campaign.sample_rate_hz)) / plan.campaign.sample_rate_hz
+    write_run(folder.run_path(ids[0]), time_s, {"speed_rad_s": np.ones_like(time_s)}, {"frequency_hz": 1.0},
+              kind="sine", sample_rate_hz=plan.campaign.sample_rate_hz, run_id=ids[0], campaign_id="quick")
     with Journal.open_writer(folder.journal_path) as journal:
         journal.start(ids[0])
         journal.finish(ids[0], "complete")

@@ -7,6 +7,7 @@ limit (each listed with the predicted value and the limit).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Annotated
@@ -16,7 +17,7 @@ from rich.table import Table
 from rich.text import Text
 
 from campaign.cli.common import ExitCode, console, fail, write_json
-from campaign.execution.folder import ArchiveError, open_folder
+from campaign.execution.folder import ArchiveError, CampaignFolder, open_folder
 from campaign.execution.journal import Journal, JournalError, RunRecord
 from campaign.planning.plan import (
     RUN_ID_PREFIX,
@@ -28,7 +29,8 @@ from campaign.planning.plan import (
 )
 from campaign.planning.spec import CampaignError, load_campaign
 
-STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
+STATE_STYLE = {"complete": "green", "damaged": "red", "incomplete": "yellow", "failed": "red", "running": "cyan",
+               "pending": "dim"}
 
 
 
@@ -155,7 +157,7 @@ def status_command(
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
     try:
         folder = open_folder(archive)
-        records = Journal(folder.journal_path).status(folder.planned_run_ids())
+        records = [verified(folder, r) for r in Journal(folder.journal_path).status(folder.planned_run_ids())]
     except (ArchiveError, JournalError) as exc:
         fail(str(exc))
     console.print(status_table(archive, records))
@@ -165,6 +167,14 @@ def status_command(
             json_path,
             {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)},
         )
+
+
+def verified(folder: CampaignFolder, record: RunRecord) -> RunRecord:
+    """A complete run whose file does not check out is damaged; --resume records it again."""
+    problem = folder.run_file_problem(record.run_id) if record.state == "complete" else ""
+    if not problem:
+        return record
+    return replace(record, state="damaged", reason=f"{problem}; regen run ... --resume records it again")
 
 
 def state_counts(records: list[RunRecord]) -> dict[str, int]:

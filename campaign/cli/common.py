@@ -76,15 +76,20 @@ def is_no_space(exc: BaseException) -> bool:
     return isinstance(exc, OSError) and (exc.errno in NO_SPACE_ERRNOS or "No space left" in str(exc))
 
 
-def no_space_message(where: object) -> str:
+def no_space_message(exc: OSError) -> str:
+    from daq.atomic import NoSpaceLeft
+
+    if isinstance(exc, NoSpaceLeft):
+        return str(exc.strerror)
+    where = exc.filename or "while writing"
     return (f"no space left on the archive's disk ({where}); free some space and run the command again. "
-            "Files already recorded are kept and were not changed")
+            "Files already recorded are kept unchanged")
 
 
 def unexpected_error(exc: Exception) -> ExitCode:
     """Print one ``error:`` line for an exception no command caught; the exit code to use."""
-    if is_no_space(exc):
-        typer.echo(f"error: {no_space_message(getattr(exc, 'filename', None) or 'writing failed')}", err=True)
+    if isinstance(exc, OSError) and is_no_space(exc):
+        typer.echo(f"error: {no_space_message(exc)}", err=True)
         return ExitCode.NO_SPACE
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
@@ -93,17 +98,6 @@ def unexpected_error(exc: Exception) -> ExitCode:
     typer.echo(f"error: unexpected {type(exc).__name__}: {exc}. This is a bug in regen; "
                "run again with regen --debug ... for the traceback and report it", err=True)
     return ExitCode.INTERNAL
-
-
-def check_free_space(folder: Path, needed_bytes: float) -> None:
-    """Fail before any work if the disk holding `folder` has less than `needed_bytes` free."""
-    import shutil
-
-    existing = _nearest_existing(folder)
-    free = shutil.disk_usage(existing).free
-    if free < needed_bytes:
-        fail(no_space_message(f"{free / 1e6:.1f} MB free at {existing}, about {needed_bytes / 1e6:.1f} MB needed"),
-             ExitCode.NO_SPACE)
 
 
 def check_output_file(path: Path | None, option: str = "--out") -> None:
@@ -130,6 +124,16 @@ def _nearest_existing(path: Path) -> Path:
     while not path.exists():
         path = path.parent
     return path
+
+
+def require_free_space(folder: Path, needed_bytes: float) -> None:
+    """Fail (exit 5) before any work if the disk of `folder` lacks `needed_bytes`."""
+    from daq.atomic import NoSpaceLeft, require_free_space
+
+    try:
+        require_free_space(folder, needed_bytes)
+    except NoSpaceLeft as exc:
+        fail(str(exc.strerror), ExitCode.NO_SPACE)
 
 
 def _check_writable_folder(folder: Path, option: str, path: Path) -> None:

@@ -29,6 +29,7 @@ from campaign.execution.journal import Journal
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign
 from daq.adc import step
+from daq.atomic import require_free_space, run_file_bytes
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
 from daq.channels import CHANNELS
@@ -136,7 +137,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     stop = StopRequest()
     with Journal.open_writer(folder.journal_path) as journal, stop.installed():
         try:
-            for entry in journal.pending(plan):
+            for entry in plan.remaining(_verified_complete(journal, folder, progress)):
                 stop.check()
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
@@ -151,11 +152,23 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     rig.make_safe()
 
 
+def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progress) -> set[str]:
+    """The runs the journal calls complete whose files check out; the others are said and
+    recorded again (their files set aside, never deleted)."""
+    complete = set()
+    for run_id in sorted(journal.complete_run_ids()):
+        if problem := folder.run_file_problem(run_id):
+            progress.message(f"{run_id} is damaged ({problem}); recording it again, the file kept in superseded/")
+        else:
+            complete.add(run_id)
+    return complete
+
+
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
                     progress: Progress, stop: StopRequest) -> None:
+    require_free_space(folder.root, run_file_bytes(run.record_s * plan.campaign.sample_rate_hz, len(CHANNELS)))
     attempt = journal.start(run.run_id)
-    if attempt > 1:
-        folder.set_aside(run.run_id, attempt - 1)
+    folder.set_aside(run.run_id, attempt - 1)  # whatever an earlier attempt, or an emptied journal, left
     progress.run_started(run, attempt)
     try:
         _execute_run(run, plan, folder, rig, progress, stop)
@@ -333,9 +346,11 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     """Plan, refuse what exceeds a limit, then execute into the archive folder `out`.
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
-    ParameterError, PlanError and ArchiveError before anything moves.
+    ParameterError, PlanError, ArchiveError and NoSpaceLeft (the whole plan's run files
+    would not fit on the disk) before anything moves or is written; NoSpaceLeft also
+    between runs, before a run that would not fit.
     """
-    from campaign.execution.folder import resume_folder, start_folder
+    from campaign.execution.folder import check_empty, resume_folder, start_folder
     from campaign.planning.plan import build_plan, check_plan
     from campaign.planning.predict import Predictor
     from campaign.planning.spec import load_campaign
@@ -343,9 +358,14 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
 
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None
+    if folder is None:
+        check_empty(out)
     params = load_parameters(folder.parameters_path if folder else params_file)
     plan = check_plan(build_plan(campaign, Predictor(params)))
-    folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
-    with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
-        execute_plan(plan, folder, rig, operator, progress or Progress())
+    require_free_space(out, sum(run_file_bytes(run.record_s * campaign.sample_rate_hz, len(CHANNELS))
+                                for run in plan.runs))
+    with CampaignFolder(Path(out)).locked():  # before anything is written: one writer per folder
+        folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
+        with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
+            execute_plan(plan, folder, rig, operator, progress or Progress())
     return folder

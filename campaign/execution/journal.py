@@ -37,7 +37,8 @@ from campaign.planning.plan import Entry, Plan
 from daq.atomic import fsync_directory
 
 FinishState = Literal["complete", "incomplete", "failed"]
-State = Literal["pending", "running", "complete", "incomplete", "failed"]
+State = Literal["pending", "running", "complete", "damaged", "incomplete", "failed"]
+"""damaged: complete in the journal, but its run file does not check out (CampaignFolder.run_file_problem)."""
 FINISH_STATES = ("complete", "incomplete", "failed")
 INTERRUPTED = "interrupted: started but never finished (crash, kill or power loss)"
 
@@ -90,8 +91,28 @@ def _parse(lines: list[bytes], path: Path) -> list[dict[str, Any]]:
             raise JournalError(f"{path}:{number}: unreadable journal line; the archive's journal is corrupt") from None
         if last and not line.endswith(b"\n"):
             break
+        if problem := _event_problem(event):
+            raise JournalError(f"{path}:{number}: journal line {problem}; the archive's journal is corrupt: "
+                               "restore it from a backup, or start the campaign in a new --out folder")
         events.append(event)
     return events
+
+
+EVENT_KEYS = {"start": ("run_id", "attempt", "time"), "finish": ("run_id", "state", "reason", "time")}
+
+
+def _event_problem(event: object) -> str:
+    """What a parsed line lacks to be a journal event, or ""."""
+    if not isinstance(event, dict) or event.get("event") not in EVENT_KEYS:
+        return "is not a start or finish event"
+    missing = [key for key in EVENT_KEYS[event["event"]] if key not in event]
+    if missing:
+        return f"({event['event']}) lacks {', '.join(missing)}"
+    if event["event"] == "start" and not isinstance(event["attempt"], int):
+        return f"has attempt {event['attempt']!r}, not a whole number"
+    if event["event"] == "finish" and event["state"] not in FINISH_STATES:
+        return f"has finish state {event['state']!r}, not one of {', '.join(FINISH_STATES)}"
+    return ""
 
 
 def read_events(path: Path) -> list[dict[str, Any]]:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from campaign.planning.predict import Prediction
 from campaign.planning.runs import Run
 from daq.hal import RigLimits
+from daq.plausibility import unit_slip
 
 
 @dataclass(frozen=True)
@@ -40,9 +41,10 @@ class Violation:
         return {key: getattr(self, key) for key in keys}
 
     def __str__(self) -> str:
+        slip = unit_slip(self.predicted, self.unit, 0.0, self.limit) if self.unit == "m" else ""
         return (
             f"{self.run_id}: {self.quantity} {self.shown(self.predicted)} "
-            f"exceeds the limit {self.shown(self.limit)} ({self.limit_field})"
+            f"exceeds the limit {self.shown(self.limit)} ({self.limit_field}){slip}"
         )
 
 

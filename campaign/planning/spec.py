@@ -28,7 +28,8 @@ from can.interfaces import VALID_INTERFACES
 from campaign.planning import fields
 from campaign.planning.fields import CampaignError
 from daq.bus import BusConfig
-from daq.hal import RigLimits
+from daq.hal import SENSOR_RATE_RANGE_HZ, RigLimits
+from daq.plausibility import unit_slip
 
 __all__ = [
     "Block",
@@ -194,7 +195,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     header = {
         "name": name,
         "description": fields.text(data, "description", "", default=name),
-        "sample_rate_hz": fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0),
+        "sample_rate_hz": _sample_rate(data),
         "manual_step_s": fields.positive(data, "manual_step_s", "", "600", default=600.0),
         "rig": _rig(fields.table(data, "rig", "")),
         "bus": _bus(fields.table(data, "bus", ""), "bus"),
@@ -208,6 +209,20 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     )
     _reject_repeated_names(blocks)
     return Campaign(**header, blocks=blocks)
+
+
+def _sample_rate(data: Mapping[str, Any]) -> float:
+    """A rate the sensor node can stream: a whole number of hertz in SENSOR_RATE_RANGE_HZ."""
+    rate = fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0)
+    low, high = SENSOR_RATE_RANGE_HZ
+    if rate != round(rate) or not low <= rate <= high:
+        raise CampaignError(
+            "sample_rate_hz",
+            f"{rate:g} Hz is not a rate the sensor node streams: a whole number of hertz from {low} to {high}"
+            + unit_slip(rate, "Hz", low, high),
+            "write sample_rate_hz = 1000 (or up to 10000, the paper's rate)",
+        )
+    return rate
 
 
 def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:
