@@ -177,4 +177,5 @@ def test_the_report_in_a_headless_browser_is_titled_by_the_campaign_with_unique_
     assert ids and len(ids) == len(set(ids))
     shot = chromium(url, f"--screenshot={tmp_path / 'report.png'}", "--window-size=1200,2400", profile=tmp_path / "profile")
     assert shot.returncode == 0 and (tmp_path / "report.png").stat().st_size > 10_000
-    shutil.copy(tmp_path / "report.png", Path(os.environ.get("REGEN_SCREENSHOTS", tmp_path)) / "report.png")
+    if "REGEN_SCREENSHOTS" in os.environ:  # a folder to keep the screenshot in, to look at it
+        shutil.copy(tmp_path / "report.png", Path(os.environ["REGEN_SCREENSHOTS"]) / "report.png")

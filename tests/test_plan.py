@@ -113,7 +113,7 @@ def test_quick_campaign_covers_every_kind_and_is_short():
     assert {run.kind for run in plan.runs} == {"sweep", "open_circuit", "offline_generator"}
     assert {step.action for step in plan.manual_steps} == {"fit_accumulator", "offline_setup"}
     assert all(run.duration_s <= 11.0 for run in plan.runs)
-    assert plan.run_time_s <= 60.0
+    assert plan.run_time_s <= 70.0  # three loads, so the demo's diagnosis holds out the middle one
 
 
 def test_remaining_drops_complete_runs_and_their_manual_step():

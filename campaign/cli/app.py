@@ -7,13 +7,29 @@ never at the top, so `regen --help`, `--version` and bad-input errors answer at 
 
 from __future__ import annotations
 
-from typing import Annotated
+import sys
+from typing import Annotated, Any
 
 import typer
 
+from campaign.cli import common
 from campaign.cli.common import EXIT_CODES_HELP
 
-app = typer.Typer(
+
+class RegenApp(typer.Typer):
+    """The typer app with the one error path: an exception no command caught becomes one
+    ``error:`` line and an exit code (common.unexpected_error), unless --debug."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return super().__call__(*args, **kwargs)
+        except Exception as exc:
+            if common.debug.enabled:
+                raise
+            sys.exit(int(common.unexpected_error(exc)))
+
+
+app = RegenApp(
     name="regen",
     help="Run, record, identify and diagnose a regenerative hydraulic shock absorber rig.",
     epilog=EXIT_CODES_HELP,
@@ -33,11 +49,13 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def main(
+def _options(
     version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
                                           help="Print regen's version and exit.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show the traceback of an unexpected error.")] = False,
 ) -> None:
     """Run, record, identify and diagnose a regenerative hydraulic shock absorber rig."""
+    common.debug.enabled = debug
 
 
 def _register() -> None:

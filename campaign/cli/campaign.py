@@ -7,6 +7,7 @@ limit (each listed with the predicted value and the limit).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -19,10 +20,12 @@ if TYPE_CHECKING:
     from rich.table import Table
     from rich.text import Text
 
+    from campaign.execution.folder import CampaignFolder
     from campaign.execution.journal import RunRecord
     from campaign.planning.plan import Plan, Run
 
-STATE_STYLE = {"complete": "green", "incomplete": "yellow", "failed": "red", "running": "cyan", "pending": "dim"}
+STATE_STYLE = {"complete": "green", "damaged": "red", "incomplete": "yellow", "failed": "red", "running": "cyan",
+               "pending": "dim"}
 
 
 def register(app: typer.Typer) -> None:
@@ -124,7 +127,9 @@ def plan_table(plan: Plan) -> Table:
 def prediction_cells(plan: Plan, run: Run) -> list[Text]:
     from rich.text import Text
 
-    p = plan.predictions[run.run_id]
+    p = plan.predictions.get(run.run_id)
+    if p is None:  # refused on its excitation before the model was asked
+        return [Text("–", style="bold red") for _ in range(4)]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
     cells = (
         (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),
@@ -174,13 +179,21 @@ def archive_records(archive: Path) -> list[RunRecord]:
 
     try:
         folder = open_folder(archive)
-        return Journal(folder.journal_path).status(folder.planned_run_ids())
+        return [verified(folder, r) for r in Journal(folder.journal_path).status(folder.planned_run_ids())]
     except (ArchiveError, JournalError) as exc:
         fail(str(exc))
 
 
 def status_json(archive: Path, records: list[RunRecord]) -> dict:
     return {"archive": str(archive), "runs": [r.as_dict() for r in records], "counts": state_counts(records)}
+
+
+def verified(folder: CampaignFolder, record: RunRecord) -> RunRecord:
+    """A complete run whose file does not check out is damaged; --resume records it again."""
+    problem = folder.run_file_problem(record.run_id) if record.state == "complete" else ""
+    if not problem:
+        return record
+    return replace(record, state="damaged", reason=f"{problem}; regen run ... --resume records it again")
 
 
 def state_counts(records: list[RunRecord]) -> dict[str, int]:
