@@ -15,20 +15,26 @@ import os
 import numpy as np
 
 from campaign.analysis.usable import Unusable
-from daq.archive import Archive
-from daq.runfile import RunFile
+from daq.archive import Archive, DamagedRun
+from daq.runfile import RunFile, RunFileError
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
 
 
 def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[Unusable]]:
     """Every run of the archive the diagnosis can use, and those it cannot, with why."""
     used, aside = [], []
-    for run in Archive(root).runs():
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun):
+            aside.append(Unusable(run.name, str(run.path), f"damaged: {run.reason}"))
+            continue
         reason = _unusable(run)
         if reason:
             aside.append(Unusable(run.run_id, str(run.path), reason))
-        else:
+            continue
+        try:
             used.append(measured_run(run))
+        except RunFileError as exc:
+            aside.append(Unusable(run.run_id, str(run.path), f"damaged: {exc}"))
     return used, aside
 
 

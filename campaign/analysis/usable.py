@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from daq.archive import DamagedRun
+
 
 @dataclass(frozen=True)
 class Unusable:
@@ -17,3 +19,8 @@ class Unusable:
     run_id: str
     path: str
     reason: str
+
+
+def damaged(run: DamagedRun) -> Unusable:
+    """A run file an analysis cannot read, named with what is wrong with it."""
+    return Unusable(run.name, str(run.path), f"damaged: {run.reason}")

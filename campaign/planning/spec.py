@@ -27,7 +27,8 @@ from typing import Any, Literal
 from campaign.planning import fields
 from campaign.planning.fields import CampaignError
 from daq.bus import BusConfig
-from daq.hal import RigLimits
+from daq.hal import SENSOR_RATE_RANGE_HZ, RigLimits
+from daq.plausibility import unit_slip
 
 __all__ = [
     "Block",
@@ -162,12 +163,14 @@ class Campaign:
     limits: RigLimits
     blocks: tuple[Block, ...]
     simulated_rig: SimulatedRigConfig = SimulatedRigConfig()
+    metadata: Mapping[str, str | int | float | bool] = field(default_factory=dict)
+    """The `[metadata]` table (operator, dut_serial, oil_temperature_c, ...), stored in every run file."""
     source: Path | None = None
 
 
 TOP_KEYS = (
     "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
-    "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+    "metadata", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
 TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
 BLOCK_KEYS = {
@@ -228,12 +231,13 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     header = {
         "name": name,
         "description": fields.text(data, "description", "", default=name),
-        "sample_rate_hz": fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0),
+        "sample_rate_hz": _sample_rate(data),
         "manual_step_s": fields.positive(data, "manual_step_s", "", "600", default=600.0),
         "rig": _rig(fields.table(data, "rig", "")),
         "bus": _bus(fields.table(data, "bus", ""), "bus"),
         "limits": _limits(fields.table(data, "limits", ""), "limits"),
         "simulated_rig": _simulated_rig(fields.table(data, "simulated_rig", "")),
+        "metadata": _metadata(fields.table(data, "metadata", "")),
     }
     defaults = _timing_defaults(data)
     blocks = tuple(
@@ -242,6 +246,20 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     )
     _reject_repeated_names(blocks)
     return Campaign(**header, blocks=blocks)
+
+
+def _sample_rate(data: Mapping[str, Any]) -> float:
+    """A rate the sensor node can stream: a whole number of hertz in SENSOR_RATE_RANGE_HZ."""
+    rate = fields.positive(data, "sample_rate_hz", "", "10000", default=10_000.0)
+    low, high = SENSOR_RATE_RANGE_HZ
+    if rate != round(rate) or not low <= rate <= high:
+        raise CampaignError(
+            "sample_rate_hz",
+            f"{rate:g} Hz is not a rate the sensor node streams: a whole number of hertz from {low} to {high}"
+            + unit_slip(rate, "Hz", low, high),
+            "write sample_rate_hz = 1000 (or up to 10000, the paper's rate)",
+        )
+    return rate
 
 
 def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:
@@ -329,8 +347,12 @@ def _rig(data: Mapping[str, Any]) -> RigConfig:
     )
 
 
+BUS_KEYS = ("interface", "channel", "bitrate", "fd", "data_bitrate", "f_clock_hz", "sample_point_pct",
+            "data_sample_point_pct", "options")
+
+
 def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
-    fields.reject_unknown(data, ("interface", "channel", "bitrate", "fd", "data_bitrate"), path)
+    fields.reject_unknown(data, BUS_KEYS, path)
     interface = fields.text(data, "interface", path, default=BusConfig.interface)
     from can.interfaces import VALID_INTERFACES  # python-can is slow to import: only when a bus is named
 
@@ -347,13 +369,56 @@ def _bus(data: Mapping[str, Any], path: str) -> BusConfig:
             "the 10 kHz sensor stream needs CAN FD (docs/can-protocol.md, bus load)",
             "set fd = true, with a data_bitrate of at least 5000000",
         )
-    return BusConfig(
+    f_clock = data.get("f_clock_hz")
+    config = BusConfig(
         interface=interface,
         channel=_channel(data, path),
         fd=fd,
         bitrate=int(fields.positive(data, "bitrate", path, "1000000", default=BusConfig.bitrate)),
         data_bitrate=int(fields.positive(data, "data_bitrate", path, "5000000", default=BusConfig.data_bitrate)),
+        f_clock_hz=None if f_clock is None else int(fields.positive(data, "f_clock_hz", path, "80000000")),
+        sample_point_pct=_percent(data, "sample_point_pct", path, BusConfig.sample_point_pct),
+        data_sample_point_pct=_percent(data, "data_sample_point_pct", path, BusConfig.data_sample_point_pct),
+        options=dict(fields.table(data, "options", path)),
     )
+    _check_bit_timing(config, path)
+    return config
+
+
+def _percent(data: Mapping[str, Any], key: str, path: str, default: float) -> float:
+    value = fields.positive(data, key, path, f"{default:g}", default=default)
+    if not 50 <= value < 100:
+        raise CampaignError(fields.join(path, key), f"must be a sample point in [50, 100) %, got {value!r}",
+                            f"write {key} = {default:g}")
+    return value
+
+
+def _check_bit_timing(config: BusConfig, path: str) -> None:
+    """With f_clock_hz, the bit timing must exist for the rates and sample points (PCAN, Kvaser)."""
+    if config.f_clock_hz is None:
+        return
+    from daq.bus import bit_timing
+
+    try:
+        bit_timing(config)
+    except ValueError as exc:
+        raise CampaignError(
+            fields.join(path, "f_clock_hz"),
+            f"no bit timing at {config.f_clock_hz} Hz for {config.describe()}: {exc}",
+            "give the controller clock the interface documents (PCAN-USB FD: f_clock_hz = 80000000)",
+        ) from None
+
+
+def _metadata(data: Mapping[str, Any]) -> dict[str, str | int | float | bool]:
+    """Free keys with text, number or true/false values; unit-named keys (oil_temperature_c) encouraged."""
+    for key, value in data.items():
+        if not key.isidentifier():
+            raise CampaignError(fields.join("metadata", key), "is not a plain name",
+                                "use letters, digits and _, with the unit in the name: oil_temperature_c = 40")
+        if isinstance(value, Mapping | list) or not isinstance(value, str | int | float | bool):
+            raise CampaignError(fields.join("metadata", key), f"must be text, a number or true/false, got {value!r}",
+                                f'write {key} = "..." (one value per key)')
+    return dict(data)
 
 
 def _channel(data: Mapping[str, Any], path: str) -> str | int:

@@ -27,15 +27,11 @@ from model.identification.estimate import Bounds, Estimate, Fit, IdentificationE
 from model.identification.records import RunRecord
 from model.identification.rotor import Known, balance_columns, return_torque_nm, solve_terms
 from model.thinning import thinned
-<<<<<<< HEAD
+from model.units import rad_s_to_rpm
 
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 WIDE_SPEED_RATIO = 1.8
 """Open-circuit speeds spanning at least this max/min ratio determine an intercept."""
 COULOMB = "coulomb_torque_nm"
-=======
-from model.units import rad_s_to_rpm
->>>>>>> h/channels
 
 
 def open_circuit_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
@@ -76,7 +72,7 @@ def fit_viscous_friction_open_circuit(
                                    _shifted(constant, p_r_torque), "N*m", bounds)
         evidence = {COULOMB: coulomb}
         reason = (f"determined: the open-circuit runs span {ratio:.2f}x in speed "
-                  f"({speed_range[0] * RPM_PER_RAD_S:.0f}-{speed_range[1] * RPM_PER_RAD_S:.0f} rpm)")
+                  f"({rad_s_to_rpm(speed_range[0]):.0f}-{rad_s_to_rpm(speed_range[1]):.0f} rpm)")
     else:
         estimates, x, target = solve_terms(parts, ["c_v_nm_s_rad"],
                                            {"j_t_kg_m2": j_t_kg_m2, "constant_torque_nm": p_r_torque}, bounds)
@@ -89,14 +85,9 @@ def fit_viscous_friction_open_circuit(
     figure = {
         **thinned({"speed_rad_s": x[:, 0], "friction_torque_nm": target}),
         "speed_range_rad_s": speed_range,
-<<<<<<< HEAD
-        "speed_range_rpm": tuple(s * RPM_PER_RAD_S for s in speed_range),
+        "speed_range_rpm": tuple(rad_s_to_rpm(s) for s in speed_range),
         "slope_nm_s_rad": c_v.value, "intercept_nm": constant.value if fitted else 0.0,
         "constant_torque": constant, "coulomb_determined": fitted, "coulomb_reason": reason,
-=======
-        "speed_range_rpm": tuple(rad_s_to_rpm(s) for s in speed_range),
-        "slope_nm_s_rad": estimate.value,
->>>>>>> h/channels
     }
     return Fit("fit_viscous_friction_open_circuit", {"c_v_nm_s_rad": c_v}, tuple(r.run_id for r in runs), figure,
                evidence)
