@@ -21,6 +21,7 @@ a period is zero), and given J_t it also leaves the scatter.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from model.identification.estimate import Bounds, Estimate, Fit, IdentificationError, bounded_estimate
