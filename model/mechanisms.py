@@ -20,11 +20,14 @@ one of them lists the others as alternatives, never picking one silently.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+from model.parameters import ParameterSet
+
 MEASUREMENT = "measurement"
-BALANCES = ("rotor", "generator_circuit", "motor_node", MEASUREMENT)
+REFILL = "chamber_refill"
+BALANCES = ("rotor", "generator_circuit", "motor_node", REFILL, MEASUREMENT)
 
 SKEWED_CHANNELS = (
     "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",
@@ -58,6 +61,10 @@ class Mechanism:
     signatures: Mapping[str, tuple[str, ...]]
     """Balance -> the residual terms (model/diagnosis/balances.py) it produces there."""
     parameters: tuple[MechanismParameter, ...]
+    aliases: tuple[str, ...] = ()
+    """The nominal parameters (``CALIBRATED``) this mechanism could alias: re-fitted with
+    its own parameters, so that a cause is not credited with a nominal value's error nor
+    absorbed by it."""
 
     @property
     def is_measurement(self) -> bool:
@@ -90,6 +97,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("back_pressure_pa_s_m3", "rise r of the outlet pressure per unit motor flow",
                                0.0, 5.0e10, 1.0e8, 1.0e9),
         ),
+        aliases=("c_v_nm_s_rad", "eta_v_nominal"),
     ),
     Mechanism(
         id="shaft_misalignment",
@@ -103,6 +111,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
         parameters=(
             MechanismParameter("coulomb_torque_nm", "Coulomb friction torque T_c", 0.0, 5.0, 0.02, 0.1),
         ),
+        aliases=("c_v_nm_s_rad", "k_t"),
     ),
     Mechanism(
         id="rectifier_drop",
@@ -116,6 +125,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("rectifier_drop_v", "forward voltage drop V_d of the conducting diodes",
                                0.0, 10.0, 0.1, 1.0),
         ),
+        aliases=("k_v", "r_in_ohm"),
     ),
     Mechanism(
         id="entrained_air",
@@ -155,6 +165,22 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("leak_speed_m3_s_pa_rad", "growth k_w of the leakage coefficient with speed",
                                0.0, 1.0e-12, 1.0e-15, 1.0e-13),
         ),
+        aliases=("eta_v_nominal",),
+    ),
+    Mechanism(
+        id="return_pressure",
+        title="tank (return) pressure not as assumed, with refill cavitation",
+        origin=("Fig 1 draws an open tank and Eqs 19 and 24 use the motor pressure alone, while the nominal "
+                "set assumes 1 bar gauge (the paper gives no P_r); the refilling chamber draws oil from the "
+                "tank through its check valve (Eqs 8-9), so a lower tank pressure lets it cavitate at high "
+                "refill flow, and every chamber and motor pressure difference is taken from P_r"),
+        balance=REFILL,
+        term="P_r in the refill valve and the motor's pressure drop",
+        signatures={"rotor": ("sign(omega)", "1")},
+        parameters=(
+            MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5),
+        ),
+        aliases=("c_v_nm_s_rad",),
     ),
     Mechanism(
         id="sensor_skew",
@@ -172,6 +198,28 @@ MECHANISMS: tuple[Mechanism, ...] = (
 )
 
 MECHANISM_BY_ID = {m.id: m for m in MECHANISMS}
+
+CALIBRATED = ("c_v_nm_s_rad", "k_t", "k_v", "r_in_ohm", "eta_v_nominal")
+"""Nominal parameters the paper's methods identify (Section 4) that a mechanism can
+alias: the reference model of every comparison re-fits them all on the training runs,
+and each candidate re-fits those it could alias (``Mechanism.aliases``) with its own."""
+CALIBRATION_SPAN = 0.3
+"""A calibrated parameter is re-fitted within +-30 % of its nominal value."""
+
+
+def calibration_parameters(nominal: ParameterSet, names: Sequence[str] = CALIBRATED) -> tuple[MechanismParameter, ...]:
+    """The calibrated parameters as fitted quantities: within ``CALIBRATION_SPAN`` of their
+    nominal value and inside the parameter set's own bounds."""
+    out = []
+    for name in names:
+        value, schema = float(nominal[name]), nominal.parameters[name]
+        lower, upper = value * (1 - CALIBRATION_SPAN), value * (1 + CALIBRATION_SPAN)
+        if schema.min is not None:
+            lower = max(lower, schema.min)
+        if schema.max is not None:
+            upper = min(upper, schema.max)
+        out.append(MechanismParameter(name, f"nominal {name}, re-calibrated", lower, upper, value, abs(value) or 1.0))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -215,6 +263,14 @@ class Extension:
     def model_overrides(self) -> dict[str, float]:
         """The parameter-set values this extension sets."""
         return {k: v for k, v in self.values.items() if not k.startswith("skew_")}
+
+    def calibrated(self) -> dict[str, float]:
+        """The re-calibrated nominal values this extension carries."""
+        return {k: v for k, v in self.values.items() if k in CALIBRATED}
+
+    def own_values(self) -> dict[str, float]:
+        """The mechanisms' own fitted values (no re-calibrated nominal value)."""
+        return {k: v for k, v in self.values.items() if k not in CALIBRATED}
 
     def skews_s(self) -> dict[str, float]:
         """Channel -> delay behind the displacement (s)."""

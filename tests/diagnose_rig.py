@@ -76,6 +76,22 @@ record_s = 2.0
 """The runs identification needs besides loaded ones (Section 4: open circuit, offline)."""
 
 
+VARIANT_SCATTER = {"c_v_nm_s_rad": 0.15, "k_t": 0.02, "k_v": 0.02, "r_in_ohm": 0.05, "eta_v_nominal": 0.04}
+"""Relative half-width of each paper parameter's uniform scatter in a rig variant."""
+
+
+def draw_variant(seed: int) -> dict[str, float]:
+    """A rig that is not the model: the paper's identified values scattered (uniformly,
+    seeded) by ``VARIANT_SCATTER``, no generator drag (C_gen = 0, an open choice of the
+    paper) and no leakage through a closed check valve (Eqs 8-9 give none). The tank
+    pressure stays the nominal one: it is a mechanism of the library (return_pressure),
+    hidden on its own."""
+    rng = np.random.default_rng([seed, 9])
+    nominal = load_parameters()
+    scattered = {name: nominal[name] * (1.0 + rng.uniform(-s, s)) for name, s in VARIANT_SCATTER.items()}
+    return {**scattered, "c_gen_nm_s_rad": 0.0, "valve_leak_m3_s_pa": 0.0}
+
+
 def noise_std() -> dict[str, float]:
     return {c: NOISE_FRACTION * (CHANNEL_BY_NAME[c].high - CHANNEL_BY_NAME[c].low) for c in RECORDED}
 

@@ -195,7 +195,7 @@ def _balance_figure(d: Diagnosis, runs: list[MeasuredRun]) -> ReportFigure | Non
     if not fits:
         return None
     by_id = {r.run_id: r for r in runs}
-    data = [b for run_id in d.split.train for b in balance_data(by_id[run_id], d.nominal)]
+    data = [b for run_id in d.split.train for b in balance_data(by_id[run_id], d.calibrated_nominal)]
     fig, axes = new_figure(len(fits), 1, row_height_in=2.3)
     for ax, (balance, fit) in zip(axes[:, 0], fits.items()):
         y, pred = term_prediction(fit, [b for b in data if b.balance == balance])

@@ -6,8 +6,10 @@ cause, look beyond the library, extend the model, measure the gain (issue 6).
     diagnosis.extended                               # the nominal set with the selected extensions
 
 ``nominal`` is the paper's model with its parameters as identified (the caller's choice:
-the paper's set, or one identified on the training runs); the diagnosis never changes a
-nominal parameter, so every term the paper does not have is a finding it must justify.
+the paper's set, or one identified on the training runs). The diagnosis re-calibrates the
+nominal parameters a mechanism could alias (model/mechanisms.py's ``CALIBRATED``) on the
+training runs, in the reference model and in every candidate alike; every term the paper
+does not have is a finding it must justify on held-out runs.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field
 
 from model.diagnosis.balances import BalanceData, balance_data
 from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare
+from model.diagnosis.discrepancy import describe, model_error
 from model.diagnosis.evidence import balance_evidence
 from model.diagnosis.findings import (
     held_out_nrmse,
@@ -89,40 +92,68 @@ class Diagnosis:
     def significant(self) -> bool:
         return bool(self.findings)
 
+    @property
+    def calibrated_nominal(self) -> ParameterSet:
+        """The nominal set with the reference model's re-calibrated values."""
+        return self.nominal.with_values(self.baseline.extension.calibrated(), origin="regen diagnose calibration")
+
+    def model_errors(self) -> dict[str, dict]:
+        """How far the calibrated nominal and the final model are from the held-out runs."""
+        return {"nominal": model_error(self.held_out, self.baseline.predictions),
+                "final": model_error(self.held_out, self.final.predictions)}
+
     def to_json(self) -> dict:
         held = self.held_out
         before = held_out_errors(held, self.baseline.predictions)
         after = held_out_errors(held, self.final.predictions)
+        errors = self.model_errors()
         return {
+            "summary": self.summary(errors),
+            "model_error": errors,
             "significant": self.significant,
-            "summary": self.summary(),
             "baseline": held_out_nrmse(held, self.baseline.predictions),
             "findings": self.findings,
             "unexplained": self.unexplained,
+            "calibration": {"nominal": {k: self.nominal[k] for k in self.baseline.extension.calibrated()},
+                            "reference": self.baseline.extension.calibrated(),
+                            "final": self.final.extension.calibrated()},
             "split": self.split.to_json(),
             "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
             "skews_s": self.extension.skews_s(),
             "ranking": [_ranking_row(r) for r in self.rounds],
         }
 
-    def summary(self) -> str:
-        named = [f["cause"] for f in self.findings if f["cause"] != "unknown"]
-        unknown = [f"{f['term']} in the {f['balance']} balance" for f in self.findings if f["cause"] == "unknown"]
+    def summary(self, errors: Mapping[str, Mapping] | None = None) -> str:
+        """How wrong the model is, where, what explains it, and what is left."""
+        errors = errors or self.model_errors()
+        lead = describe(errors["nominal"], "The calibrated nominal model")
         suspects = sorted({u["nominal_parameter"] for u in self.unexplained if u.get("nominal_parameter")})
         recalibrate = (f" The balances point at the nominal {', '.join(suspects)}: re-identify before reading more "
                        "into the residuals." if suspects else "")
+        left = [u for u in self.unexplained if u["kind"] == "channel"]
+        tail = (" Left unexplained: " + "; ".join(f"{u['channel']} ({u['nrmse'] / u['noise_nrmse']:.1f}x its noise)"
+                                                  for u in left) + "." if left else "")
         if not self.findings:
-            best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
-            tail = (f" The best candidate, {best.added}, cut the held-out error by {best.comparison.relative_gain:.0%} "
-                    f"(z = {best.comparison.z:.1f}): not enough." if best else "")
-            return ("Nothing the diagnosis can name beats the measurement noise on the held-out runs: no cause is "
-                    "claimed." + tail + recalibrate)
+            return lead + " " + self._nothing(errors["nominal"]) + tail + recalibrate
+        named = [f["cause"] for f in self.findings if f["cause"] != "unknown"]
+        unknown = [f"{f['term']} in the {f['balance']} balance" for f in self.findings if f["cause"] == "unknown"]
         parts = []
         if named:
             parts.append("named cause(s): " + ", ".join(named))
         if unknown:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
-        return "Significant on held-out runs; " + "; ".join(parts) + "." + recalibrate
+        after = " " + describe(errors["final"], "With them, the model") if named else ""
+        return lead + " Significant on held-out runs; " + "; ".join(parts) + "." + after + tail + recalibrate
+
+    def _nothing(self, nominal_error: Mapping) -> str:
+        best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
+        tail = (f" The best candidate, {best.added}, cut the held-out error by {best.comparison.relative_gain:.0%} "
+                f"(z = {best.comparison.z:.1f} against the noise, t = {best.comparison.t_units:.1f} over "
+                f"{best.comparison.units} held-out cycles): not enough." if best else "")
+        if nominal_error["noise_multiple"] <= NOISE_MULTIPLE:
+            return "Nothing beats the measurement noise on the held-out runs: no cause is claimed." + tail
+        return ("No cause in the library beats both the noise and the model's own discrepancy on held-out cycles: "
+                "no cause is claimed, and the error above is unexplained." + tail)
 
 
 def _ranking_row(rnd: Round) -> dict:
@@ -132,8 +163,11 @@ def _ranking_row(rnd: Round) -> dict:
         "accepted": rnd.accepted.added if rnd.accepted else None,
         "candidates": [{
             "cause": c.added, "relative_gain": c.comparison.relative_gain, "z": c.comparison.z,
-            "p_value": c.comparison.p_value, "significant": c.significant, "contradiction": c.contradiction,
-            "parameters": {k: v for k, v in c.outcome.extension.values.items()},
+            "p_value": c.comparison.p_value, "p_noise": c.comparison.p_noise, "t_units": c.comparison.t_units,
+            "p_units": c.comparison.p_units, "units": c.comparison.units,
+            "units_improved": c.comparison.units_improved, "significant": c.significant, "contradiction": c.contradiction,
+            "parameters": c.outcome.extension.own_values(),
+            "calibration": c.outcome.extension.calibrated(),
         } for c in rnd.candidates],
     }
 
@@ -153,7 +187,8 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     accepted = [r for r in rounds if r.accepted]
     final = accepted[-1].accepted.outcome if accepted else baseline
     extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
-    nominal_fits = balance_evidence(train_measured, nominal).fits
+    reference = nominal.with_values(baseline.extension.calibrated(), origin="regen diagnose calibration")
+    nominal_fits = balance_evidence(train_measured, reference).fits
     final_fits = balance_evidence(train_measured, extended, final.extension.skews_s()).fits
     held_balances = [d for r in split.held_out for d in balance_data(by_id[r], extended, final.extension.skews_s())]
     diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits)

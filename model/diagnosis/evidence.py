@@ -24,13 +24,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from model.diagnosis.balances import TERMS, balance_data
+from model.diagnosis.comparison import PreparedRun
+from model.diagnosis.refill import refill_error
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.sparse import SelectedTerm, SparseFit, sparse_fit
 from model.mechanisms import Mechanism, signature_owners
 from model.parameters import ParameterSet
 
 SIGNATURE, CALIBRATION, GENERIC = "signature", "calibration", "generic"
+Predictions = Mapping[str, Mapping[str, np.ndarray]]
 
 
 def kind_of(balance: str, term: str) -> str:
@@ -94,6 +99,18 @@ def contradiction(mechanism: Mechanism, without: BalanceEvidence, with_it: Balan
         return (f"with {mechanism.id} fitted, the {b} balance closes worse (residual RMS x{ratio:.2f}): the "
                 "measured signals do not have the term it adds")
     return None
+
+
+def refill_contradiction(mechanism: Mechanism, train: Sequence[PreparedRun], without: Predictions,
+                         with_it: Predictions) -> str | None:
+    """A tank-pressure candidate is contradicted when, fitted, it does not bring the
+    refilling chamber's predicted pressure closer to the measured one on the training runs
+    (model/diagnosis/refill.py)."""
+    before, after = refill_error(train, without), refill_error(train, with_it)
+    if before is None or after is None or after.rms_pa < before.rms_pa:
+        return None
+    return (f"with {mechanism.id} fitted, the refilling chamber's pressure moves away from the measurement "
+            f"(RMS {before.rms_pa / 1e5:.3f} -> {after.rms_pa / 1e5:.3f} bar): it is not the tank pressure")
 
 
 def support(mechanism: Mechanism, nominal_fits: Mapping[str, SparseFit]) -> list[tuple[str, SelectedTerm]]:

@@ -26,9 +26,10 @@ from model.diagnosis.evidence import (
     support,
 )
 from model.diagnosis.fitting import FitOutcome
+from model.diagnosis.refill import refill_error
 from model.diagnosis.selection import Candidate, Round
 from model.diagnosis.sparse import SelectedTerm, SparseFit, term_prediction
-from model.mechanisms import MECHANISM_BY_ID, confounded_with, signature_owners
+from model.mechanisms import MECHANISM_BY_ID, REFILL, confounded_with, signature_owners
 from model.parameters import ParameterSet
 
 MIN_HELD_OUT_SHARE = 0.2
@@ -63,12 +64,13 @@ def named_finding(rnd: Round, final: FitOutcome, first_round: Round, held_out: S
         "balance": m.balance,
         "term": m.term,
         "parameters": {n: final.extension.values[n] for n in names},
+        "calibration": {n: final.extension.values[n] for n in m.aliases if n in final.extension.values},
         "ci95": {n: list(final.ci95[n]) for n in names if n in final.ci95},
         "units": {n: _unit(n, nominal) for n in names},
         "gain": gain_table(held_out, rnd.reference.predictions, cand.outcome.predictions),
         "alternatives": alternatives,
         "separating_measurement": "; ".join(c.separating_measurement for c in confounded) or None,
-        "evidence": _evidence(cand, rnd, first_round, nominal_fits, n_train, confounded),
+        "evidence": _evidence(cand, rnd, first_round, nominal_fits, n_train, confounded, held_out),
     }
 
 
@@ -77,20 +79,34 @@ def _unit(name: str, nominal: ParameterSet) -> str:
 
 
 def _evidence(cand: Candidate, rnd: Round, first_round: Round, nominal_fits: Mapping[str, SparseFit],
-              n_train: int, confounded) -> str:
+              n_train: int, confounded, held_out: Sequence[PreparedRun]) -> str:
     m = MECHANISM_BY_ID[cand.added]
     c = cand.comparison
     on_top = "" if rnd.number == 1 else f" on top of {', '.join(rnd.reference.extension.mechanisms)}"
-    parts = [f"fitted on {n_train} training runs{on_top}, {m.id} cut the weighted held-out error of "
-             f"{c.runs} runs by {c.relative_gain:.0%} (z = {c.z:.1f} against the measurement noise, "
-             f"{c.runs_improved} of {c.runs} runs better)"]
-    parts.append(_balance_sentence(m, nominal_fits))
+    aliases = f", with {', '.join(m.aliases)} re-fitted alongside" if m.aliases else ""
+    parts = [f"fitted on {n_train} training runs{on_top}{aliases}, {m.id} cut the weighted held-out error of "
+             f"{c.runs} runs by {c.relative_gain:.0%} (z = {c.z:.1f} against the measurement noise; paired "
+             f"t = {c.t_units:.1f} over {c.units} held-out cycles, {c.units_improved} better, against the model's "
+             f"discrepancy; {c.runs_improved} of {c.runs} runs better)"]
+    if m.balance == REFILL:
+        parts.append(_refill_sentence(held_out, rnd.reference.predictions, cand.outcome.predictions))
+    else:
+        parts.append(_balance_sentence(m, nominal_fits))
     for conf in confounded:
         others = [x for x in first_round.candidates if x.added in conf.members and x.added != m.id]
         for other in others:
             parts.append(f"{other.added}, which the rig's sensors cannot tell from it, cut the error by "
                          f"{other.comparison.relative_gain:.0%} alone: {conf.reason}")
     return "; ".join(parts) + "."
+
+
+def _refill_sentence(held_out: Sequence[PreparedRun], before: Predictions, after: Predictions) -> str:
+    a, b = refill_error(held_out, before), refill_error(held_out, after)
+    if a is None or b is None:
+        return "the chamber pressures were not recorded, so the refilling chamber does not confirm it"
+    return (f"the refilling chamber's pressure (the lower of p_cap_pa and p_rod_pa), its signature, was "
+            f"{a.rms_pa / 1e5:.3f} bar RMS off on the held-out runs (mean {a.bias_pa / 1e5:+.3f} bar) and "
+            f"{b.rms_pa / 1e5:.3f} bar with it")
 
 
 def _balance_sentence(m, nominal_fits: Mapping[str, SparseFit]) -> str:

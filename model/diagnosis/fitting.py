@@ -1,6 +1,7 @@
 """Fitting a model extension to the training runs.
 
-An extension's parameters (model/mechanisms.py) are fitted by scipy.optimize.least_squares
+An extension's parameters (model/mechanisms.py), together with the nominal parameters it
+could alias (``FitTask.calibrated``: re-calibrated, not taken as given), are fitted by scipy.optimize.least_squares
 (trust-region reflective, within the mechanism's bounds, finite-difference Jacobian) on
 the training runs; every evaluation simulates each training run driven by its measured
 displacement (model/diagnosis/prediction.py) and compares every recorded channel. The
@@ -14,6 +15,10 @@ The 95 % intervals come from the Gauss-Newton covariance s^2 (J^T J)^-1, inflate
 residuals' autocorrelation (N / N_eff with N_eff = N (1 - rho) / (1 + rho), rho the
 lag-one autocorrelation): a residual dominated by slowly varying model error holds fewer
 independent samples than it has samples.
+
+Values the task carries in ``start`` that it does not free (the reference model's
+re-calibrated nominal values) are held where the reference put them, so a candidate has
+every freedom its reference had and those of its own mechanism on top.
 
 ``fit`` is a plain function of picklable values, so executors (model/executor.py) can run
 candidate fits in other processes or on a Dask cluster.
@@ -29,7 +34,13 @@ from scipy.optimize import least_squares
 
 from model.diagnosis.comparison import PreparedRun, at_samples
 from model.diagnosis.prediction import predict
-from model.mechanisms import MECHANISM_BY_ID, Extension, MechanismParameter, skew_name
+from model.mechanisms import (
+    MECHANISM_BY_ID,
+    Extension,
+    MechanismParameter,
+    calibration_parameters,
+    skew_name,
+)
 from model.parameters import ParameterSet
 
 DIFF_STEP = 0.05
@@ -44,13 +55,15 @@ Z95 = 1.959964
 
 @dataclass(frozen=True)
 class FitTask:
-    """Fit ``mechanisms`` on ``train`` (starting from ``start``), then predict ``predict_runs``."""
+    """Fit ``mechanisms`` and the ``calibrated`` nominal parameters on ``train`` (starting
+    from ``start``, whose other values stay fixed), then predict ``predict_runs``."""
 
     mechanisms: tuple[str, ...]
     nominal: ParameterSet
     train: tuple[PreparedRun, ...]
     predict_runs: tuple[PreparedRun, ...]
     start: Extension = field(default_factory=Extension)
+    calibrated: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -67,8 +80,9 @@ class FitOutcome:
 
 def fit(task: FitTask) -> FitOutcome:
     """Fit the task's extension and predict every requested run with it."""
-    free = fitted_parameters(task.mechanisms, task.train)
-    model = _Objective(task.nominal, task.train, task.mechanisms, free)
+    free = [*calibration_parameters(task.nominal, task.calibrated), *fitted_parameters(task.mechanisms, task.train)]
+    fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
+    model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed)
     if free:
         u0 = np.array([_inside(task.start.values.get(p.name, p.initial), p) / p.scale for p in free])
         lower = np.array([p.lower / p.scale for p in free])
@@ -79,7 +93,7 @@ def fit(task: FitTask) -> FitOutcome:
         ci95 = _intervals(res.x, res.jac, res.fun, free, model.block_sizes)
         cost, evaluations, message = float(np.sum(res.fun ** 2)), int(res.nfev), str(res.message)
     else:
-        extension = Extension(task.mechanisms, {})
+        extension = Extension(task.mechanisms, fixed)
         cost = float(np.sum(model.residuals(np.zeros(0)) ** 2))
         ci95, evaluations, message = {}, 1, "nothing to fit"
     params = task.nominal.with_values(extension.model_overrides(), origin="diagnosis")
@@ -109,13 +123,13 @@ class _Objective:
     """Weighted residuals of the training runs for an extension's parameter vector."""
 
     def __init__(self, nominal: ParameterSet, runs: tuple[PreparedRun, ...], mechanisms: tuple[str, ...],
-                 free: list[MechanismParameter]):
-        self.nominal, self.runs, self.mechanisms, self.free = nominal, runs, mechanisms, free
+                 free: list[MechanismParameter], fixed: dict[str, float]):
+        self.nominal, self.runs, self.mechanisms, self.free, self.fixed = nominal, runs, mechanisms, free, fixed
         self._cache: dict[tuple, list[dict[str, np.ndarray]]] = {}
         self.block_sizes = [run.index.size for run in runs for _ in run.channels]
 
     def extension(self, u: np.ndarray) -> Extension:
-        return Extension(self.mechanisms, {p.name: float(x * p.scale) for p, x in zip(self.free, u)})
+        return Extension(self.mechanisms, {**self.fixed, **{p.name: float(x * p.scale) for p, x in zip(self.free, u)}})
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         ext = self.extension(u)

@@ -1,12 +1,16 @@
 """Ranking candidates and forward selection of causes.
 
-Round 1 fits every mechanism of the library alone on the training runs (in parallel,
-through an executor) and compares each with the nominal model on the held-out runs
+The reference of round 1 is the nominal model with every calibrated nominal parameter
+(model/mechanisms.py's ``CALIBRATED``: C_v, k_T, k_V, R_in, eta_v) re-fitted on the
+training runs. Round 1 fits every mechanism of the library alone on the training runs (in
+parallel, through an executor), each with the nominal parameters it could alias re-fitted
+too and the others held at the reference's values, and compares each with the nominal model on the held-out runs
 (model/diagnosis/significance.py). Candidates are ranked by how much they cut the
 weighted held-out error. The first in rank that is significant (beats the noise,
 Bonferroni over the round's candidates, and is relevant) and not contradicted by its
 balance (model/diagnosis/evidence.py: its balance, with it fitted, keeps a term no
-mechanism has, or closes worse than before it) is accepted. Each further round fits every
+mechanism has, or closes worse than before it; for the tank pressure, the refilling
+chamber's pressure moves away from the measurement) is accepted. Each further round fits every
 remaining mechanism together with those accepted (all parameters free, starting from the
 accepted values) and compares with the model of the previous round, so a second cause is
 accepted only if it adds significantly to the first. Mechanisms declared confounded with
@@ -20,12 +24,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from model.diagnosis.comparison import PreparedRun
-from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction
+from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
 from model.diagnosis.fitting import FitOutcome, FitTask, fit
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
-from model.mechanisms import MECHANISM_BY_ID, NO_EXTENSION, confounded_with
+from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, confounded_with
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
@@ -68,7 +72,9 @@ class SelectionInputs:
 
 def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round]]:
     """The nominal model's outcome and every round of the selection."""
-    baseline, *first = executor.map(fit, [_task(inputs, ())] + [_task(inputs, (m,)) for m in inputs.mechanisms])
+    baseline, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
+                                           CALIBRATED)])
+    first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
     while rounds[-1].accepted and len(rounds) < inputs.max_causes:
         reference = rounds[-1].accepted.outcome
@@ -80,9 +86,10 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
     return baseline, rounds
 
 
-def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome | None = None) -> FitTask:
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run,
-                   NO_EXTENSION if start is None else start.extension)
+def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome) -> FitTask:
+    """Fit these mechanisms with the nominal values they could alias, from the reference."""
+    aliases = tuple(dict.fromkeys(a for m in mechanisms for a in MECHANISM_BY_ID[m].aliases))
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, aliases)
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
@@ -98,7 +105,7 @@ def _round(number: int, inputs: SelectionInputs, reference: FitOutcome, pool: Se
     for cand in ranked:
         if accepted is None and cand.significant:
             before = before or _evidence(inputs, reference)
-            cand = _checked(cand, inputs, before)
+            cand = _checked(cand, inputs, reference, before)
             if cand.contradiction is None:
                 accepted = cand
         checked.append(cand)
@@ -118,9 +125,12 @@ def _evidence(inputs: SelectionInputs, outcome: FitOutcome) -> BalanceEvidence:
                             ext.skews_s())
 
 
-def _checked(cand: Candidate, inputs: SelectionInputs, before: BalanceEvidence) -> Candidate:
+def _checked(cand: Candidate, inputs: SelectionInputs, reference: FitOutcome, before: BalanceEvidence) -> Candidate:
     mechanism = MECHANISM_BY_ID[cand.added]
     if mechanism.is_measurement:
         return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, None, True)
+    if mechanism.balance == REFILL:
+        reason = refill_contradiction(mechanism, inputs.train, reference.predictions, cand.outcome.predictions)
+        return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, reason, True)
     reason = contradiction(mechanism, before, _evidence(inputs, cand.outcome))
     return Candidate(cand.added, cand.outcome, cand.comparison, cand.significant, reason, True)

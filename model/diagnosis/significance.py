@@ -1,25 +1,39 @@
-"""Does one model predict held-out runs better than another, beyond measurement noise?
+"""Does one model predict held-out runs better than another, beyond measurement noise and
+beyond model discrepancy?
 
-Measured y = s + n with white noise n of standard deviation sigma (model/diagnosis/noise.py).
-Model A predicts a, model B predicts b = a + delta. The drop in the sum of squared errors,
+Two tests, both one-sided, both on the held-out runs; a candidate must pass both.
+
+**Against measurement noise.** Measured y = s + n with white noise n of standard deviation
+sigma (model/diagnosis/noise.py). Model A predicts a, model B predicts b = a + delta. The
+drop in the sum of squared errors,
 
     D = sum (y - a)^2 - sum (y - b)^2 = 2 (s - a).delta - |delta|^2 + 2 n.delta,
 
 has noise part 2 n.delta ~ N(0, 4 sigma^2 |delta|^2). If B were no better than A on the
-true signal (the first two terms summing to 0), D / (2 sigma |delta|) would be a standard
-normal variable. Summed over held-out runs and channels with the NRMSE weights w = 1/(N
-range^2) (model/diagnosis/comparison.py), z = sum w D / sqrt(sum w^2 4 sigma^2 |delta|^2)
-is the statistic; its one-sided p-value says how likely noise alone would make B look this
-much better. The candidates are fitted on other runs, so a candidate that only fits the
-training runs' noise does worse, not better, on these.
+true signal, D / (2 sigma |delta|) would be standard normal. Summed over held-out runs and
+channels with the NRMSE weights w = 1/(N range^2) (model/diagnosis/comparison.py),
+z = sum w D / sqrt(sum w^2 4 sigma^2 |delta|^2).
 
-Beating the noise is necessary, not sufficient: with 10^4 samples per channel, a model
-can be significantly better by a hair. A finding must also be relevant: cut the weighted
-held-out error (sum of NRMSE^2) by at least ``MIN_RELATIVE_GAIN`` of itself, and some
-channel's held-out NRMSE (RMS over the runs) by at least ``MIN_NRMSE_GAIN``, 0.3 % of its
-range: less than that is below what a test engineer reads off a plot, and within what a
-simulated rig's own integration error (0.2-0.4 % of speed at the model's default
-tolerance) lets a wrong extension absorb.
+**Against model discrepancy.** When neither model is the rig, the error is dominated by
+model-form error, correlated over a whole cycle, and every candidate beats white noise by
+a z in the hundreds. The second test therefore treats held-out *units* as the
+observations: each whole excitation cycle of a held-out run (blocks of ``BLOCK_S`` for a
+run without a period; a trailing part shorter than half a unit joins the one before).
+Per unit k, d_k = sum over its samples and channels of w ((y - a)^2 - (y - b)^2), the
+unit's share of the drop in the weighted error. The units are paired (both models on the
+same cycle) and close to independent (the model's memory, the shaft's spin-down, is a
+fraction of a cycle), so under "B is no better than A" the d_k scatter around 0: the
+statistic is the paired Student t = mean(d) / (sd(d) / sqrt(K)) with K - 1 degrees of
+freedom, and its one-sided p-value. A candidate that absorbs model error on some cycles and
+adds it on others has d_k of both signs and fails, however large its z.
+
+Beating both is necessary, not sufficient: a model can be significantly better by a hair.
+A finding must also be relevant: cut the weighted held-out error (sum of NRMSE^2) by at
+least ``MIN_RELATIVE_GAIN`` of itself, and some channel's held-out NRMSE (RMS over the
+runs) by at least ``MIN_NRMSE_GAIN``, 0.3 % of its range: less is below what a test
+engineer reads off a plot, and within what a simulated rig's own integration error lets a
+wrong extension absorb. Bonferroni over the candidates of a round: p < ``ALPHA`` / tests
+for each test.
 """
 
 from __future__ import annotations
@@ -30,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import norm
+from scipy.stats import t as student_t
 
 from model.diagnosis.comparison import PreparedRun
 
@@ -37,6 +52,8 @@ ALPHA = 0.01
 """Family-wise significance level; divided among the candidates tested together."""
 MIN_RELATIVE_GAIN = 0.2
 MIN_NRMSE_GAIN = 0.003
+BLOCK_S = 1.0
+"""Unit length for a run without an excitation period."""
 
 Predictions = Mapping[str, Mapping[str, np.ndarray]]
 """run_id -> channel -> prediction at the compared samples."""
@@ -45,7 +62,13 @@ Predictions = Mapping[str, Mapping[str, np.ndarray]]
 @dataclass(frozen=True)
 class Comparison:
     z: float
-    p_value: float
+    """Against white measurement noise."""
+    p_noise: float
+    t_units: float
+    """Paired t over held-out units (cycles): against model discrepancy."""
+    p_units: float
+    units: int
+    units_improved: int
     relative_gain: float
     """1 - (weighted held-out error of B) / (that of A)."""
     runs_improved: int
@@ -53,8 +76,13 @@ class Comparison:
     nrmse_drop: float
     """The largest drop of a channel's held-out NRMSE (RMS over the runs)."""
 
+    @property
+    def p_value(self) -> float:
+        """The larger of the two tests' p-values: B must beat both."""
+        return max(self.p_noise, self.p_units)
+
     def significant(self, tests: int = 1) -> bool:
-        """Beats the noise (Bonferroni over ``tests``) and is relevant."""
+        """Beats the noise and the discrepancy (Bonferroni over ``tests``) and is relevant."""
         return (self.p_value < ALPHA / max(tests, 1) and self.relative_gain >= MIN_RELATIVE_GAIN
                 and self.nrmse_drop >= MIN_NRMSE_GAIN)
 
@@ -63,24 +91,54 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
     """Model B against model A on these runs."""
     drop = var = error_a = 0.0
     improved = 0
+    unit_drops: list[float] = []
     squares: dict[str, list[tuple[float, float]]] = {}
     for run in runs:
-        run_drop = 0.0
+        run_drop = np.zeros(run.index.size)
         for c in run.channels:
             w = run.weight(c)
             ea = run.measured[c] - a[run.run_id][c]
             eb = run.measured[c] - b[run.run_id][c]
             delta = b[run.run_id][c] - a[run.run_id][c]
-            d = float(ea @ ea - eb @ eb)
-            run_drop += w * d
+            run_drop += w * (ea * ea - eb * eb)
             var += w * w * 4.0 * run.noise_std[c] ** 2 * float(delta @ delta)
             error_a += w * float(ea @ ea)
             squares.setdefault(c, []).append((w * float(ea @ ea), w * float(eb @ eb)))
-        drop += run_drop
-        improved += run_drop > 0
+        unit_drops += [float(run_drop[u].sum()) for u in units(run)]
+        drop += float(run_drop.sum())
+        improved += run_drop.sum() > 0
     z = drop / math.sqrt(var) if var > 0 else 0.0
-    return Comparison(z=z, p_value=float(norm.sf(z)), relative_gain=drop / error_a if error_a > 0 else 0.0,
+    t_units, p_units = paired_t(np.array(unit_drops))
+    return Comparison(z=z, p_noise=float(norm.sf(z)), t_units=t_units, p_units=p_units, units=len(unit_drops),
+                      units_improved=int(sum(d > 0 for d in unit_drops)),
+                      relative_gain=drop / error_a if error_a > 0 else 0.0,
                       runs_improved=improved, runs=len(runs), nrmse_drop=_largest_drop(squares))
+
+
+def units(run: PreparedRun) -> list[slice]:
+    """The run's compared samples cut into whole cycles (or ``BLOCK_S`` blocks)."""
+    t = run.time_s
+    length = run.period_s or BLOCK_S
+    k = np.floor((t - t[0]) / length).astype(int)
+    count = int(k[-1]) + 1
+    if count > 1 and (t[-1] - t[0]) - (count - 1) * length < 0.5 * length:
+        k = np.minimum(k, count - 2)
+        count -= 1
+    bounds = np.searchsorted(k, np.arange(count + 1))
+    return [slice(int(bounds[i]), int(bounds[i + 1])) for i in range(count)]
+
+
+def paired_t(differences: np.ndarray) -> tuple[float, float]:
+    """One-sided paired t of "the mean difference is > 0", and its p-value."""
+    n = differences.size
+    if n < 2:
+        return 0.0, 1.0
+    sd = float(np.std(differences, ddof=1))
+    mean = float(np.mean(differences))
+    if sd == 0.0:
+        return (math.inf, 0.0) if mean > 0 else (0.0, 1.0)
+    t = mean / (sd / math.sqrt(n))
+    return t, float(student_t.sf(t, n - 1))
 
 
 def _largest_drop(squares: Mapping[str, list[tuple[float, float]]]) -> float:
