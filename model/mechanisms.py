@@ -47,6 +47,9 @@ class MechanismParameter:
     initial: float
     scale: float
     """Typical magnitude: the optimiser works on value / scale."""
+    starts: tuple[float, ...] = ()
+    """Other starting values a fit tries (the best by training cost wins), for a parameter
+    whose cost has more than one valley (a switch such as cavitation or the pre-charge)."""
 
 
 @dataclass(frozen=True)
@@ -150,7 +153,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"motor_node": ("precharge-*dp/dt", "precharge+*dp/dt")},
         parameters=(
             MechanismParameter("p_precharge_gauge_pa", "accumulator gas pre-charge (gauge)",
-                               2.0e5, 60.0e5, 20.0e5, 5.0e5),
+                               2.0e5, 60.0e5, 20.0e5, 5.0e5, starts=(10.0e5, 30.0e5)),
         ),
     ),
     Mechanism(
@@ -178,9 +181,10 @@ MECHANISMS: tuple[Mechanism, ...] = (
         term="P_r in the refill valve and the motor's pressure drop",
         signatures={"rotor": ("sign(omega)", "1")},
         parameters=(
-            MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5),
+            MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5,
+                               starts=(0.05e5, 0.4e5, 2.0e5)),
         ),
-        aliases=("c_v_nm_s_rad",),
+        aliases=("c_v_nm_s_rad", "eta_v_nominal"),
     ),
     Mechanism(
         id="sensor_skew",

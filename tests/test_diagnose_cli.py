@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from model import load_parameters
+from tests.diagnose_cases import hidden_effect
 from tests.diagnose_rig import record_through_can
-from tests.test_diagnose_hidden import SEED, hidden_effect
+from tests.test_diagnose_hidden import SEED
 
 REGEN = [sys.executable, "-m", "campaign.cli"]
 FINDING_KEYS = {"cause", "balance", "term", "parameters", "ci95", "gain", "alternatives", "separating_measurement",

@@ -33,7 +33,7 @@ def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:
 
 
 def test_split_holds_out_the_median_level_of_the_most_varied_condition():
-    runs = [_run(f"r{l}_{a}", l, a) for l in (11.0, 20.0, 30.0, 40.0) for a in (0.16, 0.5)]
+    runs = [_run(f"r{load}_{a}", load, a) for load in (11.0, 20.0, 30.0, 40.0) for a in (0.16, 0.5)]
     split = split_runs(runs, train_fraction=0.7)
     assert split.condition == "load_ohm" and split.held_out_levels == (30.0,)
     assert sorted(split.held_out) == ["r30.0_0.16", "r30.0_0.5"]

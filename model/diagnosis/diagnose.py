@@ -142,7 +142,7 @@ class Diagnosis:
             parts.append("named cause(s): " + ", ".join(named))
         if unknown:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
-        after = " " + describe(errors["final"], "With them, the model") if named else ""
+        after = " " + describe(errors["final"], f"With {' and '.join(named)}, the model") if named else ""
         return lead + " Significant on held-out runs; " + "; ".join(parts) + "." + after + tail + recalibrate
 
     def _nothing(self, nominal_error: Mapping) -> str:
@@ -183,9 +183,8 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     inputs = SelectionInputs(nominal, tuple(prepared[r] for r in split.train),
                              tuple(prepared[r] for r in split.held_out), train_measured,
                              settings.mechanisms, settings.max_causes)
-    baseline, rounds = forward_selection(inputs, executor)
+    baseline, rounds, final = forward_selection(inputs, executor)
     accepted = [r for r in rounds if r.accepted]
-    final = accepted[-1].accepted.outcome if accepted else baseline
     extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
     reference = nominal.with_values(baseline.extension.calibrated(), origin="regen diagnose calibration")
     nominal_fits = balance_evidence(train_measured, reference).fits

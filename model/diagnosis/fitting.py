@@ -27,6 +27,7 @@ candidate fits in other processes or on a Dask cluster.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,7 +85,7 @@ def fit(task: FitTask) -> FitOutcome:
     fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
     model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed)
     if free:
-        u0 = np.array([_inside(task.start.values.get(p.name, p.initial), p) / p.scale for p in free])
+        u0 = _best_start(model, free, task.start.values)
         lower = np.array([p.lower / p.scale for p in free])
         upper = np.array([p.upper / p.scale for p in free])
         res = least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
@@ -112,6 +113,23 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
             if not p.name.startswith("skew_") or any(p.name == skew_name(c) for c in recorded):
                 free.append(p)
     return free
+
+
+def _best_start(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> np.ndarray:
+    """The starting vector: given values, else initial ones; a parameter with other
+    ``starts`` (not given) is started at the one of lowest training cost."""
+    u0 = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
+    for i, p in enumerate(free):
+        if not p.starts or p.name in given:
+            continue
+        trials = [u0[i], *(_inside(v, p) / p.scale for v in p.starts)]
+        costs = []
+        for value in trials:
+            u = u0.copy()
+            u[i] = value
+            costs.append(float(np.sum(model.residuals(u) ** 2)))
+        u0[i] = trials[int(np.argmin(costs))]
+    return u0
 
 
 def _inside(value: float, p: MechanismParameter) -> float:

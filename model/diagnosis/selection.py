@@ -12,7 +12,8 @@ balance (model/diagnosis/evidence.py: its balance, with it fitted, keeps a term 
 mechanism has, or closes worse than before it; for the tank pressure, the refilling
 chamber's pressure moves away from the measurement) is accepted. Each further round fits every
 remaining mechanism together with those accepted (all parameters free, starting from the
-accepted values) and compares with the model of the previous round, so a second cause is
+accepted values) and compares with the model of the previous round re-calibrated (its
+mechanisms and every calibrated nominal parameter re-fitted jointly), so a second cause is
 accepted only if it adds significantly to the first. Mechanisms declared confounded with
 an accepted one are not fitted on top of it: they are its alternatives, not a second
 cause. Selection stops when a round accepts nothing or after ``max_causes``.
@@ -70,20 +71,32 @@ class SelectionInputs:
         return self.train + self.held_out
 
 
-def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round]]:
-    """The nominal model's outcome and every round of the selection."""
+def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round], FitOutcome]:
+    """The reference (calibrated nominal) model, every round of the selection, and the
+    final model (the accepted mechanisms with every calibrated parameter re-fitted)."""
     baseline, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
                                            CALIBRATED)])
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
-    while rounds[-1].accepted and len(rounds) < inputs.max_causes:
-        reference = rounds[-1].accepted.outcome
+    while True:
+        accepted = rounds[-1].accepted
+        if accepted is None:
+            return baseline, rounds, rounds[-1].reference
+        reference = recalibrated(inputs, accepted.outcome, executor)
         pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
-        if not pool:
-            break
+        if not pool or len(rounds) >= inputs.max_causes:
+            return baseline, rounds, reference
         outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
-    return baseline, rounds
+
+
+def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Executor) -> FitOutcome:
+    """The accepted model with every calibrated nominal parameter re-fitted jointly with its
+    mechanisms: the next round's reference, with the freedom its candidates will have."""
+    task = FitTask(accepted.extension.mechanisms, inputs.nominal, inputs.train, inputs.every_run, accepted.extension,
+                   CALIBRATED)
+    outcome, = executor.map(fit, [task])
+    return outcome
 
 
 def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome) -> FitTask:

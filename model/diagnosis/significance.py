@@ -19,13 +19,18 @@ model-form error, correlated over a whole cycle, and every candidate beats white
 a z in the hundreds. The second test therefore treats held-out *units* as the
 observations: each whole excitation cycle of a held-out run (blocks of ``BLOCK_S`` for a
 run without a period; a trailing part shorter than half a unit joins the one before).
-Per unit k, d_k = sum over its samples and channels of w ((y - a)^2 - (y - b)^2), the
-unit's share of the drop in the weighted error. The units are paired (both models on the
-same cycle) and close to independent (the model's memory, the shaft's spin-down, is a
-fraction of a cycle), so under "B is no better than A" the d_k scatter around 0: the
-statistic is the paired Student t = mean(d) / (sd(d) / sqrt(K)) with K - 1 degrees of
-freedom, and its one-sided p-value. A candidate that absorbs model error on some cycles and
-adds it on others has d_k of both signs and fails, however large its z.
+Per unit k, with E the unit's weighted squared error (sum over its samples and channels of
+w (y - model)^2), r_k = ln(E_A,k / E_B,k): how many times better B predicts that cycle, on
+a log scale, so that a start-up cycle with ten times the error of a settled one does not
+outweigh it. The units are paired (both models on the same cycle) and close to
+independent (the shaft's memory, J_t over its damping, is a fraction of a cycle), so
+under "B is no better than A" the r_k scatter around 0: the statistic is the paired
+Student t = mean(r) / (sd(r) / sqrt(K)) with K - 1 degrees of freedom, and its one-sided
+p-value, which must be below ``ALPHA_UNITS`` / tests. A candidate that absorbs model error
+on some cycles and adds it on others has r_k of both signs and fails, however large its
+z. The family-wise level is 5 % here (1 % against the noise): a held-out set has few
+cycles (two 3 s runs at 1 Hz have 6), and relevance and the balances guard the claim too;
+the tests measure the false-positive rate on null rig variants (docs/diagnosis.md).
 
 Beating both is necessary, not sufficient: a model can be significantly better by a hair.
 A finding must also be relevant: cut the weighted held-out error (sum of NRMSE^2) by at
@@ -49,7 +54,9 @@ from scipy.stats import t as student_t
 from model.diagnosis.comparison import PreparedRun
 
 ALPHA = 0.01
-"""Family-wise significance level; divided among the candidates tested together."""
+"""Family-wise significance level against the noise; divided among the candidates tested together."""
+ALPHA_UNITS = 0.05
+"""Family-wise significance level against model discrepancy (paired t over held-out cycles)."""
 MIN_RELATIVE_GAIN = 0.2
 MIN_NRMSE_GAIN = 0.003
 BLOCK_S = 1.0
@@ -78,39 +85,42 @@ class Comparison:
 
     @property
     def p_value(self) -> float:
-        """The larger of the two tests' p-values: B must beat both."""
+        """The larger of the two tests' p-values."""
         return max(self.p_noise, self.p_units)
 
     def significant(self, tests: int = 1) -> bool:
         """Beats the noise and the discrepancy (Bonferroni over ``tests``) and is relevant."""
-        return (self.p_value < ALPHA / max(tests, 1) and self.relative_gain >= MIN_RELATIVE_GAIN
-                and self.nrmse_drop >= MIN_NRMSE_GAIN)
+        tests = max(tests, 1)
+        return (self.p_noise < ALPHA / tests and self.p_units < ALPHA_UNITS / tests
+                and self.relative_gain >= MIN_RELATIVE_GAIN and self.nrmse_drop >= MIN_NRMSE_GAIN)
 
 
 def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comparison:
     """Model B against model A on these runs."""
     drop = var = error_a = 0.0
     improved = 0
-    unit_drops: list[float] = []
+    ratios: list[float] = []
     squares: dict[str, list[tuple[float, float]]] = {}
     for run in runs:
-        run_drop = np.zeros(run.index.size)
+        square_a, square_b = np.zeros(run.index.size), np.zeros(run.index.size)
         for c in run.channels:
             w = run.weight(c)
             ea = run.measured[c] - a[run.run_id][c]
             eb = run.measured[c] - b[run.run_id][c]
             delta = b[run.run_id][c] - a[run.run_id][c]
-            run_drop += w * (ea * ea - eb * eb)
+            square_a += w * ea * ea
+            square_b += w * eb * eb
             var += w * w * 4.0 * run.noise_std[c] ** 2 * float(delta @ delta)
             error_a += w * float(ea @ ea)
             squares.setdefault(c, []).append((w * float(ea @ ea), w * float(eb @ eb)))
-        unit_drops += [float(run_drop[u].sum()) for u in units(run)]
-        drop += float(run_drop.sum())
-        improved += run_drop.sum() > 0
+        ratios += [_log_ratio(float(square_a[u].sum()), float(square_b[u].sum())) for u in units(run)]
+        run_drop = float(square_a.sum() - square_b.sum())
+        drop += run_drop
+        improved += run_drop > 0
     z = drop / math.sqrt(var) if var > 0 else 0.0
-    t_units, p_units = paired_t(np.array(unit_drops))
-    return Comparison(z=z, p_noise=float(norm.sf(z)), t_units=t_units, p_units=p_units, units=len(unit_drops),
-                      units_improved=int(sum(d > 0 for d in unit_drops)),
+    t_units, p_units = paired_t(np.array(ratios))
+    return Comparison(z=z, p_noise=float(norm.sf(z)), t_units=t_units, p_units=p_units, units=len(ratios),
+                      units_improved=int(sum(r > 0 for r in ratios)),
                       relative_gain=drop / error_a if error_a > 0 else 0.0,
                       runs_improved=improved, runs=len(runs), nrmse_drop=_largest_drop(squares))
 
@@ -126,6 +136,11 @@ def units(run: PreparedRun) -> list[slice]:
         count -= 1
     bounds = np.searchsorted(k, np.arange(count + 1))
     return [slice(int(bounds[i]), int(bounds[i + 1])) for i in range(count)]
+
+
+def _log_ratio(error_a: float, error_b: float) -> float:
+    tiny = 1e-300
+    return math.log(max(error_a, tiny) / max(error_b, tiny))
 
 
 def paired_t(differences: np.ndarray) -> tuple[float, float]:
