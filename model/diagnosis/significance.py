@@ -20,11 +20,12 @@ a z in the hundreds. The second test therefore treats held-out *units* as the
 observations: each whole excitation cycle of a held-out run (blocks of ``BLOCK_S`` for a
 run without a period; a trailing part shorter than half a unit joins the one before).
 Per unit k, with E the unit's weighted squared error (sum over its samples and channels of
-w (y - model)^2), r_k = ln(E_A,k / E_B,k): how many times better B predicts that cycle, on
-a log scale, so that a start-up cycle with ten times the error of a settled one does not
-outweigh it. The units are paired (both models on the same cycle) and close to
+w (y - model)^2), r_k = 1 - E_B,k / E_A,k: the share of that cycle's error B removes. It
+is scale-free, so a start-up cycle with ten times the error of a settled one does not
+outweigh it, and bounded by 1, so a cycle B happens to fit to the noise floor cannot
+outweigh several it makes worse (a log ratio would let it). The units are paired (both models on the same cycle) and close to
 independent (the shaft's memory, J_t over its damping, is a fraction of a cycle), so
-under "B is no better than A" the r_k scatter around 0: the statistic is the paired
+under "B is no better than A" the r_k scatter around 0 or below: the statistic is the paired
 Student t = mean(r) / (sd(r) / sqrt(K)) with K - 1 degrees of freedom, and its one-sided
 p-value, which must be below ``ALPHA_UNITS`` / tests. A candidate that absorbs model error
 on some cycles and adds it on others has r_k of both signs and fails, however large its
@@ -113,7 +114,7 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
             var += w * w * 4.0 * run.noise_std[c] ** 2 * float(delta @ delta)
             error_a += w * float(ea @ ea)
             squares.setdefault(c, []).append((w * float(ea @ ea), w * float(eb @ eb)))
-        ratios += [_log_ratio(float(square_a[u].sum()), float(square_b[u].sum())) for u in units(run)]
+        ratios += [_share_removed(float(square_a[u].sum()), float(square_b[u].sum())) for u in units(run)]
         run_drop = float(square_a.sum() - square_b.sum())
         drop += run_drop
         improved += run_drop > 0
@@ -138,9 +139,8 @@ def units(run: PreparedRun) -> list[slice]:
     return [slice(int(bounds[i]), int(bounds[i + 1])) for i in range(count)]
 
 
-def _log_ratio(error_a: float, error_b: float) -> float:
-    tiny = 1e-300
-    return math.log(max(error_a, tiny) / max(error_b, tiny))
+def _share_removed(error_a: float, error_b: float) -> float:
+    return 1.0 - error_b / error_a if error_a > 0 else 0.0
 
 
 def paired_t(differences: np.ndarray) -> tuple[float, float]:
