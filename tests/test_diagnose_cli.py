@@ -13,7 +13,7 @@ import pytest
 
 from model import load_parameters
 from tests.diagnose_cases import hidden_effect
-from tests.diagnose_rig import record_through_can
+from tests.diagnose_rig import draw_variant, record_through_can
 from tests.test_diagnose_hidden import SEED
 
 REGEN = [sys.executable, "-m", "campaign.cli"]
@@ -28,7 +28,8 @@ def regen(*args, timeout=600):
 @pytest.fixture(scope="module")
 def rectifier_archive(tmp_path_factory):
     hidden = hidden_effect("rectifier_drop", np.random.default_rng([SEED, 99]))
-    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", hidden, seed=SEED), hidden
+    truth = {**draw_variant(SEED), **hidden}
+    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", truth, seed=SEED), hidden
 
 
 @pytest.mark.slow  # 40 s, and under a loaded machine the CAN path's timing can blur a small drop (see docs/diagnosis.md)
@@ -43,7 +44,8 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "rectifier_drop" in proc.stdout
     js = json.loads(js_path.read_text())
-    assert {"significant", "baseline", "findings", "unexplained"} <= set(js)
+    assert {"significant", "baseline", "findings", "unexplained", "model_error", "calibration"} <= set(js)
+    assert js["summary"].startswith("The calibrated nominal model is ") and "held-out error" in proc.stdout
     assert js["significant"] is True and "Dask scheduler" in js["executor"]
     assert all(FINDING_KEYS <= set(f) for f in js["findings"])
     first = js["findings"][0]
@@ -58,6 +60,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
     assert js["split"]["condition"] == "load_ohm" and js["split"]["held_out"]
 
     html = (report / "diagnosis.html").read_text()
+    assert html.index("The calibrated nominal model is") < html.index("archive runs")
     assert "data:image/png;base64," in html and "http://" not in html and "<script" not in html
     for name in ("heldout_nrmse", "ranking", "residuals", "cycle_residuals", "conditions", "balances"):
         assert (report / f"{name}.png").stat().st_size > 1000, name

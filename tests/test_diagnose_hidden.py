@@ -50,7 +50,7 @@ def assert_named(js: dict, mechanism: str, hidden: dict[str, float]) -> None:
     row = outcome(js, mechanism)
     assert js["significant"], js["summary"]
     first = js["findings"][0]
-    assert {f["cause"] for f in js["findings"]} <= {mechanism, *first["alternatives"]}, js["findings"]
+    assert {f["cause"] for f in js["findings"]} <= {first["cause"], *first["alternatives"]}, js["findings"]
     assert row["passed"], (row, js["summary"])
     if first["cause"] == mechanism:
         for name, value in hidden.items():

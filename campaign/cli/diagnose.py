@@ -125,6 +125,14 @@ def _print_summary(payload: dict) -> None:
     from rich.table import Table
 
     console.print(payload["summary"], highlight=False)
+    errors = Table(title="held-out error (RMS over the held-out runs)")
+    for col in ("channel", "nominal, x noise", "nominal", "final, x noise", "final"):
+        errors.add_column(col)
+    nominal, final = payload["model_error"]["nominal"]["channels"], payload["model_error"]["final"]["channels"]
+    for c, e in nominal.items():
+        errors.add_row(c, f"{e['noise_multiple']:.1f}", e["rms_error"], f"{final[c]['noise_multiple']:.1f}",
+                       final[c]["rms_error"])
+    console.print(errors)
     table = Table(title="findings (held-out NRMSE of the most affected channel)")
     for col in ("cause", "balance", "term", "parameters", "channel", "before", "after"):
         table.add_column(col)

@@ -1,7 +1,8 @@
 """`regen diagnose --report DIR`: what the simulation gets wrong and what the diagnosis
 found, as one self-contained HTML page (figures embedded) plus the figures as PNG.
 
-Figures: held-out NRMSE before and after; the candidate ranking; residuals over time per
+The page opens with how far the model is from the rig (held-out error in multiples of the
+noise and in units, where it concentrates). Figures: held-out NRMSE before and after; the candidate ranking; residuals over time per
 held-out run and channel; residuals over one averaged cycle; how the residuals' bias
 depends on the conditions; the balance residuals with their sparse fits. Tables: the
 split, the findings, the ranking, per-run metrics, mean power and efficiency.
@@ -45,13 +46,22 @@ def write_report(out: Path, diagnosis: Diagnosis, runs: list[MeasuredRun], paylo
     for f in figures.values():
         write_atomic(out / f"{f.name}.png", f.png)
     sections = _sections(diagnosis, payload, figures, nominal_source)
-    meta = [("archive runs", f"{len(diagnosis.prepared)} ({len(diagnosis.split.train)} training, "
+    meta = [("result", payload["summary"]), ("held-out error", _error_line(payload["model_error"])),
+            ("archive runs", f"{len(diagnosis.prepared)} ({len(diagnosis.split.train)} training, "
                              f"{len(diagnosis.split.held_out)} held out)"),
-            ("nominal model", nominal_source), ("result", payload["summary"])]
+            ("nominal model", nominal_source)]
     html = document("regen diagnose: where the model departs from the rig, and why",
                     "Residuals of the nominal model, the candidate mechanisms ranked on held-out runs, "
                     "and the gain of the extended model.", meta, sections)
     return write_atomic(out / HTML_NAME, html)
+
+
+def _error_line(errors: dict) -> str:
+    """The held-out error of the calibrated nominal and the final model, per channel in noise multiples."""
+    def one(e: dict) -> str:
+        return ", ".join(f"{c} {v['noise_multiple']:.1f}x ({v['rms_error']})" for c, v in e["channels"].items())
+    return (f"calibrated nominal {errors['nominal']['noise_multiple']:.1f}x the noise: {one(errors['nominal'])}; "
+            f"final {errors['final']['noise_multiple']:.1f}x: {one(errors['final'])}")
 
 
 def _figures(d: Diagnosis, runs: list[MeasuredRun]) -> dict[str, ReportFigure]:
@@ -81,7 +91,7 @@ def _gain_figure(d: Diagnosis) -> ReportFigure:
     ax.legend()
     return rendered(fig, "heldout_nrmse", "Held-out NRMSE per channel, before and after", "diagnosis",
                     "RMS over the held-out runs of each run's NRMSE (RMS error over the measured range), for the "
-                    "nominal model and the model with the selected extensions; the black mark is the NRMSE a "
+                    "calibrated nominal model and the model with the selected extensions; the black mark is the NRMSE a "
                     "perfect model would have, the measurement noise over the range.")
 
 
@@ -228,7 +238,7 @@ def _sections(d: Diagnosis, payload: dict, figures: dict[str, ReportFigure], nom
 
 def _findings_table(payload: dict) -> Table | str:
     if not payload["findings"]:
-        return "No finding: nothing beats the measurement noise on the held-out runs."
+        return "No finding: no library cause beats both the measurement noise and the model's discrepancy."
     rows = []
     for f in payload["findings"]:
         params = "; ".join(f"{k} = {v:.4g} [{f['ci95'][k][0]:.4g}, {f['ci95'][k][1]:.4g}] {f['units'][k]}"
@@ -299,10 +309,12 @@ def _ranking_table(payload: dict) -> Table:
     for rnd in payload["ranking"]:
         for c in rnd["candidates"]:
             rows.append([str(rnd["round"]), c["cause"], f"{100 * c['relative_gain']:.1f}", f"{c['z']:.1f}",
+                         f"{c['t_units']:.1f} ({c['units_improved']}/{c['units']})",
                          "yes" if c["significant"] else "no", c["contradiction"] or "-",
                          "accepted" if rnd["accepted"] == c["cause"] else ""])
     return Table("Candidates per round (against the round's reference model)",
-                 ["round", "cause", "cut in held-out error (%)", "z", "significant", "contradiction", ""], rows,
+                 ["round", "cause", "cut in held-out error (%)", "z (noise)", "t (cycles better)", "significant",
+                  "contradiction", ""], rows,
                  text_columns=2)
 
 

@@ -129,14 +129,19 @@ def _coefficient_unit(balance: str, term: str) -> str:
 
 def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceData]) -> float:
     """Share of the held-out balance residual's sum of squares this term (with the
-    training coefficient) explains."""
+    training coefficients) explains beyond the fit's other terms: the drop in the
+    residual's sum of squares when it is added to them. With the others present, a term
+    whose effect a re-calibrated nominal value partly cancels (windage against C_v) is
+    credited with what it explains, not blamed for the cancelled part."""
     data = [d for d in held if d.balance == fit.balance]
     if not data:
         return math.nan
-    one = SparseFit(fit.balance, (term,), fit.residual_rms, fit.flux_rms, fit.explained)
-    y, pred = term_prediction(one, data)
+    others = SparseFit(fit.balance, tuple(t for t in fit.selected if t is not term), fit.residual_rms, fit.flux_rms,
+                       fit.explained)
+    y, with_it = term_prediction(fit, data)
+    _, without = term_prediction(others, data)
     total = float(y @ y)
-    return 1.0 - float((y - pred) @ (y - pred)) / total if total > 0 else 0.0
+    return float((y - without) @ (y - without) - (y - with_it) @ (y - with_it)) / total if total > 0 else 0.0
 
 
 def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceData]) -> list[dict]:
