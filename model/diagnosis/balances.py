@@ -285,10 +285,10 @@ def _line_compliance(p_line, c):
     for k in range(n):
         p = p_line[k]
         beta, dbeta = bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
-        nominal = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band)[0]
+        nominal = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band, c.band_below)[0]
         comp[k] = c.v_line / beta + nominal
-        down = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc - h, c.k_gas, c.band)[0]
-        up = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc + h, c.k_gas, c.band)[0]
+        down = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc - h, c.k_gas, c.band, c.band_below)[0]
+        up = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc + h, c.k_gas, c.band, c.band_below)[0]
         lower[k] = (nominal - down) / h
         higher[k] = (up - nominal) / h
         air[k] = (c.v_line + c.v_dead) * _air_sensitivity(p, c)
