@@ -202,26 +202,45 @@ MECHANISMS: tuple[Mechanism, ...] = (
 
 MECHANISM_BY_ID = {m.id: m for m in MECHANISMS}
 
-CALIBRATED = ("c_v_nm_s_rad", "k_t", "k_v", "r_in_ohm", "eta_v_nominal")
-"""Nominal parameters the paper's methods identify (Section 4) that a mechanism can
-alias: the reference model of every comparison re-fits them all on the training runs,
-and each candidate re-fits those it could alias (``Mechanism.aliases``) with its own."""
+PAPER_CALIBRATED = ("c_v_nm_s_rad", "k_t", "k_v", "r_in_ohm", "eta_v_nominal")
+"""Nominal parameters the paper's methods identify (Section 4) that a mechanism can alias:
+re-fitted within ``CALIBRATION_SPAN`` of their nominal value."""
+OPEN_VALUES: dict[str, tuple[float, float]] = {
+    "j_t_kg_m2": (0.01, 0.04),
+    "p_cv_refill_pa": (0.0, 1.5e5),
+    "valve_leak_m3_s_pa": (0.0, 1.0e-12),
+    "precharge_band_pa": (0.05e5, 1.0e5),
+    "precharge_band_below": (0.0, 0.5),
+}
+"""Values the paper leaves open (docs/model.md, Rig variants) that the hydraulic runs
+determine and no mechanism names: shaft inertia, refill-valve preload, closed-valve
+leakage, the accumulator's switch-on width and position (the share of the band below the
+pre-charge); re-fitted within these bounds (SI). The tank pressure is an open value too,
+but it is a mechanism of its own (``return_pressure``). The node-volume and hose-loss
+switches come with the parameter set the diagnosis is given (their effect on the
+hydraulic runs is about the noise, docs/diagnosis.md); C_gen acts on the offline set-up
+only."""
+CALIBRATED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
+"""What the reference model of every comparison re-fits on the training runs; each
+candidate re-fits those it could alias (``Mechanism.aliases``) with its own."""
 CALIBRATION_SPAN = 0.3
-"""A calibrated parameter is re-fitted within +-30 % of its nominal value."""
+"""A paper parameter is re-fitted within +-30 % of its nominal value."""
 
 
 def calibration_parameters(nominal: ParameterSet, names: Sequence[str] = CALIBRATED) -> tuple[MechanismParameter, ...]:
-    """The calibrated parameters as fitted quantities: within ``CALIBRATION_SPAN`` of their
-    nominal value and inside the parameter set's own bounds."""
+    """The calibrated parameters as fitted quantities: a paper parameter within
+    ``CALIBRATION_SPAN`` of its nominal value, an open value within ``OPEN_VALUES``' bounds,
+    both inside the parameter set's own bounds."""
     out = []
     for name in names:
         value, schema = float(nominal[name]), nominal.parameters[name]
-        lower, upper = value * (1 - CALIBRATION_SPAN), value * (1 + CALIBRATION_SPAN)
+        lower, upper = OPEN_VALUES.get(name, (value * (1 - CALIBRATION_SPAN), value * (1 + CALIBRATION_SPAN)))
         if schema.min is not None:
             lower = max(lower, schema.min)
         if schema.max is not None:
             upper = min(upper, schema.max)
-        out.append(MechanismParameter(name, f"nominal {name}, re-calibrated", lower, upper, value, abs(value) or 1.0))
+        scale = abs(value) or 0.5 * (upper - lower)
+        out.append(MechanismParameter(name, f"nominal {name}, re-calibrated", lower, upper, value, scale))
     return tuple(out)
 
 

@@ -1,11 +1,12 @@
 """Hidden-effect cases on random rig variants, and the found/missed table over seeds.
 
-A case: a rig variant (tests/diagnose_rig.py's ``draw_variant``: the paper's values
-scattered, no generator drag, no closed-valve leakage) with one library mechanism hidden
-on top at a seeded random magnitude (``hidden_effect``), or none, or the unlisted windage
-term; recorded (3 loads x 2 accumulators, 3 s at 10 kHz, white noise and 14-bit counts)
-and diagnosed from the run files alone. The truth stays here: the diagnosis sees the
-files.
+A case: a rig drawn from daq/sim/variants.py (tests/diagnose_rig.py's ``rig_truth``: every
+open choice drawn, the paper's values scattered) with one library mechanism hidden on top
+at a seeded random magnitude (``draw_mechanisms``: clearly present), or the tank pressure
+(``return_pressure``), or nothing, or the unlisted windage term; recorded (3 loads x 2
+accumulators, 2 s at 2 kHz, white noise and 14-bit counts) and diagnosed from the run
+files alone, against the paper's parameter set. The truth stays here: the diagnosis sees
+the files.
 
 ``outcome`` judges a diagnosis the way issue 11 asks:
 
@@ -25,7 +26,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -34,46 +34,27 @@ from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
 from model.diagnosis import Settings, diagnose  # noqa: E402
 from model.executor import Executor, executor_for  # noqa: E402
-from tests.diagnose_rig import draw_variant, record_direct, record_through_can  # noqa: E402
+from tests.diagnose_rig import record_direct, record_through_can, rig_truth  # noqa: E402
 
 LISTED = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "entrained_air", "accumulator_precharge",
           "motor_leakage", "return_pressure")
 NONE, WINDAGE = "none", "windage"
 
 
-def hidden_effect(mechanism: str, rng: np.random.Generator) -> dict[str, float]:
-    """A magnitude an engineer would care about, drawn at random."""
-    draw = {
-        "motor_back_pressure": lambda: {"back_pressure_pa": rng.uniform(1.0e5, 3.0e5),
-                                        "back_pressure_pa_s_m3": rng.uniform(0.5e9, 1.5e9)},
-        "shaft_misalignment": lambda: {"coulomb_torque_nm": rng.uniform(0.1, 0.4)},
-        "rectifier_drop": lambda: {"rectifier_drop_v": rng.uniform(1.0, 2.0)},
-        "entrained_air": lambda: {"air_ratio": rng.uniform(0.003, 0.02)},
-        "accumulator_precharge": lambda: {"p_precharge_gauge_pa": rng.choice([rng.uniform(12e5, 16e5),
-                                                                               rng.uniform(24e5, 28e5)])},
-        "motor_leakage": lambda: {"leak_speed_m3_s_pa_rad": rng.uniform(1.5e-14, 5e-14)},
-        "return_pressure": lambda: {"return_gauge_pa": rng.uniform(0.0, 0.3e5)},
-        WINDAGE: lambda: {"quadratic_drag_nm_s2_rad2": rng.uniform(1.5e-5, 4e-5)},
-        NONE: lambda: {},
-    }
-    return draw[mechanism]()
-
-
 def case_truth(case: str, seed: int) -> tuple[dict[str, float], dict[str, float]]:
     """(the rig's overrides: variant and hidden effect, the hidden effect alone)."""
-    hidden = hidden_effect(case, np.random.default_rng([seed, len(case)]))
-    return {**draw_variant(seed), **hidden}, hidden
+    return rig_truth(seed, case)
 
 
 def diagnosed_case(root: Path, case: str, seed: int, executor: Executor, through_can: bool = False,
-                   mechanisms: tuple[str, ...] | None = None) -> dict:
+                   mechanisms: tuple[str, ...] | None = None, max_causes: int = 2) -> dict:
     """Record the case and diagnose it from its run files; the JSON."""
     truth, _ = case_truth(case, seed)
     record = record_through_can if through_can else record_direct
     archive = record(root / f"{case}-{seed}", truth, seed=seed)
     runs, aside = read_archive(archive)
     assert not aside and len(runs) == 6
-    settings = Settings(mechanisms=mechanisms) if mechanisms else Settings()
+    settings = Settings(mechanisms=mechanisms or Settings().mechanisms, max_causes=max_causes)
     return diagnose(runs, load_parameters(), executor, settings).to_json()
 
 

@@ -1,16 +1,26 @@
-"""Small campaigns recorded with hidden effects, for the diagnosis tests and benchmark.
+"""Small campaigns recorded by random rig variants with hidden effects, for the diagnosis
+tests and benchmark.
 
-``record_through_can`` is the real path: the campaign runs through campaign/execution/execute.py on
-the simulated rig (the model with parameter overrides the host never sees, daq/sim/)
-over python-can's virtual CAN FD bus into HDF5 run files, with white noise on every
-channel and the 14-bit ADC. The run files carry the campaign's nominal parameter
-snapshot; the diagnosis reads none.
+A rig (``rig_truth``) is drawn from daq/sim/variants.py: every open choice of
+``draw_variant`` (refill-valve preload, closed-valve leakage, the accumulator's switch-on,
+node volume, hose loss on delivery, C_gen, J_t, eta_v), the paper's identified values
+scattered by ``VARIANT_SCATTER`` (the variants keep them nominal), and the case's hidden
+effect on top: a library mechanism drawn by ``draw_mechanisms`` (clearly present), the
+tank pressure (``return_pressure``, from its variant range, at least ``MIN_TANK_OFFSET_PA``
+away from the nominal 1 bar) or the windage (the upper half of its variant range). Two
+open choices are set aside outside their own case: the tank pressure, a library mechanism
+of its own (a variant with it drawn is not a null variant), and the windage, the effect
+no one listed. The truth is returned to the test; the diagnosis sees the run files only,
+and the paper's parameter set as its nominal model.
 
-``record_direct`` writes run files straight from model.simulate, with what a measurement
-adds that the simulated rig does not have: a time offset per channel (a sensor skew).
-Its rig is integrated tightly (``RIG_RTOL``): the rig is physics, not numerics, so its own
-integration error (about 0.3 % of speed at the model's default tolerance) is no effect
-to find.
+``record_through_can`` is the real path: the campaign runs through
+campaign/execution/execute.py on the simulated rig (the model with the hidden overrides,
+at the rig's own tolerance, daq/sim/) over python-can's virtual CAN FD bus into HDF5 run
+files, with white noise on every channel and the 14-bit ADC. ``record_direct`` writes run
+files straight from model.simulate at the rig's tolerance (daq/sim/rig.py's RIG_RTOL), from
+rest, with what a measurement adds that the simulated rig does not have: a time offset per
+channel (a sensor skew). Runs are short (``RECORD_S``) and sampled at ``SAMPLE_RATE_HZ``:
+the diagnosis compares at 1 kHz, so a 10 kHz recording only costs time.
 """
 
 from __future__ import annotations
@@ -25,20 +35,57 @@ from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from daq.runfile import ChannelInfo, write_run
 from daq.sim import Realism
+from daq.sim.rig import RIG_RTOL
+from daq.sim.variants import VARIANT_RANGES, draw_mechanisms, draw_variant
 from model import Experiment, Sine, load_parameters, simulate
 
 RECORDED = ("displacement_m", "velocity_m_s", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa",
             "speed_rad_s", "voltage_v", "current_a")
 LOADS_OHM = (11.0, 20.0, 40.0)
 ACCUMULATORS_L = (0.16, 0.5)
-RIG_RTOL = 1e-6
+RECORD_S = 2.0
+SAMPLE_RATE_HZ = 2000.0
 NOISE_FRACTION = 2e-4
 """White noise per channel as a fraction of its full scale: about 3 ADC counts."""
+TANK, WINDAGE_NAME = "return_gauge_pa", "quadratic_drag_nm_s2_rad2"
+MIN_TANK_OFFSET_PA = 0.4e5
+"""A hidden tank pressure at least this far from the nominal 1 bar (clearly present)."""
+VARIANT_SCATTER = {"c_v_nm_s_rad": 0.15, "k_t": 0.02, "k_v": 0.02, "r_in_ohm": 0.05}
+"""Relative half-width of each identified paper parameter's uniform scatter in a rig
+(daq/sim/variants.py draws J_t and eta_v; it keeps these nominal)."""
+
+
+def rig_truth(seed: int, case: str) -> tuple[dict[str, float], dict[str, float]]:
+    """(the rig's sealed overrides: variant and hidden effect, the hidden effect alone) for
+    a case: a library mechanism id, "return_pressure", "windage" or "none"."""
+    variant = {k: v for k, v in draw_variant(seed, mechanisms=False).items() if k not in (TANK, WINDAGE_NAME)}
+    rng = np.random.default_rng([seed, 9])
+    nominal = load_parameters()
+    variant.update({name: nominal[name] * (1.0 + rng.uniform(-s, s)) for name, s in VARIANT_SCATTER.items()})
+    hidden = _hidden(seed, case, float(nominal[TANK]))
+    return {**variant, **hidden}, hidden
+
+
+def _hidden(seed: int, case: str, nominal_tank_pa: float) -> dict[str, float]:
+    if case == "none":
+        return {}
+    rng = np.random.default_rng([seed, 23])
+    if case == "return_pressure":
+        tank = VARIANT_RANGES[TANK]
+        value = tank.draw(rng)
+        while abs(value - nominal_tank_pa) < MIN_TANK_OFFSET_PA:
+            value = tank.draw(rng)
+        return {TANK: value}
+    if case == "windage":
+        drag = VARIANT_RANGES[WINDAGE_NAME]
+        return {WINDAGE_NAME: float(rng.uniform(0.5 * (drag.low + drag.high), drag.high))}
+    return draw_mechanisms(seed, [case])
+
 
 CAMPAIGN = """\
 name = "diagnose"
 description = "a small campaign with a hidden effect, for the diagnosis"
-sample_rate_hz = 10000
+sample_rate_hz = {rate}
 settle_s = {settle_s}
 record_s = {record_s}
 manual_step_s = 60
@@ -76,34 +123,18 @@ record_s = 2.0
 """The runs identification needs besides loaded ones (Section 4: open circuit, offline)."""
 
 
-VARIANT_SCATTER = {"c_v_nm_s_rad": 0.15, "k_t": 0.02, "k_v": 0.02, "r_in_ohm": 0.05, "eta_v_nominal": 0.04}
-"""Relative half-width of each paper parameter's uniform scatter in a rig variant."""
-
-
-def draw_variant(seed: int) -> dict[str, float]:
-    """A rig that is not the model: the paper's identified values scattered (uniformly,
-    seeded) by ``VARIANT_SCATTER``, no generator drag (C_gen = 0, an open choice of the
-    paper) and no leakage through a closed check valve (Eqs 8-9 give none). The tank
-    pressure stays the nominal one: it is a mechanism of the library (return_pressure),
-    hidden on its own."""
-    rng = np.random.default_rng([seed, 9])
-    nominal = load_parameters()
-    scattered = {name: nominal[name] * (1.0 + rng.uniform(-s, s)) for name, s in VARIANT_SCATTER.items()}
-    return {**scattered, "c_gen_nm_s_rad": 0.0, "valve_leak_m3_s_pa": 0.0}
-
-
 def noise_std() -> dict[str, float]:
     return {c: NOISE_FRACTION * (CHANNEL_BY_NAME[c].high - CHANNEL_BY_NAME[c].low) for c in RECORDED}
 
 
-def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed: int = 0, record_s: float = 3.0,
+def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed: int = 0, record_s: float = RECORD_S,
                        settle_s: float = 0.5, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L,
                        identifiable: bool = False) -> Path:
     """The campaign recorded by `regen run`'s code path on the simulated rig (with the
     open-circuit and offline runs identification needs, if identifiable); returns the archive."""
     root.mkdir(parents=True, exist_ok=True)
     spec = root.parent / f"{root.name}.toml"
-    spec.write_text(CAMPAIGN.format(settle_s=settle_s, record_s=record_s, tag=f"{root.name}-{seed}",
+    spec.write_text(CAMPAIGN.format(settle_s=settle_s, record_s=record_s, tag=f"{root.name}-{seed}", rate=SAMPLE_RATE_HZ,
                                     loads=list(loads_ohm), accumulators=list(accumulators_l))
                     + (IDENTIFICATION_BLOCKS if identifiable else ""))
     options = SimOptions(hidden_overrides=hidden or {}, realism=Realism(noise_std=noise_std(), seed=seed))
@@ -113,8 +144,9 @@ def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed:
 
 
 def record_direct(root: Path, hidden: dict[str, float] | None = None, skew_s: dict[str, float] | None = None,
-                  seed: int = 0, duration_s: float = 3.0, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
-    """One run per load x accumulator from rest, 10 kHz, straight into run files; returns root."""
+                  seed: int = 0, duration_s: float = RECORD_S, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
+    """One run per load x accumulator from rest at the rig's tolerance, straight into run
+    files; returns root."""
     nominal = load_parameters()
     truth = nominal.with_values(hidden or {}, origin="hidden")
     rng = np.random.default_rng(seed)
@@ -122,11 +154,11 @@ def record_direct(root: Path, hidden: dict[str, float] | None = None, skew_s: di
     for acc in accumulators_l:
         for load in loads_ohm:
             exp = Experiment("sine", Sine(1.0, 0.025), load, acc, duration_s)
-            sol = simulate(truth, exp, rtol=RIG_RTOL)
+            sol = simulate(truth, exp, SAMPLE_RATE_HZ, rtol=RIG_RTOL)
             channels = {c: measure(c, sol.time_s, sol.channels[c], rng, (skew_s or {}).get(c, 0.0)) for c in RECORDED}
             run_id = f"r{int(load)}_{int(round(acc * 100)):03d}"
             write_run(root / f"{run_id}.h5", sol.time_s, channels, run_conditions(sol.conditions), kind="sine",
-                      sample_rate_hz=10_000.0, run_id=run_id, campaign_id="hidden",
+                      sample_rate_hz=SAMPLE_RATE_HZ, run_id=run_id, campaign_id="hidden",
                       channel_info=[ChannelInfo.nominal(c) for c in RECORDED],
                       parameters_toml=nominal.to_toml("nominal parameters (the rig's truth is hidden)"))
     return root

@@ -8,11 +8,13 @@ selected); what is left is what the model's equations do not account for:
     rotor (Eqs 24-26):
         r = T_m - k_T I - T_rf - J_t domega/dt                                  (N m)
         T_m = D_m eta_m dp / (2 pi), dp = P_line - R_p Q_m - P_r - p0 - r Q_m (Eqs 17-24)
+        (R_p on Q_cout + Q_rout instead where hose_loss_on_delivery = 1, Eq 23 as printed)
         T_rf = C_v omega + T_c tanh(omega / omega_c) + c_w omega |omega|
     generator_circuit (Eq 29), runs with a load:
         r = k_V omega - (R_in + R_L) I - V_d tanh(I / I_d) - L_in dI/dt         (V)
     motor_node (Eqs 10-17), the hose with the accumulator behind its port:
-        r = Q_del - Q_m - (V_l / beta(P_line) + C_acc(P_line)) dP_line/dt       (m3/s)
+        r = Q_del - Q_m - (V_T / beta(P_line) + C_acc(P_line)) dP_line/dt       (m3/s)
+        V_T = V_l (+ the accumulator's liquid V_f where node_includes_accumulator_liquid = 1)
         Q_del = sum over chambers delivering (P_ch > P_line) of A v_ch - V_ch / beta(P_ch) dP_ch/dt
                 + g (P_r - P_ch) (its closed inlet valve leaking back), and of the outlet
                 valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
@@ -171,7 +173,7 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
     """Eqs 24-26 from measured line pressure, speed and current."""
     omega, domega = s.values["speed_rad_s"], s.rates["speed_rad_s"]
     current = s.values.get("current_a", np.zeros_like(omega)) if c.load_connected else np.zeros_like(omega)
-    q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c), omega, c)
+    q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c) - _hose_drop_on_delivery(s, c), omega, c)
     t_m = motor.motor_torque(dp, c.d_m, c.eta_m)
     t_rf = _friction(omega, c)
     residual = t_m - c.k_t * current - t_rf - c.j_t * domega
@@ -201,8 +203,8 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
     p_line, dp_line = s.abs_pressure("p_acc_pa", c), s.rates["p_acc_pa"]
     p_cap, p_rod = s.abs_pressure("p_cap_pa", c), s.abs_pressure("p_rod_pa", c)
     omega = s.values["speed_rad_s"]
-    q_m, dp = _motor_flow(p_line, omega, c)
     q_del, air_del = _delivered(s.x, s.v, p_cap, s.rates["p_cap_pa"], p_rod, s.rates["p_rod_pa"], p_line, c)
+    q_m, dp = _motor_flow(p_line - c.hose_delivery * c.r_p * q_del, omega, c)
     compliance, lower, higher, air_line = _line_compliance(p_line, c)
     residual = q_del - q_m - compliance * dp_line
     q_cyl = np.where(s.v > 0, c.a_cap * s.v, -c.a_rod * s.v)
@@ -219,14 +221,30 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
 _BUILDERS = {"rotor": _rotor, "generator_circuit": _generator, "motor_node": _node}
 
 
+def _hose_drop_on_delivery(s: _Signals, c: Constants) -> np.ndarray | float:
+    """The hose loss R_p (Q_cout + Q_rout) taken off the line pressure when the parameter set
+    reads Eq 23 as printed (hose_loss_on_delivery = 1; model/system.py), from the measured
+    chamber pressures; 0 in the nominal reading, where _motor_flow puts R_p on Q_m. Without
+    both chamber pressures the loss stays on Q_m (equal to the delivery in the mean)."""
+    if c.hose_delivery == 0.0 or not all(n in s.values for n in ("p_cap_pa", "p_rod_pa")):
+        return 0.0
+    p_line = s.abs_pressure("p_acc_pa", c)
+    q_del, _ = _delivered(s.x, s.v, s.abs_pressure("p_cap_pa", c), s.rates["p_cap_pa"],
+                          s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], p_line, c)
+    return c.hose_delivery * c.r_p * q_del
+
+
 @jit
-def _motor_flow(p_line, omega, c):
-    """Motor flow Q_m and pressure drop dp at each sample (Eqs 17-23)."""
-    n = p_line.size
+def _motor_flow(p_inlet, omega, c):
+    """Motor flow Q_m and pressure drop dp at each sample (Eqs 17-23), from the pressure at
+    the hose's inlet (the line pressure, less the hose loss on delivery where the parameter
+    set reads Eq 23 so; the loss on Q_m otherwise)."""
+    n = p_inlet.size
     q = np.empty(n)
     dp = np.empty(n)
+    r_hose = c.r_p * (1.0 - c.hose_delivery)
     for k in range(n):
-        out = motor.motor_flow(p_line[k], omega[k], c.p_return, c.d_m, c.k_lk, c.k_w, c.r_p, c.p_b0, c.r_b)
+        out = motor.motor_flow(p_inlet[k], omega[k], c.p_return, c.d_m, c.k_lk, c.k_w, r_hose, c.p_b0, c.r_b)
         q[k] = out[0]
         dp[k] = out[3]
     return q, dp
@@ -285,7 +303,10 @@ def _line_compliance(p_line, c):
         p = p_line[k]
         beta, dbeta = bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
         nominal = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band, c.band_below)[0]
-        comp[k] = c.v_line / beta + nominal
+        v_node = c.v_line
+        if c.node_acc != 0.0:  # hose plus accumulator liquid (Eq 16 as printed; model/system.py)
+            v_node += c.node_acc * accumulator.liquid_volume_and_slope(p, c.v_c, c.p_pc, c.k_gas)[0]
+        comp[k] = v_node / beta + nominal
         down = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc - h, c.k_gas, c.band, c.band_below)[0]
         up = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc + h, c.k_gas, c.band, c.band_below)[0]
         lower[k] = (nominal - down) / h
