@@ -64,9 +64,9 @@ class Mechanism:
     """Balance -> the residual terms (model/diagnosis/balances.py) it produces there."""
     parameters: tuple[MechanismParameter, ...]
     aliases: tuple[str, ...] = ()
-    """The nominal parameters (``CALIBRATED``) this mechanism could alias: re-fitted with
-    its own parameters, so that a cause is not credited with a nominal value's error nor
-    absorbed by it."""
+    """The open values (``OPEN_VALUES``) this mechanism could alias: re-fitted with its own
+    parameters and every paper parameter of ``PAPER_CALIBRATED``, so that a cause is not
+    credited with a nominal value's error nor absorbed by it."""
 
     @property
     def is_measurement(self) -> bool:
@@ -99,7 +99,6 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("back_pressure_pa_s_m3", "rise r of the outlet pressure per unit motor flow",
                                0.0, 5.0e10, 1.0e8, 1.0e9),
         ),
-        aliases=("c_v_nm_s_rad", "eta_v_nominal"),
     ),
     Mechanism(
         id="shaft_misalignment",
@@ -113,7 +112,6 @@ MECHANISMS: tuple[Mechanism, ...] = (
         parameters=(
             MechanismParameter("coulomb_torque_nm", "Coulomb friction torque T_c", 0.0, 5.0, 0.02, 0.1),
         ),
-        aliases=("c_v_nm_s_rad", "k_t"),
     ),
     Mechanism(
         id="rectifier_drop",
@@ -125,9 +123,8 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"generator_circuit": ("sign(i)", "1")},
         parameters=(
             MechanismParameter("rectifier_drop_v", "forward voltage drop V_d of the conducting diodes",
-                               0.0, 10.0, 0.1, 1.0),
+                               0.0, 10.0, 0.1, 1.0, starts=(0.7, 1.5, 3.0)),
         ),
-        aliases=("k_v", "r_in_ohm"),
     ),
     Mechanism(
         id="entrained_air",
@@ -139,8 +136,9 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"motor_node": ("air*dp/dt",)},
         parameters=(
             MechanismParameter("air_ratio", "entrained air ratio alpha at atmospheric pressure",
-                               0.0, 0.1, 1.0e-3, 1.0e-2),
+                               0.0, 0.1, 1.0e-3, 1.0e-2, starts=(0.003, 0.01)),
         ),
+        aliases=("p_cv_refill_pa", "valve_leak_m3_s_pa", "precharge_band_pa"),
     ),
     Mechanism(
         id="accumulator_precharge",
@@ -152,8 +150,9 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"motor_node": ("precharge-*dp/dt", "precharge+*dp/dt")},
         parameters=(
             MechanismParameter("p_precharge_gauge_pa", "accumulator gas pre-charge (gauge)",
-                               2.0e5, 60.0e5, 20.0e5, 5.0e5, starts=(10.0e5, 30.0e5)),
+                               2.0e5, 60.0e5, 20.0e5, 5.0e5, starts=(10.0e5, 15.0e5, 25.0e5, 30.0e5)),
         ),
+        aliases=("precharge_band_pa", "precharge_band_below", "valve_leak_m3_s_pa"),
     ),
     Mechanism(
         id="motor_leakage",
@@ -167,7 +166,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("leak_speed_m3_s_pa_rad", "growth k_w of the leakage coefficient with speed",
                                0.0, 1.0e-12, 1.0e-15, 1.0e-13),
         ),
-        aliases=("eta_v_nominal",),
+        aliases=("valve_leak_m3_s_pa",),
     ),
     Mechanism(
         id="return_pressure",
@@ -183,7 +182,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5,
                                starts=(0.05e5, 0.4e5, 2.0e5)),
         ),
-        aliases=("c_v_nm_s_rad", "eta_v_nominal"),
+        aliases=("p_cv_refill_pa",),
     ),
     Mechanism(
         id="sensor_skew",

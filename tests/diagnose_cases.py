@@ -26,7 +26,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

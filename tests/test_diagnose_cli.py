@@ -8,12 +8,10 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from model import load_parameters
-from tests.diagnose_cases import hidden_effect
-from tests.diagnose_rig import draw_variant, record_through_can
+from tests.diagnose_rig import record_direct, record_through_can, rig_truth
 from tests.test_diagnose_hidden import SEED
 
 REGEN = [sys.executable, "-m", "campaign.cli"]
@@ -27,12 +25,13 @@ def regen(*args, timeout=600):
 
 @pytest.fixture(scope="module")
 def rectifier_archive(tmp_path_factory):
-    hidden = hidden_effect("rectifier_drop", np.random.default_rng([SEED, 99]))
-    truth = {**draw_variant(SEED), **hidden}
-    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", truth, seed=SEED), hidden
+    """A rig variant with a hidden rectifier drop, recorded straight from the model (the CAN
+    path has its own test in test_diagnose_hidden.py)."""
+    truth, hidden = rig_truth(SEED, "rectifier_drop")
+    return record_direct(tmp_path_factory.mktemp("rectifier") / "archive", truth, seed=SEED), hidden
 
 
-@pytest.mark.slow  # 40 s, and under a loaded machine the CAN path's timing can blur a small drop (see docs/diagnosis.md)
+@pytest.mark.slow
 def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
     from distributed import LocalCluster
 

@@ -1,18 +1,18 @@
 """Hidden effects the diagnosis must find on rigs that are not the model (issues 6, 11).
 
-Every case runs on a random rig variant (tests/diagnose_rig.py's ``draw_variant``: the
-paper's values scattered by a few per cent, no generator drag, no closed-valve leakage),
-with one mechanism hidden on top at a seeded random magnitude (tests/diagnose_cases.py),
-recorded into run files (3 loads x 2 accumulators, 3 s at 10 kHz). The diagnosis reads
-only those files. A listed mechanism must be named first (or be a declared alternative of
-the first finding), nothing else claimed, and the final model must at least halve the
-held-out NRMSE of the channel it affects most; a variant with nothing hidden claims no
-library cause; the unlisted windage term is ``unknown`` on the rotor balance.
+Every case runs on a random rig drawn from daq/sim/variants.py (tests/diagnose_rig.py's
+``rig_truth``), with one effect hidden on top at a seeded random magnitude, recorded into
+run files (3 loads x 2 accumulators, 2 s at 2 kHz). The diagnosis reads only those files
+and starts from the paper's parameter set. A listed mechanism must be named first (or be
+a declared alternative of the first finding), nothing else claimed, and the final model
+must at least halve the held-out NRMSE of the channel it affects most; a variant with
+nothing hidden claims no library cause and its calibrated model is near the noise; the
+unlisted windage term is ``unknown`` on the rotor balance.
 
-Default tests are kept short: one case per balance family through the real CAN path or
-from the model, with a reduced candidate list (the hidden mechanism, its confounded
-partner and decoys). The full library on every mechanism, two causes at once, a sensor
-skew and the found/missed table over seeds are slow (pytest -m slow).
+Default tests are kept short: one CAN-path case, a reduced candidate list (the hidden
+mechanism, its confounded partner and decoys) and one cause at most. The full library on
+every mechanism, two causes at once, a sensor skew, the found/missed table over seeds and
+the null false-positive rate are slow (pytest -m slow).
 """
 
 from __future__ import annotations
@@ -31,11 +31,13 @@ from tests.diagnose_cases import (
     null_units_tests,
     outcome,
 )
-from tests.diagnose_rig import draw_variant, record_direct
+from tests.diagnose_rig import record_direct, rig_truth
 
 SEED = 6
 FEW = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "return_pressure")
 """The reduced candidate list of the default tests."""
+ONE = 1
+"""Causes the default tests let forward selection combine."""
 
 
 @pytest.fixture(scope="module")
@@ -60,19 +62,20 @@ def assert_named(js: dict, mechanism: str, hidden: dict[str, float]) -> None:
 
 def test_shaft_misalignment_on_a_variant_through_the_can_path(tmp_path, executor):
     _, hidden = case_truth("shaft_misalignment", SEED)
-    js = diagnosed_case(tmp_path, "shaft_misalignment", SEED, executor, through_can=True, mechanisms=FEW)
+    js = diagnosed_case(tmp_path, "shaft_misalignment", SEED, executor, through_can=True, mechanisms=FEW,
+                        max_causes=ONE)
     assert_named(js, "shaft_misalignment", hidden)
 
 
 def test_an_open_tank_is_named_return_pressure_on_a_variant(tmp_path, executor):
     _, hidden = case_truth("return_pressure", SEED)
-    js = diagnosed_case(tmp_path, "return_pressure", SEED, executor, mechanisms=FEW)
+    js = diagnosed_case(tmp_path, "return_pressure", SEED, executor, mechanisms=FEW, max_causes=ONE)
     assert_named(js, "return_pressure", hidden)
     assert "refilling chamber" in js["findings"][0]["evidence"]
 
 
 def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tmp_path, executor):
-    js = diagnosed_case(tmp_path, NONE, SEED, executor, mechanisms=FEW)
+    js = diagnosed_case(tmp_path, NONE, SEED, executor, mechanisms=FEW, max_causes=ONE)
     assert outcome(js, NONE)["passed"], js["findings"]
     error = js["model_error"]["nominal"]
     assert error["noise_multiple"] < 3.0, js["summary"]  # calibrated in full, the variant is down to the noise
@@ -85,7 +88,7 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
 
 def test_an_effect_the_library_does_not_have_is_unknown_on_the_rotor_balance(tmp_path, executor):
     _, hidden = case_truth(WINDAGE, SEED)
-    js = diagnosed_case(tmp_path, WINDAGE, SEED, executor, mechanisms=FEW)
+    js = diagnosed_case(tmp_path, WINDAGE, SEED, executor, mechanisms=FEW, max_causes=ONE)
     assert outcome(js, WINDAGE)["passed"], (js["findings"], js["summary"])
     unknown = next(f for f in js["findings"] if f["cause"] == "unknown")
     assert unknown["term"] == "omega*|omega|"
@@ -110,10 +113,13 @@ def test_found_missed_over_seeds(tmp_path, executor, case, seed):
     assert outcome(js, case)["passed"], (outcome(js, case), js["summary"])
 
 
+NULL_SEEDS = (11, 12, 13, 14, 15, 16)
+
+
 @pytest.mark.slow
 def test_the_paired_test_rarely_passes_a_candidate_on_null_variants(tmp_path, executor):
     hits = total = 0
-    for seed in (11, 12, 13):
+    for seed in NULL_SEEDS:
         js = diagnosed_case(tmp_path, NONE, seed, executor)
         assert outcome(js, NONE)["passed"], js["findings"]
         h, t = null_units_tests(js)
@@ -126,7 +132,7 @@ def test_hidden_sensor_skew_is_found_on_its_channel(tmp_path, executor):
     rng = np.random.default_rng([SEED, 11])
     channel = str(rng.choice(["speed_rad_s", "p_motor_pa", "voltage_v"]))
     delay_s = float(rng.uniform(0.008, 0.02))
-    root = record_direct(tmp_path / "skew", draw_variant(SEED), skew_s={channel: delay_s}, seed=SEED)
+    root = record_direct(tmp_path / "skew", rig_truth(SEED, NONE)[0], skew_s={channel: delay_s}, seed=SEED)
     from campaign.analysis.diagnosis import read_archive
     from model import load_parameters
     from model.diagnosis import diagnose
@@ -143,13 +149,12 @@ def test_hidden_sensor_skew_is_found_on_its_channel(tmp_path, executor):
 @pytest.mark.slow
 def test_two_hidden_effects_are_both_found(tmp_path, executor):
     from campaign.analysis.diagnosis import read_archive
+    from daq.sim.variants import draw_mechanisms
     from model import load_parameters
     from model.diagnosis import diagnose
-    from tests.diagnose_cases import hidden_effect
 
-    rng = np.random.default_rng([SEED, 2])
-    hidden = {**hidden_effect("shaft_misalignment", rng), **hidden_effect("rectifier_drop", rng)}
-    runs, _ = read_archive(record_direct(tmp_path / "two", {**draw_variant(SEED), **hidden}, seed=SEED))
+    hidden = draw_mechanisms(SEED, ["shaft_misalignment", "rectifier_drop"])
+    runs, _ = read_archive(record_direct(tmp_path / "two", {**rig_truth(SEED, NONE)[0], **hidden}, seed=SEED))
     js = diagnose(runs, load_parameters(), executor).to_json()
     named = [{f["cause"], *f["alternatives"]} for f in js["findings"]]
     assert len(js["findings"]) == 2, js["summary"]

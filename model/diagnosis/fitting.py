@@ -49,6 +49,8 @@ TOLERANCE = 1e-4
 """Relative change of cost and parameters at which a fit stops: a parameter known to
 0.01 % is far better known than its confidence interval."""
 MAX_EVALUATIONS = 60
+SCREEN_EVALUATIONS = 12
+"""Evaluations each start of a multi-start fit gets before the best is carried on."""
 FAILED_RESIDUAL = 10.0
 """Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
 Z95 = 1.959964
@@ -85,11 +87,7 @@ def fit(task: FitTask) -> FitOutcome:
     fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
     model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed)
     if free:
-        u0 = _best_start(model, free, task.start.values)
-        lower = np.array([p.lower / p.scale for p in free])
-        upper = np.array([p.upper / p.scale for p in free])
-        res = least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
-                            ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=MAX_EVALUATIONS, method="trf")
+        res = _multi_start_fit(model, free, task.start.values)
         extension = model.extension(res.x)
         ci95 = _intervals(res.x, res.jac, res.fun, free, model.block_sizes)
         cost, evaluations, message = float(np.sum(res.fun ** 2)), int(res.nfev), str(res.message)
@@ -115,21 +113,35 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
     return free
 
 
-def _best_start(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> np.ndarray:
-    """The starting vector: given values, else initial ones; a parameter with other
-    ``starts`` (not given) is started at the one of lowest training cost."""
-    u0 = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
+def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]):
+    """The least-squares fit from the given values (else the initial ones), and from each of
+    the other ``starts`` of a parameter not given (one parameter moved at a time), each run
+    for ``SCREEN_EVALUATIONS``; the best is carried on to convergence. A start is fitted, not
+    only evaluated: a cause a calibrated value has absorbed (a rectifier drop in k_V and
+    R_in) costs more at its true value until the calibrated values move back with it."""
+    lower = np.array([p.lower / p.scale for p in free])
+    upper = np.array([p.upper / p.scale for p in free])
+
+    def run(u0: np.ndarray, evaluations: int):
+        return least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
+                             ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
+
+    base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
+    starts = [base]
     for i, p in enumerate(free):
-        if not p.starts or p.name in given:
-            continue
-        trials = [u0[i], *(_inside(v, p) / p.scale for v in p.starts)]
-        costs = []
-        for value in trials:
-            u = u0.copy()
-            u[i] = value
-            costs.append(float(np.sum(model.residuals(u) ** 2)))
-        u0[i] = trials[int(np.argmin(costs))]
-    return u0
+        for value in (() if p.name in given else p.starts):
+            u = base.copy()
+            u[i] = _inside(value, p) / p.scale
+            starts.append(u)
+    if len(starts) == 1:
+        return run(base, MAX_EVALUATIONS)
+    screened = [run(u, SCREEN_EVALUATIONS) for u in starts]
+    best = min(screened, key=lambda r: r.cost)
+    if best.status != 0:  # converged within the screening budget
+        return best
+    final = run(best.x, MAX_EVALUATIONS)
+    final.nfev += sum(r.nfev for r in screened)
+    return final
 
 
 def _inside(value: float, p: MechanismParameter) -> float:

@@ -17,20 +17,24 @@ z = sum w D / sqrt(sum w^2 4 sigma^2 |delta|^2).
 **Against model discrepancy.** When neither model is the rig, the error is dominated by
 model-form error, correlated over a whole cycle, and every candidate beats white noise by
 a z in the hundreds. The second test therefore treats held-out *units* as the
-observations: each whole excitation cycle of a held-out run (blocks of ``BLOCK_S`` for a
-run without a period; a trailing part shorter than half a unit joins the one before).
+observations: each stroke (half an excitation cycle: the chambers swap delivering and
+refilling at each reversal, so a stroke is the hydraulics' own unit) of a held-out run
+(blocks of ``BLOCK_S`` for a run without a period; a trailing part shorter than half a
+unit joins the one before).
 Per unit k, with E the unit's weighted squared error (sum over its samples and channels of
-w (y - model)^2), r_k = 1 - E_B,k / E_A,k: the share of that cycle's error B removes. It
+w (y - model)^2), r_k = 1 - E_B,k / E_A,k: the share of that stroke's error B removes. It
 is scale-free, so a start-up cycle with ten times the error of a settled one does not
 outweigh it, and bounded by 1, so a cycle B happens to fit to the noise floor cannot
-outweigh several it makes worse (a log ratio would let it). The units are paired (both models on the same cycle) and close to
-independent (the shaft's memory, J_t over its damping, is a fraction of a cycle), so
+outweigh several it makes worse (a log ratio would let it). The units are paired (both models on the same stroke) and close to
+independent (the shaft's memory, J_t over its damping, 0.2-0.4 s, is of the order of a
+stroke at 1 Hz: neighbouring strokes are somewhat correlated, which the false-positive
+rate measured on null variants includes), so
 under "B is no better than A" the r_k scatter around 0 or below: the statistic is the paired
 Student t = mean(r) / (sd(r) / sqrt(K)) with K - 1 degrees of freedom, and its one-sided
 p-value, which must be below ``ALPHA_UNITS`` / tests. A candidate that absorbs model error
 on some cycles and adds it on others has r_k of both signs and fails, however large its
 z. The family-wise level is 5 % here (1 % against the noise): a held-out set has few
-cycles (two 3 s runs at 1 Hz have 6), and relevance and the balances guard the claim too;
+strokes (two 2 s runs at 1 Hz have 8), and relevance and the balances guard the claim too;
 the tests measure the false-positive rate on null rig variants (docs/diagnosis.md).
 
 Beating both is necessary, not sufficient: a model can be significantly better by a hair.
@@ -57,7 +61,7 @@ from model.diagnosis.comparison import PreparedRun
 ALPHA = 0.01
 """Family-wise significance level against the noise; divided among the candidates tested together."""
 ALPHA_UNITS = 0.05
-"""Family-wise significance level against model discrepancy (paired t over held-out cycles)."""
+"""Family-wise significance level against model discrepancy (paired t over held-out strokes)."""
 MIN_RELATIVE_GAIN = 0.2
 MIN_NRMSE_GAIN = 0.003
 BLOCK_S = 1.0
@@ -73,7 +77,7 @@ class Comparison:
     """Against white measurement noise."""
     p_noise: float
     t_units: float
-    """Paired t over held-out units (cycles): against model discrepancy."""
+    """Paired t over held-out units (strokes): against model discrepancy."""
     p_units: float
     units: int
     units_improved: int
@@ -127,9 +131,10 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
 
 
 def units(run: PreparedRun) -> list[slice]:
-    """The run's compared samples cut into whole cycles (or ``BLOCK_S`` blocks)."""
+    """The run's compared samples cut into strokes, half excitation cycles (or ``BLOCK_S``
+    blocks)."""
     t = run.time_s
-    length = run.period_s or BLOCK_S
+    length = 0.5 * run.period_s if run.period_s else BLOCK_S
     k = np.floor((t - t[0]) / length).astype(int)
     count = int(k[-1]) + 1
     if count > 1 and (t[-1] - t[0]) - (count - 1) * length < 0.5 * length:
