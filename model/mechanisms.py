@@ -95,7 +95,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"rotor": ("sign(omega)", "1", "q_motor", "omega"), "motor_node": ("1", "q_motor")},
         parameters=(
             MechanismParameter("back_pressure_pa", "constant part p0 of the outlet pressure above P_r",
-                               0.0, 20.0e5, 0.2e5, 1.0e5),
+                               0.0, 20.0e5, 0.2e5, 1.0e5, starts=(1.0e5, 2.5e5)),
             MechanismParameter("back_pressure_pa_s_m3", "rise r of the outlet pressure per unit motor flow",
                                0.0, 5.0e10, 1.0e8, 1.0e9),
         ),
@@ -110,7 +110,8 @@ MECHANISMS: tuple[Mechanism, ...] = (
         term="-T_c sign(omega)",
         signatures={"rotor": ("sign(omega)", "1")},
         parameters=(
-            MechanismParameter("coulomb_torque_nm", "Coulomb friction torque T_c", 0.0, 5.0, 0.02, 0.1),
+            MechanismParameter("coulomb_torque_nm", "Coulomb friction torque T_c", 0.0, 5.0, 0.02, 0.1,
+                               starts=(0.08, 0.2)),
         ),
     ),
     Mechanism(

@@ -93,21 +93,21 @@ def test_significance_separates_a_real_improvement_from_fitted_noise():
     assert tiny.p_noise < 0.01 and tiny.p_units < 0.05 and not tiny.significant(1)  # beats both, but irrelevant
 
 
-def test_significance_against_discrepancy_needs_the_gain_on_most_held_out_cycles():
+def test_significance_against_discrepancy_needs_the_gain_on_most_held_out_strokes():
     rng = np.random.default_rng(4)
     t = np.arange(8000) / 1000.0
     truth = 100 + 20 * np.sin(2 * np.pi * t)
     run = _prepared(truth + rng.normal(0, 0.05, t.size), 0.05)
-    assert [u.stop - u.start for u in units(run)] == [1000] * 8
+    assert [u.stop - u.start for u in units(run)] == [500] * 16  # strokes of the 1 Hz excitation
     form_error = 0.5 * np.sin(2 * np.pi * 0.5 * t)  # the model's own error, slowly varying
     nominal = {"r": {"speed_rad_s": truth - form_error}}
-    # absorbs the form error on the cycles where it is positive, makes it 30 % worse elsewhere
+    # absorbs the form error on the strokes where it is positive, makes it 30 % worse elsewhere
     absorbing = {"r": {"speed_rad_s": truth - np.where(form_error > 0, 0.0, 1.3 * form_error)}}
     c = compare([run], nominal, absorbing)
     assert c.z > 50 and c.relative_gain > 0.1  # beats white noise by far
-    assert c.units_improved == 4 and c.p_units > 0.05 and not c.significant(1)  # but not the discrepancy
+    assert c.units_improved == 8 and c.p_units > 0.05 and not c.significant(1)  # but not the discrepancy
     everywhere = compare([run], nominal, {"r": {"speed_rad_s": truth - 0.2 * form_error}})
-    assert everywhere.units_improved == 8 and everywhere.significant(7)
+    assert everywhere.units_improved == 16 and everywhere.significant(7)
 
 
 def _balance(balance: str, y: np.ndarray, terms: dict[str, np.ndarray]) -> BalanceData:

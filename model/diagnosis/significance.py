@@ -22,17 +22,16 @@ refilling at each reversal, so a stroke is the hydraulics' own unit) of a held-o
 (blocks of ``BLOCK_S`` for a run without a period; a trailing part shorter than half a
 unit joins the one before).
 Per unit k, with E the unit's weighted squared error (sum over its samples and channels of
-w (y - model)^2), r_k = 1 - E_B,k / E_A,k: the share of that stroke's error B removes. It
-is scale-free, so a start-up cycle with ten times the error of a settled one does not
-outweigh it, and bounded by 1, so a cycle B happens to fit to the noise floor cannot
-outweigh several it makes worse (a log ratio would let it). The units are paired (both models on the same stroke) and close to
-independent (the shaft's memory, J_t over its damping, 0.2-0.4 s, is of the order of a
+w (y - model)^2), r_k = 1 - E_B,k / E_A,k, the share of that stroke's error B removes. It
+is scale-free, so a start-up stroke with ten times the error of a settled one does not
+outweigh it, and bounded by 1, so a stroke B happens to fit to the noise floor cannot
+outweigh several it makes worse (a log ratio would let it). The units are paired (both models on the same stroke) and close to independent (the shaft's memory, J_t over its damping, 0.2-0.4 s, is of the order of a
 stroke at 1 Hz: neighbouring strokes are somewhat correlated, which the false-positive
 rate measured on null variants includes), so
 under "B is no better than A" the r_k scatter around 0 or below: the statistic is the paired
 Student t = mean(r) / (sd(r) / sqrt(K)) with K - 1 degrees of freedom, and its one-sided
 p-value, which must be below ``ALPHA_UNITS`` / tests. A candidate that absorbs model error
-on some cycles and adds it on others has r_k of both signs and fails, however large its
+on some strokes and adds it on others has r_k of both signs and fails, however large its
 z. The family-wise level is 5 % here (1 % against the noise): a held-out set has few
 strokes (two 2 s runs at 1 Hz have 8), and relevance and the balances guard the claim too;
 the tests measure the false-positive rate on null rig variants (docs/diagnosis.md).
