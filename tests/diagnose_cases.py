@@ -98,14 +98,14 @@ def table(seeds: list[int]) -> str:
         for case in (*LISTED, NONE, WINDAGE):
             for seed in seeds:
                 js = diagnosed_case(Path(tmp), case, seed, ex)
-                row = {**outcome(js, case), "seed": seed}
+                row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:
                     hits, total = null_units_tests(js)
                     units_hits, units_total = units_hits + hits, units_total + total
                 rows.append(row)
                 print(_line(row), flush=True)
-    return "\n".join(["| case | seed | outcome | named | channel | NRMSE before -> after | x noise before -> after |",
-                      "|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
+    return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after | x noise before -> after |",
+                      "|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
                      + ["", f"null variants: {units_hits} of {units_total} round-1 candidates passed the paired "
                             "t-test alone"])
 
@@ -117,7 +117,8 @@ def _line(row: dict) -> str:
     elif row.get("confounded") and row["passed"]:
         verdict = "found (confounded)"
     named = ", ".join(row["named"] + row["unknown"]) or "-"
-    return (f"| {row['case']} | {row['seed']} | {verdict} | {named} | {row['channel']} | "
+    hidden = ", ".join(f"{k} = {v:.3g}" for k, v in row.get("hidden", {}).items()) or "-"
+    return (f"| {row['case']} | {row['seed']} | {hidden} | {verdict} | {named} | {row['channel']} | "
             f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} | "
             f"{row['noise_multiple_before']:.1f} -> {row['noise_multiple_after']:.1f} |")
 

@@ -11,7 +11,7 @@ kinds:
   does not have, reported as cause ``unknown`` with the balance and the term.
 
 A candidate is contradicted when, with its fitted extension in the model, its own
-balance still shows a generic term: it may lower the prediction error, but not for its
+balance (the rotor or the circuit: ``CLOSING_BALANCES``) still shows a generic term: it may lower the prediction error, but not for its
 own reason (a constant friction torque fitted to a drag growing as omega |omega| leaves
 the curvature behind); or when its own balance closes worse with it than without it: it
 then lowers the prediction error by putting a term into the balance that the measured
@@ -35,6 +35,12 @@ from model.mechanisms import Mechanism, signature_owners
 from model.parameters import ParameterSet
 
 SIGNATURE, CALIBRATION, GENERIC = "signature", "calibration", "generic"
+CLOSING_BALANCES = ("rotor", "generator_circuit")
+"""Balances that close to the noise on a rig, where a generic term left beside a fitted
+candidate contradicts it. The motor node closes to about 2 % of the motor flow (pressure
+derivatives times compliances, the build switches of node volume and hose loss): a generic
+term there is as likely the balance's own error, so only "closes worse" contradicts a
+motor-node candidate."""
 Predictions = Mapping[str, Mapping[str, np.ndarray]]
 
 
@@ -90,7 +96,7 @@ def contradiction(mechanism: Mechanism, without: BalanceEvidence, with_it: Balan
     fit = with_it.fits.get(b)
     if fit is None:
         return None
-    left = generic_terms(fit)
+    left = generic_terms(fit) if b in CLOSING_BALANCES else []
     if left:
         names = ", ".join(t.name for t in left)
         return f"with {mechanism.id} fitted, the {b} balance still shows {names}, a term no mechanism in the library has"

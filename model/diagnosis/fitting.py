@@ -48,8 +48,8 @@ DIFF_STEP = 0.05
 TOLERANCE = 1e-4
 """Relative change of cost and parameters at which a fit stops: a parameter known to
 0.01 % is far better known than its confidence interval."""
-MAX_EVALUATIONS = 60
-SCREEN_EVALUATIONS = 12
+MAX_EVALUATIONS = 40
+SCREEN_EVALUATIONS = 6
 """Evaluations each start of a multi-start fit gets before the best is carried on."""
 FAILED_RESIDUAL = 10.0
 """Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
