@@ -64,9 +64,10 @@ class Mechanism:
     """Balance -> the residual terms (model/diagnosis/balances.py) it produces there."""
     parameters: tuple[MechanismParameter, ...]
     aliases: tuple[str, ...] = ()
-    """The open values (``OPEN_VALUES``) this mechanism could alias: re-fitted with its own
-    parameters and every paper parameter of ``PAPER_CALIBRATED``, so that a cause is not
-    credited with a nominal value's error nor absorbed by it."""
+    """The calibrated values (``CALIBRATED``) this mechanism trades places with, reported
+    beside a finding. Every calibrated value is re-fitted with every candidate
+    (model/diagnosis/selection.py), so that a cause is neither credited with a nominal
+    value's error nor absorbed by it."""
 
     @property
     def is_measurement(self) -> bool:
@@ -99,6 +100,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("back_pressure_pa_s_m3", "rise r of the outlet pressure per unit motor flow",
                                0.0, 5.0e10, 1.0e8, 1.0e9),
         ),
+        aliases=("c_v_nm_s_rad", "k_t", "j_t_kg_m2", "eta_v_nominal"),
     ),
     Mechanism(
         id="shaft_misalignment",
@@ -113,6 +115,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("coulomb_torque_nm", "Coulomb friction torque T_c", 0.0, 5.0, 0.02, 0.1,
                                starts=(0.08, 0.2)),
         ),
+        aliases=("c_v_nm_s_rad", "k_t"),
     ),
     Mechanism(
         id="rectifier_drop",
@@ -126,6 +129,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("rectifier_drop_v", "forward voltage drop V_d of the conducting diodes",
                                0.0, 10.0, 0.1, 1.0, starts=(0.7, 1.5, 3.0)),
         ),
+        aliases=("k_v", "r_in_ohm"),
     ),
     Mechanism(
         id="entrained_air",
@@ -134,7 +138,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
                 "sets to 0 (Boes' model, Eqs 44-47) in its simulations"),
         balance="motor_node",
         term="alpha d(1/beta)/d(alpha) V dp/dt",
-        signatures={"motor_node": ("air*dp/dt",)},
+        signatures={"motor_node": ("air*dp/dt")},
         parameters=(
             MechanismParameter("air_ratio", "entrained air ratio alpha at atmospheric pressure",
                                0.0, 0.1, 1.0e-3, 1.0e-2, starts=(0.003, 0.01)),
@@ -162,12 +166,12 @@ MECHANISMS: tuple[Mechanism, ...] = (
                 "pressure; a gear motor's gap flow also grows with speed: (K_lk + k_w omega) dp"),
         balance="motor_node",
         term="-k_w omega dp",
-        signatures={"motor_node": ("omega*dp",)},
+        signatures={"motor_node": ("omega*dp")},
         parameters=(
             MechanismParameter("leak_speed_m3_s_pa_rad", "growth k_w of the leakage coefficient with speed",
                                0.0, 1.0e-12, 1.0e-15, 1.0e-13),
         ),
-        aliases=("valve_leak_m3_s_pa",),
+        aliases=("eta_v_nominal", "valve_leak_m3_s_pa"),
     ),
     Mechanism(
         id="return_pressure",
@@ -183,7 +187,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5,
                                starts=(0.05e5, 0.4e5, 2.0e5)),
         ),
-        aliases=("p_cv_refill_pa",),
+        aliases=("c_v_nm_s_rad", "eta_v_nominal", "p_cv_refill_pa"),
     ),
     Mechanism(
         id="sensor_skew",
@@ -221,8 +225,8 @@ switches come with the parameter set the diagnosis is given (their effect on the
 hydraulic runs is about the noise, docs/diagnosis.md); C_gen acts on the offline set-up
 only."""
 CALIBRATED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
-"""What the reference model of every comparison re-fits on the training runs; each
-candidate re-fits those it could alias (``Mechanism.aliases``) with its own."""
+"""What the reference model of every comparison re-fits on the training runs, and every
+candidate again with its own parameters."""
 CALIBRATION_SPAN = 0.3
 """A paper parameter is re-fitted within +-30 % of its nominal value."""
 

@@ -95,8 +95,8 @@ def table(seeds: list[int]) -> str:
     rows = []
     units_hits = units_total = 0
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
-        for case in (*LISTED, NONE, WINDAGE):
-            for seed in seeds:
+        for seed in seeds:
+            for case in (*LISTED, NONE, WINDAGE):
                 js = diagnosed_case(Path(tmp), case, seed, ex)
                 row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:

@@ -150,24 +150,25 @@ class Diagnosis:
         tail = f" {_why_not(best.added, best.comparison)}" if best else ""
         if nominal_error["noise_multiple"] <= NOISE_MULTIPLE:
             return "Nothing beats the measurement noise on the held-out runs: no cause is claimed." + tail
-        return ("No cause in the library beats both the noise and the model's own discrepancy on held-out cycles: "
+        return ("No cause in the library beats both the noise and the model's own discrepancy on held-out strokes: "
                 "no cause is claimed, and the error above is unexplained." + tail)
 
 
 def _why_not(cause: str, c) -> str:
     """Why the best candidate is no finding, in the terms of significance.py's two rules."""
-    from model.diagnosis.significance import ALPHA, ALPHA_UNITS, MIN_NRMSE_GAIN, MIN_RELATIVE_GAIN
+    from model.diagnosis.significance import ALPHA, ALPHA_UNITS, MIN_NOISE_DROP, MIN_RELATIVE_GAIN
 
     if c.p_noise >= ALPHA:
         return (f"The best candidate, {cause}, does not beat the measurement noise on the held-out runs "
                 f"(z = {c.z:.1f}, p = {c.p_noise:.2g}; a finding needs p < {ALPHA:g}).")
     if c.p_units >= ALPHA_UNITS:
         return (f"The best candidate, {cause}, beats the noise (z = {c.z:.1f}) but not the model's own discrepancy: "
-                f"paired over {c.units} held-out cycles, t = {c.t_units:.1f}, p = {c.p_units:.2g} "
+                f"paired over {c.units} held-out strokes, t = {c.t_units:.1f}, p = {c.p_units:.2g} "
                 f"(a finding needs p < {ALPHA_UNITS:g} after the family-wise correction).")
     return (f"The best candidate, {cause}, beats the measurement noise (z = {c.z:.1f}) but by too little to matter: "
             f"it cut the held-out error by {c.relative_gain:.0%} (a finding needs {MIN_RELATIVE_GAIN:.0%}) and the "
-            f"most improved channel's NRMSE by {c.nrmse_drop:.2%} of its range (a finding needs {MIN_NRMSE_GAIN:.1%}).")
+            f"most improved channel's NRMSE by {c.nrmse_drop:.2%} of its range, {c.noise_drop:.1f}x its noise (a finding "
+            f"needs {MIN_NOISE_DROP:g}x).")
 
 
 def _ranking_row(rnd: Round) -> dict:
@@ -179,7 +180,7 @@ def _ranking_row(rnd: Round) -> dict:
             "cause": c.added, "relative_gain": c.comparison.relative_gain, "z": c.comparison.z,
             "p_value": c.comparison.p_value, "p_noise": c.comparison.p_noise, "t_units": c.comparison.t_units,
             "p_units": c.comparison.p_units, "units": c.comparison.units,
-            "units_improved": c.comparison.units_improved, "significant": c.significant, "contradiction": c.contradiction,
+            "units_improved": c.comparison.units_improved, "noise_drop": c.comparison.noise_drop, "significant": c.significant, "contradiction": c.contradiction,
             "parameters": c.outcome.extension.own_values(),
             "calibration": c.outcome.extension.calibrated(),
         } for c in rnd.candidates],

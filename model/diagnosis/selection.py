@@ -30,7 +30,7 @@ from model.diagnosis.fitting import FitOutcome, FitTask, fit
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
-from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, PAPER_CALIBRATED, REFILL, confounded_with
+from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, confounded_with
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
@@ -100,11 +100,11 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
 
 
 def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome) -> FitTask:
-    """Fit these mechanisms with every paper parameter and the open values they could alias,
-    from the reference: the reference's calibration may have absorbed the cause into any
-    paper parameter (a back pressure into k_T as well as C_v), so each is free again."""
-    aliases = tuple(dict.fromkeys([*PAPER_CALIBRATED, *(a for m in mechanisms for a in MECHANISM_BY_ID[m].aliases)]))
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, aliases)
+    """Fit these mechanisms with every calibrated value free again, from the reference: the
+    reference's calibration may have absorbed the cause into any of them (a back pressure
+    into k_T and J_t as well as C_v), so the candidate has the reference's freedom and its
+    own on top."""
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, CALIBRATED)
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:

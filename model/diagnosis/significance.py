@@ -39,10 +39,11 @@ the tests measure the false-positive rate on null rig variants (docs/diagnosis.m
 Beating both is necessary, not sufficient: a model can be significantly better by a hair.
 A finding must also be relevant: cut the weighted held-out error (sum of NRMSE^2) by at
 least ``MIN_RELATIVE_GAIN`` of itself, and some channel's held-out NRMSE (RMS over the
-runs) by at least ``MIN_NRMSE_GAIN``, 0.3 % of its range: less is below what a test
-engineer reads off a plot, and within what a simulated rig's own integration error lets a
-wrong extension absorb. Bonferroni over the candidates of a round: p < ``ALPHA`` / tests
-for each test.
+runs) by at least ``MIN_NOISE_DROP`` times that channel's noise NRMSE: less is within the
+scatter of the measurement itself, below what an engineer reads off a plot. (An earlier
+floor of 0.3 % of range guarded against the simulated rig's own integration error; the rig
+now integrates at rtol 1e-6, below the noise.) Bonferroni over the candidates of a round:
+p < ``ALPHA`` / tests for each test.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ ALPHA = 0.01
 ALPHA_UNITS = 0.05
 """Family-wise significance level against model discrepancy (paired t over held-out strokes)."""
 MIN_RELATIVE_GAIN = 0.2
-MIN_NRMSE_GAIN = 0.003
+MIN_NOISE_DROP = 1.0
+"""Least drop of some channel's held-out NRMSE, in multiples of its noise NRMSE."""
 BLOCK_S = 1.0
 """Unit length for a run without an excitation period."""
 
@@ -85,7 +87,9 @@ class Comparison:
     runs_improved: int
     runs: int
     nrmse_drop: float
-    """The largest drop of a channel's held-out NRMSE (RMS over the runs)."""
+    """The drop of held-out NRMSE (RMS over the runs) of the channel that drops most against its noise."""
+    noise_drop: float
+    """That drop in multiples of the channel's noise NRMSE."""
 
     @property
     def p_value(self) -> float:
@@ -96,7 +100,7 @@ class Comparison:
         """Beats the noise and the discrepancy (Bonferroni over ``tests``) and is relevant."""
         tests = max(tests, 1)
         return (self.p_noise < ALPHA / tests and self.p_units < ALPHA_UNITS / tests
-                and self.relative_gain >= MIN_RELATIVE_GAIN and self.nrmse_drop >= MIN_NRMSE_GAIN)
+                and self.relative_gain >= MIN_RELATIVE_GAIN and self.noise_drop >= MIN_NOISE_DROP)
 
 
 def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comparison:
@@ -105,6 +109,7 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
     improved = 0
     ratios: list[float] = []
     squares: dict[str, list[tuple[float, float]]] = {}
+    noise: dict[str, list[float]] = {}
     for run in runs:
         square_a, square_b = np.zeros(run.index.size), np.zeros(run.index.size)
         for c in run.channels:
@@ -117,16 +122,19 @@ def compare(runs: Sequence[PreparedRun], a: Predictions, b: Predictions) -> Comp
             var += w * w * 4.0 * run.noise_std[c] ** 2 * float(delta @ delta)
             error_a += w * float(ea @ ea)
             squares.setdefault(c, []).append((w * float(ea @ ea), w * float(eb @ eb)))
+            noise.setdefault(c, []).append((run.noise_std[c] / run.scale[c]) ** 2)
         ratios += [_share_removed(float(square_a[u].sum()), float(square_b[u].sum())) for u in units(run)]
         run_drop = float(square_a.sum() - square_b.sum())
         drop += run_drop
         improved += run_drop > 0
     z = drop / math.sqrt(var) if var > 0 else 0.0
     t_units, p_units = paired_t(np.array(ratios))
+    nrmse_drop, noise_drop = _largest_drop(squares, noise)
     return Comparison(z=z, p_noise=float(norm.sf(z)), t_units=t_units, p_units=p_units, units=len(ratios),
                       units_improved=int(sum(r > 0 for r in ratios)),
                       relative_gain=drop / error_a if error_a > 0 else 0.0,
-                      runs_improved=improved, runs=len(runs), nrmse_drop=_largest_drop(squares))
+                      runs_improved=improved, runs=len(runs), nrmse_drop=nrmse_drop,
+                      noise_drop=noise_drop)
 
 
 def units(run: PreparedRun) -> list[slice]:
@@ -160,7 +168,15 @@ def paired_t(differences: np.ndarray) -> tuple[float, float]:
     return t, float(student_t.sf(t, n - 1))
 
 
-def _largest_drop(squares: Mapping[str, list[tuple[float, float]]]) -> float:
-    """Largest drop over channels of the RMS over runs of NRMSE (NRMSE^2 = w SSE)."""
-    drops = [math.sqrt(np.mean([a for a, _ in v])) - math.sqrt(np.mean([b for _, b in v])) for v in squares.values()]
-    return max(drops, default=0.0)
+def _largest_drop(squares: Mapping[str, list[tuple[float, float]]],
+                  noise: Mapping[str, list[float]]) -> tuple[float, float]:
+    """(drop, drop / noise NRMSE) of the channel whose RMS-over-runs NRMSE (NRMSE^2 = w SSE)
+    drops most against its noise NRMSE."""
+    best = (0.0, 0.0)
+    for c, v in squares.items():
+        drop = math.sqrt(np.mean([a for a, _ in v])) - math.sqrt(np.mean([b for _, b in v]))
+        floor = math.sqrt(np.mean(noise[c]))
+        ratio = drop / floor if floor > 0 else 0.0
+        if ratio > best[1]:
+            best = (drop, ratio)
+    return best
