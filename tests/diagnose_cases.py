@@ -90,14 +90,14 @@ def null_units_tests(js: dict) -> tuple[int, int]:
     return sum(c["p_units"] < ALPHA_UNITS / len(cands) for c in cands), len(cands)
 
 
-def table(seeds: list[int]) -> str:
+def table(seeds: list[int], max_causes: int = 2) -> str:
     """The found/missed table over these seeds, as markdown."""
     rows = []
     units_hits = units_total = 0
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             for case in (*LISTED, NONE, WINDAGE):
-                js = diagnosed_case(Path(tmp), case, seed, ex)
+                js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes)
                 row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:
                     hits, total = null_units_tests(js)
@@ -124,4 +124,6 @@ def _line(row: dict) -> str:
 
 
 if __name__ == "__main__":
-    print(table([int(s) for s in sys.argv[1:]] or [1, 2]))
+    args = sys.argv[1:]
+    causes = int(args.pop(args.index("--max-causes") + 1)) if "--max-causes" in args else 2
+    print(table([int(s) for s in args if s != "--max-causes"] or [1, 2], causes))

@@ -9,10 +9,11 @@ must at least halve the held-out NRMSE of the channel it affects most; a variant
 nothing hidden claims no library cause and its calibrated model is near the noise; the
 unlisted windage term is ``unknown`` on the rotor balance.
 
-Default tests are kept short: one CAN-path case, a reduced candidate list (the hidden
-mechanism, its confounded partner and decoys) and one cause at most. The full library on
-every mechanism, two causes at once, a sensor skew, the found/missed table over seeds and
-the null false-positive rate are slow (pytest -m slow).
+Default tests are kept short: a Coulomb torque through the CAN path and a null variant,
+each with a reduced candidate list (the hidden mechanism, its confounded partner and a
+decoy) and one cause at most. The open tank, the windage, the full library on every
+mechanism, two causes at once, a sensor skew, the found/missed table over seeds and the
+null false-positive rate are slow (pytest -m slow).
 """
 
 from __future__ import annotations
@@ -34,8 +35,9 @@ from tests.diagnose_cases import (
 from tests.diagnose_rig import record_direct, rig_truth
 
 SEED = 6
-FEW = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "return_pressure")
-"""The reduced candidate list of the default tests."""
+FEW = ("shaft_misalignment", "motor_back_pressure", "return_pressure")
+"""The reduced candidate list of the default tests: the hidden mechanism, its confounded
+partner, and a decoy acting on the same balance."""
 ONE = 1
 """Causes the default tests let forward selection combine."""
 
@@ -67,6 +69,7 @@ def test_shaft_misalignment_on_a_variant_through_the_can_path(tmp_path, executor
     assert_named(js, "shaft_misalignment", hidden)
 
 
+@pytest.mark.slow
 def test_an_open_tank_is_named_return_pressure_on_a_variant(tmp_path, executor):
     _, hidden = case_truth("return_pressure", SEED)
     js = diagnosed_case(tmp_path, "return_pressure", SEED, executor, mechanisms=FEW, max_causes=ONE)
@@ -86,6 +89,7 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
     assert js["calibration"]["reference"].keys() == js["calibration"]["nominal"].keys()
 
 
+@pytest.mark.slow
 def test_an_effect_the_library_does_not_have_is_unknown_on_the_rotor_balance(tmp_path, executor):
     _, hidden = case_truth(WINDAGE, SEED)
     js = diagnosed_case(tmp_path, WINDAGE, SEED, executor, mechanisms=FEW, max_causes=ONE)
