@@ -138,7 +138,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
                 "sets to 0 (Boes' model, Eqs 44-47) in its simulations"),
         balance="motor_node",
         term="alpha d(1/beta)/d(alpha) V dp/dt",
-        signatures={"motor_node": ("air*dp/dt")},
+        signatures={"motor_node": ("air*dp/dt",)},
         parameters=(
             MechanismParameter("air_ratio", "entrained air ratio alpha at atmospheric pressure",
                                0.0, 0.1, 1.0e-3, 1.0e-2, starts=(0.003, 0.01)),
@@ -166,7 +166,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
                 "pressure; a gear motor's gap flow also grows with speed: (K_lk + k_w omega) dp"),
         balance="motor_node",
         term="-k_w omega dp",
-        signatures={"motor_node": ("omega*dp")},
+        signatures={"motor_node": ("omega*dp",)},
         parameters=(
             MechanismParameter("leak_speed_m3_s_pa_rad", "growth k_w of the leakage coefficient with speed",
                                0.0, 1.0e-12, 1.0e-15, 1.0e-13),
