@@ -22,6 +22,7 @@ Run ``python tests/diagnose_cases.py SEEDS`` for the table (docs/diagnosis.md ha
 
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -90,14 +91,18 @@ def null_units_tests(js: dict) -> tuple[int, int]:
     return sum(c["p_units"] < ALPHA_UNITS / len(cands) for c in cands), len(cands)
 
 
-def table(seeds: list[int], max_causes: int = 2) -> str:
-    """The found/missed table over these seeds, as markdown."""
+def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None) -> str:
+    """The found/missed table over these seeds, as markdown (each diagnosis's JSON kept in
+    json_dir, if given)."""
     rows = []
     units_hits = units_total = 0
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             for case in (*LISTED, NONE, WINDAGE):
                 js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes)
+                if json_dir:
+                    json_dir.mkdir(parents=True, exist_ok=True)
+                    (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
                 row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:
                     hits, total = null_units_tests(js)
@@ -126,4 +131,5 @@ def _line(row: dict) -> str:
 if __name__ == "__main__":
     args = sys.argv[1:]
     causes = int(args.pop(args.index("--max-causes") + 1)) if "--max-causes" in args else 2
-    print(table([int(s) for s in args if s != "--max-causes"] or [1, 2], causes))
+    dump = Path(args.pop(args.index("--json-dir") + 1)) if "--json-dir" in args else None
+    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump))
