@@ -206,9 +206,15 @@ MECHANISMS: tuple[Mechanism, ...] = (
 
 MECHANISM_BY_ID = {m.id: m for m in MECHANISMS}
 
-PAPER_CALIBRATED = ("c_v_nm_s_rad", "k_t", "k_v", "r_in_ohm", "eta_v_nominal")
-"""Nominal parameters the paper's methods identify (Section 4) that a mechanism can alias:
-re-fitted within ``CALIBRATION_SPAN`` of their nominal value."""
+CALIBRATION_SPANS: dict[str, float] = {
+    "c_v_nm_s_rad": 0.3, "k_t": 0.05, "k_v": 0.05, "r_in_ohm": 0.1, "eta_v_nominal": 0.1,
+}
+"""Nominal parameters the paper's methods identify (Section 4) that a mechanism can alias,
+and the relative span each is re-fitted within around its nominal value: the paper's
+methods determine k_T, k_V and R_in to about 2 % (docs/identification.md), C_v lumps the
+least certain losses. A wider span lets the reference's calibration absorb a cause the
+candidate then cannot take back (a 1.1 bar back pressure went into k_T, +14 %)."""
+PAPER_CALIBRATED = tuple(CALIBRATION_SPANS)
 OPEN_VALUES: dict[str, tuple[float, float]] = {
     "j_t_kg_m2": (0.01, 0.04),
     "p_cv_refill_pa": (0.0, 1.5e5),
@@ -227,18 +233,16 @@ only."""
 CALIBRATED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
 """What the reference model of every comparison re-fits on the training runs, and every
 candidate again with its own parameters."""
-CALIBRATION_SPAN = 0.3
-"""A paper parameter is re-fitted within +-30 % of its nominal value."""
-
 
 def calibration_parameters(nominal: ParameterSet, names: Sequence[str] = CALIBRATED) -> tuple[MechanismParameter, ...]:
-    """The calibrated parameters as fitted quantities: a paper parameter within
-    ``CALIBRATION_SPAN`` of its nominal value, an open value within ``OPEN_VALUES``' bounds,
+    """The calibrated parameters as fitted quantities: a paper parameter within its
+    ``CALIBRATION_SPANS`` of its nominal value, an open value within ``OPEN_VALUES``' bounds,
     both inside the parameter set's own bounds."""
     out = []
     for name in names:
         value, schema = float(nominal[name]), nominal.parameters[name]
-        lower, upper = OPEN_VALUES.get(name, (value * (1 - CALIBRATION_SPAN), value * (1 + CALIBRATION_SPAN)))
+        span = CALIBRATION_SPANS.get(name, 0.0)
+        lower, upper = OPEN_VALUES.get(name, (value * (1 - span), value * (1 + span)))
         if schema.min is not None:
             lower = max(lower, schema.min)
         if schema.max is not None:

@@ -147,24 +147,25 @@ class Diagnosis:
 
     def _nothing(self, nominal_error: Mapping) -> str:
         best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
-        tail = f" {_why_not(best.added, best.comparison)}" if best else ""
+        tail = f" {_why_not(best.added, best.comparison, len(self.rounds[0].candidates))}" if best else ""
         if nominal_error["noise_multiple"] <= NOISE_MULTIPLE:
             return "Nothing beats the measurement noise on the held-out runs: no cause is claimed." + tail
         return ("No cause in the library beats both the noise and the model's own discrepancy on held-out strokes: "
                 "no cause is claimed, and the error above is unexplained." + tail)
 
 
-def _why_not(cause: str, c) -> str:
-    """Why the best candidate is no finding, in the terms of significance.py's two rules."""
+def _why_not(cause: str, c, tests: int) -> str:
+    """Why the best candidate is no finding, in the terms of significance.py's rules
+    (Bonferroni over the round's ``tests`` candidates)."""
     from model.diagnosis.significance import ALPHA, ALPHA_UNITS, MIN_NOISE_DROP, MIN_RELATIVE_GAIN
 
-    if c.p_noise >= ALPHA:
+    if c.p_noise >= ALPHA / tests:
         return (f"The best candidate, {cause}, does not beat the measurement noise on the held-out runs "
-                f"(z = {c.z:.1f}, p = {c.p_noise:.2g}; a finding needs p < {ALPHA:g}).")
-    if c.p_units >= ALPHA_UNITS:
+                f"(z = {c.z:.1f}, p = {c.p_noise:.2g}; a finding needs p < {ALPHA / tests:.2g}).")
+    if c.p_units >= ALPHA_UNITS / tests:
         return (f"The best candidate, {cause}, beats the noise (z = {c.z:.1f}) but not the model's own discrepancy: "
                 f"paired over {c.units} held-out strokes, t = {c.t_units:.1f}, p = {c.p_units:.2g} "
-                f"(a finding needs p < {ALPHA_UNITS:g} after the family-wise correction).")
+                f"(a finding needs p < {ALPHA_UNITS / tests:.2g}, {ALPHA_UNITS:g} over {tests} candidates).")
     return (f"The best candidate, {cause}, beats the measurement noise (z = {c.z:.1f}) but by too little to matter: "
             f"it cut the held-out error by {c.relative_gain:.0%} (a finding needs {MIN_RELATIVE_GAIN:.0%}) and the "
             f"most improved channel's NRMSE by {c.nrmse_drop:.2%} of its range, {c.noise_drop:.1f}x its noise (a finding "
