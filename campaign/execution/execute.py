@@ -4,11 +4,14 @@ One code path for the real and the simulated rig: both are a `CanRig` on a pytho
 bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRig` (the
 full model, daq/sim/) answers on it.
 
-Each run: set the load (or open it), set the drive (offline runs) or start the sine,
+Each run: set the load (or open it), set the drive (offline runs); on a hydraulic run
+with `rest_s`, record the rig at rest in a stream of its own (the rest window, kept as
+the run file's /rest: docs/runfile.md) and open the run file with it; start the sine,
 then start the sensor stream (the simulated rig begins its recording there, from rest:
-daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle (interlocks checked on every block), record the
-record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
-the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
+daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle
+(interlocks checked on every block), record the record window into
+`<run_id>.h5.partial`, stop the actuator and the stream, and close the file, which
+renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
 the complete runs and redoes the interrupted one (its partial file is set aside in
 `superseded/`, never deleted).
@@ -25,6 +28,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import Journal
 from campaign.planning.plan import ManualStep, Plan, Run
@@ -34,7 +39,7 @@ from daq.bus import BusConfig
 from daq.can_rig import CanRig
 from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
-from daq.runfile import ChannelInfo, RunWriter
+from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from daq.sim import Realism, SimulatedRig
 from daq.sim.variants import draw_variant
 from model import ParameterSet, load_parameters
@@ -42,6 +47,8 @@ from model import ParameterSet, load_parameters
 RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
+REST_PART = "rest"
+"""The rest window's part of a run: its recording key on the simulated rig is `<run_id>:rest`."""
 SETTLE_POLL_S = 0.05
 AT_REST_TIMEOUT_S = 30.0
 
@@ -86,10 +93,11 @@ class Operator:
         self.confirm = confirm
         self.sim = sim
 
-    def recording(self, run: Run) -> None:
-        """A run is about to start its stream: the simulated rig seeds its noise by the run id."""
+    def recording(self, run: Run, part: str = "") -> None:
+        """A run is about to start its stream (or its rest window's, `part`): the simulated
+        rig seeds its noise by the run id (and the part)."""
         if self.sim is not None:
-            self.sim.name_next_recording(run.run_id)
+            self.sim.name_next_recording(f"{run.run_id}:{part}" if part else run.run_id)
 
     def perform(self, step: ManualStep, rig: CanRig) -> None:
         wait_at_rest(rig)
@@ -207,13 +215,17 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, oper
     writer, clock = None, None
     try:
         _set_up(run, rig)
+        rest = _record_rest(run, rig, operator, progress, stop, rate)
+        if rest is not None:
+            writer, clock = _open_writer(run, plan, folder, rest.last_block, settle_samples, operator, rest.window), rest.clock
+            _log_events(writer, rig, clock)
         _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
         operator.recording(run)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
-            progress.block(run, block.start_time_s, _live_values(block))
+            progress.block(run, run.rest_s + block.start_time_s, _live_values(block))
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
@@ -240,6 +252,41 @@ class _StreamClock:
 
     def run_time_s(self, rig_time_s: float) -> float:
         return rig_time_s - self.rig_time_at_start_s
+
+
+@dataclass(frozen=True)
+class _Rest:
+    """A recorded rest window, the last block of its stream (calibration, rate) and its clock."""
+
+    window: RestWindow
+    last_block: SensorBlock
+    clock: _StreamClock
+
+
+def _record_rest(run: Run, rig: CanRig, operator: Operator, progress: Progress, stop: StopRequest,
+                 rate: float) -> _Rest | None:
+    """The rest window: rest_s of the rig at rest, in a stream of its own before the motion
+    is commanded (interlocks checked), on the run's time axis just before its sample 0
+    (the few ms the stream takes to restart are left out). None when the run has none."""
+    n = round(run.rest_s * rate)
+    if n == 0:
+        return None
+    operator.recording(run, REST_PART)
+    clock = _StreamClock(rig.time_s + run.rest_s)
+    rig.sensors.start(rate)
+    blocks = []
+    for block in rig.sensors.blocks():
+        _check_limits(rig, block)
+        progress.block(run, block.start_time_s, _live_values(block))
+        stop.check()
+        blocks.append(block)
+        if block.end_sample >= n:
+            break
+    rig.sensors.stop()
+    seq = np.concatenate([block.first_sample + np.arange(block.n_samples) for block in blocks])
+    kept = seq < n
+    channels = {name: np.concatenate([block.channels[name] for block in blocks])[kept] for name in blocks[0].channels}
+    return _Rest(RestWindow(seq[kept], channels, -n / rate, blocks[0].sample_rate_hz), blocks[-1], clock)
 
 
 def _reason(exc: BaseException) -> str:
@@ -274,8 +321,9 @@ def _check_limits(rig: CanRig, block: SensorBlock) -> None:
 
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
-                 operator: Operator) -> RunWriter:
-    conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
+                 operator: Operator, rest: RestWindow | None = None) -> RunWriter:
+    conditions = {"load_ohm": None, **run.conditions.as_dict(), "rest_s": run.rest_s, "settle_s": run.settle_s,
+                  "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
     return RunWriter(
@@ -284,7 +332,7 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
         started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
-        rig=_rig_record(plan.campaign) if operator.sim is not None else None,
+        rig=_rig_record(plan.campaign) if operator.sim is not None else None, rest=rest,
     )
 
 

@@ -78,6 +78,14 @@ def positive_value(value: Any, field: str, example: str) -> float:
     return float(value)
 
 
+def non_negative(parent: Mapping[str, Any], key: str, path: str, example: str, default: float) -> float:
+    """A number of at least 0 (0 turns something off); `example` as for `positive`."""
+    value = parent.get(key, default)
+    if not _is_number(value) or value < 0:
+        raise CampaignError(join(path, key), f"must be a number of at least 0, got {value!r}", f"write {key} = {example}")
+    return float(value)
+
+
 def optional_positive(parent: Mapping[str, Any], key: str, path: str, example: str) -> float | None:
     return None if parent.get(key) is None else positive(parent, key, path, example)
 

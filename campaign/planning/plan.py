@@ -108,6 +108,7 @@ class Plan:
             "kind": run.kind,
             **run.conditions.as_dict(),
             "repetition": run.repetition,
+            "rest_s": run.rest_s,
             "settle_s": run.settle_s,
             "record_s": run.record_s,
             "duration_s": run.duration_s,
@@ -212,6 +213,7 @@ def _block_runs(block: Block) -> Iterator[Run]:
                 settle_s=timing.settle.seconds(frequency_hz),
                 record_s=timing.record.seconds(frequency_hz),
                 blocks=(block.name,),
+                rest_s=timing.rest_s,
             )
 
 
@@ -222,6 +224,7 @@ def _merge(runs: Iterator[Run]) -> list[Run]:
         first = merged.get(run.run_id)
         merged[run.run_id] = run if first is None else replace(
             first,
+            rest_s=max(first.rest_s, run.rest_s),
             settle_s=max(first.settle_s, run.settle_s),
             record_s=max(first.record_s, run.record_s),
             blocks=(*first.blocks, *run.blocks),

@@ -39,10 +39,12 @@ class Run:
     record_s: float
     blocks: tuple[str, ...]
     """The campaign blocks that asked for this run."""
+    rest_s: float = 0.0
+    """Recorded at rest before the motion (0: none; offline runs have none)."""
 
     @property
     def duration_s(self) -> float:
-        return self.settle_s + self.record_s
+        return self.rest_s + self.settle_s + self.record_s
 
     @property
     def is_offline(self) -> bool:

@@ -1,7 +1,8 @@
 """Campaign files: what an engineer writes on the whiteboard, as TOML, checked before use.
 
 A campaign has a name and description, the rig and CAN bus it runs on, the sample rate,
-how long each run settles and records (in excitation cycles or seconds), how often each
+how long each hydraulic run records at rest before its motion (``rest_s``), how long each
+run settles and records (in excitation cycles or seconds), how often each
 run repeats, the rig's limits (Table 1 of Wang et al. 2016 by default) and any number of
 blocks. A block is one of
 
@@ -80,6 +81,8 @@ class Timing:
     settle: Span
     record: Span
     repetitions: int
+    rest_s: float = 0.0
+    """Seconds recorded at rest before the motion (hydraulic runs; 0: none)."""
 
 
 @dataclass(frozen=True)
@@ -169,9 +172,11 @@ class Campaign:
 
 TOP_KEYS = (
     "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
-    "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+    "rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
-TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
+TIMING_KEYS = ("rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
+REST_S = 0.5
+"""Default rest window of every hydraulic run (docs/campaign.md, "The rest window")."""
 BLOCK_KEYS = {
     "sweep": ("excitations", "load_ohm", "accumulator_l"),
     "open_circuit": ("excitations", "accumulator_l"),
@@ -399,6 +404,7 @@ def _timing_defaults(data: Mapping[str, Any]) -> dict[str, Any]:
         "settle": _span(data, "settle", "", None),
         "record": _span(data, "record", "", None),
         "repetitions": fields.count(data, "repetitions", "", default=1),
+        "rest_s": fields.non_negative(data, "rest_s", "", "0.5", default=REST_S),
     }
 
 
@@ -423,7 +429,21 @@ def _timing(data: Mapping[str, Any], path: str, defaults: dict[str, Any], kind: 
         spans["settle"],
         spans["record"],
         fields.count(data, "repetitions", path, default=defaults["repetitions"]),
+        _rest_s(data, path, defaults["rest_s"], kind),
     )
+
+
+def _rest_s(data: Mapping[str, Any], path: str, default: float, kind: str) -> float:
+    """A hydraulic block's rest window; an offline block has none (no hydraulic circuit)."""
+    if kind != "offline_generator":
+        return fields.non_negative(data, "rest_s", path, "0.5", default=default)
+    if data.get("rest_s", 0) != 0:
+        raise CampaignError(
+            fields.join(path, "rest_s"),
+            "offline-generator runs have no hydraulic circuit to record at rest",
+            "remove rest_s from this block (the top-level rest_s applies to hydraulic blocks only)",
+        )
+    return 0.0
 
 
 def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: RigConfig) -> Block:

@@ -25,6 +25,7 @@ from daq.runfile.schema import (
     SCHEMA_VERSION,
     TRUNCATION_MARK,
     ChannelInfo,
+    RestWindow,
     RunFileError,
     TimeGridError,
     checked_samples,
@@ -36,6 +37,6 @@ from daq.runfile.writer import RunWriter, write_run
 
 __all__ = [
     "EVENT_DTYPE", "GAP_DTYPE", "MESSAGE_BYTES", "TRUNCATION_MARK", "PARTIAL_SUFFIX", "RUN_KINDS", "SCHEMA_VERSION",
-    "ChannelInfo", "RunFile", "RunFileError", "RunWriter", "TimeGridError", "checked_samples",
+    "ChannelInfo", "RestWindow", "RunFile", "RunFileError", "RunWriter", "TimeGridError", "checked_samples",
     "sequence_numbers", "software_versions", "utc_iso", "write_run",
 ]

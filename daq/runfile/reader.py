@@ -18,6 +18,7 @@ from daq.runfile.schema import (
     PARTIAL_SUFFIX,
     SCHEMA_VERSION,
     ChannelInfo,
+    RestWindow,
     RunFileError,
 )
 
@@ -100,6 +101,15 @@ class RunFile:
         for field in ("utc", "source", "kind", "message"):
             frame[field] = [b.decode("utf-8", errors="replace") for b in rows[field]]
         return frame
+
+    def rest(self) -> RestWindow | None:
+        """The samples recorded at rest before the motion (/rest), or None: the run has none."""
+        with self._open() as h5:
+            group = h5.get("rest")
+            if group is None:
+                return None
+            return RestWindow(group["seq"][:], {name: ds[:] for name, ds in group["channels"].items()},
+                              float(group.attrs["t0_s"]), self.sample_rate_hz)
 
     def seq(self, start_s: float | None = None, stop_s: float | None = None) -> np.ndarray:
         """Sequence numbers of the recorded samples in [start_s, stop_s)."""

@@ -66,6 +66,31 @@ class TimeGridError(ValueError):
         self.index = index
 
 
+@dataclass(frozen=True, eq=False)
+class RestWindow:
+    """Samples recorded with the rig at rest just before the run's motion: the group
+    /rest of a run file (docs/runfile.md). ``seq`` numbers them from the window's first
+    sample (a jump is a gap); on the run's time axis they lie at
+    ``t0_s + seq / sample_rate_hz``, before the run's sample 0."""
+
+    seq: np.ndarray
+    channels: Mapping[str, np.ndarray]
+    t0_s: float
+    sample_rate_hz: float
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.seq.size)
+
+    @property
+    def duration_s(self) -> float:
+        """From the first sample to one period past the last one's sequence number."""
+        return 0.0 if self.seq.size == 0 else (int(self.seq[-1]) + 1) / self.sample_rate_hz
+
+    def time_s(self) -> np.ndarray:
+        return self.t0_s + self.seq / self.sample_rate_hz
+
+
 @dataclass(frozen=True)
 class ChannelInfo:
     """What a reader needs to know about one recorded channel.

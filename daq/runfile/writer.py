@@ -28,6 +28,7 @@ from daq.runfile.schema import (
     PARTIAL_SUFFIX,
     SCHEMA_VERSION,
     ChannelInfo,
+    RestWindow,
     check_header,
     checked_samples,
     conditions_json,
@@ -43,6 +44,7 @@ class RunWriter:
     """Streams one run into ``NAME.h5.partial``; ``close(complete=True)`` renames it.
 
     ``started_utc`` is when sample 0 was taken (None: unknown); ``t0_s`` its run time.
+    ``rest``: the samples recorded at rest before the motion, written whole as /rest.
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
     ``chunk_samples`` samples and, from a background thread, at least every
@@ -66,6 +68,7 @@ class RunWriter:
         campaign_toml: str | None = None,
         notes: str | None = None,
         rig: Mapping[str, object] | None = None,
+        rest: RestWindow | None = None,
         flush_interval_s: float = 0.5,
         chunk_samples: int = 10_000,
     ):
@@ -97,7 +100,8 @@ class RunWriter:
             **({"rig_json": json.dumps(dict(rig))} if rig is not None else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
-        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples)
+        rest_arrays = None if rest is None else _checked_rest(rest, self._names, self.sample_rate_hz)
+        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, rest_arrays)
         self._fd = os.open(self.partial_path, os.O_RDONLY)
         self._lock = threading.Lock()
         self._pending: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -107,6 +111,9 @@ class RunWriter:
         self._closed = False
         self._error: BaseException | None = None
         self._stop = threading.Event()
+        if rest is not None:
+            self._log("run", f"rest window: {rest.n_samples} samples at rest before the motion, "
+                      f"{rest.duration_s:g} s (/rest)", rest.t0_s)
         self._log("run", "recording started", self.t0_s)
         self._flush()
         self._flusher = threading.Thread(
@@ -299,7 +306,19 @@ def write_run(
     return writer.path
 
 
-def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.File:
+def _checked_rest(rest: RestWindow, names: Sequence[str], sample_rate_hz: float) -> tuple[RestWindow, dict[str, np.ndarray]]:
+    """The rest window's channels as the run's, its sequence numbers increasing."""
+    if rest.sample_rate_hz != sample_rate_hz:
+        raise ValueError(f"the rest window is sampled at {rest.sample_rate_hz:g} Hz but the run at {sample_rate_hz:g} Hz: "
+                         "record both at the run's rate")
+    arrays = checked_samples(rest.channels, names, copy=False)
+    seq = np.asarray(rest.seq, dtype=np.uint64)
+    if len(arrays[names[0]]) != seq.size or np.any(np.diff(seq.astype(np.int64)) < 1):
+        raise ValueError("the rest window's seq must number each of its samples, increasing")
+    return rest, arrays
+
+
+def _create_swmr_file(path, header, infos, snapshots, chunk_samples, rest=None) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
     h5 = h5py.File(creating, "w", libver="latest")
@@ -319,11 +338,23 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.Fil
     for name, text in snapshots.items():
         if text is not None:
             group.create_dataset(name, data=text, dtype=h5py.string_dtype())
+    if rest is not None:
+        _lay_out_rest(h5, *rest)
     h5.swmr_mode = True
     h5.flush()
     os.link(creating, path)  # fails rather than replace a file that appeared meanwhile
     os.unlink(creating)
     return h5
+
+
+def _lay_out_rest(h5: h5py.File, rest: RestWindow, arrays: Mapping[str, np.ndarray]) -> None:
+    """/rest: written whole before SWMR starts (it ends before the run's first sample)."""
+    group = h5.create_group("rest")
+    group.attrs.update({"t0_s": float(rest.t0_s), "duration_s": rest.duration_s})
+    group.create_dataset("seq", data=np.asarray(rest.seq, dtype=np.uint64))
+    channels = group.create_group("channels", track_order=True)
+    for name, values in arrays.items():
+        channels.create_dataset(name, data=values, dtype="<f8")
 
 
 def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
