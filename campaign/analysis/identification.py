@@ -2,7 +2,8 @@
 
 An archive is read one run at a time: each run's channels are read, reduced to a
 RunRecord (filtered, at 200 Hz: about 50 times smaller than the run) and released, so
-the memory held is that of one run plus the reduced records. Only complete runs of the
+the memory held is that of one run plus the reduced records. A run's rest window (recorded
+at rest before its motion, /rest) goes with it as each channel's mean. Only complete runs of the
 kinds the paper's Sections 4-5 use are read; every other run is listed as skipped, with
 the reason. A run with gaps (missing samples) or sensor dropouts (NaN) contributes its
 longest stretch of consecutive, finite samples.
@@ -173,9 +174,16 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
             frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
             accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm * RPM,
+            rest=_rest_channels(run, names),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
+
+
+def _rest_channels(run: RunFile, names: list[str]) -> dict[str, np.ndarray]:
+    """The run's rest window (recorded at rest before the motion), the channels asked for; {} if none."""
+    rest = run.rest()
+    return {} if rest is None else {name: rest.channels[name] for name in names if name in rest.channels}
 
 
 def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple[int, int]:

@@ -1,9 +1,17 @@
 """The tank (return) pressure P_r from the chamber pressures (not given in the paper).
 
-At rest the whole circuit settles at the tank pressure (the chambers through their
-refill valves, the line through the motor): a run recorded from rest reads P_r on every
-pressure transducer at its first sample (RunRecord.start). Those readings, where the
-shaft is still and the transducers agree within REST_SPREAD_PA, give P_r directly.
+At rest with the line vented the whole circuit sits at the tank pressure: the line
+drains to the tank through the motor, and the chambers, between the line and the tank
+behind their check valves, follow it once the valves' leakage has evened out the
+preloads. A run's rest window (recorded before its motion by `regen run`, rest_s;
+RunRecord.rest: each channel's mean) or, failing one, the first sample of a run recorded
+from rest (RunRecord.start) then reads P_r on every pressure transducer. Such a reading
+counts where the shaft is still and all four transducers (p_cap, p_rod, p_acc, p_motor)
+agree within REST_SPREAD_PA. Where the line is still pressurised (p_acc or p_motor more
+than REST_SPREAD_PA above the chambers: the accumulator holding its charge since the last
+run) the outlet valves hold the line off the chambers, which may sit anywhere between
+the tank pressure less the refill preload and the line: such a window does not read P_r,
+and the fit says so and brackets P_r as below.
 
 In motion each chamber refills from the tank through its inlet check valve and delivers
 into the line through its outlet valve (Eqs 8-9: Q = C_d A_cv sqrt(2 (dp - P_cv) / rho)
@@ -16,10 +24,10 @@ Q = A |v| (A_cap or A_rod; the oil's compression is a fraction of a per cent the
 with a = rho / (2 (C_d A_cv)^2), one valve type. Both chambers: one linear least squares
 in (P_r - P_cv,refill, P_cv, a) over every run, p_cap_pa and p_rod_pa against p_acc_pa
 (the line at the accumulator port), gauge. The refilling rows fix only the difference
-P_r - P_cv,refill: the refill valves' preload is evidence where a run recorded from rest
-gives P_r. Without such a run P_r is bracketed, between that difference (a refill valve
-without preload) and the difference plus the outlet valves' preload (the same valve
-type), and reported as not determined.
+P_r - P_cv,refill: the refill valves' preload is evidence where a reading at rest gives
+P_r. Without one P_r is bracketed, between that difference (a refill valve without
+preload) and the difference plus the outlet valves' preload (the same valve type), and
+reported as not determined.
 
 Samples used: the run's dynamic samples where the piston moves at 30 % of its peak speed
 or more (away from the reversals, where the chamber's oil decompresses or compresses),
@@ -49,7 +57,10 @@ from model.identification.statistics import bounded_lstsq, ci95
 from model.thinning import thinned
 
 CHANNELS = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "velocity_m_s")
-PRESSURES = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa")
+CHAMBERS = ("p_cap_pa", "p_rod_pa")
+LINE = ("p_acc_pa", "p_motor_pa")
+PRESSURES = (*CHAMBERS, *LINE)
+RECORD_REST = "record a rest window before the motion (rest_s in the campaign, docs/campaign.md) with the line vented"
 REST_SPEED_RAD_S = 1.0
 REST_SPREAD_PA = 0.2e5
 REST_RESOLUTION_PA = 0.02e5
@@ -70,21 +81,23 @@ def refill_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
 def fit_return_pressure_refill(
     records: Sequence[RunRecord], *, a_cap_m2: float, a_rod_m2: float, bounds: Bounds | None = None,
 ) -> Fit:
-    """return_gauge_pa (Pa) from runs recorded from rest and from the refilling and
-    delivering chambers, with the valves' preloads (p_cv_pa, p_cv_refill_pa) as evidence.
+    """return_gauge_pa (Pa) from readings at rest (rest windows, or runs recorded from
+    rest) and from the refilling and delivering chambers, with the valves' preloads
+    (p_cv_pa, p_cv_refill_pa) as evidence.
 
     figure: refill flow_m3_s and chamber_pa (thinned, refilling rows), the fitted
     drop coefficient valve_pa_s2_m6, rows (refilling, delivering) used, rest_readings,
-    determined and detail (a sentence: how, or which runs would determine it).
+    pressurised_at_rest (runs whose rest reading found the line pressurised), determined
+    and detail (a sentence: how, or which runs would determine it).
     """
     bounds = bounds or {}
-    rest = _rest(records, bounds)
+    rest, pressurised = _rest(records, bounds)
     valves = _valve_fit(records, a_cap_m2, a_rod_m2)
     if rest is None and isinstance(valves, str):
-        raise IdentificationError(valves + "; or record a run from rest (settle_s = 0), whose first sample reads "
-                                  "the tank pressure")
+        raise IdentificationError(valves + _pressurised_note(pressurised) + f"; or {RECORD_REST}, "
+                                  "which reads the tank pressure")
     evidence: dict[str, Estimate] = {}
-    figure: dict = {"rest_readings": 0 if rest is None else rest[1]}
+    figure: dict = {"rest_readings": 0 if rest is None else rest[1], "pressurised_at_rest": list(pressurised)}
     if not isinstance(valves, str):
         (difference, p_cv, used), valve_figure = valves
         figure.update(valve_figure)
@@ -95,7 +108,8 @@ def fit_return_pressure_refill(
             refill = (p_r.value - difference.value, _hypot_interval(p_r, difference, -1.0))
             evidence["p_cv_refill_pa"] = bounded_estimate("p_cv_refill_pa", refill[0], refill[1], "Pa", bounds)
             runs = tuple(dict.fromkeys((*runs, *used)))
-        figure.update(determined=True, detail=f"determined from {readings} readings at rest")
+        figure.update(determined=True, detail=f"determined from {readings} readings at rest, the line vented, in "
+                                              f"{len(rest[2])} runs")
     else:
         lo, hi = difference.ci95[0], difference.ci95[1] + p_cv.value
         value = difference.value + p_cv.value / 2.0
@@ -104,22 +118,29 @@ def fit_return_pressure_refill(
         figure.update(determined=False, detail=(
             "not determined: in motion the refilling chambers fix only P_r less the refill valves' preload "
             f"({difference.value / 1e5:.3f} bar), so P_r is bracketed by that and the outlet valves' preload "
-            f"({p_cv.value / 1e5:.3f} bar); record a run from rest (settle_s = 0), whose first sample reads P_r"))
+            f"({p_cv.value / 1e5:.3f} bar)" + _pressurised_note(pressurised) + f"; {RECORD_REST}, which reads P_r"))
     return Fit("fit_return_pressure_refill", {"return_gauge_pa": p_r}, tuple(runs), figure, evidence)
 
 
-def _rest(records: Sequence[RunRecord], bounds: Bounds) -> tuple[Estimate, int, tuple[str, ...]] | None:
-    """P_r from the first samples of runs recorded from rest (shaft still, transducers
-    agreeing), the number of readings and the runs; None without any."""
-    per_run, runs = [], []
+def _rest(records: Sequence[RunRecord], bounds: Bounds) -> tuple[tuple[Estimate, int, tuple[str, ...]] | None,
+                                                             dict[str, float]]:
+    """P_r from the readings at rest with the line vented (the number of readings, the
+    runs), None without any; and the runs whose reading at rest found the line
+    pressurised, with how far the line stood above the chambers (Pa)."""
+    per_run, runs, pressurised = [], [], {}
     for r in records:
-        values = [r.start[name] for name in PRESSURES if name in r.start and math.isfinite(r.start[name])]
-        speed = r.start.get("speed_rad_s", math.nan)
-        if len(values) >= 2 and abs(speed) < REST_SPEED_RAD_S and max(values) - min(values) < REST_SPREAD_PA:
-            per_run.append(values)
+        reading = r.rest or r.start
+        values = {name: reading[name] for name in PRESSURES if name in reading and math.isfinite(reading[name])}
+        if len(values) < 2 or not abs(reading.get("speed_rad_s", math.nan)) < REST_SPEED_RAD_S:
+            continue
+        excess = _line_excess_pa(values)
+        if excess > REST_SPREAD_PA:
+            pressurised[r.run_id] = excess
+        elif max(values.values()) - min(values.values()) < REST_SPREAD_PA:
+            per_run.append(list(values.values()))
             runs.append(r.run_id)
     if not per_run:
-        return None
+        return None, pressurised
     means = np.array([np.mean(v) for v in per_run])
     readings = np.concatenate([np.asarray(v, float) for v in per_run])
     value = float(np.mean(readings))
@@ -127,7 +148,24 @@ def _rest(records: Sequence[RunRecord], bounds: Bounds) -> tuple[Estimate, int, 
     if means.size >= 2:
         half = max(half, float(stats.t.ppf(0.975, means.size - 1) * np.std(means, ddof=1) / math.sqrt(means.size)))
     estimate = bounded_estimate("return_gauge_pa", value, (value - half, value + half), "Pa", bounds)
-    return estimate, int(readings.size), tuple(runs)
+    return (estimate, int(readings.size), tuple(runs)), pressurised
+
+
+def _line_excess_pa(values: dict[str, float]) -> float:
+    """How far the line (p_acc, p_motor) stands above the chambers at rest; 0 without both."""
+    line = [values[name] for name in LINE if name in values]
+    chambers = [values[name] for name in CHAMBERS if name in values]
+    return max(line) - max(chambers) if line and chambers else 0.0
+
+
+def _pressurised_note(pressurised: dict[str, float]) -> str:
+    if not pressurised:
+        return ""
+    worst = max(pressurised.values())
+    return (f"; the readings at rest of {len(pressurised)} run(s) ({', '.join(sorted(pressurised)[:3])}"
+            f"{', ...' if len(pressurised) > 3 else ''}) found the line pressurised, up to {worst / 1e5:.2f} bar above "
+            "the chambers (the accumulator still charged, or the motor's outlet held above the tank), where the "
+            "chambers need not sit at the tank pressure")
 
 
 def _hypot_interval(a: Estimate, b: Estimate, sign: float) -> tuple[float, float]:
