@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from model.compiled import jit
 from model.components import accumulator, bulk_modulus
 from model.system import Constants
 
@@ -33,12 +34,26 @@ LOSS_CHANNELS = (
 )
 
 
+@jit
+def integral(y, t):
+    """The trapezoidal rule: np.trapezoid(y, t), in one pass without temporaries."""
+    total = 0.0
+    for k in range(1, t.size):
+        total += 0.5 * (y[k] + y[k - 1]) * (t[k] - t[k - 1])
+    return total
+
+
 def _integral(y: np.ndarray, t: np.ndarray) -> float:
-    return float(np.trapezoid(y, t))
+    return float(integral(y, t))
 
 
-def _beta(p: np.ndarray, c: Constants) -> np.ndarray:
-    return np.array([bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0] for pi in p])
+@jit
+def _beta(p, c):
+    """The effective bulk modulus (Pa) at each absolute pressure of p (Eqs 43-44)."""
+    out = np.empty(p.size)
+    for k in range(p.size):
+        out[k] = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+    return out
 
 
 def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) -> float:
@@ -49,21 +64,30 @@ def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) ->
     return _integral((grid - c.p_atm) * compliance(grid), grid)
 
 
-def _acc_compliance(p: np.ndarray, c: Constants) -> np.ndarray:
-    out = np.empty_like(p)
-    for i, pi in enumerate(p):
-        beta, dbeta = bulk_modulus.effective(pi, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
-        out[i] = accumulator.compliance(pi, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band,
+@jit
+def _acc_compliance(p, c):
+    """The accumulator's liquid-side compliance C(P) (m3/Pa) at each pressure of p (Eqs 12-15)."""
+    out = np.empty(p.size)
+    for k in range(p.size):
+        beta, dbeta = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        out[k] = accumulator.compliance(p[k], beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band,
                                         c.band_below)[0]
     return out
 
 
-def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
+@jit
+def _chamber_energy(p_gauge, volume, c):
     """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
     the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
-    p = p_gauge + c.p_atm
-    integrand = p_gauge * volume * p / _beta(p, c)
-    return float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(np.log(p))))
+    total = 0.0
+    previous = 0.0
+    for k in range(p_gauge.size):
+        p = p_gauge[k] + c.p_atm
+        integrand = p_gauge[k] * volume[k] * p / bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+        if k > 0:
+            total += 0.5 * (integrand + previous) * (math.log(p) - math.log(p_gauge[k - 1] + c.p_atm))
+        previous = integrand
+    return total
 
 
 def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:

@@ -5,8 +5,8 @@ bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRi
 full model, daq/sim/) answers on it.
 
 Each run: set the load (or open it), set the drive (offline runs); on a hydraulic run
-with `rest_s`, record the rig at rest in a stream of its own (the rest window, kept as
-the run file's /rest: docs/runfile.md) and open the run file with it; start the sine,
+with `rest_s`, record the rig at rest in a stream of its own (the rest window, the run
+file's /rest: docs/runfile.md; held in memory until the file opens); start the sine,
 then start the sensor stream (the simulated rig begins its recording there, from rest:
 daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle
 (interlocks checked on every block), record the record window into
@@ -19,13 +19,13 @@ the complete runs and redoes the interrupted one (its partial file is set aside 
 
 from __future__ import annotations
 
-import math
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +35,7 @@ from campaign.execution.journal import Journal
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign, SimulatedRigConfig
 from daq.adc import step
+from daq.atomic import require_free_space, run_file_bytes
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
 from daq.channels import CHANNELS
@@ -43,8 +44,8 @@ from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from daq.sim import Realism, SimulatedRig
 from daq.sim.variants import draw_variant
 from model import ParameterSet, load_parameters
+from model.units import rpm_to_rad_s
 
-RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
 REST_PART = "rest"
@@ -166,7 +167,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     stop = StopRequest()
     with Journal.open_writer(folder.journal_path) as journal, stop.installed():
         try:
-            for entry in journal.pending(plan):
+            for entry in plan.remaining(_verified_complete(journal, folder, progress)):
                 stop.check()
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
@@ -181,11 +182,23 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     rig.make_safe()
 
 
+def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progress) -> set[str]:
+    """The runs the journal calls complete whose files check out; the others are said and
+    recorded again (their files set aside, never deleted)."""
+    complete = set()
+    for run_id in sorted(journal.complete_run_ids()):
+        if problem := folder.run_file_problem(run_id):
+            progress.message(f"{run_id} is damaged ({problem}); recording it again, the file kept in superseded/")
+        else:
+            complete.add(run_id)
+    return complete
+
+
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
                     journal: Journal, progress: Progress, stop: StopRequest) -> None:
+    require_free_space(folder.root, run_file_bytes(run.record_s * plan.campaign.sample_rate_hz, len(CHANNELS)))
     attempt = journal.start(run.run_id)
-    if attempt > 1:
-        folder.set_aside(run.run_id, attempt - 1)
+    folder.set_aside(run.run_id, attempt - 1)  # whatever an earlier attempt, or an emptied journal, left
     progress.run_started(run, attempt)
     try:
         _execute_run(run, plan, folder, rig, operator, progress, stop)
@@ -216,9 +229,6 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, oper
     try:
         _set_up(run, rig)
         rest = _record_rest(run, rig, operator, progress, stop, rate)
-        if rest is not None:
-            writer, clock = _open_writer(run, plan, folder, rest.last_block, settle_samples, operator, rest.window), rest.clock
-            _log_events(writer, rig, clock)
         _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
         operator.recording(run)
         clock = _StreamClock(rig.time_s)
@@ -229,7 +239,7 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, oper
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, rest)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -254,17 +264,8 @@ class _StreamClock:
         return rig_time_s - self.rig_time_at_start_s
 
 
-@dataclass(frozen=True)
-class _Rest:
-    """A recorded rest window, the last block of its stream (calibration, rate) and its clock."""
-
-    window: RestWindow
-    last_block: SensorBlock
-    clock: _StreamClock
-
-
 def _record_rest(run: Run, rig: CanRig, operator: Operator, progress: Progress, stop: StopRequest,
-                 rate: float) -> _Rest | None:
+                 rate: float) -> RestWindow | None:
     """The rest window: rest_s of the rig at rest, in a stream of its own before the motion
     is commanded (interlocks checked), on the run's time axis just before its sample 0
     (the few ms the stream takes to restart are left out). None when the run has none."""
@@ -272,7 +273,6 @@ def _record_rest(run: Run, rig: CanRig, operator: Operator, progress: Progress, 
     if n == 0:
         return None
     operator.recording(run, REST_PART)
-    clock = _StreamClock(rig.time_s + run.rest_s)
     rig.sensors.start(rate)
     blocks = []
     for block in rig.sensors.blocks():
@@ -286,7 +286,7 @@ def _record_rest(run: Run, rig: CanRig, operator: Operator, progress: Progress, 
     seq = np.concatenate([block.first_sample + np.arange(block.n_samples) for block in blocks])
     kept = seq < n
     channels = {name: np.concatenate([block.channels[name] for block in blocks])[kept] for name in blocks[0].channels}
-    return _Rest(RestWindow(seq[kept], channels, -n / rate, blocks[0].sample_rate_hz), blocks[-1], clock)
+    return RestWindow(seq[kept], channels, -n / rate, blocks[0].sample_rate_hz)
 
 
 def _reason(exc: BaseException) -> str:
@@ -304,7 +304,7 @@ def _set_up(run: Run, rig: CanRig) -> None:
     else:
         rig.load_bank.set_resistance_ohm(load)
     if run.is_offline:
-        rig.drive.set_speed_rad_s(run.conditions.drive_speed_rpm * RPM)
+        rig.drive.set_speed_rad_s(rpm_to_rad_s(run.conditions.drive_speed_rpm))
     else:
         rig.drive.release()
 
@@ -322,6 +322,12 @@ def _check_limits(rig: CanRig, block: SensorBlock) -> None:
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
                  operator: Operator, rest: RestWindow | None = None) -> RunWriter:
+    """The run's file, opened when the first block of the record window arrives. Sample 0 of
+    the file is stream sample `first_sample`, at run time t0_s = first_sample / rate (run
+    time counts from the stream's start, when the motion starts); its wall-clock time is
+    now less the time the block's samples after it span (the block arrives once complete)."""
+    after_s = (block.end_sample - first_sample) / block.sample_rate_hz
+    started_utc = datetime.now(UTC) - timedelta(seconds=after_s)
     conditions = {"load_ohm": None, **run.conditions.as_dict(), "rest_s": run.rest_s, "settle_s": run.settle_s,
                   "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
@@ -329,10 +335,11 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
     return RunWriter(
         folder.run_path(run.run_id), run_id=run.run_id, campaign_id=plan.campaign.name,
         kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
-        started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
+        started_utc=started_utc, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
-        rig=_rig_record(plan.campaign) if operator.sim is not None else None, rest=rest,
+        rig=_rig_record(plan.campaign) if operator.sim is not None else None,
+        metadata=plan.campaign.metadata, rest=rest,
     )
 
 
@@ -412,18 +419,25 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     """Plan, refuse what exceeds a limit, then execute into the archive folder `out`.
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
-    ParameterError, PlanError and ArchiveError before anything moves.
+    ParameterError, PlanError, ArchiveError and NoSpaceLeft (the whole plan's run files
+    would not fit on the disk) before anything moves or is written; NoSpaceLeft also
+    between runs, before a run that would not fit.
     """
-    from campaign.execution.folder import resume_folder, start_folder
+    from campaign.execution.folder import check_empty, resume_folder, start_folder
     from campaign.planning.plan import build_plan, check_plan
     from campaign.planning.predict import Predictor
     from campaign.planning.spec import load_campaign
 
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None
+    if folder is None:
+        check_empty(out)
     params = load_parameters(folder.parameters_path if folder else params_file)
     plan = check_plan(build_plan(campaign, Predictor(params)))
-    folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
-    with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
-        execute_plan(plan, folder, rig, operator, progress or Progress())
+    require_free_space(out, sum(run_file_bytes(run.record_s * campaign.sample_rate_hz, len(CHANNELS))
+                                for run in plan.runs))
+    with CampaignFolder(Path(out)).locked():  # before anything is written: one writer per folder
+        folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
+        with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
+            execute_plan(plan, folder, rig, operator, progress or Progress())
     return folder
