@@ -69,7 +69,7 @@ def test_paper_matrix_expands_to_every_distinct_run():
     assert len({run.run_id for run in plan.runs}) == 46
     shared = plan.run("sweep-1hz-25mm-20ohm-0.32l-r1")
     assert shared.blocks == ("validate-load", "validate-accumulator")
-    assert plan.run("sweep-0.5hz-25mm-11ohm-0.16l-r1").duration_s == 60.0  # 10 + 20 cycles at 0.5 Hz
+    assert plan.run("sweep-0.5hz-25mm-11ohm-0.16l-r1").duration_s == 60.5  # 0.5 s at rest, 10 + 20 cycles at 0.5 Hz
     assert plan.run("offline-900rpm-40ohm-r1").conditions.as_dict() == {"load_ohm": 40.0, "drive_speed_rpm": 900.0}
 
 
@@ -112,7 +112,7 @@ def test_quick_campaign_covers_every_kind_and_is_short():
     plan = expand(load_campaign(QUICK))
     assert {run.kind for run in plan.runs} == {"sweep", "open_circuit", "offline_generator"}
     assert {step.action for step in plan.manual_steps} == {"fit_accumulator", "offline_setup"}
-    assert all(run.duration_s <= 11.0 for run in plan.runs)
+    assert all(run.duration_s <= 11.5 for run in plan.runs)  # 0.5 s at rest, 8 s settling, 3 s recorded
     assert plan.run_time_s <= 70.0  # three loads, so the demo's diagnosis holds out the middle one
 
 
