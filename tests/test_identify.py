@@ -114,6 +114,25 @@ def test_rotor_fits_converge_to_one_consistent_set(identified):
     assert 300 < low < high < 2500
 
 
+@pytest.mark.parametrize("intercept", [True, False])
+def test_fig6_draws_the_fitted_line_with_its_intercept(identified, intercept):
+    """The line drawn in Fig 6 is the fit's: through the plotted points (no offset left
+    between them), at the fitted intercept at zero speed where one was fitted."""
+    from campaign.report.identification_figures import friction_line_nm, viscous_friction
+    from model.identification.friction import fit_viscous_friction_open_circuit
+
+    params = load_parameters()
+    fit = fit_viscous_friction_open_circuit(identified.records, d_m_m3_rev=params["d_m_m3_rev"],
+                                            return_gauge_pa=params["return_gauge_pa"], intercept=intercept)
+    f = fit.figure
+    residual = f["friction_torque_nm"] - friction_line_nm(f, f["speed_rad_s"])
+    assert abs(np.mean(residual)) < 0.02 * np.ptp(f["friction_torque_nm"])
+    assert friction_line_nm(f, np.zeros(1))[0] == (f["intercept_nm"] if intercept else 0.0)
+    assert (f["intercept_nm"] != 0.0) == intercept
+    figure = viscous_friction(fit)
+    assert figure.png and ("T_0" in figure.caption) == intercept
+
+
 def test_identified_set_is_a_parameter_file_regen_simulate_accepts(blind, identified, tmp_path):
     archive, truth = blind
     base = load_parameters()

@@ -80,15 +80,21 @@ def torque_constant(fit: Fit) -> ReportFigure:
 
 
 def viscous_friction(fit: Fit) -> ReportFigure:
+    """Fig 6: the fitted line is T_0 + C_v ω where the runs determined the intercept T_0
+    (the return pressure's torque and a Coulomb torque), else the paper's C_v ω."""
     f = fit.figure
     fig, axes = new_figure(1, 1, width_in=6.0, row_height_in=3.6)
     ax = axes[0, 0]
+    with_intercept = bool(f["coulomb_determined"])
     ax.plot(f["speed_rad_s"], f["friction_torque_nm"], ".", markersize=4, color=COLOURS[0], alpha=0.5,
-            label="motor torque less inertial torque, measured")
+            label="motor torque less inertial torque, measured" if with_intercept
+            else "motor torque less inertial and return-pressure torque, measured")
     lo, hi = f["speed_range_rad_s"]
     speed = np.linspace(0.0, hi, 50)
-    ax.plot(speed, f["slope_nm_s_rad"] * speed, color=COLOURS[1],
-            label=f"fit, C_v = {f['slope_nm_s_rad']:.4g} N·m·s/rad")
+    label = f"fit, C_v = {f['slope_nm_s_rad']:.4g} N·m·s/rad"
+    if with_intercept:
+        label = f"fit, T_0 + C_v ω: T_0 = {f['intercept_nm']:.4g} N·m, C_v = {f['slope_nm_s_rad']:.4g} N·m·s/rad"
+    ax.plot(speed, friction_line_nm(f, speed), color=COLOURS[1], label=label)
     ax.set(xlabel="shaft speed ω (rad/s)", ylabel="friction torque T_rf (N·m)")
     top = ax.secondary_xaxis("top", functions=(lambda w: w / RAD_S_PER_RPM, lambda n: n * RAD_S_PER_RPM))
     top.set_xlabel("shaft speed (rpm)")
@@ -98,9 +104,28 @@ def viscous_friction(fit: Fit) -> ReportFigure:
         "Open-circuit runs (I = 0): the motor torque from the measured pressure (Eq 24) less the inertial torque "
         "J_t dω/dt balances the friction C_v ω (Eqs 33-37). "
         f"{estimate_sentence('C_v', fit['c_v_nm_s_rad'])} over {rpm[0]:.0f}-{rpm[1]:.0f} rpm. "
-        f"Runs: {len(fit.runs_used)}. Paper: C_v = 0.018 N·m·s/rad over 447-1698 rpm."
+        + _intercept_sentence(fit) +
+        f" Runs: {len(fit.runs_used)}. Paper: C_v = 0.018 N·m·s/rad over 447-1698 rpm, a line through the origin."
     )
     return rendered(fig, "fig06-viscous-friction", "Viscous friction from open-circuit runs", "Fig 6", caption)
+
+
+def friction_line_nm(figure: dict, speed_rad_s: np.ndarray) -> np.ndarray:
+    """Fig 6's fitted line at these speeds: T_0 + C_v ω with the fitted intercept where
+    the fit determined one (the points then keep the return pressure's torque), else C_v ω."""
+    intercept = figure["intercept_nm"] if figure["coulomb_determined"] else 0.0
+    return intercept + figure["slope_nm_s_rad"] * np.asarray(speed_rad_s)
+
+
+def _intercept_sentence(fit: Fit) -> str:
+    f = fit.figure
+    if not f["coulomb_determined"]:
+        return ("The line goes through the origin, as the paper's: the return pressure's torque D_m P_r/(2π) is "
+                f"taken off the points, and a Coulomb torque is {f['coulomb_reason']}.")
+    coulomb = fit.evidence["coulomb_torque_nm"]
+    return (f"The speed range determines an intercept, {estimate_sentence('T_0', f['constant_torque'])}: the "
+            "return pressure's torque D_m P_r/(2π) and a Coulomb torque, "
+            f"{estimate_sentence('T_c', coulomb)} (evidence for the diagnosis; C_v is the slope alone).")
 
 
 def shaft_inertia(fit: Fit) -> ReportFigure:
