@@ -366,7 +366,7 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples, rest=None) 
         if text is not None:
             group.create_dataset(name, data=text, dtype=h5py.string_dtype())
     if rest is not None:
-        _lay_out_rest(h5, *rest)
+        _lay_out_rest(h5, infos, *rest)
     h5.swmr_mode = True
     h5.flush()
     os.link(creating, path)  # fails rather than replace a file that appeared meanwhile
@@ -374,14 +374,23 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples, rest=None) 
     return h5
 
 
-def _lay_out_rest(h5: h5py.File, rest: RestWindow, arrays: Mapping[str, np.ndarray]) -> None:
-    """/rest: written whole before SWMR starts (it ends before the run's first sample)."""
+def _lay_out_rest(h5: h5py.File, infos: Sequence[ChannelInfo], rest: RestWindow,
+                  arrays: Mapping[str, np.ndarray]) -> None:
+    """/rest, laid out as the run's own samples (seq, a time_s scale, channels with their
+    attributes) and written whole before SWMR starts: it ends before the run's sample 0."""
     group = h5.create_group("rest")
     group.attrs.update({"t0_s": float(rest.t0_s), "duration_s": rest.duration_s})
     group.create_dataset("seq", data=np.asarray(rest.seq, dtype=np.uint64))
+    time_s = group.create_dataset("time_s", data=rest.time_s(), dtype="<f8")
+    time_s.attrs.update({"unit": "s", "description": "run time of each rest sample: t0_s + seq / sample_rate_hz"})
+    time_s.make_scale("time_s")
     channels = group.create_group("channels", track_order=True)
-    for name, values in arrays.items():
-        channels.create_dataset(name, data=values, dtype="<f8")
+    for info in infos:
+        ds = channels.create_dataset(info.name, data=arrays[info.name], dtype="<f8")
+        ds.attrs.update({k: v for k, v in vars(info).items() if k != "name"})
+        ds.attrs["quantisation_step"] = info.quantisation_step
+        ds.dims[0].attach_scale(time_s)
+        ds.dims[0].label = "time_s"
 
 
 def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
