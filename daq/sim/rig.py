@@ -18,7 +18,9 @@ commanded so far replayed from its first sample, the measurement's noise seeded 
 recording depends on the commands and their order, never on when they arrived or how
 fast the host is: pacing (above, and `realtime`) changes when frames are delivered, not
 what they hold. The executor commands a run's set-up and motion before its START and
-names the recording after the run (`name_next_recording`).
+names the recording after the run (`name_next_recording`); a run's rest window is a
+recording of its own before the motion is commanded (the actuator settled: the model at
+rest, held still), named `<run id>:rest`.
 
 The rig is its own parameter set (`parameters`, default the packaged one) with
 `hidden_overrides` on top, the sealed truth (daq/sim/variants.py draws random ones); it
