@@ -11,14 +11,23 @@ A consumer that falls behind: from PENDING_FRAMES_ACK queued frames on, the hear
 `ack_time_s` stops advancing (a simulated rig then waits); beyond PENDING_FRAMES_MAX the
 frames are dropped and become gaps (a real rig does not wait). Reading never stops, so
 commands are answered whatever the consumer does.
+
+Every frame read or sent also goes to the link's listeners (python-can `Listener`s: a
+raw trace, daq/can_trace.py), from the thread that has it, and is counted
+(`frames_received`, `frames_sent`); `between_frames` runs an action at an instant between
+two frames, so counts and trace files agree to the frame. The logger `regen.can` logs
+every frame at DEBUG and every event (commands, states, faults, lost nodes) at INFO; it
+is silent unless configured (`regen run --log-level debug`).
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import defaultdict, deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from typing import TypeVar
 
 import can
 
@@ -26,6 +35,8 @@ from daq.codec import BadFrame, Codec
 from daq.hal import CommandRejected, CommandResult, Fault, NodeLost, RigEvent
 from daq.liveness import Liveness
 
+LOG = logging.getLogger("regen.can")
+T = TypeVar("T")
 NODE_PREFIXES = {"actuator": "ACT", "load_bank": "LB", "drive": "DRIVE", "sensor": "SENSOR"}
 NODE_OF_HEARTBEAT = {f"{prefix}_HEARTBEAT": node for node, prefix in NODE_PREFIXES.items()}
 HEARTBEAT_PERIOD_S = 0.02
@@ -38,7 +49,7 @@ BATCH_WAIT_S = 0.1
 
 
 class CanLink:
-    def __init__(self, bus: can.BusABC, codec: Codec | None = None):
+    def __init__(self, bus: can.BusABC, codec: Codec | None = None, listeners: Sequence[can.Listener] = ()):
         self.bus = bus
         self.codec = codec or Codec()
         self.liveness = Liveness(NODE_PREFIXES)
@@ -48,6 +59,10 @@ class CanLink:
         """The rig time acknowledged to the nodes: all sensor frames before it are queued."""
         self.dropped_frames = 0
         self.frames_received = 0
+        """Frames read from the bus, error frames excepted."""
+        self.frames_sent = 0
+        self._listeners = tuple(listeners)
+        self._tap_lock = threading.Lock()
         self.accept_sensor_frames = False
         self._latest: dict[str, dict] = {}
         self._arrival: dict[str, int] = defaultdict(lambda: -1)
@@ -80,8 +95,17 @@ class CanLink:
 
     def send(self, name: str, **signals: object) -> None:
         frame = self.codec.encode(name, **signals)
+        frame.is_rx = False
         with self._send_lock:
+            frame.timestamp = time.time()
             self.bus.send(frame)
+            LOG.debug("sent %s", frame)
+            self._tapped(frame, sent=True)
+
+    def between_frames(self, action: Callable[[], T]) -> tuple[T, int, int]:
+        """`action()` run between two frames: (its result, frames received, frames sent) then."""
+        with self._tap_lock:
+            return action(), self.frames_received, self.frames_sent
 
     def latest(self, name: str) -> dict | None:
         """The signals of the last frame received of that message."""
@@ -133,6 +157,7 @@ class CanLink:
         self._send_heartbeat()
 
     def log(self, kind: str, source: str, message: str, data: Mapping[str, object] | None = None) -> None:
+        LOG.info("%s from %s: %s", kind, source, message)
         self._events.append(RigEvent(self.rig_time_s, kind, source, message, dict(data or {})))
 
     def drain_events(self) -> list[RigEvent]:
@@ -150,11 +175,23 @@ class CanLink:
                 self.liveness.frame_arrived()  # the host holds the rig back: silence is expected
             elif frame is None:
                 self._check_liveness()
+            else:
+                LOG.debug("received %s", frame)
+                self._tapped(frame, sent=False)
+                if not frame.is_error_frame:
+                    self._handle(frame)
+
+    def _tapped(self, frame: can.Message, sent: bool) -> None:
+        """Count the frame and hand it to the listeners, between_frames waiting meanwhile."""
+        with self._tap_lock:
+            if sent:
+                self.frames_sent += 1
             elif not frame.is_error_frame:
-                self._handle(frame)
+                self.frames_received += 1
+            for listener in self._listeners:
+                listener.on_message_received(frame)
 
     def _handle(self, frame: can.Message) -> None:
-        self.frames_received += 1
         self.liveness.frame_arrived()
         if frame.arbitration_id == self.codec.sensor.frame_id and not frame.is_extended_id:
             if self.accept_sensor_frames:

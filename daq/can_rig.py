@@ -15,8 +15,10 @@ the node's answer (CommandRejected, NodeLost otherwise).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import TypeVar
 
+import can
 import numpy as np
 
 from daq.adc import ChannelCalibration
@@ -46,6 +48,7 @@ BLOCK_MAX_FRAMES = 3334
 BLOCK_MIN_S = 0.05
 """and, if they come within 0.1 s, at least 50 ms of samples."""
 STOP_TIMEOUT_S = 1.0
+T = TypeVar("T")
 
 
 class CanActuator:
@@ -189,9 +192,11 @@ class CanRig:
 
     @classmethod
     def open(cls, config: BusConfig, *, name: str = "regen rig", limits: RigLimits = RigLimits(),
-             calibration: Mapping[str, ChannelCalibration] | None = None) -> CanRig:
+             calibration: Mapping[str, ChannelCalibration] | None = None,
+             listeners: Sequence[can.Listener] = ()) -> CanRig:
+        """`listeners` get every frame read or sent from the first on (a trace: daq/can_trace.py)."""
         bus = open_bus(config)
-        link = CanLink(bus)
+        link = CanLink(bus, listeners=listeners)
         link.start()
         if not link.wait_until(lambda: all(link.liveness.alive(node) for node in NODE_PREFIXES), CONNECT_TIMEOUT_S):
             missing = [node for node in NODE_PREFIXES if not link.liveness.alive(node)]
@@ -208,6 +213,14 @@ class CanRig:
     def frames_received(self) -> int:
         """Frames read from the bus since connecting, of every kind."""
         return self._link.frames_received
+
+    @property
+    def frames_sent(self) -> int:
+        return self._link.frames_sent
+
+    def between_frames(self, action: Callable[[], T]) -> tuple[T, int, int]:
+        """`action()` run between two frames: (its result, frames received, frames sent) then."""
+        return self._link.between_frames(action)
 
     def wait_s(self, duration_s: float) -> None:
         end = self.time_s + duration_s

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
 from daq.adc import ChannelCalibration
+
+T = TypeVar("T")
 
 
 class ActuatorState(enum.IntEnum):
@@ -313,5 +315,17 @@ class Rig(Protocol):
 
     def events(self) -> list[RigEvent]:
         """Events since the last call, oldest first."""
+
+    @property
+    def frames_received(self) -> int:
+        """Frames read from the bus since connecting (error frames excepted)."""
+
+    @property
+    def frames_sent(self) -> int:
+        """Frames sent on the bus since connecting."""
+
+    def between_frames(self, action: Callable[[], T]) -> tuple[T, int, int]:
+        """`action()` run at an instant between two frames: (its result, frames received,
+        frames sent then); a trace switches files there (daq/can_trace.py)."""
 
     def close(self) -> None: ...

@@ -8,7 +8,9 @@ failed; 130 interrupted (Ctrl-C, SIGTERM). In every failure case the rig is left
 
 from __future__ import annotations
 
-from enum import Enum
+import logging
+import sys
+from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -28,12 +30,30 @@ from campaign.execution.folder import ArchiveError
 from campaign.execution.journal import JournalError
 from campaign.planning.plan import PlanError
 from campaign.planning.spec import CampaignError
+from daq.can_trace import TRACE_FORMATS, TraceError
 from daq.hal import RigError
 
 
 class Backend(str, Enum):
     sim = "sim"
     can = "can"
+
+
+class LogLevel(StrEnum):
+    warning = "warning"
+    info = "info"
+    debug = "debug"
+
+
+def configure_logging(level: LogLevel) -> None:
+    """The `regen` loggers (regen.can: the CAN link) to stderr at `level`."""
+    if level is LogLevel.warning:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+    logger = logging.getLogger("regen")
+    logger.setLevel(level.value.upper())
+    logger.addHandler(handler)
 
 
 def register(app: typer.Typer) -> None:
@@ -95,15 +115,21 @@ def run_command(
     yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
     params: Annotated[Path | None, typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
+    can_trace: Annotated[list[Path] | None, typer.Option(
+        "--can-trace", help=f"also write every frame on the bus to this trace ({', '.join(TRACE_FORMATS)}); "
+        "{run_id} in the name: one file per run; repeatable")] = None,
+    log_level: Annotated[LogLevel, typer.Option(help="log the CAN link to stderr (debug: every frame)")] = LogLevel.warning,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     if yes and backend is Backend.can:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
-    folder = execute(file, out, backend.value, resume, yes, params, realtime)
+    configure_logging(log_level)
+    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
 
 
-def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool):
+def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool,
+            can_traces: list[Path]):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
     from model import ParameterError
 
@@ -117,8 +143,9 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
         sim_options = SimOptions(realism=realism_of(campaign), realtime=realtime)
         with progress.bars:
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
-                                sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks())
-    except (CampaignError, ParameterError, ArchiveError, JournalError) as exc:
+                                sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks(),
+                                can_traces=can_traces)
+    except (CampaignError, ParameterError, ArchiveError, JournalError, TraceError) as exc:
         fail(str(exc), ExitCode.BAD_INPUT)
     except PlanError as exc:
         fail(f"{exc}\n  nothing moved, nothing was written", ExitCode.REFUSED)

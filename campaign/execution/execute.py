@@ -11,15 +11,19 @@ the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/jou
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
 the complete runs and redoes the interrupted one (its partial file is set aside in
 `superseded/`, never deleted).
+
+With `can_traces`, every frame on the bus goes to raw CAN traces too (daq/can_trace.py);
+each run file names the traces holding its frames and counts the frames of the run.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +35,7 @@ from campaign.planning.spec import Campaign
 from daq.adc import step
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
+from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
 from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
@@ -89,10 +94,10 @@ class Operator:
 
 @contextmanager
 def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
-             confirm: Callable[[str], bool]) -> Iterator[tuple[CanRig, Operator]]:
-    """The rig the campaign runs on, connected, with its operator."""
+             confirm: Callable[[str], bool], traces: Sequence[CanTrace] = ()) -> Iterator[tuple[CanRig, Operator]]:
+    """The rig the campaign runs on, connected, with its operator; `traces` get every frame."""
     if backend == "can":
-        rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits)
+        rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits, listeners=traces)
         try:
             yield rig, Operator(confirm, None)
         finally:
@@ -104,7 +109,7 @@ def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
                        hidden_overrides=options.hidden_overrides, realism=options.realism,
                        sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
     with sim:
-        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits)
+        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits, listeners=traces)
         try:
             yield rig, Operator(confirm, sim)
         finally:
@@ -129,7 +134,7 @@ def wait_at_rest(rig: CanRig) -> None:
 
 
 def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
-                 progress: Progress) -> None:
+                 progress: Progress, traces: Sequence[CanTrace] = ()) -> None:
     """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
     tripped interlock or a rig error the rig is made safe, the run's file is kept marked
     incomplete, the journal says why, and the exception propagates."""
@@ -141,7 +146,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
                 else:
-                    _journalled_run(entry, plan, folder, rig, journal, progress, stop)
+                    _journalled_run(entry, plan, folder, rig, journal, progress, stop, traces)
         except KeyboardInterrupt:
             rig.make_safe()
             raise Interrupted(INTERRUPTED) from None
@@ -152,13 +157,13 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
 
 
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
-                    progress: Progress, stop: StopRequest) -> None:
+                    progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     attempt = journal.start(run.run_id)
     if attempt > 1:
         folder.set_aside(run.run_id, attempt - 1)
     progress.run_started(run, attempt)
     try:
-        _execute_run(run, plan, folder, rig, progress, stop)
+        _execute_run(run, plan, folder, rig, progress, stop, traces)
     except (KeyboardInterrupt, Interrupted):
         _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
@@ -177,12 +182,13 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
 
 
 def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress,
-                 stop: StopRequest) -> None:
+                 stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
     settle_samples, record_samples = round(run.settle_s * rate), round(run.record_s * rate)
     writer, clock = None, None
+    window = _BusWindow.begin(rig, traces, run.run_id)
     try:
         _set_up(run, rig)
         clock = _StreamClock(rig.time_s)
@@ -194,7 +200,7 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, prog
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, window)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -203,10 +209,31 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, prog
         rig.actuator.stop()
         rig.drive.release()
         _log_events(writer, rig, clock)
+        window.end(rig, traces, writer)
         writer.close(complete=True)
     except BaseException as exc:
-        _abandon(writer, rig, _reason(exc), clock)
+        _abandon(writer, rig, _reason(exc), clock, window, traces)
         raise
+
+
+@dataclass(frozen=True)
+class _BusWindow:
+    """A run's stretch of the bus: the trace files its frames go to, and the frame
+    counters at its start (the run file gets the difference at its end)."""
+
+    trace_paths: tuple[Path, ...]
+    received: int
+    sent: int
+
+    @classmethod
+    def begin(cls, rig: CanRig, traces: Sequence[CanTrace], run_id: str) -> _BusWindow:
+        paths, received, sent = rig.between_frames(lambda: tuple(trace.begin_run(run_id) for trace in traces))
+        return cls(paths, received, sent)
+
+    def end(self, rig: CanRig, traces: Sequence[CanTrace], writer: RunWriter | None) -> None:
+        _, received, sent = rig.between_frames(lambda: [trace.end_run() for trace in traces])
+        if writer is not None:
+            writer.count_can_frames(received - self.received, sent - self.sent)
 
 
 @dataclass(frozen=True)
@@ -250,12 +277,15 @@ def _check_limits(rig: CanRig, block: SensorBlock) -> None:
         raise InterlockTripped("; ".join(str(v) for v in violations))
 
 
-def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int) -> RunWriter:
+def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
+                 window: _BusWindow) -> RunWriter:
     conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
+    path = folder.run_path(run.run_id)
     return RunWriter(
-        folder.run_path(run.run_id), run_id=run.run_id, campaign_id=plan.campaign.name,
+        path, run_id=run.run_id, campaign_id=plan.campaign.name,
+        over_can=True, can_traces=[os.path.relpath(trace, path.parent) for trace in window.trace_paths],
         kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
         started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
@@ -280,13 +310,15 @@ def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> N
         writer.event(event.kind, event.message, clock.run_time_s(event.rig_time_s), event.source)
 
 
-def _abandon(writer: RunWriter | None, rig: CanRig, reason: str, clock: _StreamClock | None = None) -> None:
+def _abandon(writer: RunWriter | None, rig: CanRig, reason: str, clock: _StreamClock | None,
+             window: _BusWindow, traces: Sequence[CanTrace]) -> None:
     """Make the rig safe and keep what was recorded, marked incomplete with the reason."""
     try:
         rig.make_safe()
     finally:
         if writer is not None and clock is not None:
             _log_events(writer, rig, clock)
+        window.end(rig, traces, writer)
         if writer is not None:
             writer.close(complete=False, reason=reason)
 
@@ -329,11 +361,12 @@ class StopRequest:
 def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,
                  params_file: Path | None = None, sim_options: SimOptions | None = None,
                  confirm: Callable[[str], bool] = lambda text: True,
-                 progress: Progress | None = None) -> CampaignFolder:
-    """Plan, refuse what exceeds a limit, then execute into the archive folder `out`.
+                 progress: Progress | None = None, can_traces: Sequence[str | Path] = ()) -> CampaignFolder:
+    """Plan, refuse what exceeds a limit, then execute into the archive folder `out`,
+    every frame on the bus also into each of `can_traces` (daq/can_trace.py).
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
-    ParameterError, PlanError and ArchiveError before anything moves.
+    ParameterError, PlanError, ArchiveError and TraceError before anything moves.
     """
     from campaign.execution.folder import resume_folder, start_folder
     from campaign.planning.plan import build_plan, check_plan
@@ -345,7 +378,15 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     folder = resume_folder(out, campaign_file) if resume else None
     params = load_parameters(folder.parameters_path if folder else params_file)
     plan = check_plan(build_plan(campaign, Predictor(params)))
+    for template in can_traces:
+        check_trace_name(template)
     folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
-    with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
-        execute_plan(plan, folder, rig, operator, progress or Progress())
+    traces = open_traces(can_traces)
+    try:
+        with open_rig(campaign, backend, sim_options, confirm, traces) as (rig, operator):
+            execute_plan(plan, folder, rig, operator, progress or Progress(), traces)
+    finally:
+        problems = stop_traces(traces)
+    if problems:
+        raise TraceError("; ".join(problems) + "; the run files are complete")
     return folder

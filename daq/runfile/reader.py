@@ -43,6 +43,8 @@ class RunFile:
             self.t0_s = float(attrs["t0_s"])
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
+            self.can_traces = tuple(self.path.parent / str(name) for name in attrs.get("can_traces", ()))
+            """The raw CAN trace files holding the run's frames (docs/can-trace.md)."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}
             self.channel_info = {name: read_channel_info(ds) for name, ds in h5["channels"].items()}
@@ -59,6 +61,16 @@ class RunFile:
         if state == "complete" and self.path.name.endswith(PARTIAL_SUFFIX):
             return "incomplete"  # killed between closing and the rename
         return state
+
+    @property
+    def can_frames(self) -> dict[str, int] | None:
+        """Frames the host read (``received``) and sent (``sent``) during the run; None
+        for a run that did not come over CAN (simulated, imported)."""
+        with self._open() as h5:
+            if "can_frames" not in h5:
+                return None
+            row = h5["can_frames"][()]
+            return {name: int(row[name]) for name in row.dtype.names}
 
     @property
     def end_reason(self) -> str:

@@ -54,6 +54,10 @@ EVENT_DTYPE = np.dtype(
 GAP_DTYPE = np.dtype([("first_missing_seq", "<u8"), ("count", "<u8"), ("t_s", "<f8")])
 
 
+CAN_FRAMES_DTYPE = np.dtype([("received", "<u8"), ("sent", "<u8")])
+"""`/can_frames`: frames the host read from and sent on the bus during the run."""
+
+
 class RunFileError(OSError):
     """A file that is not a readable regen run file."""
 

@@ -20,6 +20,7 @@ import numpy as np
 from daq.atomic import fsync_directory
 from daq.channels import CHANNEL_NAMES
 from daq.runfile.schema import (
+    CAN_FRAMES_DTYPE,
     EVENT_DTYPE,
     EVENT_KIND_BYTES,
     GAP_DTYPE,
@@ -42,6 +43,9 @@ class RunWriter:
     """Streams one run into ``NAME.h5.partial``; ``close(complete=True)`` renames it.
 
     ``started_utc`` is when sample 0 was taken (None: unknown); ``t0_s`` its run time.
+    ``over_can``: the samples came over a CAN bus, and ``count_can_frames`` records the
+    frames of the run in ``/can_frames``; ``can_traces``: the raw CAN trace files holding
+    the run's frames, relative to the run file's folder (docs/can-trace.md).
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
     ``chunk_samples`` samples and, from a background thread, at least every
@@ -64,6 +68,8 @@ class RunWriter:
         parameters_toml: str | None = None,
         campaign_toml: str | None = None,
         notes: str | None = None,
+        over_can: bool = False,
+        can_traces: Sequence[str] = (),
         flush_interval_s: float = 0.5,
         chunk_samples: int = 10_000,
     ):
@@ -92,9 +98,10 @@ class RunWriter:
             **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
             "conditions_json": conditions_json(conditions),
             **({"notes": notes} if notes is not None else {}),
+            **({"can_traces": list(can_traces)} if can_traces else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
-        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples)
+        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, over_can)
         self._fd = os.open(self.partial_path, os.O_RDONLY)
         self._lock = threading.Lock()
         self._pending: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -167,6 +174,15 @@ class RunWriter:
         with self._lock:
             self._check_open()
             self._log(kind, message, t_s, source)
+
+    def count_can_frames(self, received: int, sent: int) -> None:
+        """The frames the host read from and sent on the bus during the run (``over_can``)."""
+        with self._lock:
+            self._check_open()
+            if "can_frames" not in self._h5:
+                raise ValueError(f"run {self.path.name} was not opened over_can=True: it has no /can_frames")
+            self._h5["can_frames"][()] = np.array((received, sent), dtype=CAN_FRAMES_DTYPE)
+            self._dirty = True
 
     def flush(self) -> None:
         """Write buffered samples, flush and fsync now."""
@@ -296,7 +312,7 @@ def write_run(
     return writer.path
 
 
-def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.File:
+def _create_swmr_file(path, header, infos, snapshots, chunk_samples, over_can) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
     h5 = h5py.File(creating, "w", libver="latest")
@@ -312,6 +328,8 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples) -> h5py.Fil
         ds.attrs["quantisation_step"] = info.quantisation_step
     h5.create_dataset("gaps", shape=(0,), maxshape=(None,), chunks=(256,), dtype=GAP_DTYPE)
     h5.create_dataset("events", shape=(0,), maxshape=(None,), chunks=(64,), dtype=EVENT_DTYPE)
+    if over_can:
+        h5.create_dataset("can_frames", data=np.zeros((), dtype=CAN_FRAMES_DTYPE))
     group = h5.create_group("snapshots")
     for name, text in snapshots.items():
         if text is not None:
