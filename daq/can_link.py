@@ -12,8 +12,9 @@ A consumer that falls behind: from PENDING_FRAMES_ACK queued frames on, the hear
 frames are dropped and become gaps (a real rig does not wait). Reading never stops, so
 commands are answered whatever the consumer does.
 
-Every frame read or sent also goes to the link's listeners (python-can `Listener`s: a
-raw trace, daq/can_trace.py), from the thread that has it, and is counted
+Every frame read or sent is stamped with the host's clock (time.time(), never going
+back) and goes to the link's listeners (python-can `Listener`s: a raw trace,
+daq/can_trace.py), from the thread that has it, and is counted
 (`frames_received`, `frames_sent`); `between_frames` runs an action at an instant between
 two frames, so counts and trace files agree to the frame. The logger `regen.can` logs
 every frame at DEBUG and every event (commands, states, faults, lost nodes) at INFO; it
@@ -63,6 +64,7 @@ class CanLink:
         self.frames_sent = 0
         self._listeners = tuple(listeners)
         self._tap_lock = threading.Lock()
+        self._last_stamp_s = 0.0
         self.accept_sensor_frames = False
         self._latest: dict[str, dict] = {}
         self._arrival: dict[str, int] = defaultdict(lambda: -1)
@@ -97,7 +99,6 @@ class CanLink:
         frame = self.codec.encode(name, **signals)
         frame.is_rx = False
         with self._send_lock:
-            frame.timestamp = time.time()
             self.bus.send(frame)
             LOG.debug("sent %s", frame)
             self._tapped(frame, sent=True)
@@ -182,8 +183,12 @@ class CanLink:
                     self._handle(frame)
 
     def _tapped(self, frame: can.Message, sent: bool) -> None:
-        """Count the frame and hand it to the listeners, between_frames waiting meanwhile."""
+        """Stamp the frame with the host's clock, count it and hand it to the listeners,
+        between_frames waiting meanwhile. One clock for both directions keeps the
+        timestamps in the order the host saw the frames, which every trace format needs
+        (an interface's own receive timestamps may run on another clock)."""
         with self._tap_lock:
+            self._last_stamp_s = frame.timestamp = max(time.time(), self._last_stamp_s)
             if sent:
                 self.frames_sent += 1
             elif not frame.is_error_frame:

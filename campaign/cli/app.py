@@ -25,6 +25,7 @@ def _register() -> None:
         "campaign.cli.analysis",
         "campaign.cli.report",
         "campaign.cli.diagnose",
+        "campaign.cli.trace",
     ):
         importlib.import_module(module).register(app)
 
