@@ -100,8 +100,8 @@ class CanLink:
         frame.is_rx = False
         with self._send_lock:
             self.bus.send(frame)
-            LOG.debug("sent %s", frame)
             self._tapped(frame, sent=True)
+            LOG.debug("sent %s", frame)
 
     def between_frames(self, action: Callable[[], T]) -> tuple[T, int, int]:
         """`action()` run between two frames: (its result, frames received, frames sent) then."""
@@ -158,7 +158,7 @@ class CanLink:
         self._send_heartbeat()
 
     def log(self, kind: str, source: str, message: str, data: Mapping[str, object] | None = None) -> None:
-        LOG.info("%s from %s: %s", kind, source, message)
+        LOG.info("%s (%s): %s", kind, source, message)
         self._events.append(RigEvent(self.rig_time_s, kind, source, message, dict(data or {})))
 
     def drain_events(self) -> list[RigEvent]:
@@ -177,8 +177,8 @@ class CanLink:
             elif frame is None:
                 self._check_liveness()
             else:
-                LOG.debug("received %s", frame)
                 self._tapped(frame, sent=False)
+                LOG.debug("received %s", frame)
                 if not frame.is_error_frame:
                     self._handle(frame)
 

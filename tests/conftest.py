@@ -1,10 +1,18 @@
-"""Shared fixtures: the default parameter set and a few simulated runs, computed once."""
+"""Shared fixtures: the default parameter set, a few simulated runs computed once, and the
+command line as a subprocess."""
 
 from __future__ import annotations
 
 import pytest
 
 from model import Experiment, Sine, load_parameters, simulate
+from tests.cli import run_regen
+
+
+@pytest.fixture(scope="session")
+def regen():
+    """`regen(*args, cwd=ROOT, timeout=600)`: the CLI in a subprocess -> CompletedProcess."""
+    return run_regen
 
 
 @pytest.fixture(scope="session")

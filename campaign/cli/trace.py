@@ -6,6 +6,7 @@ that does not parse).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -36,8 +37,7 @@ def decode_command(
     quiet = json_out is not None and str(json_out) == "-"
     try:
         if not (summary_only or quiet):
-            for line in decoded_lines(file, codec):
-                console.print(line, markup=False, soft_wrap=True)
+            sys.stdout.writelines(line + "\n" for line in decoded_lines(file, codec))
         summary = summarize(file, codec=codec)
     except TraceReadError as exc:
         fail(str(exc))

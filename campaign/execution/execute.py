@@ -374,12 +374,12 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     from campaign.planning.spec import load_campaign
     from model import load_parameters
 
+    for template in can_traces:
+        check_trace_name(template)
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None
     params = load_parameters(folder.parameters_path if folder else params_file)
     plan = check_plan(build_plan(campaign, Predictor(params)))
-    for template in can_traces:
-        check_trace_name(template)
     folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
     traces = open_traces(can_traces)
     try:

@@ -43,7 +43,8 @@ class RunFile:
             self.t0_s = float(attrs["t0_s"])
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
-            self.can_traces = tuple(self.path.parent / str(name) for name in attrs.get("can_traces", ()))
+            self.can_traces = tuple(Path(os.path.normpath(self.path.parent / str(name)))
+                                    for name in attrs.get("can_traces", ()))
             """The raw CAN trace files holding the run's frames (docs/can-trace.md)."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}

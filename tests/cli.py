@@ -1,0 +1,16 @@
+"""The regen command line as a real subprocess, for the tests (conftest.py's `regen` fixture)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+REGEN = [sys.executable, "-m", "campaign.cli"]
+"""The command line, for a test that needs the process itself (Popen, signals)."""
+
+
+def run_regen(*args: str | Path, cwd: Path = ROOT, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    """`regen ARGS...` from the repository's root, output captured as text."""
+    return subprocess.run([*REGEN, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=timeout)
