@@ -2,7 +2,8 @@
 through the host's HAL into the HDF5 recorder.
 
 Streams 10 minutes of rig time (10 kHz, every channel; 1 Hz / 25 mm sine, 20 ohm,
-0.32 L) and prints
+0.32 L) twice in one process, without and then with a raw CAN trace of every frame
+(daq/can_trace.py; `--trace FORMAT`, .blf by default), and prints for each
 - samples/s and frames/s through the host (per wall second), and frames per rig second;
 - lost samples (must be 0);
 - the share of one core used by the host side (its receive and heartbeat threads, the
@@ -10,9 +11,13 @@ Streams 10 minutes of rig time (10 kHz, every channel; 1 Hz / 25 mm sine, 20 ohm
   and what that is per rig second: the share of a core a real-time rig would take;
 - wall time per simulated second;
 - the bus load these frames would put on a real 1/5 Mbit/s CAN FD bus, with the
-  stuffing of the sensor frames counted exactly (docs/can-protocol.md, "Bus load").
+  stuffing of the sensor frames counted exactly (docs/can-protocol.md, "Bus load");
 
-Run: .venv/bin/python bench/stream.py [--duration-s 600]
+then the trace's cost: host CPU per rig second with the trace against without (a ratio
+in the same process, so other load on the machine cancels out as far as it can), and the
+frames the trace holds against the frames the host counted.
+
+Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv]
 """
 
 from __future__ import annotations
@@ -21,23 +26,27 @@ import argparse
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+import can
 import numpy as np
 
 from daq import busload
 from daq.adc import physical_to_counts
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
+from daq.can_trace import TRACE_FORMATS, CanTrace
 from daq.channels import CHANNEL_NAMES, CHANNELS
 from daq.codec import Codec
 from daq.runfile import ChannelInfo, RunFile, RunWriter
 from daq.sim import SimulatedRig
 
 RATE_HZ = 10_000
-HOST_THREADS = ("MainThread", "regen-host-rx", "regen-host-heartbeat", "RunWriter flush")
+HOST_THREADS = ("MainThread", "regen-host-rx", "regen-host-heartbeat", "RunWriter flush", "regen-can-trace")
 STUFFING_SAMPLE_FRAMES = 3_000
+WARM_UP_S = 2.0
 
 
 def thread_cpu_s() -> dict[str, float]:
@@ -81,16 +90,32 @@ def other_frames_load(bitrate: float, data_bitrate: float) -> float:
     return busload.load(traffic, bitrate, data_bitrate)
 
 
-def main(duration_s: float) -> None:
+@dataclass(frozen=True)
+class Stream:
+    rig_s: float
+    wall_s: float
+    received: int
+    lost: int
+    gap_events: int
+    frames: int
+    host_cpu_s: float
+    sim_cpu_s: float
+    sensor_load: float
+    measured_frames: int
+    traced_frames: int | None
+
+
+def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None) -> Stream:
+    """One acquisition of duration_s rig time into a run file, traced or not."""
     n_samples = int(duration_s * RATE_HZ)
-    config = BusConfig(channel="bench-stream")
-    with tempfile.TemporaryDirectory() as folder, SimulatedRig(config, accumulator_l=0.32), \
-            CanRig.open(config) as rig:
+    config = BusConfig(channel=f"bench-stream-{name}")
+    trace = CanTrace(folder / f"{name}{trace_suffix}") if trace_suffix else None
+    with SimulatedRig(config, accumulator_l=0.32), CanRig.open(config, listeners=[trace] if trace else []) as rig:
         rig.load_bank.set_resistance_ohm(20.0)
         rig.sensors.start(RATE_HZ)
         rig.actuator.sine(1.0, 0.025)
-        path = Path(folder) / "bench.h5"
-        writer = RunWriter(path, run_id="bench", campaign_id="bench", kind="sine",
+        path = folder / f"{name}.h5"
+        writer = RunWriter(path, run_id=name, campaign_id="bench", kind="sine",
                            conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
                            sample_rate_hz=RATE_HZ, started_utc=datetime.now(UTC),
                            channels=[ChannelInfo.nominal(name) for name in CHANNEL_NAMES])
@@ -100,26 +125,55 @@ def main(duration_s: float) -> None:
         rig.sensors.stop()
         gap_events = [e for e in rig.events() if e.kind in ("gap", "host_overrun")]
         writer.close(complete=True)
-        sensor_load, measured_frames = sensor_frame_load(path, 1e6, 5e6)
-    wall_s = wall_after - wall_before
-    rig_s = received / RATE_HZ
+    total_frames = rig.frames_received + rig.frames_sent  # the link has stopped: final
+    traced = None
+    if trace is not None:
+        trace.stop()
+        cpu_after = {**cpu_after, "regen-can-trace": cpu_after.get("regen-can-trace", 0.0)}
+        traced = sum(1 for _ in can.LogReader(trace.path)) - total_frames
+    sensor_load, measured_frames = sensor_frame_load(path, 1e6, 5e6)
     used = {name: cpu_after[name] - cpu_before.get(name, 0.0) for name in cpu_after}
-    host_s = sum(seconds for name, seconds in used.items() if is_host(name))
-    frames = frames_after - frames_before
-    print(f"rig time streamed     {rig_s:.1f} s of {len(CHANNEL_NAMES)} channels at {RATE_HZ} Hz, in {wall_s:.1f} s wall")
-    print(f"samples/s             {received / wall_s:,.0f}")
-    print(f"frames/s              {frames / wall_s:,.0f} through the host ({frames / rig_s:,.0f} per rig second)")
-    print(f"lost samples          {lost} (gap events after the window: {len(gap_events)})")
-    print(f"host side             {host_s / wall_s:.1%} of one core  (simulated rig: {used.get('regen-sim', 0.0) / wall_s:.1%}); "
-          f"{host_s / rig_s * 1e3:.0f} ms CPU per rig second, {host_s / rig_s:.1%} of a core in real time")
-    print(f"time per rig second   {wall_s / rig_s * 1e3:.1f} ms")
-    print(f"bus load at 1/5 Mbit/s {sensor_load + other_frames_load(1e6, 5e6):.1%} "
-          f"(sensor stream {sensor_load:.1%}, stuffing counted on {measured_frames} frames)")
-    if lost or gap_events:
+    return Stream(rig_s=received / RATE_HZ, wall_s=wall_after - wall_before, received=received, lost=lost,
+                  gap_events=len(gap_events), frames=frames_after - frames_before,
+                  host_cpu_s=sum(seconds for name, seconds in used.items() if is_host(name)),
+                  sim_cpu_s=used.get("regen-sim", 0.0), sensor_load=sensor_load, measured_frames=measured_frames,
+                  traced_frames=traced)
+
+
+def report(label: str, s: Stream) -> None:
+    print(f"-- {label}")
+    print(f"rig time streamed     {s.rig_s:.1f} s of {len(CHANNEL_NAMES)} channels at {RATE_HZ} Hz, in {s.wall_s:.1f} s wall")
+    print(f"samples/s             {s.received / s.wall_s:,.0f}")
+    print(f"frames/s              {s.frames / s.wall_s:,.0f} through the host ({s.frames / s.rig_s:,.0f} per rig second)")
+    print(f"lost samples          {s.lost} (gap events after the window: {s.gap_events})")
+    print(f"host side             {s.host_cpu_s / s.wall_s:.1%} of one core  (simulated rig: {s.sim_cpu_s / s.wall_s:.1%}); "
+          f"{s.host_cpu_s / s.rig_s * 1e3:.0f} ms CPU per rig second, {s.host_cpu_s / s.rig_s:.1%} of a core in real time")
+    print(f"time per rig second   {s.wall_s / s.rig_s * 1e3:.1f} ms")
+    print(f"bus load at 1/5 Mbit/s {s.sensor_load + other_frames_load(1e6, 5e6):.1%} "
+          f"(sensor stream {s.sensor_load:.1%}, stuffing counted on {s.measured_frames} frames)")
+
+
+def main(duration_s: float, trace_suffix: str) -> None:
+    with tempfile.TemporaryDirectory() as folder:
+        stream(WARM_UP_S, Path(folder), "warm-up", trace_suffix)  # compiles and caches what both need
+        plain = stream(duration_s, Path(folder), "plain", None)
+        traced = stream(duration_s, Path(folder), "traced", trace_suffix)
+    report("without a trace", plain)
+    report(f"with a {trace_suffix} trace of every frame", traced)
+    cost = (traced.host_cpu_s / traced.rig_s) / (plain.host_cpu_s / plain.rig_s)
+    print("-- the trace's cost")
+    print(f"host CPU per rig second, traced / plain   {cost:.2f}")
+    print(f"wall time per rig second, traced / plain  {(traced.wall_s / traced.rig_s) / (plain.wall_s / plain.rig_s):.2f}")
+    print(f"frames in the trace beyond the host's count: {traced.traced_frames} (must be 0)")
+    if plain.lost or plain.gap_events or traced.lost or traced.gap_events:
         raise SystemExit("samples were lost")
+    if traced.traced_frames:
+        raise SystemExit("the trace does not hold exactly the frames the host counted")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=600.0, help="rig time to stream (default 600 s)")
-    main(parser.parse_args().duration_s)
+    parser.add_argument("--duration-s", type=float, default=600.0, help="rig time to stream, each time (default 600 s)")
+    parser.add_argument("--trace", choices=sorted(TRACE_FORMATS), default=".blf", help="trace format (default .blf)")
+    arguments = parser.parse_args()
+    main(arguments.duration_s, arguments.trace)
