@@ -47,6 +47,8 @@ RATE_HZ = 10_000
 HOST_THREADS = ("MainThread", "regen-host-rx", "regen-host-heartbeat", "RunWriter flush", "regen-can-trace")
 STUFFING_SAMPLE_FRAMES = 3_000
 WARM_UP_S = 2.0
+PENDING_FRAMES_LEFT = 10
+"""Frames the trace may still hold when the clock stops (heartbeats keep coming)."""
 
 
 def thread_cpu_s() -> dict[str, float]:
@@ -121,16 +123,18 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None)
                            channels=[ChannelInfo.nominal(name) for name in CHANNEL_NAMES])
         cpu_before, frames_before, wall_before = thread_cpu_s(), rig.frames_received, time.perf_counter()
         received, lost = record(rig, writer, n_samples)
-        cpu_after, frames_after, wall_after = thread_cpu_s(), rig.frames_received, time.perf_counter()
+        frames_after = rig.frames_received
         rig.sensors.stop()
+        while trace is not None and trace.pending > PENDING_FRAMES_LEFT:  # the trace's work counted in full
+            time.sleep(0.001)
+        cpu_after, wall_after = thread_cpu_s(), time.perf_counter()
         gap_events = [e for e in rig.events() if e.kind in ("gap", "host_overrun")]
         writer.close(complete=True)
     total_frames = rig.frames_received + rig.frames_sent  # the link has stopped: final
     traced = None
     if trace is not None:
         trace.stop()
-        cpu_after = {**cpu_after, "regen-can-trace": cpu_after.get("regen-can-trace", 0.0)}
-        traced = sum(1 for _ in can.LogReader(trace.path)) - total_frames
+        traced = sum(1 for _ in can.LogReader(trace.path)) - total_frames  # type: ignore[arg-type]
     sensor_load, measured_frames = sensor_frame_load(path, 1e6, 5e6)
     used = {name: cpu_after[name] - cpu_before.get(name, 0.0) for name in cpu_after}
     return Stream(rig_s=received / RATE_HZ, wall_s=wall_after - wall_before, received=received, lost=lost,

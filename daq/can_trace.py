@@ -102,6 +102,11 @@ class CanTrace(can.Listener):
         """The campaign's trace file (None when there is one per run)."""
         return self._campaign_path
 
+    @property
+    def pending(self) -> int:
+        """Frames queued and not yet written (the memory a slow disk costs)."""
+        return self._queue.qsize()
+
     def on_message_received(self, msg: can.Message) -> None:
         """Called by the link for every frame, from its threads: queue it, nothing more."""
         self._queue.put(msg)

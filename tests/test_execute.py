@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
+from campaign.execution.backends import BACKENDS, UnknownBackend, load_backend
 from campaign.execution.execute import Interrupted, Progress, execute_plan, open_rig
 from campaign.execution.folder import start_folder
 from campaign.execution.journal import Journal
@@ -18,21 +18,18 @@ from campaign.planning.plan import build_plan
 from campaign.planning.predict import Predictor
 from campaign.planning.spec import load_campaign
 from daq.archive import Archive
+from daq.runfile import RunFile
+from tests.cli import REGEN
 
 QUICK = Path(__file__).resolve().parent.parent / "campaigns" / "quick.toml"
 SHORT = Path(__file__).resolve().parent / "campaigns" / "resume.toml"
-REGEN = [sys.executable, "-m", "campaign.cli"]
-
-
-def regen(*args, timeout=300):
-    return subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=timeout)
 
 
 def planned_ids(archive: Path) -> list[str]:
     return [run["run_id"] for run in json.loads((archive / "plan.json").read_text())["runs"]]
 
 
-def test_quick_campaign_runs_end_to_end_through_the_cli(tmp_path):
+def test_quick_campaign_runs_end_to_end_through_the_cli(tmp_path, regen):
     archive = tmp_path / "quick"
     proc = regen("run", str(QUICK), "--backend", "sim", "--out", str(archive), "--yes")
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -75,7 +72,7 @@ def _wait_for_running(archive: Path, run_index: int, proc, timeout_s=120.0) -> N
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
-def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig):
+def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig, regen):
     archive = tmp_path / "quick"
     proc = subprocess.Popen([*REGEN, "run", str(SHORT), "--out", str(archive), "--yes"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -120,18 +117,20 @@ def test_ctrl_c_leaves_the_simulated_rig_on_hold_with_the_load_open(tmp_path):
     with open_rig(campaign, "sim", None, lambda text: True) as (rig, operator):
         with pytest.raises(Interrupted):
             execute_plan(plan, folder, rig, operator, Progress(block=ctrl_c_mid_sweep))
-        sim = operator.sim
+        sim = operator.hands.sim
         time.sleep(0.1)
         assert sim.actuator.state == "HOLDING"
         assert sim.load_bank.load_ohm is None
         assert sim.drive.speed_rad_s is None
-    partial = [p for p in (tmp_path / "a").iterdir() if p.name.endswith(".h5.partial")]
-    assert partial == [] or all("sweep" in p.name for p in partial)
     interrupted = [r for r in Journal(folder.journal_path).records().values() if r.state == "incomplete"]
     assert len(interrupted) == 1 and "Ctrl-C" in interrupted[0].reason
+    partial = [p for p in (tmp_path / "a").iterdir() if p.name.endswith(".h5.partial")]
+    assert [p.name for p in partial] == [f"{interrupted[0].run_id}.h5.partial"]  # recording had begun: kept
+    kept = RunFile(partial[0])
+    assert kept.kind == "sine" and kept.state == "aborted" and "Ctrl-C" in kept.end_reason and kept.n_samples > 0
 
 
-def test_a_plan_predicted_to_exceed_a_limit_is_refused_before_anything_moves(tmp_path):
+def test_a_plan_predicted_to_exceed_a_limit_is_refused_before_anything_moves(tmp_path, regen):
     campaign_file = tmp_path / "tight.toml"
     campaign_file.write_text(QUICK.read_text().replace("manual_step_s = 60", "manual_step_s = 60\n\n[limits]\ncurrent_max_a = 2.0"))
     proc = regen("run", str(campaign_file), "--out", str(tmp_path / "a"), "--yes")
@@ -156,18 +155,25 @@ def test_a_live_limit_violation_trips_the_interlock(tmp_path):
         with pytest.raises(InterlockTripped, match="p_"):
             execute_plan(plan, folder, rig, operator, Progress())
         time.sleep(0.1)
-        assert operator.sim.actuator.state == "HOLDING"
-        assert operator.sim.load_bank.load_ohm is None
+        assert operator.hands.sim.actuator.state == "HOLDING"
+        assert operator.hands.sim.load_bank.load_ohm is None
     failed = [r for r in Journal(folder.journal_path).records().values() if r.state == "failed"]
     assert len(failed) == 1 and "interlock" in failed[0].reason and "pressure_max_pa" in failed[0].reason
 
 
 @pytest.mark.slow
-def test_demo_runs_every_step_and_says_where_the_results_are(tmp_path):
+def test_demo_runs_every_step_and_says_where_the_results_are(tmp_path, regen):
     out = tmp_path / "demo"
     proc = regen("demo", "--out", str(out), timeout=900)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert f"resultsin{out}" in "".join(proc.stdout.split())  # the results table's title, however it wraps
     for result in ("plan.json", "status.json", "identified.toml", "etav.json", "report/report.html", "diagnosis.json"):
         assert (out / result).exists(), result
-        assert str(out / result) in proc.stdout.replace("\n", "") or result.split("/")[0] in proc.stdout
     assert json.loads((out / "diagnosis.json").read_text())["significant"] is False  # the simulated rig is the model
+
+
+def test_backends_come_from_the_registry_and_an_unknown_one_is_named():
+    assert set(BACKENDS) == {"sim", "can"}
+    assert {name: load_backend(name).simulated for name in BACKENDS} == {"sim": True, "can": False}
+    with pytest.raises(UnknownBackend, match="rig backend 'pcan' not supported; choose one of sim, can"):
+        load_backend("pcan")

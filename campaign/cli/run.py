@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from enum import Enum, StrEnum
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -19,24 +19,18 @@ from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainin
 from rich.progress import Progress as RichProgress
 
 from campaign.cli.common import ExitCode, console, fail
-from campaign.execution.execute import (
-    Interrupted,
-    Progress,
-    SimOptions,
-    realism_of,
-    run_campaign,
-)
+from campaign.execution.backends import BACKENDS, load_backend
+from campaign.execution.execute import Interrupted, Progress, run_campaign
 from campaign.execution.folder import ArchiveError
 from campaign.execution.journal import JournalError
+from campaign.execution.sim_options import SimOptions, realism_of
 from campaign.planning.plan import PlanError
 from campaign.planning.spec import CampaignError
 from daq.can_trace import TRACE_FORMATS, TraceError
 from daq.hal import RigError
 
-
-class Backend(str, Enum):
-    sim = "sim"
-    can = "can"
+Backend = StrEnum("Backend", {name: name for name in BACKENDS})
+"""The --backend choices: the registry's names."""
 
 
 class LogLevel(StrEnum):
@@ -110,18 +104,18 @@ def confirmation(yes: bool):
 def run_command(
     file: Annotated[Path, typer.Argument(help="campaign TOML file, e.g. campaigns/quick.toml")],
     out: Annotated[Path, typer.Option(help="archive folder (one per campaign)")],
-    backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend.sim,
+    backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend("sim"),
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted archive: skip complete runs, redo the interrupted one")] = False,
     yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
     params: Annotated[Path | None, typer.Option(help="parameter set for the predictions (default: the paper's)")] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
     can_trace: Annotated[list[Path] | None, typer.Option(
-        "--can-trace", help=f"also write every frame on the bus to this trace ({', '.join(TRACE_FORMATS)}); "
+        "--can-trace", metavar="FILE", help=f"also write every frame on the bus to this trace ({', '.join(TRACE_FORMATS)}); "
         "{run_id} in the name: one file per run; repeatable")] = None,
     log_level: Annotated[LogLevel, typer.Option(help="log the CAN link to stderr (debug: every frame)")] = LogLevel.warning,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
-    if yes and backend is Backend.can:
+    if yes and not load_backend(backend.value).simulated:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
     configure_logging(log_level)
     folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])

@@ -1,8 +1,9 @@
 """Executing a plan through the HAL, with the journal: `regen run`.
 
-One code path for the real and the simulated rig: both are a `CanRig` on a python-can
-bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRig` (the
-full model, daq/sim/) answers on it.
+One code path for the real and the simulated rig, typed against the HAL (`daq.hal.Rig`):
+the backend (campaign/execution/backends/, chosen by name) connects a `CanRig` on a
+python-can bus; with the sim backend the bus is python-can's virtual one and a
+`SimulatedRig` (the full model, daq/sim/) answers on it.
 
 Each run: set the load (or open it), set the drive (offline runs) or start the sine,
 start the sensor stream, let it settle (interlocks checked on every block), record the
@@ -25,21 +26,18 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
+from campaign.execution.backends import ManualStepHook, load_backend
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import Journal
+from campaign.execution.sim_options import SimOptions
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign
-from daq.adc import step
-from daq.bus import BusConfig
-from daq.can_rig import CanRig
 from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
-from daq.channels import CHANNELS
-from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
+from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
-from daq.sim import Realism, SimulatedRig
 
 RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
@@ -57,17 +55,6 @@ class Interrupted(Exception):
 
 
 @dataclass
-class SimOptions:
-    """What the simulated rig does that the host side never sees."""
-
-    hidden_overrides: Mapping[str, float] = field(default_factory=dict)
-    realism: Realism = field(default_factory=Realism)
-    realtime: bool = False
-    sim_rate_hz: float | None = None
-    """Rate the simulated sensor node samples at; the campaign's rate by default."""
-
-
-@dataclass
 class Progress:
     """Callbacks for the terminal (or a test): all optional."""
 
@@ -78,52 +65,30 @@ class Progress:
 
 
 class Operator:
-    """Manual steps: the person at the rig, or the simulated rig's stand-in."""
+    """Manual steps: the person at the rig confirms each; the backend then does its part
+    (the simulated rig fits the accumulator itself)."""
 
-    def __init__(self, confirm: Callable[[str], bool], sim: SimulatedRig | None) -> None:
+    def __init__(self, confirm: Callable[[str], bool], hands: ManualStepHook) -> None:
         self.confirm = confirm
-        self.sim = sim
+        self.hands = hands
 
-    def perform(self, step: ManualStep, rig: CanRig) -> None:
+    def perform(self, step: ManualStep, rig: Rig) -> None:
         wait_at_rest(rig)
         if not self.confirm(f"manual step {step.step_id}: {step.instruction}"):
             raise Interrupted(f"operator declined manual step {step.step_id}")
-        if self.sim is not None and step.action == "fit_accumulator":
-            self.sim.change_accumulator(step.accumulator_l)
+        self.hands(step)
 
 
 @contextmanager
 def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
-             confirm: Callable[[str], bool], traces: Sequence[CanTrace] = ()) -> Iterator[tuple[CanRig, Operator]]:
-    """The rig the campaign runs on, connected, with its operator; `traces` get every frame."""
-    if backend == "can":
-        rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits, listeners=traces)
-        try:
-            yield rig, Operator(confirm, None)
-        finally:
-            rig.close()
-        return
-    options = sim_options or SimOptions(realism=realism_of(campaign))
-    bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
-    sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0],
-                       hidden_overrides=options.hidden_overrides, realism=options.realism,
-                       sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
-    with sim:
-        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits, listeners=traces)
-        try:
-            yield rig, Operator(confirm, sim)
-        finally:
-            rig.close()
+             confirm: Callable[[str], bool], traces: Sequence[CanTrace] = ()) -> Iterator[tuple[Rig, Operator]]:
+    """The rig the campaign runs on (`backend`: a name in BACKENDS), connected, with its
+    operator; `traces` get every frame on its bus."""
+    with load_backend(backend).connect(campaign, sim_options, traces) as (rig, hands):
+        yield rig, Operator(confirm, hands)
 
 
-def realism_of(campaign: Campaign) -> Realism:
-    """The campaign's [simulated_rig] table as the simulated sensor node's Realism."""
-    cfg = campaign.simulated_rig
-    return Realism(noise_std={c.name: cfg.noise_counts * step(c) for c in CHANNELS},
-                   frame_loss=cfg.frame_loss, seed=cfg.seed)
-
-
-def wait_at_rest(rig: CanRig) -> None:
+def wait_at_rest(rig: Rig) -> None:
     """Stop the actuator and wait until it is idle at mid-stroke (manual steps need it)."""
     rig.actuator.stop()
     deadline = time.monotonic() + AT_REST_TIMEOUT_S
@@ -133,7 +98,7 @@ def wait_at_rest(rig: CanRig) -> None:
         rig.wait_s(SETTLE_POLL_S)
 
 
-def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
+def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
                  progress: Progress, traces: Sequence[CanTrace] = ()) -> None:
     """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
     tripped interlock or a rig error the rig is made safe, the run's file is kept marked
@@ -156,7 +121,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
     rig.make_safe()
 
 
-def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, journal: Journal,
+def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, journal: Journal,
                     progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     attempt = journal.start(run.run_id)
     if attempt > 1:
@@ -181,7 +146,7 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
     progress.run_finished(run, state, reason)
 
 
-def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, progress: Progress,
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, progress: Progress,
                  stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
@@ -226,11 +191,11 @@ class _BusWindow:
     sent: int
 
     @classmethod
-    def begin(cls, rig: CanRig, traces: Sequence[CanTrace], run_id: str) -> _BusWindow:
+    def begin(cls, rig: Rig, traces: Sequence[CanTrace], run_id: str) -> _BusWindow:
         paths, received, sent = rig.between_frames(lambda: tuple(trace.begin_run(run_id) for trace in traces))
         return cls(paths, received, sent)
 
-    def end(self, rig: CanRig, traces: Sequence[CanTrace], writer: RunWriter | None) -> None:
+    def end(self, rig: Rig, traces: Sequence[CanTrace], writer: RunWriter | None) -> None:
         _, received, sent = rig.between_frames(lambda: [trace.end_run() for trace in traces])
         if writer is not None:
             writer.count_can_frames(received - self.received, sent - self.sent)
@@ -252,7 +217,7 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _set_up(run: Run, rig: CanRig) -> None:
+def _set_up(run: Run, rig: Rig) -> None:
     wait_at_rest(rig)
     rig.clear_faults()
     load = run.conditions.load_ohm
@@ -266,12 +231,12 @@ def _set_up(run: Run, rig: CanRig) -> None:
         rig.drive.release()
 
 
-def _start_motion(run: Run, rig: CanRig) -> None:
+def _start_motion(run: Run, rig: Rig) -> None:
     if not run.is_offline:
         rig.actuator.sine(run.conditions.frequency_hz, run.conditions.amplitude_m)
 
 
-def _check_limits(rig: CanRig, block: SensorBlock) -> None:
+def _check_limits(rig: Rig, block: SensorBlock) -> None:
     violations: list[LimitViolation] = rig.limits.violations(block.channels)
     if violations:
         raise InterlockTripped("; ".join(str(v) for v in violations))
@@ -301,7 +266,7 @@ def _record(writer: RunWriter, block: SensorBlock, first: int, end: int) -> None
     writer.append({name: values[lo:hi] for name, values in block.channels.items()}, block.first_sample + lo - first)
 
 
-def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> None:
+def _log_events(writer: RunWriter | None, rig: Rig, clock: _StreamClock) -> None:
     """The rig's events since the last call into the run file, on the run's time axis
     (events of the settling period come first, at times before t0_s)."""
     if writer is None:
@@ -310,7 +275,7 @@ def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> N
         writer.event(event.kind, event.message, clock.run_time_s(event.rig_time_s), event.source)
 
 
-def _abandon(writer: RunWriter | None, rig: CanRig, reason: str, clock: _StreamClock | None,
+def _abandon(writer: RunWriter | None, rig: Rig, reason: str, clock: _StreamClock | None,
              window: _BusWindow, traces: Sequence[CanTrace]) -> None:
     """Make the rig safe and keep what was recorded, marked incomplete with the reason."""
     try:
