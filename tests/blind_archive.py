@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -25,6 +23,7 @@ from campaign.execution.simulated_run import write_solution
 from daq.adc import counts_to_physical, physical_to_counts
 from daq.channels import CHANNEL_BY_NAME
 from model import Experiment, Hold, ParameterSet, Sine, load_parameters, simulate
+from tests.cli import run_regen
 
 SEED = 20160386
 NOISE_COUNTS = 2.0
@@ -121,11 +120,6 @@ def _load_truth(path: Path) -> dict:
     return {"parameters": params, "runs": runs}
 
 
-def regen(*args: str) -> subprocess.CompletedProcess:
-    """The regen command line in a subprocess."""
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], capture_output=True, text=True, timeout=600)
-
-
 def round_trip(folder: Path, archive: Path, fmt: str = "mf4") -> Path:
     """The archive after `regen export --format fmt` and `regen import`, once per session."""
     imported = folder / f"imported-{fmt}"
@@ -134,7 +128,7 @@ def round_trip(folder: Path, archive: Path, fmt: str = "mf4") -> Path:
     exported = folder / f"exported-{fmt}"
     for args in (("export", str(archive), "--format", fmt, "--out", str(exported)),
                  ("import", str(exported), "--out", str(imported))):
-        proc = regen(*args)
+        proc = run_regen(*args)
         assert proc.returncode == 0, proc.stdout + proc.stderr
     (folder / f"imported-{fmt}-complete").write_text("")
     return imported

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -132,11 +130,7 @@ def test_toml_syntax_and_missing_file(tmp_path):
         load_campaign(tmp_path / "absent.toml")
 
 
-def regen(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=120)
-
-
-def test_cli_plan_prints_the_error_and_exits_2(tmp_path):
+def test_cli_plan_prints_the_error_and_exits_2(tmp_path, regen):
     path = write(tmp_path, QUICK.replace("load_ohm = [20, 40]", "load_ohms = [20, 40]"))
     result = regen("plan", str(path), "--json", str(tmp_path / "plan.json"), cwd=ROOT)
     assert result.returncode == 2, result.stderr
@@ -146,7 +140,7 @@ def test_cli_plan_prints_the_error_and_exits_2(tmp_path):
     assert not (tmp_path / "plan.json").exists()
 
 
-def test_cli_plan_missing_file_exits_2(tmp_path):
+def test_cli_plan_missing_file_exits_2(tmp_path, regen):
     result = regen("plan", str(tmp_path / "nope.toml"), cwd=ROOT)
     assert result.returncode == 2
     assert "no such file" in result.stderr

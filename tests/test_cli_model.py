@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-REGEN = [sys.executable, "-m", "campaign.cli"]
+from tests.cli import run_regen
 
 
 def run(*args, check=True):
-    proc = subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=300)
+    proc = run_regen(*args, timeout=300)
     if check:
         assert proc.returncode == 0, proc.stdout + proc.stderr
     return proc

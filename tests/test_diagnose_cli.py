@@ -5,8 +5,6 @@ data that went through `regen export` and `regen import`, and refusals of bad in
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,13 +13,8 @@ from model import load_parameters
 from tests.diagnose_rig import record_through_can
 from tests.test_diagnose_hidden import SEED, hidden_effect
 
-REGEN = [sys.executable, "-m", "campaign.cli"]
 FINDING_KEYS = {"cause", "balance", "term", "parameters", "ci95", "gain", "alternatives", "separating_measurement",
                 "evidence"}
-
-
-def regen(*args, timeout=600):
-    return subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +24,7 @@ def rectifier_archive(tmp_path_factory):
 
 
 @pytest.mark.slow  # 40 s, and under a loaded machine the CAN path's timing can blur a small drop (see docs/diagnosis.md)
-def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
+def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive, regen):
     from distributed import LocalCluster
 
     archive, hidden = rectifier_archive
@@ -70,7 +63,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
 
 
 @pytest.mark.slow
-def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive):
+def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive, regen):
     archive, hidden = rectifier_archive
     exported, imported = tmp_path / "exported", tmp_path / "imported"
     assert regen("export", str(archive), "--format", "csv", "--out", str(exported)).returncode == 0
@@ -94,7 +87,7 @@ def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectif
     (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers"),
     (["--params", "missing.toml"], "no such parameter file"),
 ])
-def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment):
+def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment, regen):
     archive, _ = rectifier_archive
     js = tmp_path / "d.json"
     proc = regen("diagnose", str(archive), "--json", str(js), *args)
@@ -103,7 +96,7 @@ def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archi
     assert not js.exists() and not (tmp_path / "d.extended.toml").exists()
 
 
-def test_diagnose_refuses_a_folder_without_runs(tmp_path):
+def test_diagnose_refuses_a_folder_without_runs(tmp_path, regen):
     proc = regen("diagnose", str(tmp_path), "--json", str(tmp_path / "d.json"))
     assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stderr
     proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))

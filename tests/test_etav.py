@@ -24,7 +24,7 @@ from model.etav import (
     predicted_volumetric_efficiency,
 )
 from model.identification import reduce_run
-from tests.blind_archive import build, regen, round_trip, true_eta_v
+from tests.blind_archive import build, round_trip, true_eta_v
 
 FLOW_RUNS = {"sine-11ohm", "sine-40ohm", "sine-20ohm-20mm", "sine-20ohm-032l", "open-20mm", "open-25mm"}
 
@@ -114,7 +114,7 @@ def test_by_accumulator_averages_the_loaded_runs_at_each_capacity():
     ]
 
 
-def test_cli_etav_after_export_and_import(blind, identified_params, tmp_path_factory, tmp_path):
+def test_cli_etav_after_export_and_import(blind, identified_params, tmp_path_factory, tmp_path, regen):
     archive, truth = blind
     params = load_parameters()
     imported = round_trip(tmp_path_factory.getbasetemp() / "blind", archive)
@@ -131,7 +131,7 @@ def test_cli_etav_after_export_and_import(blind, identified_params, tmp_path_fac
     assert [g["accumulator_l"] for g in doc["by_accumulator"]] == [0.16, 0.32]
 
 
-def test_cli_etav_refuses_an_archive_without_shock_absorber_runs(blind, tmp_path):
+def test_cli_etav_refuses_an_archive_without_shock_absorber_runs(blind, tmp_path, regen):
     archive, _ = blind
     offline_only = tmp_path / "offline"
     offline_only.mkdir()

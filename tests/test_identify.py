@@ -20,7 +20,7 @@ from daq.archive import Archive
 from model import load_parameters
 from model.identification import IdentificationError, fit_electrical_grid, reduce_run
 from model.identification.statistics import integrated_autocorrelation_time
-from tests.blind_archive import build, regen, round_trip, true_mean
+from tests.blind_archive import build, round_trip, true_mean
 
 TOLERANCE = {"k_v": 0.02, "k_t": 0.02, "r_in_ohm": 0.02, "c_v_nm_s_rad": 0.10, "j_t_kg_m2": 0.10}
 
@@ -114,7 +114,7 @@ def test_rotor_fits_converge_to_one_consistent_set(identified):
     assert 300 < low < high < 2500
 
 
-def test_identified_set_is_a_parameter_file_regen_simulate_accepts(blind, identified, tmp_path):
+def test_identified_set_is_a_parameter_file_regen_simulate_accepts(blind, identified, tmp_path, regen):
     archive, truth = blind
     base = load_parameters()
     params = identified_parameters(base, identified)
@@ -129,7 +129,7 @@ def test_identified_set_is_a_parameter_file_regen_simulate_accepts(blind, identi
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_cli_identify_writes_the_json_and_the_parameter_set(blind, tmp_path):
+def test_cli_identify_writes_the_json_and_the_parameter_set(blind, tmp_path, regen):
     archive, truth = blind
     out, js = tmp_path / "params.toml", tmp_path / "identify.json"
     proc = regen("identify", str(archive), "--out", str(out), "--json", str(js))
@@ -169,7 +169,7 @@ def test_identification_after_csv_export_and_import(blind, tmp_path_factory):
     assert all(abs(err) < TOLERANCE[name] for name, err in errors.items()), errors
 
 
-def test_an_archive_without_open_circuit_runs_and_one_load_is_refused(blind, tmp_path):
+def test_an_archive_without_open_circuit_runs_and_one_load_is_refused(blind, tmp_path, regen):
     archive, _ = blind
     partial = tmp_path / "partial"
     partial.mkdir()

@@ -4,8 +4,6 @@ refused with the file and the row or field named, and nothing is half-imported."
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -200,11 +198,7 @@ def test_a_run_already_in_the_archive_or_twice_in_the_folder_is_refused(tmp_path
     assert (tmp_path / "arch" / "r1.h5").read_bytes() == before and len(run_files(tmp_path / "arch")) == 1
 
 
-def regen(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], cwd=REPO, capture_output=True, text=True)
-
-
-def test_cli_imports_and_exports_a_folder(tmp_path):
+def test_cli_imports_and_exports_a_folder(tmp_path, regen):
     write_source(tmp_path / "in", "r1", "time_s,p_motor_pa\n0,1\n0.001,2\n0.003,4\n")
     result = regen("import", str(tmp_path / "in"), "--out", str(tmp_path / "arch"))
     assert result.returncode == 0, result.stderr
@@ -214,7 +208,7 @@ def test_cli_imports_and_exports_a_folder(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["r1.json", "r1.mf4"]
 
 
-def test_cli_refuses_a_bad_folder_with_exit_code_2_and_writes_nothing(tmp_path):
+def test_cli_refuses_a_bad_folder_with_exit_code_2_and_writes_nothing(tmp_path, regen):
     write_source(tmp_path / "in", "good")
     write_source(tmp_path / "in", "bad", "time_s,p_motor_pa\n0,1\n0.001,oops\n")
     result = regen("import", str(tmp_path / "in"), "--out", str(tmp_path / "arch"))

@@ -166,11 +166,7 @@ def test_archive_folder_start_resume_and_set_aside(tmp_path, plan):
         open_folder(tmp_path)
 
 
-def regen(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], cwd=ROOT, capture_output=True, text=True, timeout=120)
-
-
-def test_cli_status_reports_every_state(tmp_path, plan):
+def test_cli_status_reports_every_state(tmp_path, plan, regen):
     folder = start_folder(tmp_path / "archive", QUICK, plan.as_json(), "")
     ids = [run.run_id for run in plan.runs]
     with Journal.open_writer(folder.journal_path) as journal:
@@ -188,7 +184,7 @@ def test_cli_status_reports_every_state(tmp_path, plan):
     assert runs[2]["reason"] == INTERRUPTED
 
 
-def test_cli_status_of_a_folder_that_is_no_archive_exits_2(tmp_path):
+def test_cli_status_of_a_folder_that_is_no_archive_exits_2(tmp_path, regen):
     result = regen("status", str(tmp_path))
     assert result.returncode == 2
     assert "not a campaign archive" in result.stderr

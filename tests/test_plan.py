@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -171,11 +169,7 @@ def test_excitation_limits_need_no_model():
     assert str(fields["limits.displacement_max_m"]).endswith("excitation amplitude 120 mm exceeds the limit 100 mm (limits.displacement_max_m)")
 
 
-def regen(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], cwd=ROOT, capture_output=True, text=True, timeout=300)
-
-
-def test_cli_plan_writes_runs_as_json(tmp_path):
+def test_cli_plan_writes_runs_as_json(tmp_path, regen):
     out = tmp_path / "plan.json"
     result = regen("plan", str(QUICK), "--json", str(out))
     assert result.returncode == 0, result.stderr
@@ -189,7 +183,7 @@ def test_cli_plan_writes_runs_as_json(tmp_path):
     assert document["totals"]["manual_steps"] == 3
 
 
-def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path):
+def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path, regen):
     path = campaign_file(tmp_path, QUICK.read_text() + "\n[limits]\npressure_max_pa = 40e5\n")
     out = tmp_path / "plan.json"
     result = regen("plan", str(path), "--json", str(out))
@@ -200,7 +194,7 @@ def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
-def test_cli_plan_with_a_bad_parameter_file_exits_2(tmp_path):
+def test_cli_plan_with_a_bad_parameter_file_exits_2(tmp_path, regen):
     params = tmp_path / "params.toml"
     params.write_text("[k_v]\nvalue = 0.93\nunit = \"V*s/rad\"\n[j_t]\nvalue = 0.03\nunit = \"kg*m^2\"\n")
     result = regen("plan", str(QUICK), "--params", str(params))

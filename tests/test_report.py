@@ -8,8 +8,6 @@ import base64
 import json
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -38,10 +36,6 @@ OFFLINE_RUNS = [(f"offline-{rpm}rpm-{load:g}ohm", rpm, load) for rpm in (300, 60
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 WRONG = {"k_v": 1.10, "c_v_nm_s_rad": 1.5, "eta_v_nominal": 0.95}
 """Factors of the wrong parameter set."""
-
-
-def regen(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], capture_output=True, text=True, timeout=300)
 
 
 @pytest.fixture(scope="session")
@@ -80,7 +74,7 @@ def wrong_params(params):
 
 
 @pytest.fixture(scope="session")
-def report(archive, tmp_path_factory) -> Path:
+def report(archive, tmp_path_factory, regen) -> Path:
     """`regen report ARCHIVE --out DIR`, parameters identified from the archive."""
     out = tmp_path_factory.mktemp("out") / "report"
     proc = regen("report", str(archive), "--out", str(out))
@@ -89,7 +83,7 @@ def report(archive, tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def true_metrics(archive, true_params_file, tmp_path_factory) -> dict:
+def true_metrics(archive, true_params_file, tmp_path_factory, regen) -> dict:
     """`regen report ARCHIVE --out DIR --params TRUE`: its metrics.json."""
     out = tmp_path_factory.mktemp("out-true") / "report"
     proc = regen("report", str(archive), "--out", str(out), "--params", str(true_params_file))
@@ -178,7 +172,7 @@ def test_sections_without_their_runs_say_so(archive, true_params_file, tmp_path)
     assert {"fig11-pressure.png", "fig13-voltage.png", "fig15-loops-by-load.png", "fig19-eta-v.png"} <= names
 
 
-def test_an_archive_that_cannot_be_identified_needs_params(archive, tmp_path):
+def test_an_archive_that_cannot_be_identified_needs_params(archive, tmp_path, regen):
     small = tmp_path / "small"
     small.mkdir()
     shutil.copy(archive / "sine-20ohm-016l.h5", small / "sine-20ohm-016l.h5")
