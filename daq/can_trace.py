@@ -23,6 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
+import numpy as np
+from can.io.mf4 import STD_DTYPE
+from can.util import len2dlc
 
 TRACE_FORMATS = {
     ".blf": "Vector binary logging format (CANalyzer, CANoe, asammdf)",
@@ -76,6 +79,40 @@ class _Switch:
 
 
 _STOP = object()
+BATCH_FRAMES = 4096
+"""Frames the writer thread takes off the queue at most at once."""
+
+
+class BatchedMF4Writer(can.MF4Writer):
+    """python-can's MF4Writer, given many data frames per `extend`. Its own
+    `on_message_received` extends the file one frame at a time, which asammdf makes
+    slower the longer the file grows (too slow for 4,000 frames/s); the rows are the same."""
+
+    def on_messages_received(self, frames: list[can.Message]) -> None:
+        data = [frame for frame in frames if not (frame.is_error_frame or frame.is_remote_frame)]
+        if len(data) < len(frames):  # none on the regen bus; python-can's own path for them
+            for frame in frames:
+                self.on_message_received(frame)
+            return
+        rows = np.zeros(len(data), dtype=STD_DTYPE)
+        rows["CAN_DataFrame.BusChannel"] = TRACE_CHANNEL
+        rows["CAN_DataFrame.ID"] = [frame.arbitration_id for frame in data]
+        rows["CAN_DataFrame.IDE"] = [frame.is_extended_id for frame in data]
+        rows["CAN_DataFrame.Dir"] = [0 if frame.is_rx else 1 for frame in data]
+        rows["CAN_DataFrame.DataLength"] = [len(frame.data) for frame in data]
+        rows["CAN_DataFrame.DLC"] = [len2dlc(frame.dlc) if frame.is_fd else frame.dlc for frame in data]
+        rows["CAN_DataFrame.EDL"] = [frame.is_fd for frame in data]
+        rows["CAN_DataFrame.BRS"] = [frame.is_fd and frame.bitrate_switch for frame in data]
+        rows["CAN_DataFrame.ESI"] = [frame.is_fd and frame.error_state_indicator for frame in data]
+        for row, frame in zip(rows["CAN_DataFrame.DataBytes"], data):
+            row[: len(frame.data)] = frame.data
+        stamps = np.array([frame.timestamp for frame in data])
+        self.last_timestamp = max(self.last_timestamp, float(stamps.max()))
+        self._mdf.extend(0, [(stamps - self._start_time, None), (rows, None)])
+
+
+WRITERS: dict[str, type[can.io.MessageWriter]] = {".mf4": BatchedMF4Writer}
+"""Where regen uses a writer of its own; every other format is can.Logger's choice."""
 
 
 class CanTrace(can.Listener):
@@ -134,7 +171,7 @@ class CanTrace(can.Listener):
         """Create the file now (so a bad one fails here), write to it from the next frame."""
         path = free_part(Path(name))
         try:
-            writer = can.Logger(path)
+            writer = WRITERS[path.suffix.lower()](path) if path.suffix.lower() in WRITERS else can.Logger(path)
         except (OSError, ValueError, NotImplementedError) as exc:
             raise TraceError(f"CAN trace {path}: cannot write it: {exc}") from exc
         self.paths.append(path)
@@ -142,19 +179,35 @@ class CanTrace(can.Listener):
         return path
 
     def _drain(self) -> None:
-        while (item := self._queue.get()) is not _STOP:
-            if isinstance(item, _Switch):
+        frames: list[can.Message] = []
+        while True:
+            item = self._queue.get()
+            while isinstance(item, can.Message) and len(frames) < BATCH_FRAMES:
+                frames.append(item)
+                item = self._queue.get() if not self._queue.empty() else None
+            self._write(frames)
+            frames = []
+            if isinstance(item, can.Message):
+                frames.append(item)
+            elif isinstance(item, _Switch):
                 self._close_writer()
                 self._writer = item.writer
-            elif self._writer is not None and self._error is None:
-                self._write(item)  # type: ignore[arg-type]
+            elif item is _STOP:
+                break
         self._close_writer()
 
-    def _write(self, msg: can.Message) -> None:
-        msg.channel = TRACE_CHANNEL
+    def _write(self, frames: list[can.Message]) -> None:
+        if self._writer is None or self._error is not None or not frames:
+            return
+        for frame in frames:
+            frame.channel = TRACE_CHANNEL
         try:
-            self._writer.on_message_received(msg)  # type: ignore[union-attr]
-            self.frames_written += 1
+            if isinstance(self._writer, BatchedMF4Writer):
+                self._writer.on_messages_received(frames)
+            else:
+                for frame in frames:
+                    self._writer.on_message_received(frame)
+            self.frames_written += len(frames)
         except Exception as exc:  # reported by stop(); the stream goes on
             self._error = exc
 
