@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,9 @@ REGEN = [sys.executable, "-m", "campaign.cli"]
 """The command line, for a test that needs the process itself (Popen, signals)."""
 
 
-def run_regen(*args: str | Path, cwd: Path = ROOT, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-    """`regen ARGS...` from the repository's root, output captured as text."""
-    return subprocess.run([*REGEN, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+def run_regen(*args: str | Path, cwd: Path = ROOT, timeout: float = 600,
+              umask: int | None = None) -> subprocess.CompletedProcess[str]:
+    """`regen ARGS...` from the repository's root, output captured as text; `umask` for
+    the child (files it writes must honour it)."""
+    return subprocess.run([*REGEN, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          preexec_fn=None if umask is None else (lambda: os.umask(umask)))

@@ -131,7 +131,7 @@ def test_toml_syntax_and_missing_file(tmp_path):
 
 
 def test_cli_plan_prints_the_error_and_exits_2(tmp_path, regen):
-    path = write(tmp_path, QUICK.replace("load_ohm = [20, 40]", "load_ohms = [20, 40]"))
+    path = write(tmp_path, QUICK.replace("load_ohm = [20, 30, 40]", "load_ohms = [20, 30, 40]"))
     result = regen("plan", str(path), "--json", str(tmp_path / "plan.json"), cwd=ROOT)
     assert result.returncode == 2, result.stderr
     assert "blocks[0].load_ohms: unknown key" in result.stderr

@@ -10,15 +10,15 @@ longest stretch of consecutive, finite samples.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from daq.archive import Archive
-from daq.runfile import RunFile
+from campaign.analysis.usable import Unusable, damaged
+from daq.archive import Archive, DamagedRun
+from daq.runfile import RunFile, RunFileError
 from model.etav import (
     by_accumulator,
     flow_runs,
@@ -28,19 +28,13 @@ from model.etav import (
 from model.identification import Identification, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
+from model.units import rpm_to_rad_s
 
 KINDS = ("sine", "open_circuit", "offline_generator")
-IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a", "torque_nm")
+IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
+                           "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
-RPM = 2.0 * math.pi / 60.0
-
-
-@dataclass(frozen=True)
-class Skipped:
-    run_id: str
-    path: str
-    reason: str
 
 
 @dataclass(frozen=True)
@@ -48,26 +42,34 @@ class ArchiveIdentification:
     archive: str
     identification: Identification
     records: list[RunRecord]
-    skipped: list[Skipped]
+    skipped: list[Unusable]
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Skipped]]:
+                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
     (offline runs, which have no shock absorber, are left out silently where not asked for)."""
     records, skipped = [], []
-    for run in Archive(root).runs():
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun):
+            skipped.append(damaged(run))
+            continue
         reason = _unusable(run, kinds)
         if reason and not (run.kind == "offline_generator" and run.kind not in kinds):
-            skipped.append(Skipped(run.run_id, str(run.path), reason))
+            skipped.append(Unusable(run.run_id, str(run.path), reason))
         if reason:
             continue
-        record = _reduced(run, [name for name in channels if name in run.channel_info])
+        try:
+            record = _reduced(run, [name for name in channels if name in run.channel_info])
+        except RunFileError as exc:
+            record = f"damaged: {exc}"
         if isinstance(record, str):
-            skipped.append(Skipped(run.run_id, str(run.path), record))
+            skipped.append(Unusable(run.run_id, str(run.path), record))
         else:
             records.append(record)
     return records, skipped
+
+
 
 
 def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
@@ -77,16 +79,20 @@ def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveId
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:
-    """base with the identified values (online, and C_gen from the offline runs), each
-    with its source and interval."""
+    """base with the identified values (online, the return pressure where the runs
+    determine it, and C_gen from the offline runs), each with its source and interval;
+    an estimate on its parameter's bound says so in its source. Always a valid set: every
+    estimate lies within its parameter's range."""
     ident = result.identification
     chosen = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
-    methods = {name: fit.method for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods = {name: ident.method_of(name).method for name in ident.online}
     methods["c_gen_nm_s_rad"] = ident.offline.method
     params = base
     for name, estimate in chosen.items():
         lo, hi = estimate.ci95
         origin = f"identified from {result.archive} by regen identify ({methods[name]}), 95 % CI [{lo:.6g}, {hi:.6g}]"
+        if estimate.at_bound:
+            origin += f"; on its {estimate.at_bound} bound"
         params = params.with_values({name: estimate.value}, origin=origin)
     updated = {name: replace(params.parameters[name], status="identified") for name in chosen}
     return ParameterSet("identified", {**params.parameters, **updated})
@@ -94,27 +100,33 @@ def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> 
 
 def identification_json(result: ArchiveIdentification) -> dict:
     ident = result.identification
-    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
     friction = ident.fits["fit_viscous_friction_open_circuit"].figure
+
+    def described(name: str, e) -> dict:
+        fit = ident.method_of(name)
+        return {**e.as_dict(), "method": fit.method, "runs_used": list(fit.runs_used)}
+
     return {
         "archive": result.archive,
-        **{name: {**e.as_dict(), "method": methods[name].method, "runs_used": list(methods[name].runs_used)}
-           for name, e in ident.online.items()},
+        **{name: described(name, e) for name, e in ident.online.items()},
         "runs_used": ident.runs_used,
         "c_v_speed_range_rpm": list(friction["speed_range_rpm"]),
+        "evidence": {name: described(name, e) for name, e in ident.evidence.items()},
+        "open": {name: v.as_dict() for name, v in ident.open.items()},
         "offline": {**{name: e.as_dict() for name, e in ident.offline.estimates.items()},
+                    "evidence": {name: e.as_dict() for name, e in ident.offline.evidence.items()},
                     "runs_used": list(ident.offline.runs_used)},
         "runs": [e.as_dict() for e in ident.runs],
         "skipped": [vars(s) for s in result.skipped],
     }
 
 
-def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Skipped]]:
+def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Unusable]]:
     """Fig 18 per run (measured beside predicted by params), Fig 19 by accumulator, and
     the runs left out."""
     records, skipped = read_records(root, ETAV_CHANNELS, ("sine", "open_circuit"))
     runs = flow_runs(records)
-    skipped += [Skipped(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
+    skipped += [Unusable(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
                 if "displacement_m" not in r.channels]
     geometry = {"a_cap_m2": params["a_cap_m2"], "a_rod_m2": params["a_rod_m2"], "d_m_m3_rev": params["d_m_m3_rev"]}
     predictions: dict[tuple, float] = {}
@@ -161,7 +173,7 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
             run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
             frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
-            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm * RPM,
+            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)

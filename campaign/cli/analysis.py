@@ -10,9 +10,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import console, fail, json_to_stdout, write_json
 from campaign.cli.model import parameters_from_cli
 
 ROWS = (  # parameter, what it is, where in the paper
@@ -23,7 +22,13 @@ ROWS = (  # parameter, what it is, where in the paper
     ("j_t_kg_m2", "shaft inertia", "Eq 26"),
     ("eta_v_nominal", "nominal volumetric efficiency", "Eqs 18-19, Fig 18"),
     ("c_gen_nm_s_rad", "generator drag (offline)", "Fig 8b"),
+    ("return_gauge_pa", "tank (return) pressure", "not in the paper"),
 )
+EVIDENCE = {  # evidence term: what it is
+    "coulomb_torque_nm": "Coulomb torque beside C_v (shaft misalignment)",
+    "rectifier_drop_v": "rectifier forward drop beside k_V, R_in",
+    "p_cv_pa": "check-valve preload, from the chamber pressures",
+}
 
 
 def register(app: typer.Typer) -> None:
@@ -33,9 +38,11 @@ def register(app: typer.Typer) -> None:
 
 def identify_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    out: Annotated[Path, typer.Option("--out", help="Write the identified parameter set (TOML) here.")],
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write the estimates, intervals and runs as JSON.")] = None,
-    params: Annotated[Path | None, typer.Option("--params", help="Base parameter file (default: the paper's set).")] = None,
+    out: Annotated[Path, typer.Option("--out", metavar="FILE.toml", help="Write the identified parameter set here.")],
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write the estimates, intervals and runs as JSON (- = stdout).")] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params", metavar="FILE.toml", help="Base parameter file (default: the paper's set).")] = None,
 ) -> None:
     """Identify k_V, R_in, k_T, C_v, J_t and the leakage from an archive (Section 4)."""
     from campaign.analysis.identification import (
@@ -43,8 +50,10 @@ def identify_command(
         identified_parameters,
         identify_archive,
     )
+    from daq.atomic import write_atomic
     from model.identification import IdentificationError
 
+    json_to_stdout(json_out)
     base = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -58,21 +67,25 @@ def identify_command(
     _print_runs(result.identification.runs)
     for s in result.skipped:
         console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
-    out.write_text(identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
-    console.print(f"wrote {out}", highlight=False)
+    write_atomic(out, identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
+    console.print(f"wrote {out}", highlight=False, markup=False)
     if json_out is not None:
         write_json(json_out, identification_json(result))
-        console.print(f"wrote {json_out}", highlight=False)
 
 
 def etav_command(
     archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write per-run and per-accumulator eta_v as JSON.")] = None,
-    params: Annotated[Path | None, typer.Option("--params", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write per-run and per-accumulator eta_v as JSON (- = stdout).")] = None,
+    params: Annotated[Path | None, typer.Option(
+        "--params", metavar="FILE.toml", help="Parameter set of the prediction (e.g. one regen identify wrote).")] = None,
 ) -> None:
     """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
+    from rich.table import Table
+
     from campaign.analysis.identification import etav_archive
 
+    json_to_stdout(json_out)
     parameter_set = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -103,22 +116,31 @@ def etav_command(
     if json_out is not None:
         write_json(json_out, {"archive": str(archive), "parameters": parameter_set.name, "runs": rows,
                               "by_accumulator": groups, "skipped": [vars(s) for s in skipped]})
-        console.print(f"wrote {json_out}", highlight=False)
 
 
 def _print_estimates(result, base) -> None:
+    from rich.table import Table
+
     ident = result.identification
     estimates = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
     table = Table(title=f"identified from {result.archive} ({len(ident.runs_used)} runs)")
     for col in ("parameter", "what", "paper", "value", "95 % interval", "unit", "default", "method", "runs"):
         table.add_column(col, justify="right" if col in ("value", "95 % interval", "default", "runs") else "left")
-    methods = {name: fit for fit in ident.fits.values() if fit is not ident.offline for name in fit.estimates}
+    methods = {name: ident.method_of(name) for name in ident.online}
     methods["c_gen_nm_s_rad"] = ident.offline
     for name, label, where in ROWS:
+        if name not in estimates:
+            continue
         e = estimates[name]
-        table.add_row(name, label, where, f"{e.value:.5g}", f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
+        table.add_row(name, label, where, f"{e.value:.5g}" + (" (bound)" if e.at_bound else ""),
+                      f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
                       f"{base[name]:.5g}", methods[name].method, str(len(methods[name].runs_used)))
     console.print(table)
+    for e in estimates.values():
+        if e.at_bound:
+            console.print(e.note, highlight=False)
+    _print_evidence(ident)
+    _print_open(ident)
     offline = Table(title="offline generator (Figs 7-8) beside the online values")
     for col in ("parameter", "offline", "95 % interval", "online"):
         offline.add_column(col, justify="left" if col == "parameter" else "right")
@@ -131,7 +153,34 @@ def _print_estimates(result, base) -> None:
                   f"{ident.rotor_rounds} rounds", highlight=False)
 
 
+def _print_evidence(ident) -> None:
+    if not ident.evidence:
+        return
+    from rich.table import Table
+
+    table = Table(title="evidence: terms fitted beside the paper's parameters, so that they stay unbiased")
+    for col in ("term", "what", "value", "95 % interval", "unit", "method"):
+        table.add_column(col, justify="right" if col in ("value", "95 % interval") else "left")
+    for name, e in ident.evidence.items():
+        table.add_row(name, EVIDENCE.get(name, ""), f"{e.value:.4g}" + (" (bound)" if e.at_bound else ""),
+                      f"[{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]", e.unit, ident.method_of(name).method)
+    console.print(table)
+
+
+def _print_open(ident) -> None:
+    from rich.table import Table
+
+    table = Table(title="values the paper leaves open: does this archive determine them?")
+    for col in ("value", "determined", "method", "why, or which runs would"):
+        table.add_column(col)
+    for name, v in ident.open.items():
+        table.add_row(name, "yes" if v.determined else "no", v.method, " ".join(v.detail.split()))
+    console.print(table)
+
+
 def _print_runs(runs) -> None:
+    from rich.table import Table
+
     table = Table(title="per-run efficiencies over the settled cycles (Eqs 39-42)")
     for col in ("run", "eta_m", "eta_cap", "eta_v", "P_in (W)", "P_cap (W)", "window (s)"):
         table.add_column(col, justify="left" if col == "run" else "right")

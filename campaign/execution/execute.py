@@ -6,7 +6,8 @@ python-can bus; with the sim backend the bus is python-can's virtual one and a
 `SimulatedRig` (the full model, daq/sim/) answers on it.
 
 Each run: set the load (or open it), set the drive (offline runs) or start the sine,
-start the sensor stream, let it settle (interlocks checked on every block), record the
+then start the sensor stream (the simulated rig begins its recording there, from rest:
+daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle (interlocks checked on every block), record the
 record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
 the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
@@ -19,7 +20,6 @@ each run file names the traces holding its frames and counts the frames of the r
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import threading
@@ -27,19 +27,23 @@ import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
-from campaign.execution.backends import ManualStepHook, load_backend
+from campaign.execution.backends import Hands, load_backend
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import Journal
 from campaign.execution.sim_options import SimOptions
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign
+from daq.atomic import require_free_space, run_file_bytes
 from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
+from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RunWriter
+from model import load_parameters
+from model.units import rpm_to_rad_s
 
-RPM = 2 * math.pi / 60
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
 SETTLE_POLL_S = 0.05
@@ -65,18 +69,22 @@ class Progress:
 
 
 class Operator:
-    """Manual steps: the person at the rig confirms each; the backend then does its part
-    (the simulated rig fits the accumulator itself)."""
+    """Manual steps: the person at the rig confirms each; the backend's hands then do their
+    part (the simulated rig fits the accumulator itself)."""
 
-    def __init__(self, confirm: Callable[[str], bool], hands: ManualStepHook) -> None:
+    def __init__(self, confirm: Callable[[str], bool], hands: Hands) -> None:
         self.confirm = confirm
         self.hands = hands
+
+    def recording(self, run: Run) -> None:
+        """A run is about to start its stream (the simulated rig seeds its noise by the run id)."""
+        self.hands.recording(run.run_id)
 
     def perform(self, step: ManualStep, rig: Rig) -> None:
         wait_at_rest(rig)
         if not self.confirm(f"manual step {step.step_id}: {step.instruction}"):
             raise Interrupted(f"operator declined manual step {step.step_id}")
-        self.hands(step)
+        self.hands.manual_step(step)
 
 
 @contextmanager
@@ -106,12 +114,12 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operato
     stop = StopRequest()
     with Journal.open_writer(folder.journal_path) as journal, stop.installed():
         try:
-            for entry in journal.pending(plan):
+            for entry in plan.remaining(_verified_complete(journal, folder, progress)):
                 stop.check()
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
                 else:
-                    _journalled_run(entry, plan, folder, rig, journal, progress, stop, traces)
+                    _journalled_run(entry, plan, folder, rig, operator, journal, progress, stop, traces)
         except KeyboardInterrupt:
             rig.make_safe()
             raise Interrupted(INTERRUPTED) from None
@@ -121,14 +129,26 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operato
     rig.make_safe()
 
 
-def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, journal: Journal,
-                    progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
+def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progress) -> set[str]:
+    """The runs the journal calls complete whose files check out; the others are said and
+    recorded again (their files set aside, never deleted)."""
+    complete = set()
+    for run_id in sorted(journal.complete_run_ids()):
+        if problem := folder.run_file_problem(run_id):
+            progress.message(f"{run_id} is damaged ({problem}); recording it again, the file kept in superseded/")
+        else:
+            complete.add(run_id)
+    return complete
+
+
+def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
+                    journal: Journal, progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
+    require_free_space(folder.root, run_file_bytes(run.record_s * plan.campaign.sample_rate_hz, len(CHANNELS)))
     attempt = journal.start(run.run_id)
-    if attempt > 1:
-        folder.set_aside(run.run_id, attempt - 1)
+    folder.set_aside(run.run_id, attempt - 1)  # whatever an earlier attempt, or an emptied journal, left
     progress.run_started(run, attempt)
     try:
-        _execute_run(run, plan, folder, rig, progress, stop, traces)
+        _execute_run(run, plan, folder, rig, operator, progress, stop, traces)
     except (KeyboardInterrupt, Interrupted):
         _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
@@ -146,8 +166,8 @@ def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: 
     progress.run_finished(run, state, reason)
 
 
-def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, progress: Progress,
-                 stop: StopRequest, traces: Sequence[CanTrace]) -> None:
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
+                 progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
@@ -156,16 +176,17 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, progres
     window = _BusWindow.begin(rig, traces, run.run_id)
     try:
         _set_up(run, rig)
+        _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
+        operator.recording(run)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
-        _start_motion(run, rig)  # after the stream starts, so no start-up transient is missed
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
             progress.block(run, block.start_time_s, _live_values(block))
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples, window)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, window)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -226,7 +247,7 @@ def _set_up(run: Run, rig: Rig) -> None:
     else:
         rig.load_bank.set_resistance_ohm(load)
     if run.is_offline:
-        rig.drive.set_speed_rad_s(run.conditions.drive_speed_rpm * RPM)
+        rig.drive.set_speed_rad_s(rpm_to_rad_s(run.conditions.drive_speed_rpm))
     else:
         rig.drive.release()
 
@@ -243,7 +264,13 @@ def _check_limits(rig: Rig, block: SensorBlock) -> None:
 
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
-                 window: _BusWindow) -> RunWriter:
+                 operator: Operator, window: _BusWindow) -> RunWriter:
+    """The run's file, opened when the first block of the record window arrives. Sample 0 of
+    the file is stream sample `first_sample`, at run time t0_s = first_sample / rate (run
+    time counts from the stream's start, when the motion starts); its wall-clock time is
+    now less the time the block's samples after it span (the block arrives once complete)."""
+    after_s = (block.end_sample - first_sample) / block.sample_rate_hz
+    started_utc = datetime.now(UTC) - timedelta(seconds=after_s)
     conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
@@ -252,9 +279,11 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
         path, run_id=run.run_id, campaign_id=plan.campaign.name,
         over_can=True, can_traces=[os.path.relpath(trace, path.parent) for trace in window.trace_paths],
         kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
-        started_utc=None, channels=infos, t0_s=first_sample / block.sample_rate_hz,
+        started_utc=started_utc, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
+        rig=operator.hands.rig_record,
+        metadata=plan.campaign.metadata,
     )
 
 
@@ -331,27 +360,33 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     every frame on the bus also into each of `can_traces` (daq/can_trace.py).
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
-    ParameterError, PlanError, ArchiveError and TraceError before anything moves.
+    ParameterError, PlanError, ArchiveError, TraceError and NoSpaceLeft (the whole plan's run files
+    would not fit on the disk) before anything moves or is written; NoSpaceLeft also
+    between runs, before a run that would not fit.
     """
-    from campaign.execution.folder import resume_folder, start_folder
+    from campaign.execution.folder import check_empty, resume_folder, start_folder
     from campaign.planning.plan import build_plan, check_plan
     from campaign.planning.predict import Predictor
     from campaign.planning.spec import load_campaign
-    from model import load_parameters
 
     for template in can_traces:
         check_trace_name(template)
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None
+    if folder is None:
+        check_empty(out)
     params = load_parameters(folder.parameters_path if folder else params_file)
     plan = check_plan(build_plan(campaign, Predictor(params)))
-    folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
-    traces = open_traces(can_traces)
-    try:
-        with open_rig(campaign, backend, sim_options, confirm, traces) as (rig, operator):
-            execute_plan(plan, folder, rig, operator, progress or Progress(), traces)
-    finally:
-        problems = stop_traces(traces)
+    require_free_space(out, sum(run_file_bytes(run.record_s * campaign.sample_rate_hz, len(CHANNELS))
+                                for run in plan.runs))
+    with CampaignFolder(Path(out)).locked():  # before anything is written: one writer per folder
+        folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
+        traces = open_traces(can_traces)
+        try:
+            with open_rig(campaign, backend, sim_options, confirm, traces) as (rig, operator):
+                execute_plan(plan, folder, rig, operator, progress or Progress(), traces)
+        finally:
+            problems = stop_traces(traces)
     if problems:
         raise TraceError("; ".join(problems) + "; the run files are complete")
     return folder

@@ -25,9 +25,10 @@ from daq.runfile.schema import (
 class RunFile:
     """A lightweight handle on one run file: metadata read once, samples on demand.
 
-    Works on a file that is still being written (SWMR read): ``state`` and ``n_samples``
-    are read afresh on each access, and the handle follows ``NAME.h5.partial`` to
-    ``NAME.h5`` when the run completes.
+    Opens the file normally, so a truncated or damaged file raises RunFileError at once.
+    Works on a file that is still being written (followed in SWMR read, open_run_file):
+    ``state`` and ``n_samples`` are read afresh on each access, and the handle follows
+    ``NAME.h5.partial`` to ``NAME.h5`` when the run completes.
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -46,7 +47,10 @@ class RunFile:
             self.can_traces = tuple(Path(os.path.normpath(self.path.parent / str(name)))
                                     for name in attrs.get("can_traces", ()))
             """The raw CAN trace files holding the run's frames (docs/can-trace.md)."""
+            self.rig: dict[str, object] = json.loads(attrs.get("rig_json", "{}"))
+            """What recorded it: for the simulated rig {"simulated": true, "variant": ..., "seed": ...}."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
+            self.metadata: dict[str, object] = json.loads(attrs.get("metadata_json", "{}"))
             self.software = {k: str(v) for k, v in h5["software"].attrs.items()}
             self.channel_info = {name: read_channel_info(ds) for name, ds in h5["channels"].items()}
             self.channel_names = tuple(self.channel_info)
@@ -104,7 +108,12 @@ class RunFile:
             return pd.DataFrame(h5["gaps"][:])
 
     def events(self) -> pd.DataFrame:
-        """One row per event: t_s, utc, source, kind, message."""
+        """One row per event: t_s, utc, source, kind, message, in the order they were logged.
+
+        The rig's events of the settling period are logged after "recording started" (the
+        file opens when recording starts); ``t_s`` and ``utc`` give each event's own time,
+        on one clock: sort by either for a timeline.
+        """
         with self._open() as h5:
             rows = h5["events"][:]
         frame = pd.DataFrame({"t_s": rows["t_s"]})
@@ -132,7 +141,11 @@ class RunFile:
     def frame(
         self, names: Sequence[str] | None = None, start_s: float | None = None, stop_s: float | None = None
     ) -> pd.DataFrame:
-        """Channels as columns, indexed by time_s, for samples in [start_s, stop_s)."""
+        """Channels as columns, indexed by time_s, for samples in [start_s, stop_s).
+
+        ``frame.attrs`` carries ``units`` (column, and ``time_s``, to SI unit), ``run_id``,
+        ``kind``, ``started_utc``, ``conditions`` and ``metadata``.
+        """
         names = list(self.channel_names if names is None else names)
         for name in names:
             self._check_channel(name)
@@ -140,7 +153,13 @@ class RunFile:
             lo, hi = self._index_range(h5, start_s, stop_s)
             time_s = self.t0_s + h5["seq"][lo:hi] / self.sample_rate_hz
             data = {name: h5["channels"][name][lo:hi] for name in names}
-        return pd.DataFrame(data, index=pd.Index(time_s, name="time_s"))
+        frame = pd.DataFrame(data, index=pd.Index(time_s, name="time_s"))
+        frame.attrs.update({
+            "units": {"time_s": "s", **{name: self.channel_info[name].unit for name in names}},
+            "run_id": self.run_id, "kind": self.kind, "started_utc": self.started_utc,
+            "conditions": dict(self.conditions), "metadata": dict(self.metadata),
+        })
+        return frame
 
     def _check_channel(self, name: str) -> None:
         if name not in self.channel_info:
@@ -167,16 +186,45 @@ class RunFile:
             completed = self.path.with_name(self.path.name[: -len(PARTIAL_SUFFIX)])
             if completed.exists():
                 self.path = completed
-        try:
-            h5 = h5py.File(self.path, "r", libver="latest", swmr=True)
-        except OSError as exc:
-            raise RunFileError(f"{self.path} cannot be read as a regen run file: {exc}") from exc
+        h5 = open_run_file(self.path)
         try:
             yield h5
         except KeyError as exc:
-            raise RunFileError(f"{self.path} lacks {exc}: it is not a regen run file") from exc
+            raise RunFileError(f"{self.path} lacks {exc}: it is not a regen run file, or it is damaged") from exc
         finally:
             h5.close()
+
+
+def open_run_file(path: Path) -> h5py.File:
+    """The file opened for reading: normally, so that a truncated file fails at once.
+
+    Only a ``.h5.partial`` file whose writer is still attached, or was killed, carries
+    HDF5's "open for write" flag; that one is followed in SWMR read mode. SWMR skips the
+    end-of-file check (a truncated file would then block on its first missing chunk), so
+    the size the file says it has is compared with its size on disk here instead.
+    """
+    try:
+        return h5py.File(path, "r")
+    except FileNotFoundError:
+        raise RunFileError(f"{path} is missing") from None
+    except OSError as exc:
+        if not (path.name.endswith(PARTIAL_SUFFIX) and "already open for write" in str(exc)):
+            raise RunFileError(f"{path} is damaged or not a run file ({_reason(exc)})") from None
+    try:
+        h5 = h5py.File(path, "r", libver="latest", swmr=True)
+    except OSError as exc:
+        raise RunFileError(f"{path} is damaged or not a run file ({_reason(exc)})") from None
+    expected, actual = h5.id.get_filesize(), path.stat().st_size
+    if actual < expected:
+        h5.close()
+        raise RunFileError(f"{path} is damaged (truncated file: {actual} of {expected} bytes)")
+    return h5
+
+
+def _reason(exc: OSError) -> str:
+    """HDF5's reason without its "Unable to synchronously open file" preamble."""
+    text = str(exc)
+    return text[text.index("(") + 1 : text.rindex(")")] if "(" in text and text.endswith(")") else text
 
 
 class _LazyColumn:
@@ -194,8 +242,11 @@ class _LazyColumn:
 
 
 def stored_samples(h5: h5py.File) -> int:
-    """Samples present in /seq and every channel (they can differ after a kill)."""
-    return min([h5["seq"].shape[0], *(ds.shape[0] for ds in h5["channels"].values())])
+    """Samples present in /seq, /time_s and every channel (they can differ after a kill)."""
+    lengths = [h5["seq"].shape[0], *(ds.shape[0] for ds in h5["channels"].values())]
+    if "time_s" in h5:  # absent from files written before regen stored the time axis
+        lengths.append(h5["time_s"].shape[0])
+    return min(lengths)
 
 
 def read_channel_info(ds: h5py.Dataset) -> ChannelInfo:

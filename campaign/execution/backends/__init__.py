@@ -8,18 +8,19 @@ bus to the real rig's nodes, `sim` on python-can's virtual bus to the simulated 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Sequence
-from contextlib import AbstractContextManager
 from typing import TYPE_CHECKING, ClassVar, Protocol
 
-import can
+if TYPE_CHECKING:  # annotations only: the registry imports nothing heavy (regen --help)
+    from collections.abc import Sequence
+    from contextlib import AbstractContextManager
 
-from campaign.planning.runs import ManualStep
-from campaign.planning.spec import Campaign
-from daq.hal import Rig
+    import can
 
-if TYPE_CHECKING:
     from campaign.execution.sim_options import SimOptions
+    from campaign.planning.runs import ManualStep
+    from campaign.planning.spec import Campaign
+    from daq.hal import Rig
+
 
 BACKENDS: dict[str, tuple[str, str]] = {
     "sim": ("campaign.execution.backends.sim", "SimulatedBackend"),
@@ -27,9 +28,19 @@ BACKENDS: dict[str, tuple[str, str]] = {
 }
 """Backend name -> (module, class)."""
 
-ManualStepHook = Callable[[ManualStep], None]
-"""The hands at the rig: what the backend does itself once the operator has confirmed a
-manual step (nothing at the real rig, where the operator did it)."""
+
+class Hands(Protocol):
+    """What a backend does at the rig itself, beside the host path."""
+
+    rig_record: dict[str, object] | None
+    """What the run file says of the rig (the simulated rig's variant and seed), or None."""
+
+    def manual_step(self, step: ManualStep) -> None:
+        """Once the operator has confirmed a manual step (nothing at the real rig, where the
+        operator did it; the simulated rig fits the accumulator)."""
+
+    def recording(self, run_id: str) -> None:
+        """A run's stream is about to start."""
 
 
 class RigBackend(Protocol):
@@ -38,7 +49,7 @@ class RigBackend(Protocol):
 
     @staticmethod
     def connect(campaign: Campaign, sim_options: SimOptions | None,
-                listeners: Sequence[can.Listener]) -> AbstractContextManager[tuple[Rig, ManualStepHook]]:
+                listeners: Sequence[can.Listener]) -> AbstractContextManager[tuple[Rig, Hands]]:
         """The campaign's rig, connected; `listeners` get every frame on its bus."""
         ...
 

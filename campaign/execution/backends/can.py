@@ -7,11 +7,23 @@ from contextlib import contextmanager
 
 import can
 
-from campaign.execution.backends import ManualStepHook
 from campaign.execution.sim_options import SimOptions
+from campaign.planning.runs import ManualStep
 from campaign.planning.spec import Campaign
 from daq.can_rig import CanRig
 from daq.hal import Rig
+
+
+class OperatorsHands:
+    """At the real rig the operator does every manual step; the run file says nothing of the rig."""
+
+    rig_record = None
+
+    def manual_step(self, step: ManualStep) -> None:
+        """Done by the person at the rig, who confirmed it."""
+
+    def recording(self, run_id: str) -> None:
+        """Nothing to prepare."""
 
 
 class CanBackend:
@@ -21,10 +33,10 @@ class CanBackend:
     @staticmethod
     @contextmanager
     def connect(campaign: Campaign, sim_options: SimOptions | None,
-                listeners: Sequence[can.Listener]) -> Iterator[tuple[Rig, ManualStepHook]]:
+                listeners: Sequence[can.Listener]) -> Iterator[tuple[Rig, OperatorsHands]]:
         """`sim_options` do not apply to a real rig and are ignored."""
         rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits, listeners=listeners)
         try:
-            yield rig, lambda step: None
+            yield rig, OperatorsHands()
         finally:
             rig.close()

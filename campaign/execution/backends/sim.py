@@ -10,8 +10,7 @@ from dataclasses import dataclass
 
 import can
 
-from campaign.execution.backends import ManualStepHook
-from campaign.execution.sim_options import SimOptions, realism_of
+from campaign.execution.sim_options import SimOptions, realism_of, rig_truth
 from campaign.planning.runs import ManualStep
 from campaign.planning.spec import Campaign
 from daq.bus import BusConfig
@@ -22,13 +21,19 @@ from daq.sim import SimulatedRig
 
 @dataclass(frozen=True)
 class SimulatedHands:
-    """The operator's hands at the simulated rig: fitting an accumulator."""
+    """What the simulated rig does itself: fit an accumulator at a manual step, seed a
+    recording's noise by its run id, and say in the run file that it was simulated."""
 
     sim: SimulatedRig
+    rig_record: dict[str, object]
+    """What the run file says of the rig: that it was simulated, its variant and seed; never its values."""
 
-    def __call__(self, step: ManualStep) -> None:
+    def manual_step(self, step: ManualStep) -> None:
         if step.action == "fit_accumulator":
             self.sim.change_accumulator(step.accumulator_l)
+
+    def recording(self, run_id: str) -> None:
+        self.sim.name_next_recording(run_id)
 
 
 class SimulatedBackend:
@@ -38,16 +43,17 @@ class SimulatedBackend:
     @staticmethod
     @contextmanager
     def connect(campaign: Campaign, sim_options: SimOptions | None,
-                listeners: Sequence[can.Listener]) -> Iterator[tuple[Rig, ManualStepHook]]:
-        options = sim_options or SimOptions(realism=realism_of(campaign))
+                listeners: Sequence[can.Listener]) -> Iterator[tuple[Rig, SimulatedHands]]:
+        options = sim_options or SimOptions()
+        cfg = campaign.simulated_rig
         bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
-        sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0],
-                           hidden_overrides=options.hidden_overrides, realism=options.realism,
-                           sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime)
-
+        sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0], parameters=rig_truth(cfg),
+                           hidden_overrides=options.hidden_overrides, realism=options.realism or realism_of(campaign),
+                           sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime,
+                           rtol=options.rtol or cfg.rtol)
         with sim:
             rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits, listeners=listeners)
             try:
-                yield rig, SimulatedHands(sim)
+                yield rig, SimulatedHands(sim, {"simulated": True, "variant": cfg.variant, "seed": cfg.seed})
             finally:
                 rig.close()
