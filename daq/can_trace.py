@@ -24,6 +24,7 @@ from pathlib import Path
 
 import can
 import numpy as np
+from can.io.generic import MessageWriter
 from can.io.mf4 import STD_DTYPE
 from can.util import len2dlc
 
@@ -75,7 +76,7 @@ def free_part(path: Path) -> Path:
 class _Switch:
     """Queued between two frames: from here on, frames go to `writer` (None: nowhere)."""
 
-    writer: can.io.MessageWriter | None
+    writer: MessageWriter | None
 
 
 _STOP = object()
@@ -111,7 +112,7 @@ class BatchedMF4Writer(can.MF4Writer):
         self._mdf.extend(0, [(stamps - self._start_time, None), (rows, None)])
 
 
-WRITERS: dict[str, type[can.io.MessageWriter]] = {".mf4": BatchedMF4Writer}
+WRITERS: dict[str, type[MessageWriter]] = {".mf4": BatchedMF4Writer}
 """Where regen uses a writer of its own; every other format is can.Logger's choice."""
 
 
@@ -126,7 +127,7 @@ class CanTrace(can.Listener):
         """Every file this trace has written to, in order."""
         self.frames_written = 0
         self._queue: queue.SimpleQueue[object] = queue.SimpleQueue()
-        self._writer: can.io.MessageWriter | None = None
+        self._writer: MessageWriter | None = None
         self._error: BaseException | None = None
         self._campaign_path: Path | None = None
         if not self.per_run:

@@ -295,10 +295,18 @@ class SensorStream(Protocol):
 class Rig(Protocol):
     identity: RigIdentity
     limits: RigLimits
-    actuator: Actuator
-    load_bank: LoadBank
-    drive: Drive
-    sensors: SensorStream
+
+    @property
+    def actuator(self) -> Actuator: ...
+
+    @property
+    def load_bank(self) -> LoadBank: ...
+
+    @property
+    def drive(self) -> Drive: ...
+
+    @property
+    def sensors(self) -> SensorStream: ...
 
     @property
     def time_s(self) -> float:

@@ -22,7 +22,7 @@ from campaign.execution.backends import BACKENDS
 if TYPE_CHECKING:
     from campaign.execution.execute import Progress
 
-Backend = StrEnum("Backend", {name: name for name in BACKENDS})
+Backend = StrEnum("Backend", {name: name for name in BACKENDS})  # type: ignore[misc]  # members from the registry
 """The --backend choices: the registry's names."""
 
 

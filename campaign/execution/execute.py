@@ -217,7 +217,7 @@ class _BusWindow:
         return cls(paths, received, sent)
 
     def end(self, rig: Rig, traces: Sequence[CanTrace], writer: RunWriter | None) -> None:
-        _, received, sent = rig.between_frames(lambda: [trace.end_run() for trace in traces])
+        _, received, sent = rig.between_frames(lambda: _end_runs(traces))
         if writer is not None:
             writer.count_can_frames(received - self.received, sent - self.sent)
 
@@ -261,6 +261,11 @@ def _check_limits(rig: Rig, block: SensorBlock) -> None:
     violations: list[LimitViolation] = rig.limits.violations(block.channels)
     if violations:
         raise InterlockTripped("; ".join(str(v) for v in violations))
+
+
+def _end_runs(traces: Sequence[CanTrace]) -> None:
+    for trace in traces:
+        trace.end_run()
 
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,

@@ -29,7 +29,7 @@ class SimulatedHands:
     """What the run file says of the rig: that it was simulated, its variant and seed; never its values."""
 
     def manual_step(self, step: ManualStep) -> None:
-        if step.action == "fit_accumulator":
+        if step.action == "fit_accumulator" and step.accumulator_l is not None:
             self.sim.change_accumulator(step.accumulator_l)
 
     def recording(self, run_id: str) -> None:
