@@ -24,12 +24,14 @@ from __future__ import annotations
 
 import csv
 import difflib
+import fcntl
 import json
 import math
 import os
 import re
 import shutil
 import tempfile
+import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -40,13 +42,15 @@ from typing import Protocol
 import numpy as np
 import pandas as pd
 
-from daq.archive import Archive
+from daq.archive import Archive, DamagedRun
+from daq.atomic import fsync_directory, require_free_space, run_file_bytes
 from daq.channels import CHANNEL_BY_NAME, CHANNEL_NAMES
 from daq.hal import RigLimits
 from daq.plausibility import SENSOR_RANGE_MARGIN, out_of_range
 from daq.runfile import (
     PARTIAL_SUFFIX,
     RunFile,
+    RunFileError,
     TimeGridError,
     sequence_numbers,
     write_run,
@@ -446,16 +450,19 @@ def import_runs(source_dir: str | os.PathLike, archive_dir: str | os.PathLike) -
         raise InterchangeError([f"{source_dir}: not a folder; give the folder holding NAME.csv + NAME.json runs"])
     sources, problems = _sources(source_dir)
     run_ids: dict[str, Path] = {}
+    needed_bytes = 0.0
     for source in sources:
         try:
-            meta, _, _ = _load(source)
+            meta, time_s, channels = _load(source)
         except InterchangeError as exc:
             problems += exc.problems
             continue
+        needed_bytes += run_file_bytes(len(time_s), len(channels))
         problems += _collisions(meta.run_id, source.json_path, run_ids, archive_dir)
         run_ids[meta.run_id] = source.json_path
     if problems:
         raise InterchangeError(problems)
+    require_free_space(archive_dir, needed_bytes)
     archive_dir.mkdir(parents=True, exist_ok=True)
     with _staging(archive_dir) as staging:
         staged = [_write_imported(source, staging, archive_dir.resolve().name) for source in sources]
@@ -483,42 +490,61 @@ def _write_imported(source: _Source, staging: Path, default_campaign_id: str) ->
 
 def export_runs(
     source: str | os.PathLike, out_dir: str | os.PathLike, format_name: str
-) -> tuple[list[Path], list[RunFile]]:
+) -> tuple[list[Path], list[RunFile], list[DamagedRun]]:
     """Write every complete run of an archive (or one run file) as NAME.<format_name> + NAME.json.
 
-    Returns the data files written and the runs skipped because they are not complete.
-    Nothing is written if any run breaks the interchange rules or a file would be replaced.
+    Returns the data files written, the runs skipped because they are not complete, and
+    the files that could not be read (damaged). Nothing is written if any run breaks the
+    interchange rules, a file would be replaced, or there is no run to export. Every file
+    is written into a hidden staging folder first and published only once all are
+    written: a new ``out_dir`` appears whole by one rename, an existing one gets its files
+    renamed in; a killed export leaves only the staging folder, removed by the next
+    import or export.
     """
     source, out_dir = Path(source), Path(out_dir)
     fmt = FORMATS[format_name]
-    runs = _runs_to_export(source)
+    runs, damaged = _runs_to_export(source)
     chosen = [run for run in runs if run.state == "complete"]
     skipped = [run for run in runs if run.state != "complete"]
+    if not chosen:
+        found = f"{len(skipped)} incomplete and {len(damaged)} damaged run files" if runs or damaged else "no run files"
+        raise InterchangeError([f"{source}: no complete run to export ({found}); give an archive with complete runs"])
     problems = _export_problems(chosen, out_dir, fmt)
     if problems:
         raise InterchangeError(problems)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with _staging(out_dir) as staging:
-        written = []
+    require_free_space(out_dir, sum(run_file_bytes(run.n_samples, len(run.channel_names)) * 3 for run in chosen))
+    parent = out_dir if out_dir.is_dir() else out_dir.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    with _staging(parent) as staging:
         for run in chosen:
-            data_path = staging / f"{run.run_id}{fmt.suffix}"
-            fmt.write(data_path, run.time_s(), {name: run.channel(name) for name in run.channel_names}, run)
-            json_path = staging / f"{run.run_id}.json"
-            json_path.write_text(json.dumps(meta_json(run), indent=2) + "\n", encoding="utf-8")
-            written.append(_publish(data_path, out_dir))
-            _publish(json_path, out_dir)
-    return written, skipped
+            fmt.write(staging / f"{run.run_id}{fmt.suffix}", run.time_s(),
+                      {name: run.channel(name) for name in run.channel_names}, run)
+            (staging / f"{run.run_id}.json").write_text(json.dumps(meta_json(run), indent=2) + "\n", encoding="utf-8")
+        names = [f"{run.run_id}{fmt.suffix}" for run in chosen]
+        if out_dir.is_dir():
+            for path in sorted(staging.iterdir()):
+                if path.name != STAGING_LOCK:
+                    _publish(path, out_dir)
+        else:
+            (staging / STAGING_LOCK).unlink()
+            os.rename(staging, out_dir)
+        fsync_directory(parent)
+    return [out_dir / name for name in names], skipped, damaged
 
 
-def _runs_to_export(source: Path) -> list[RunFile]:
+def _runs_to_export(source: Path) -> tuple[list[RunFile], list[DamagedRun]]:
     if source.is_dir():
-        return list(Archive(source).runs())
+        scanned = list(Archive(source).scan())
+        return [r for r in scanned if isinstance(r, RunFile)], [r for r in scanned if isinstance(r, DamagedRun)]
     if not source.exists():
         raise InterchangeError([f"{source}: no such archive folder or run file"])
-    run = RunFile(source)
+    try:
+        run = RunFile(source)
+    except RunFileError as exc:
+        raise InterchangeError([str(exc)]) from None
     if run.state != "complete":
         raise InterchangeError([f"{source}: run {run.run_id} is {run.state}; only complete runs are exported"])
-    return [run]
+    return [run], []
 
 
 def _export_problems(runs: list[RunFile], out_dir: Path, fmt: DataFormat) -> list[str]:
@@ -538,14 +564,43 @@ def _export_problems(runs: list[RunFile], out_dir: Path, fmt: DataFormat) -> lis
     return problems
 
 
+STAGING_PREFIX = ".regen-staging-"
+STAGING_LOCK = ".lock"
+STAGING_GRACE_S = 60.0
+"""A staging folder without its lock file is left alone this long (its creator may be
+between creating it and locking it)."""
+
+
 @contextmanager
 def _staging(parent: Path) -> Iterator[Path]:
-    """A hidden folder in ``parent`` for files that appear only once all are written."""
-    staging = Path(tempfile.mkdtemp(prefix=".regen-staging-", dir=parent))
+    """A hidden folder in ``parent`` for files that appear only once all are written.
+
+    Its creator holds a lock on ``.lock`` inside it (the kernel drops the lock when the
+    process dies), so staging folders left by a killed import or export, which nobody
+    holds, are removed here first.
+    """
+    _remove_abandoned_staging(parent)
+    staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=parent))
+    lock = open(staging / STAGING_LOCK, "wb")
+    fcntl.flock(lock, fcntl.LOCK_EX)
     try:
         yield staging
     finally:
+        lock.close()
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _remove_abandoned_staging(parent: Path) -> None:
+    for folder in parent.glob(STAGING_PREFIX + "*"):
+        try:
+            with open(folder / STAGING_LOCK, "rb") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            continue  # a live import or export
+        except FileNotFoundError:  # killed before it took its lock, or about to take it
+            if time.time() - folder.stat().st_mtime < STAGING_GRACE_S:
+                continue
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _publish(path: Path, folder: Path) -> Path:

@@ -124,9 +124,13 @@ def _merge_file(schema: ParameterSet, path: Path) -> ParameterSet:
     if not path.is_file():
         raise ParameterError(f"{origin}: no such parameter file; give a TOML file like {DEFAULT_SET}.toml")
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{origin}: not valid TOML ({exc}); fix the syntax at that line") from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{origin}: not UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8 TOML") from None
+    except OSError as exc:
+        raise ParameterError(f"{origin}: cannot be read ({exc.strerror}); give a readable TOML file") from None
     merged = dict(schema.parameters)
     for name, entry in table.items():
         known = _known(name, schema.parameters, origin)

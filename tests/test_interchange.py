@@ -76,7 +76,7 @@ class RoundTripContract:
 
     def test_export_then_import_gives_the_same_runs(self, tmp_path):
         original = recorded_archive(tmp_path / "original")
-        written, skipped = export_runs(original.root, tmp_path / "exported", self.format)
+        written, skipped, _ = export_runs(original.root, tmp_path / "exported", self.format)
         assert sorted(p.name for p in written) == sorted(f"{r}{self.suffix}" for r in ("sine20", "open1", "offline300"))
         assert [run.run_id for run in skipped] == ["stopped"]
         import_runs(tmp_path / "exported", tmp_path / "imported")

@@ -25,7 +25,7 @@ from model.etav import (
     measured_volumetric_efficiency,
     predicted_volumetric_efficiency,
 )
-from model.identification import Identification, RunRecord, identify, reduce_run
+from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
 
@@ -84,7 +84,12 @@ def damaged(run: DamagedRun) -> Skipped:
 def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
     """The paper's Section 4 over an archive; params gives the fixed parameters."""
     records, skipped = read_records(root)
-    return ArchiveIdentification(str(root), identify(records, params), records, skipped)
+    try:
+        identification = identify(records, params)
+    except IdentificationError as exc:
+        left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
+        raise IdentificationError(f"{exc}{left_out}") from None
+    return ArchiveIdentification(str(root), identification, records, skipped)
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:

@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import check_output_file, console, fail, write_json
 from campaign.cli.model import parameters_from_cli
 
 ROWS = (  # parameter, what it is, where in the paper
@@ -43,8 +43,11 @@ def identify_command(
         identified_parameters,
         identify_archive,
     )
+    from daq.atomic import write_atomic
     from model.identification import IdentificationError
 
+    check_output_file(out)
+    check_output_file(json_out, "--json")
     base = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -58,7 +61,8 @@ def identify_command(
     _print_runs(result.identification.runs)
     for s in result.skipped:
         console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
-    out.write_text(identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(out, identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
     console.print(f"wrote {out}", highlight=False)
     if json_out is not None:
         write_json(json_out, identification_json(result))
@@ -73,6 +77,7 @@ def etav_command(
     """Volumetric efficiency per run, measured as in Fig 18 and predicted, by accumulator (Fig 19)."""
     from campaign.analysis.identification import etav_archive
 
+    check_output_file(json_out, "--json")
     parameter_set = parameters_from_cli(params, [])
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
@@ -80,7 +85,8 @@ def etav_command(
         rows, groups, skipped = etav_archive(archive, parameter_set)
     if not rows:
         fail(f"archive {archive} has no sine or open-circuit runs with displacement_m and speed_rad_s: "
-             "add sine runs (e.g. 1 Hz/25 mm at 20 ohm at each accumulator capacity, as in Fig 19)")
+             "add sine runs (e.g. 1 Hz/25 mm at 20 ohm at each accumulator capacity, as in Fig 19)"
+             + skipped_lines(skipped))
     table = Table(title=f"volumetric efficiency (Fig 18), predicted with {parameter_set.name}")
     for col in ("run", "kind", "conditions", "accumulator (L)", "measured", "predicted", "difference"):
         table.add_column(col, justify="left" if col in ("run", "kind", "conditions") else "right")
@@ -104,6 +110,11 @@ def etav_command(
         write_json(json_out, {"archive": str(archive), "parameters": parameter_set.name, "runs": rows,
                               "by_accumulator": groups, "skipped": [vars(s) for s in skipped]})
         console.print(f"wrote {json_out}", highlight=False)
+
+
+def skipped_lines(skipped) -> str:
+    """The runs left out, one line each with the reason, for an error message."""
+    return "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
 
 
 def _print_estimates(result, base) -> None:

@@ -16,7 +16,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
-from campaign.cli.common import ExitCode, console, fail, write_json
+from campaign.cli.common import ExitCode, check_output_file, console, fail, write_json
 from campaign.execution.folder import ArchiveError, CampaignFolder, open_folder
 from campaign.execution.journal import Journal, JournalError, RunRecord
 from campaign.planning.plan import (
@@ -49,6 +49,7 @@ def plan_command(
     ] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
+    check_output_file(json_path, "--json")
     plan = make_plan(file, params)
     console.print(plan_table(plan))
     for number, step in enumerate(plan.manual_steps, start=1):
@@ -155,6 +156,7 @@ def status_command(
     ] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
+    check_output_file(json_path, "--json")
     try:
         folder = open_folder(archive)
         records = [verified(folder, r) for r in Journal(folder.journal_path).status(folder.planned_run_ids())]

@@ -57,6 +57,7 @@ def write_json(path: Path, document: Any) -> None:
 
         sys.stdout.write(json.dumps(jsonable(document), indent=2) + "\n")
         return
+    path.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(path, document)
     console.print(f"wrote {path}", markup=False)
 
@@ -101,15 +102,13 @@ def unexpected_error(exc: Exception) -> ExitCode:
 
 
 def check_output_file(path: Path | None, option: str = "--out") -> None:
-    """Fail now, before any work, if `path` cannot be written as a file (``-`` is stdout)."""
+    """Fail now, before any work, if `path` cannot be written as a file (``-`` is stdout).
+    Missing folders on the way are fine: the file's folder is created when it is written."""
     if path is None or str(path) == "-":
         return
     if path.is_dir():
         fail(f"{option} {path} is a folder; give a file name, e.g. {path / 'out'}")
-    parent = path.parent
-    if not parent.exists():
-        fail(f"{option} {path}: the folder {parent} does not exist; create it (mkdir -p {parent}) or give another path")
-    _check_writable_folder(parent, option, path)
+    _check_writable_folder(_nearest_existing(path.parent), option, path)
 
 
 def check_output_folder(path: Path, option: str = "--out") -> None:

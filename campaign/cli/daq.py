@@ -12,7 +12,7 @@ from typing import Annotated, NoReturn
 
 import typer
 
-from campaign.cli.common import fail
+from campaign.cli.common import ExitCode, check_output_folder, fail, is_no_space, no_space_message
 
 
 class ExportFormat(str, enum.Enum):
@@ -25,8 +25,8 @@ def register(app: typer.Typer) -> None:
     app.command("export")(export_command)
 
 
-def fail_all(problems: list[str], what: str) -> NoReturn:
-    fail("\n".join(problems) + f"\nnothing {what}")
+def fail_all(problems: list[str], what: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
+    fail("\n".join(problems) + f"\nnothing {what}", code)
 
 
 def import_command(
@@ -37,10 +37,14 @@ def import_command(
     from daq.interchange import InterchangeError, import_runs
     from daq.runfile import RunFile
 
+    check_output_folder(out)
     try:
         paths = import_runs(source, out)
     except InterchangeError as exc:
         fail_all(exc.problems, "imported")
+    except OSError as exc:
+        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "imported",
+                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
     for path in paths:
         run = RunFile(path)
         gaps = run.gaps()
@@ -55,15 +59,18 @@ def export_command(
 ) -> None:
     """Write runs in the interchange form, under their run ids."""
     from daq.interchange import InterchangeError, export_runs
-    from daq.runfile import RunFileError
 
+    check_output_folder(out)
     try:
-        written, skipped = export_runs(source, out, format.value)
+        written, skipped, damaged = export_runs(source, out, format.value)
     except InterchangeError as exc:
         fail_all(exc.problems, "exported")
-    except (RunFileError, FileNotFoundError) as exc:
-        fail_all([str(exc)], "exported")
+    except OSError as exc:
+        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "exported",
+                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
     for run in skipped:
         typer.echo(f"skipped {run.run_id}: {run.state} ({run.path})")
+    for bad in damaged:
+        typer.echo(f"skipped {bad.name}: damaged, not exported ({bad.reason})", err=True)
     for path in written:
         typer.echo(f"exported {path}")

@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import check_output_file, check_output_folder, console, fail, write_json
 
 EXTENDED_NAME = "extended_parameters.toml"
 
@@ -54,6 +54,10 @@ def diagnose_command(
     from model.executor import executor_for
     from model.parameters import ParameterError
 
+    check_output_file(json_out, "--json")
+    check_output_file(out_params, "--out-params")
+    if report is not None:
+        check_output_folder(report, "--report")
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     runs, aside = read_archive(archive)

@@ -11,7 +11,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from campaign.cli.common import console, fail, write_json
+from campaign.cli.common import check_output_file, console, fail, require_free_space, write_json
 from model import (
     Experiment,
     Hold,
@@ -126,6 +126,10 @@ def simulate_command(
     json_out: Annotated[Path | None, typer.Option("--json", help="write the summary as JSON")] = None,
 ) -> None:
     """Simulate one run of the rig from rest and summarise its last whole cycles."""
+    check_output_file(out)
+    check_output_file(json_out, "--json")
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        fail(f"--sample-rate-hz {sample_rate_hz:g}: give a positive rate in Hz, e.g. --sample-rate-hz 10000")
     parameter_set = parameters_from_cli(params, set_)
     try:
         experiment = experiment_from_cli(kind, frequency_hz, amplitude_mm, load_ohm, accumulator_l,
@@ -134,6 +138,11 @@ def simulate_command(
         fail(str(exc))
     if out is not None and out.suffix != ".h5":
         fail(f"--out {out}: a run file ends in .h5, e.g. --out run.h5")
+    if out is not None:
+        from daq.atomic import run_file_bytes
+        from daq.channels import CHANNEL_NAMES
+
+        require_free_space(out.parent, run_file_bytes(duration_s * sample_rate_hz, len(CHANNEL_NAMES)))
     solution = simulate(parameter_set, experiment, sample_rate_hz)
     summary = solution.summary()
     console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
@@ -168,6 +177,8 @@ def paper_check_command(
     """Run the paper's conditions and print the model beside the paper's reported values."""
     from model.paper import TOLERANCE, run_checks
 
+    check_output_file(markdown, "--markdown")
+    check_output_file(json_out, "--json")
     rows = run_checks(parameters_from_cli(params, set_))
     table = Table(title=f"model vs paper (Wang et al. 2016); tolerance {TOLERANCE:.0%}")
     for col in ("check", "conditions", "paper", "model", "deviation", "source"):
@@ -178,7 +189,10 @@ def paper_check_command(
                       f"[{colour}]{100 * r['deviation']:+.1f} %[/{colour}]", r["source"])
     console.print(table)
     if markdown is not None:
-        markdown.write_text(_markdown(rows))
+        from daq.atomic import write_atomic
+
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(markdown, _markdown(rows))
     if json_out is not None:
         write_json(json_out, {"rows": rows, "tolerance": TOLERANCE})
 

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail
+from campaign.cli.common import check_output_folder, console, fail
 
 
 def register(app: typer.Typer) -> None:
@@ -28,6 +28,7 @@ def report_command(
     from campaign.report import ReportError, write_report
     from model.parameters import ParameterError
 
+    check_output_folder(out)
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     try:

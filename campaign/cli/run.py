@@ -16,7 +16,7 @@ import typer
 from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.progress import Progress as RichProgress
 
-from campaign.cli.common import ExitCode, console, fail
+from campaign.cli.common import ExitCode, check_output_folder, console, fail, is_no_space, no_space_message
 from campaign.execution.execute import (
     Interrupted,
     Progress,
@@ -99,6 +99,7 @@ def run_command(
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     if yes and backend is Backend.can:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
+    check_output_folder(out)
     folder = execute(file, out, backend.value, resume, yes, params, realtime)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})")
 
@@ -130,6 +131,12 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
              ExitCode.INTERRUPTED)
     except RigError as exc:
         fail(f"{exc}; the rig is safe. See regen status {out}", ExitCode.RIG)
+    except OSError as exc:
+        if not is_no_space(exc):
+            raise
+        started = (out / "journal.jsonl").exists()
+        again = f"Continue with: regen run {file} --out {out} --resume" if started else "Nothing was recorded"
+        fail(f"{no_space_message(exc)}. {again}", ExitCode.NO_SPACE)
 
 
 def _plan_runs(campaign):

@@ -29,7 +29,7 @@ from campaign.execution.journal import Journal
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign
 from daq.adc import step
-from daq.atomic import require_free_space, run_file_bytes
+from daq.atomic import NoSpaceLeft, require_free_space, run_file_bytes
 from daq.bus import BusConfig
 from daq.can_rig import CanRig
 from daq.channels import CHANNELS
@@ -180,6 +180,9 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, j
         raise
     except RigError as exc:
         _finish(journal, progress, run, "failed", f"rig error: {exc}")
+        raise
+    except NoSpaceLeft as exc:
+        _finish(journal, progress, run, "incomplete", f"stopped: {exc.strerror}")
         raise
     _finish(journal, progress, run, "complete", "")
 

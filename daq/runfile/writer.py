@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from daq.atomic import fsync_directory
+from daq.atomic import NoSpaceLeft, fsync_directory, require_free_space
 from daq.channels import CHANNEL_NAMES
 from daq.runfile.schema import (
     EVENT_DTYPE,
@@ -36,6 +36,10 @@ from daq.runfile.schema import (
     software_versions,
     utc_iso,
 )
+
+
+CLOSE_RESERVE_BYTES = 1_000_000
+"""Free space kept for closing a run file (events, state, HDF5 metadata) once the disk fills."""
 
 
 class RunWriter:
@@ -184,8 +188,12 @@ class RunWriter:
         self._flusher.join()
         state = "complete" if complete else "aborted"
         end_t_s = self.t0_s + self._next_seq / self.sample_rate_hz
+        try:
+            self._write_pending()
+        except NoSpaceLeft as exc:  # keep what is on disk consistent; the buffer cannot be kept
+            lost, self._pending = sum(len(a[self._names[0]]) for _, a in self._pending), []
+            self._log("disk_full", f"{lost} buffered samples not written: {exc.strerror}", end_t_s)
         self._log("run", state + (f": {reason}" if reason else ""), end_t_s)
-        self._write_pending()
         self._h5["end_reason"][()] = fit_message(reason or "")
         self._flush()
         self._h5["state"][()] = state.encode()
@@ -202,6 +210,8 @@ class RunWriter:
         if self._closed:
             raise ValueError(f"run {self.path.name} is closed")
         if self._error is not None:
+            if isinstance(self._error, OSError):
+                raise self._error
             raise RuntimeError(f"writing {self.partial_path} failed in the flush thread") from self._error
 
     def _log(self, kind: str, message: str, t_s: float, source: str = "recorder") -> None:
@@ -219,6 +229,9 @@ class RunWriter:
         """Move the buffer into the datasets; /seq grows last."""
         if not self._pending:
             return
+        # HDF5 can die by SIGBUS/SIGSEGV on a full disk: refuse first, keeping room to close.
+        chunks = max(self._pending_samples, self._chunk_samples)  # HDF5 allocates whole chunks
+        require_free_space(self.partial_path.parent, chunks * 8 * (len(self._names) + 1) + CLOSE_RESERVE_BYTES)
         seq = np.concatenate([np.arange(s, s + len(a[self._names[0]]), dtype=np.uint64) for s, a in self._pending])
         for name in self._names:
             _append_rows(self._h5["channels"][name], np.concatenate([a[name] for _, a in self._pending]))
