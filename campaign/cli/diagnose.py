@@ -69,7 +69,9 @@ def diagnose_command(
         settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
         split = split_runs(runs, settings.train_fraction, settings.hold_out)
     except (ParameterError, SplitError) as exc:
-        fail(str(exc))
+        fail(str(exc) + "".join(f"\n  set aside {a.run_id}: {a.reason}" for a in aside))
+    for a in aside:
+        console.print(f"set aside {a.run_id}: {a.reason}", highlight=False)
     nominal = calibrate_nominal(archive, split.train, base, identify)
     try:
         with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):

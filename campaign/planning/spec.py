@@ -174,6 +174,13 @@ def load_campaign(path: str | Path) -> Campaign:
             "give the path of a campaign TOML file, e.g. campaigns/quick.toml",
             str(path),
         ) from None
+    except IsADirectoryError:
+        raise CampaignError(
+            "(file)", "is a folder", "give the campaign TOML file itself, e.g. campaigns/quick.toml", str(path)
+        ) from None
+    except OSError as exc:
+        raise CampaignError("(file)", f"cannot be read ({exc.strerror})", "give a readable campaign TOML file",
+                            str(path)) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(
             "(file)",
