@@ -12,7 +12,7 @@ from campaign.report import selection
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
 from campaign.report.metrics import FLAT_FRACTION
-from campaign.report.plotting import conditions_label, decimals_for, unit_text
+from campaign.report.plotting import ReportFigure, conditions_label, decimals_for, unit_text
 from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
 from campaign.report.runs import ArchiveComparison
 from campaign.report.validation_figures import (
@@ -128,7 +128,7 @@ def over_time_sections(comparison: ArchiveComparison) -> list[Section]:
                         f"Load voltage (V) at each load, at {common}"),
             time_figure("fig14-power", "Predicted and measured regenerated power", "Fig 14", "power_reg_w", loads,
                         f"Regenerated power U²/R_L (W) at each load, at {common}"),
-            loops_figure("fig15-loops-by-load", "Force loops by load resistance", "Fig 15", loads, "load_ohm"),
+            force_loops("fig15-loops-by-load", "Force loops by load resistance", "Fig 15", loads, "load_ohm"),
         ]
     else:
         by_load = ["No excitation and accumulator was run at two or more loads, so Figs 13-15 are not drawn: add "
@@ -139,13 +139,21 @@ def over_time_sections(comparison: ArchiveComparison) -> list[Section]:
     ]
 
 
+def force_loops(name: str, title: str, paper: str, runs: list, varied: str) -> ReportFigure | str:
+    """The force loops of the runs that measured force_n, or why there are none."""
+    with_force = [r for r in runs if "force_n/measured" in r.loop]
+    if not with_force:
+        return f"No force_n channel in these runs, so {paper}'s force loops are not drawn."
+    return loops_figure(name, title, paper, with_force, varied)
+
+
 def accumulator_section(comparison: ArchiveComparison) -> Section:
     runs = selection.by_accumulator(comparison.traces)
     metrics = comparison.metrics_by_run
     if runs:
         blocks: list = [accumulator_figure(runs, metrics),
-                        loops_figure("fig20-loops-by-accumulator", "Force loops by accumulator capacity", "Fig 20",
-                                     runs, "accumulator_l")]
+                        force_loops("fig20-loops-by-accumulator", "Force loops by accumulator capacity", "Fig 20",
+                                    runs, "accumulator_l")]
     else:
         blocks = ["No excitation and load was run at two or more accumulator capacities, so Figs 16, 17 and 20 "
                   "are not drawn: add sine runs at several capacities (the paper: 0.16, 0.32, 0.50 and 0.75 L at "

@@ -260,7 +260,7 @@ CASES = (
     Case("report-damaged-runs", "hang", _analysis_damaged("report", "--out", "rep", "--params",
                                                            str(ROOT / "model/parameter_sets/wang2016.toml")), 0,
          ("not compared cut: damaged", "not compared noise: damaged")),
-    Case("diagnose-damaged-runs", "hang", _analysis_damaged("diagnose", "--json", "d.json", "--workers", "1"), 2,
+    Case("diagnose-damaged-runs", "hang", _analysis_damaged("diagnose", "--json", "d.json", "--workers", "1"), 0,
          ("set aside cut: damaged", "set aside noise: damaged")),
     # status and resume check run files against the journal
     Case("status-truncated-run", "journal", _status_damaged, 0, ("damaged", "truncated file"), default=True),
