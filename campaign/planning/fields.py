@@ -30,7 +30,8 @@ class CampaignError(ValueError):
 
 
 def join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
+    shown = key if key.replace("_", "").replace("-", "").isalnum() else f'"{key}"'  # TOML's quoted key: "" or "a b"
+    return f"{path}.{shown}" if path else shown
 
 
 def did_you_mean(word: str, choices: Collection[str]) -> str:
