@@ -1,4 +1,9 @@
-"""The `regen` command line: one typer app; each area registers its own commands."""
+"""The `regen` command line: one typer app; each area registers its own commands.
+
+Command modules import numpy, scipy, h5py, matplotlib and the model inside their commands,
+never at the top, so `regen --help`, `--version` and bad-input errors answer at once
+(tests/test_cli_conventions.py checks that importing this module loads none of them).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,7 @@ from typing import Annotated, Any
 import typer
 
 from campaign.cli import common
+from campaign.cli.common import EXIT_CODES_HELP
 
 
 class RegenApp(typer.Typer):
@@ -25,21 +31,30 @@ class RegenApp(typer.Typer):
 
 app = RegenApp(
     name="regen",
-    help="Run, record, identify and diagnose a regenerative hydraulic shock absorber rig.\n\n"
-    "Exit codes: 0 done; 1 unexpected error (a bug; --debug shows its traceback); 2 bad input; "
-    "3 refused (a rig limit); 4 rig fault; 5 no space left on the disk; 130 interrupted "
-    "(docs/errors.md).",
+    help="Run, record, identify and diagnose a regenerative hydraulic shock absorber rig.",
+    epilog=EXIT_CODES_HELP,
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib import metadata
+
+        typer.echo(f"regen {metadata.version('regen')}")
+        raise typer.Exit()
 
 
 @app.callback()
 def _options(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print regen's version and exit.")] = False,
     debug: Annotated[bool, typer.Option("--debug", help="Show the traceback of an unexpected error.")] = False,
 ) -> None:
-    """Options every command shares."""
+    """Run, record, identify and diagnose a regenerative hydraulic shock absorber rig."""
     common.debug.enabled = debug
 
 
@@ -60,4 +75,3 @@ def _register() -> None:
 
 
 _register()
-
