@@ -80,8 +80,9 @@ def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file
 def _campaign_name(archive) -> str:
     """The campaign the archive's runs belong to (their campaign_id); the folder's name if none say."""
     from daq.archive import Archive
+    from daq.runfile import RunFile
 
-    names = sorted({run.campaign_id for run in Archive(archive).runs() if run.campaign_id})
+    names = sorted({run.campaign_id for run in Archive(archive).scan() if isinstance(run, RunFile) and run.campaign_id})
     return ", ".join(names) if names else Path(archive).name
 
 
