@@ -14,7 +14,16 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+from campaign.cli.common import (
+    ExitCode,
+    check_output_folder,
+    console,
+    fail,
+    is_no_space,
+    json_to_stdout,
+    no_space_message,
+    write_json,
+)
 
 if TYPE_CHECKING:
     from campaign.execution.execute import Progress
@@ -99,6 +108,7 @@ def run_command(
     json_to_stdout(json_out)
     if yes and backend is Backend.can:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
+    check_output_folder(out)
     folder = execute(file, out, backend.value, resume, yes, params, realtime)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
@@ -138,6 +148,12 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
              ExitCode.INTERRUPTED)
     except RigError as exc:
         fail(f"{exc}; the rig is safe. See regen status {out}", ExitCode.RIG)
+    except OSError as exc:
+        if not is_no_space(exc):
+            raise
+        started = (out / "journal.jsonl").exists()
+        again = f"Continue with: regen run {file} --out {out} --resume" if started else "Nothing was recorded"
+        fail(f"{no_space_message(exc)}. {again}", ExitCode.NO_SPACE)
 
 
 def _plan_runs(campaign):
