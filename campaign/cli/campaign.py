@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+from campaign.cli.common import ExitCode, check_output_file, console, fail, json_to_stdout, write_json
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -45,6 +45,7 @@ def plan_command(
     ] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
+    check_output_file(json_path, "--json")
     from campaign.planning.plan import PlanError
 
     json_to_stdout(json_path)
@@ -164,6 +165,7 @@ def status_command(
     ] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
+    check_output_file(json_path, "--json")
     json_to_stdout(json_path)
     records = archive_records(archive)
     console.print(status_table(archive, records))

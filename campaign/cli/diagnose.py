@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_file, check_output_folder, console, fail, json_to_stdout, write_json
 
 EXTENDED_NAME = "extended_parameters.toml"
 
@@ -54,6 +54,10 @@ def diagnose_command(
     from model.executor import executor_for
     from model.parameters import ParameterError
 
+    check_output_file(json_out, "--json")
+    check_output_file(out_params, "--out-params")
+    if report is not None:
+        check_output_folder(report, "--report")
     json_to_stdout(json_out)
     if str(json_out) == "-" and report is None and out_params is None:
         fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
@@ -68,7 +72,9 @@ def diagnose_command(
         settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
         split = split_runs(runs, settings.train_fraction, settings.hold_out)
     except (ParameterError, SplitError) as exc:
-        fail(str(exc))
+        fail(str(exc) + "".join(f"\n  set aside {a.run_id}: {a.reason}" for a in aside))
+    for a in aside:
+        console.print(f"set aside {a.run_id}: {a.reason}", highlight=False)
     nominal = calibrate_nominal(archive, split.train, base, identify)
     try:
         with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):

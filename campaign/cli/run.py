@@ -16,7 +16,16 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+from campaign.cli.common import (
+    ExitCode,
+    check_output_folder,
+    console,
+    fail,
+    is_no_space,
+    json_to_stdout,
+    no_space_message,
+    write_json,
+)
 from campaign.execution.backends import BACKENDS
 
 if TYPE_CHECKING:
@@ -120,6 +129,7 @@ def run_command(
     json_to_stdout(json_out)
     if yes and not load_backend(backend.value).simulated:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
+    check_output_folder(out)
     configure_logging(log_level)
     folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
@@ -164,6 +174,12 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
              ExitCode.INTERRUPTED)
     except RigError as exc:
         fail(f"{exc}; the rig is safe. See regen status {out}", ExitCode.RIG)
+    except OSError as exc:
+        if not is_no_space(exc):
+            raise
+        started = (out / "journal.jsonl").exists()
+        again = f"Continue with: regen run {file} --out {out} --resume" if started else "Nothing was recorded"
+        fail(f"{no_space_message(exc)}. {again}", ExitCode.NO_SPACE)
 
 
 def _plan_runs(campaign):

@@ -36,7 +36,7 @@ from campaign.execution.journal import Journal
 from campaign.execution.sim_options import SimOptions
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.spec import Campaign
-from daq.atomic import require_free_space, run_file_bytes
+from daq.atomic import NoSpaceLeft, require_free_space, run_file_bytes
 from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
 from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
@@ -157,6 +157,9 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, oper
         raise
     except RigError as exc:
         _finish(journal, progress, run, "failed", f"rig error: {exc}")
+        raise
+    except NoSpaceLeft as exc:
+        _finish(journal, progress, run, "incomplete", f"stopped: {exc.strerror}")
         raise
     _finish(journal, progress, run, "complete", "")
 
