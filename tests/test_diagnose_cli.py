@@ -5,33 +5,28 @@ data that went through `regen export` and `regen import`, and refusals of bad in
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from model import load_parameters
-from tests.diagnose_rig import record_through_can
-from tests.test_diagnose_hidden import SEED, hidden_effect
+from tests.diagnose_cases import hidden_effect
+from tests.diagnose_rig import draw_variant, record_through_can
+from tests.test_diagnose_hidden import SEED
 
-REGEN = [sys.executable, "-m", "campaign.cli"]
 FINDING_KEYS = {"cause", "balance", "term", "parameters", "ci95", "gain", "alternatives", "separating_measurement",
                 "evidence"}
-
-
-def regen(*args, timeout=600):
-    return subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def rectifier_archive(tmp_path_factory):
     hidden = hidden_effect("rectifier_drop", np.random.default_rng([SEED, 99]))
-    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", hidden, seed=SEED), hidden
+    truth = {**draw_variant(SEED), **hidden}
+    return record_through_can(tmp_path_factory.mktemp("rectifier") / "campaign", truth, seed=SEED), hidden
 
 
 @pytest.mark.slow  # 40 s, and under a loaded machine the CAN path's timing can blur a small drop (see docs/diagnosis.md)
-def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
+def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive, regen):
     from distributed import LocalCluster
 
     archive, hidden = rectifier_archive
@@ -42,7 +37,8 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "rectifier_drop" in proc.stdout
     js = json.loads(js_path.read_text())
-    assert {"significant", "baseline", "findings", "unexplained"} <= set(js)
+    assert {"significant", "baseline", "findings", "unexplained", "model_error", "calibration"} <= set(js)
+    assert js["summary"].startswith("The calibrated nominal model is ") and "held-out error" in proc.stdout
     assert js["significant"] is True and "Dask scheduler" in js["executor"]
     assert all(FINDING_KEYS <= set(f) for f in js["findings"])
     first = js["findings"][0]
@@ -57,6 +53,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
     assert js["split"]["condition"] == "load_ohm" and js["split"]["held_out"]
 
     html = (report / "diagnosis.html").read_text()
+    assert html.index("The calibrated nominal model is") < html.index("archive runs")
     assert "data:image/png;base64," in html and "http://" not in html and "<script" not in html
     for name in ("heldout_nrmse", "ranking", "residuals", "cycle_residuals", "conditions", "balances"):
         assert (report / f"{name}.png").stat().st_size > 1000, name
@@ -70,7 +67,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
 
 
 @pytest.mark.slow
-def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive):
+def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive, regen):
     archive, hidden = rectifier_archive
     exported, imported = tmp_path / "exported", tmp_path / "imported"
     assert regen("export", str(archive), "--format", "csv", "--out", str(exported)).returncode == 0
@@ -94,7 +91,7 @@ def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectif
     (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers"),
     (["--params", "missing.toml"], "no such parameter file"),
 ])
-def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment):
+def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment, regen):
     archive, _ = rectifier_archive
     js = tmp_path / "d.json"
     proc = regen("diagnose", str(archive), "--json", str(js), *args)
@@ -103,7 +100,7 @@ def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archi
     assert not js.exists() and not (tmp_path / "d.extended.toml").exists()
 
 
-def test_diagnose_refuses_a_folder_without_runs(tmp_path):
+def test_diagnose_refuses_a_folder_without_runs(tmp_path, regen):
     proc = regen("diagnose", str(tmp_path), "--json", str(tmp_path / "d.json"))
     assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stderr
     proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_file, console, fail, json_to_stdout, write_json
 from campaign.cli.model import parameters_from_cli
 
 ROWS = (  # parameter, what it is, where in the paper
@@ -53,6 +53,8 @@ def identify_command(
     from daq.atomic import write_atomic
     from model.identification import IdentificationError
 
+    check_output_file(out)
+    check_output_file(json_out, "--json")
     json_to_stdout(json_out)
     base = parameters_from_cli(params, [])
     if not archive.is_dir():
@@ -67,6 +69,7 @@ def identify_command(
     _print_runs(result.identification.runs)
     for s in result.skipped:
         console.print(f"skipped {s.run_id}: {s.reason}", highlight=False)
+    out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(out, identified.to_toml(f"Parameter set identified from {archive} by regen identify\nbase: {base.name}"))
     console.print(f"wrote {out}", highlight=False, markup=False)
     if json_out is not None:
@@ -85,6 +88,7 @@ def etav_command(
 
     from campaign.analysis.identification import etav_archive
 
+    check_output_file(json_out, "--json")
     json_to_stdout(json_out)
     parameter_set = parameters_from_cli(params, [])
     if not archive.is_dir():
@@ -93,7 +97,8 @@ def etav_command(
         rows, groups, skipped = etav_archive(archive, parameter_set)
     if not rows:
         fail(f"archive {archive} has no sine or open-circuit runs with displacement_m and speed_rad_s: "
-             "add sine runs (e.g. 1 Hz/25 mm at 20 ohm at each accumulator capacity, as in Fig 19)")
+             "add sine runs (e.g. 1 Hz/25 mm at 20 ohm at each accumulator capacity, as in Fig 19)"
+             + skipped_lines(skipped))
     table = Table(title=f"volumetric efficiency (Fig 18), predicted with {parameter_set.name}")
     for col in ("run", "kind", "conditions", "accumulator (L)", "measured", "predicted", "difference"):
         table.add_column(col, justify="left" if col in ("run", "kind", "conditions") else "right")
@@ -116,6 +121,11 @@ def etav_command(
     if json_out is not None:
         write_json(json_out, {"archive": str(archive), "parameters": parameter_set.name, "runs": rows,
                               "by_accumulator": groups, "skipped": [vars(s) for s in skipped]})
+
+
+def skipped_lines(skipped) -> str:
+    """The runs left out, one line each with the reason, for an error message."""
+    return "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
 
 
 def _print_estimates(result, base) -> None:

@@ -12,7 +12,16 @@ from typing import Annotated, NoReturn
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import (
+    ExitCode,
+    check_output_folder,
+    console,
+    fail,
+    is_no_space,
+    json_to_stdout,
+    no_space_message,
+    write_json,
+)
 
 
 class ExportFormat(str, enum.Enum):
@@ -25,8 +34,8 @@ def register(app: typer.Typer) -> None:
     app.command("export")(export_command)
 
 
-def fail_all(problems: list[str], what: str) -> NoReturn:
-    fail("\n".join(problems) + f"\nnothing {what}")
+def fail_all(problems: list[str], what: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
+    fail("\n".join(problems) + f"\nnothing {what}", code)
 
 
 def import_command(
@@ -40,11 +49,15 @@ def import_command(
     from daq.interchange import InterchangeError, import_runs
     from daq.runfile import RunFile
 
+    check_output_folder(out)
     json_to_stdout(json_out)
     try:
         paths = import_runs(source, out)
     except InterchangeError as exc:
         fail_all(exc.problems, "imported")
+    except OSError as exc:
+        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "imported",
+                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
     imported = []
     for path in paths:
         run = RunFile(path)
@@ -69,19 +82,23 @@ def export_command(
 ) -> None:
     """Write runs in the interchange form, under their run ids."""
     from daq.interchange import InterchangeError, export_runs
-    from daq.runfile import RunFileError
 
+    check_output_folder(out)
     json_to_stdout(json_out)
     try:
-        written, skipped = export_runs(source, out, format.value)
+        written, skipped, damaged = export_runs(source, out, format.value)
     except InterchangeError as exc:
         fail_all(exc.problems, "exported")
-    except (RunFileError, FileNotFoundError) as exc:
-        fail_all([str(exc)], "exported")
+    except OSError as exc:
+        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "exported",
+                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
     for run in skipped:
         console.print(f"skipped {run.run_id}: {run.state} ({run.path})", markup=False)
+    for bad in damaged:
+        typer.echo(f"skipped {bad.name}: damaged, not exported ({bad.reason})", err=True)
     for path in written:
         console.print(f"exported {path}", markup=False)
     if json_out is not None:
         write_json(json_out, {"source": str(source), "format": format.value, "exported": [str(p) for p in written],
-                              "skipped": [{"run_id": r.run_id, "state": r.state, "path": str(r.path)} for r in skipped]})
+                              "skipped": [{"run_id": r.run_id, "state": r.state, "path": str(r.path)} for r in skipped],
+                              "damaged": [{"path": str(d.path), "reason": d.reason} for d in damaged]})

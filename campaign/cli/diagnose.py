@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_file, check_output_folder, console, fail, json_to_stdout, write_json
 
 EXTENDED_NAME = "extended_parameters.toml"
 
@@ -54,6 +54,10 @@ def diagnose_command(
     from model.executor import executor_for
     from model.parameters import ParameterError
 
+    check_output_file(json_out, "--json")
+    check_output_file(out_params, "--out-params")
+    if report is not None:
+        check_output_folder(report, "--report")
     json_to_stdout(json_out)
     if str(json_out) == "-" and report is None and out_params is None:
         fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
@@ -68,7 +72,9 @@ def diagnose_command(
         settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
         split = split_runs(runs, settings.train_fraction, settings.hold_out)
     except (ParameterError, SplitError) as exc:
-        fail(str(exc))
+        fail(str(exc) + "".join(f"\n  set aside {a.run_id}: {a.reason}" for a in aside))
+    for a in aside:
+        console.print(f"set aside {a.run_id}: {a.reason}", highlight=False)
     nominal = calibrate_nominal(archive, split.train, base, identify)
     try:
         with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):
@@ -128,6 +134,14 @@ def _print_summary(payload: dict) -> None:
     from rich.table import Table
 
     console.print(payload["summary"], highlight=False)
+    errors = Table(title="held-out error (RMS over the held-out runs)")
+    for col in ("channel", "nominal, x noise", "nominal", "final, x noise", "final"):
+        errors.add_column(col)
+    nominal, final = payload["model_error"]["nominal"]["channels"], payload["model_error"]["final"]["channels"]
+    for c, e in nominal.items():
+        errors.add_row(c, f"{e['noise_multiple']:.1f}", e["rms_error"], f"{final[c]['noise_multiple']:.1f}",
+                       final[c]["rms_error"])
+    console.print(errors)
     table = Table(title="findings (held-out NRMSE of the most affected channel)")
     for col in ("cause", "balance", "term", "parameters", "channel", "before", "after"):
         table.add_column(col)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_file, console, fail, json_to_stdout, require_free_space, write_json
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -145,6 +146,10 @@ def simulate_command(
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the summary as JSON (- = stdout)")] = None,
 ) -> None:
     """Simulate one run of the rig from rest and summarise its last whole cycles."""
+    check_output_file(out)
+    check_output_file(json_out, "--json")
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        fail(f"--sample-rate-hz {sample_rate_hz:g}: give a positive rate in Hz, e.g. --sample-rate-hz 10000")
     json_to_stdout(json_out)
     if amplitude_mm is not None:
         amplitude_m = amplitude_mm / 1e3
@@ -158,6 +163,11 @@ def simulate_command(
         fail(str(exc))
     from model import simulate
 
+    if out is not None:
+        from daq.atomic import run_file_bytes
+        from daq.channels import CHANNEL_NAMES
+
+        require_free_space(out.parent, run_file_bytes(duration_s * sample_rate_hz, len(CHANNEL_NAMES)))
     solution = simulate(parameter_set, experiment, sample_rate_hz)
     summary = solution.summary()
     console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
@@ -193,6 +203,8 @@ def paper_check_command(
 
     from model.paper import TOLERANCE, run_checks
 
+    check_output_file(markdown, "--markdown")
+    check_output_file(json_out, "--json")
     json_to_stdout(json_out)
 
     rows = run_checks(parameters_from_cli(params, set_))
@@ -205,7 +217,10 @@ def paper_check_command(
                       f"[{colour}]{100 * r['deviation']:+.1f} %[/{colour}]", r["source"])
     console.print(table)
     if markdown is not None:
-        markdown.write_text(_markdown(rows))
+        from daq.atomic import write_atomic
+
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(markdown, _markdown(rows))
     if json_out is not None:
         write_json(json_out, {"rows": rows, "tolerance": TOLERANCE})
 

@@ -45,6 +45,9 @@ class RunFile:
             self.t0_s = float(attrs["t0_s"])
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
+            self.can_traces = tuple(Path(os.path.normpath(self.path.parent / str(name)))
+                                    for name in attrs.get("can_traces", ()))
+            """The raw CAN trace files holding the run's frames (docs/can-trace.md)."""
             self.rig: dict[str, object] = json.loads(attrs.get("rig_json", "{}"))
             """What recorded it: for the simulated rig {"simulated": true, "variant": ..., "seed": ...}."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
@@ -64,6 +67,16 @@ class RunFile:
         if state == "complete" and self.path.name.endswith(PARTIAL_SUFFIX):
             return "incomplete"  # killed between closing and the rename
         return state
+
+    @property
+    def can_frames(self) -> dict[str, int] | None:
+        """Frames the host read (``received``) and sent (``sent``) during the run; None
+        for a run that did not come over CAN (simulated, imported)."""
+        with self._open() as h5:
+            if "can_frames" not in h5:
+                return None
+            row = h5["can_frames"][()]
+            return {name: int(row[name]) for name in row.dtype.names}
 
     @property
     def end_reason(self) -> str:

@@ -18,9 +18,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from daq.atomic import fsync_directory
+from daq.atomic import NoSpaceLeft, fsync_directory, require_free_space
 from daq.channels import CHANNEL_NAMES
 from daq.runfile.schema import (
+    CAN_FRAMES_DTYPE,
     EVENT_DTYPE,
     EVENT_KIND_BYTES,
     GAP_DTYPE,
@@ -40,6 +41,9 @@ from daq.runfile.schema import (
     utc_iso,
 )
 
+CLOSE_RESERVE_BYTES = 1_000_000
+"""Free space kept for closing a run file (events, state, HDF5 metadata) once the disk fills."""
+
 
 class RunWriter:
     """Streams one run into ``NAME.h5.partial``; ``close(complete=True)`` renames it.
@@ -49,6 +53,9 @@ class RunWriter:
     clock (``started_utc + t_s - t0_s``), so the two stamps always agree; without it,
     ``utc`` is when the recorder logged the event. ``metadata`` is the campaign's
     ``[metadata]`` table (operator, DUT serial, oil temperature...), stored as JSON.
+    ``over_can``: the samples came over a CAN bus, and ``count_can_frames`` records the
+    frames of the run in ``/can_frames``; ``can_traces``: the raw CAN trace files holding
+    the run's frames, relative to the run file's folder (docs/can-trace.md).
     ``rest``: the samples recorded at rest before the motion, written whole as /rest.
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
@@ -72,6 +79,8 @@ class RunWriter:
         parameters_toml: str | None = None,
         campaign_toml: str | None = None,
         notes: str | None = None,
+        over_can: bool = False,
+        can_traces: Sequence[str] = (),
         rig: Mapping[str, object] | None = None,
         metadata: Mapping[str, object] | None = None,
         rest: RestWindow | None = None,
@@ -104,12 +113,14 @@ class RunWriter:
             **({"started_utc": utc_iso(started_utc)} if started_utc is not None else {}),
             "conditions_json": conditions_json(conditions),
             **({"notes": notes} if notes is not None else {}),
+            **({"can_traces": list(can_traces)} if can_traces else {}),
             **({"rig_json": json.dumps(dict(rig))} if rig is not None else {}),
             **({"metadata_json": metadata_json(metadata)} if metadata else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
         rest_arrays = None if rest is None else _checked_rest(rest, self._names, self.sample_rate_hz)
-        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, rest_arrays)
+        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, over_can,
+                                     rest_arrays)
         self._fd = os.open(self.partial_path, os.O_RDONLY)
         self._lock = threading.Lock()
         self._pending: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -186,6 +197,15 @@ class RunWriter:
             self._check_open()
             self._log(kind, message, t_s, source)
 
+    def count_can_frames(self, received: int, sent: int) -> None:
+        """The frames the host read from and sent on the bus during the run (``over_can``)."""
+        with self._lock:
+            self._check_open()
+            if "can_frames" not in self._h5:
+                raise ValueError(f"run {self.path.name} was not opened over_can=True: it has no /can_frames")
+            self._h5["can_frames"][()] = np.array((received, sent), dtype=CAN_FRAMES_DTYPE)
+            self._dirty = True
+
     def flush(self) -> None:
         """Write buffered samples, flush and fsync now."""
         with self._lock:
@@ -202,8 +222,12 @@ class RunWriter:
         self._flusher.join()
         state = "complete" if complete else "aborted"
         end_t_s = self.t0_s + self._next_seq / self.sample_rate_hz
+        try:
+            self._write_pending()
+        except NoSpaceLeft as exc:  # keep what is on disk consistent; the buffer cannot be kept
+            lost, self._pending = sum(len(a[self._names[0]]) for _, a in self._pending), []
+            self._log("disk_full", f"{lost} buffered samples not written: {exc.strerror}", end_t_s)
         self._log("run", state + (f": {reason}" if reason else ""), end_t_s)
-        self._write_pending()
         self._h5["end_reason"][()] = fit_message(reason or "")
         self._flush()
         self._h5["state"][()] = state.encode()
@@ -220,6 +244,8 @@ class RunWriter:
         if self._closed:
             raise ValueError(f"run {self.path.name} is closed")
         if self._error is not None:
+            if isinstance(self._error, OSError):
+                raise self._error
             raise RuntimeError(f"writing {self.partial_path} failed in the flush thread") from self._error
 
     def _log(self, kind: str, message: str, t_s: float, source: str = "recorder") -> None:
@@ -243,6 +269,9 @@ class RunWriter:
         """Move the buffer into the datasets: channels, then /time_s, /seq last."""
         if not self._pending:
             return
+        # HDF5 can die by SIGBUS/SIGSEGV on a full disk: refuse first, keeping room to close.
+        chunks = max(self._pending_samples, self._chunk_samples)  # HDF5 allocates whole chunks
+        require_free_space(self.partial_path.parent, chunks * 8 * (len(self._names) + 1) + CLOSE_RESERVE_BYTES)
         seq = np.concatenate([np.arange(s, s + len(a[self._names[0]]), dtype=np.uint64) for s, a in self._pending])
         for name in self._names:
             _append_rows(self._h5["channels"][name], np.concatenate([a[name] for _, a in self._pending]))
@@ -340,7 +369,7 @@ HDF5 1.10 to 2.x, h5dump included, read every object; "latest" under HDF5 2.0 wo
 write datatype messages that 1.14 and older cannot read."""
 
 
-def _create_swmr_file(path, header, infos, snapshots, chunk_samples, rest=None) -> h5py.File:
+def _create_swmr_file(path, header, infos, snapshots, chunk_samples, over_can, rest=None) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
     h5 = h5py.File(creating, "w", libver=LIBVER)
@@ -361,6 +390,8 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples, rest=None) 
         ds.dims[0].label = "time_s"
     h5.create_dataset("gaps", shape=(0,), maxshape=(None,), chunks=(256,), dtype=GAP_DTYPE)
     h5.create_dataset("events", shape=(0,), maxshape=(None,), chunks=(64,), dtype=EVENT_DTYPE)
+    if over_can:
+        h5.create_dataset("can_frames", data=np.zeros((), dtype=CAN_FRAMES_DTYPE))
     group = h5.create_group("snapshots")
     for name, text in snapshots.items():
         if text is not None:
