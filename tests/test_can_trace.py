@@ -111,10 +111,13 @@ def test_sensor_frames_run_in_sequence_without_gaps(traced):
         decoded = [codec.database.decode_message(SENSOR_DATA, bytes(f.data)) for f in sensor]
         first = np.array([d["sample_index"] for d in decoded])
         sizes = np.array([d["n_samples"] for d in decoded])
-        assert first[0] == 0
-        assert np.array_equal(first[1:], first[:-1] + sizes[:-1])
+        streams = 1 if run.rest() is None else 2  # the rest window is a stream of its own, before the run's
+        starts = np.flatnonzero(first == 0)
+        assert starts[0] == 0 and starts.size == streams
+        for stream_first, stream_sizes in zip(np.split(first, starts[1:]), np.split(sizes, starts[1:])):
+            assert np.array_equal(stream_first[1:], stream_first[:-1] + stream_sizes[:-1])
         summary = summarize(root / f"run-{run.run_id}.asc")
-        assert summary.gaps == [] and summary.acquisitions == 1 and summary.undecodable == 0
+        assert summary.gaps == [] and summary.acquisitions == streams and summary.undecodable == 0
         assert next(m.received for m in summary.messages if m.name == SENSOR_DATA) == len(sensor)
 
 

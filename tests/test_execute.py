@@ -111,7 +111,7 @@ def test_ctrl_c_leaves_the_simulated_rig_on_hold_with_the_load_open(tmp_path):
 
     def ctrl_c_mid_sweep(run, t_s, live):
         seen.append(run.run_id)
-        if run.kind == "sweep" and t_s > 1.0:
+        if run.kind == "sweep" and t_s > run.rest_s + run.settle_s + 0.2:  # in the record window
             raise KeyboardInterrupt
 
     with open_rig(campaign, "sim", None, lambda text: True) as (rig, operator):
