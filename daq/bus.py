@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class BusConfig:
     interface: str = "virtual"
-    channel: str = "regen"
+    channel: str | int = "regen"
     fd: bool = True
     bitrate: int = 1_000_000
     """Arbitration (nominal) bit rate, bit/s."""

@@ -63,7 +63,16 @@ class Check:
 
 def _excitation_peak_velocity(run: Run, _: Prediction | None) -> float | None:
     c = run.conditions
-    return None if c.frequency_hz is None else 2.0 * math.pi * c.frequency_hz * c.amplitude_m
+    if c.frequency_hz is None or c.amplitude_m is None:
+        return None
+    return 2.0 * math.pi * c.frequency_hz * c.amplitude_m
+
+
+def _predicted(
+    peak: Callable[[Prediction], float | None],
+) -> Callable[[Run, Prediction | None], float | None]:
+    """A check's value from the prediction; None without one (find_violations skips those)."""
+    return lambda _, prediction: None if prediction is None else peak(prediction)
 
 
 CHECKS = (
@@ -71,14 +80,14 @@ CHECKS = (
           predicted=False),
     Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity,
           predicted=False),
-    Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, lambda _, p: p.peak_pressure_pa),
+    Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, _predicted(lambda p: p.peak_pressure_pa)),
     Check(
         "predicted peak motor speed",
         "motor_speed_max_rad_s",
         "rad/s",
         "rad/s",
         1.0,
-        lambda _, p: p.peak_speed_rad_s,
+        _predicted(lambda p: p.peak_speed_rad_s),
     ),
     Check(
         "predicted peak generator speed",
@@ -86,9 +95,9 @@ CHECKS = (
         "rad/s",
         "rad/s",
         1.0,
-        lambda _, p: p.peak_speed_rad_s,
+        _predicted(lambda p: p.peak_speed_rad_s),
     ),
-    Check("predicted peak current", "current_max_a", "A", "A", 1.0, lambda _, p: p.peak_current_a),
+    Check("predicted peak current", "current_max_a", "A", "A", 1.0, _predicted(lambda p: p.peak_current_a)),
 )
 
 

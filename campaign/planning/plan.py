@@ -26,6 +26,7 @@ from campaign.planning.runs import (
     ManualStep,
     Run,
     RunKind,
+    known,
 )
 from campaign.planning.spec import (
     Block,
@@ -235,7 +236,7 @@ def _group(runs: list[Run]) -> tuple[Group, ...]:
     hydraulic = [run for run in runs if not run.is_offline]
     groups = [
         Group(_fit_accumulator(litres), tuple(run for run in hydraulic if run.conditions.accumulator_l == litres))
-        for litres in sorted({run.conditions.accumulator_l for run in hydraulic})
+        for litres in sorted({known(run.conditions.accumulator_l, "accumulator_l") for run in hydraulic})
     ]
     offline = tuple(run for run in runs if run.is_offline)
     return tuple(groups + ([Group(OFFLINE_SETUP, offline)] if offline else []))

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from campaign.planning.runs import Conditions, Run
+from campaign.planning.runs import Conditions, Run, known
 from model import Experiment, Hold, ParameterSet, Sine, simulate
 from model.units import rpm_to_rad_s
 
@@ -52,14 +52,15 @@ def experiment(kind: str, conditions: Conditions, cycles: int = FIRST_CYCLES) ->
             load_ohm=c.load_ohm,
             accumulator_l=OFFLINE_ACCUMULATOR_L,
             duration_s=OFFLINE_PREDICTION_S,
-            drive_speed_rad_s=rpm_to_rad_s(c.drive_speed_rpm),
+            drive_speed_rad_s=rpm_to_rad_s(known(c.drive_speed_rpm, "drive_speed_rpm")),
         )
+    frequency_hz = known(c.frequency_hz, "frequency_hz")
     return Experiment(
         kind="sine" if kind == "sweep" else "open_circuit",
-        excitation=Sine(frequency_hz=c.frequency_hz, amplitude_m=c.amplitude_m),
+        excitation=Sine(frequency_hz=frequency_hz, amplitude_m=known(c.amplitude_m, "amplitude_m")),
         load_ohm=c.load_ohm,
-        accumulator_l=c.accumulator_l,
-        duration_s=cycles / c.frequency_hz,
+        accumulator_l=known(c.accumulator_l, "accumulator_l"),
+        duration_s=cycles / frequency_hz,
     )
 
 
@@ -81,17 +82,19 @@ def peaks(channels: dict[str, np.ndarray], window: slice = slice(None)) -> Predi
 def _settled(channels: dict[str, np.ndarray], samples_per_cycle: int) -> bool:
     last = peaks(channels, slice(-samples_per_cycle, None)).as_dict()
     before = peaks(channels, slice(-2 * samples_per_cycle, -samples_per_cycle)).as_dict()
-    return all(abs(last[k] - before[k]) <= PERIODIC_TOLERANCE * max(
-        abs(last[k]),
-        1e-9,
-    ) for k in last if last[k] is not None)
+    return all(_agree(peak, before[k]) for k, peak in last.items() if peak is not None)
+
+
+def _agree(last: float, before: float | None) -> bool:
+    """Two cycles' peaks within PERIODIC_TOLERANCE of each other (a peak missing before: not yet)."""
+    return before is not None and abs(last - before) <= PERIODIC_TOLERANCE * max(abs(last), 1e-9)
 
 
 def predict(params: ParameterSet, kind: str, conditions: Conditions) -> Prediction:
     """Peaks of one run; hydraulic runs simulated until periodic (at most MAX_CYCLES)."""
     if kind == "offline_generator":
         return peaks(simulate(params, experiment(kind, conditions), PREDICTION_SAMPLE_RATE_HZ).channels)
-    samples_per_cycle = round(PREDICTION_SAMPLE_RATE_HZ / conditions.frequency_hz)
+    samples_per_cycle = round(PREDICTION_SAMPLE_RATE_HZ / known(conditions.frequency_hz, "frequency_hz"))
     cycles = FIRST_CYCLES
     while True:
         channels = simulate(params, experiment(kind, conditions, cycles), PREDICTION_SAMPLE_RATE_HZ).channels

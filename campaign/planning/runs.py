@@ -29,6 +29,13 @@ class Conditions:
         return {key: value for key, value in self.__dict__.items() if value is not None}
 
 
+def known(value: float | None, name: str) -> float:
+    """A condition the run's kind always has (a plan builds no run without it); ValueError if missing."""
+    if value is None:
+        raise ValueError(f"the run's conditions have no {name}")
+    return value
+
+
 @dataclass(frozen=True)
 class Run:
     run_id: str

@@ -235,24 +235,32 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     """Validate a parsed campaign table."""
     fields.reject_unknown(data, TOP_KEYS, "")
     name = fields.text(data, "name", "")
-    header = {
-        "name": name,
-        "description": fields.text(data, "description", "", default=name),
-        "sample_rate_hz": _sample_rate(data),
-        "manual_step_s": fields.positive(data, "manual_step_s", "", "600", default=600.0),
-        "rig": _rig(fields.table(data, "rig", "")),
-        "bus": _bus(fields.table(data, "bus", ""), "bus"),
-        "limits": _limits(fields.table(data, "limits", ""), "limits"),
-        "simulated_rig": _simulated_rig(fields.table(data, "simulated_rig", "")),
-        "metadata": _metadata(fields.table(data, "metadata", "")),
-    }
+    description = fields.text(data, "description", "", default=name)
+    sample_rate_hz = _sample_rate(data)
+    manual_step_s = fields.positive(data, "manual_step_s", "", "600", default=600.0)
+    rig = _rig(fields.table(data, "rig", ""))
+    bus = _bus(fields.table(data, "bus", ""), "bus")
+    limits = _limits(fields.table(data, "limits", ""), "limits")
+    simulated_rig = _simulated_rig(fields.table(data, "simulated_rig", ""))
+    metadata = _metadata(fields.table(data, "metadata", ""))
     defaults = _timing_defaults(data)
     blocks = tuple(
-        _block(block, i, defaults, header["rig"])
+        _block(block, i, defaults, rig)
         for i, block in enumerate(fields.table_list(data, "blocks", "", '[{kind = "sweep", ...}]'))
     )
     _reject_repeated_names(blocks)
-    return Campaign(**header, blocks=blocks)
+    return Campaign(
+        name=name,
+        description=description,
+        sample_rate_hz=sample_rate_hz,
+        manual_step_s=manual_step_s,
+        rig=rig,
+        bus=bus,
+        limits=limits,
+        blocks=blocks,
+        simulated_rig=simulated_rig,
+        metadata=metadata,
+    )
 
 
 def _sample_rate(data: Mapping[str, Any]) -> float:
@@ -508,26 +516,30 @@ def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: R
             fields.did_you_mean(kind, BLOCK_KEYS),
         )
     fields.reject_unknown(data, ("kind", "name", "description", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
-    common = {
-        "name": fields.text(data, "name", path, default=f"{kind}-{index + 1}"),
-        "description": str(data.get("description", "")),
-        "timing": _timing(data, path, defaults, kind),
-    }
+    name = fields.text(data, "name", path, default=f"{kind}-{index + 1}")
+    description = str(data.get("description", ""))
+    timing = _timing(data, path, defaults, kind)
     if kind == "offline_generator":
         return OfflineGeneratorBlock(
+            name=name,
+            description=description,
             drive_speed_rpm=fields.positive_list(data, "drive_speed_rpm", path, "[150, 300, 450]"),
             load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
-            **common,
+            timing=timing,
         )
-    excitations = _excitations(data, path, common["timing"])
+    excitations = _excitations(data, path, timing)
     accumulators = _accumulators(data, path, rig)
     if kind == "open_circuit":
-        return OpenCircuitBlock(excitations=excitations, accumulator_l=accumulators, **common)
+        return OpenCircuitBlock(
+            name=name, description=description, excitations=excitations, accumulator_l=accumulators, timing=timing,
+        )
     return SweepBlock(
+        name=name,
+        description=description,
         excitations=excitations,
         load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
         accumulator_l=accumulators,
-        **common,
+        timing=timing,
     )
 
 
