@@ -8,6 +8,7 @@ numpy; its bit layout is read from the same DBC, so the file stays the one defin
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 
@@ -20,6 +21,9 @@ from cantools.database.namedsignalvalue import NamedSignalValue
 from daq.channels import CHANNEL_NAMES
 
 SENSOR_DATA = "SENSOR_DATA"
+SignalValue = int | float | str | NamedSignalValue
+"""A signal's value as cantools has it: a number, or a value-table choice (its name going out,
+a NamedSignalValue coming in)."""
 
 
 class BadFrame(ValueError):
@@ -34,13 +38,21 @@ class BadFrame(ValueError):
 @dataclass(frozen=True)
 class Decoded:
     name: str
-    signals: dict[str, float]
+    signals: dict[str, SignalValue]
+
+
+def numeric(signals: Mapping[str, SignalValue]) -> dict[str, float]:
+    """The signals that are numbers, the value-table choices left out."""
+    return {name: value for name, value in signals.items() if isinstance(value, int | float)}
 
 
 def load_database() -> Database:
     """The packaged DBC."""
     with resources.as_file(resources.files("daq") / "regen.dbc") as path:
-        return cantools.database.load_file(path)
+        database = cantools.database.load_file(path)
+    if not isinstance(database, Database):
+        raise TypeError(f"daq/regen.dbc: read as {type(database).__name__}, not a CAN database")
+    return database
 
 
 class Codec:
@@ -54,7 +66,7 @@ class Codec:
     def frame_id(self, name: str) -> int:
         return self.database.get_message_by_name(name).frame_id
 
-    def encode(self, name: str, **signals: float) -> can.Message:
+    def encode(self, name: str, **signals: SignalValue) -> can.Message:
         """A CAN FD frame (with bit-rate switch); raises ValueError naming a bad signal.
 
         Signals not given (fields a command does not use) are sent as 0, or as their
@@ -71,13 +83,13 @@ class Codec:
         return can.Message(arbitration_id=message.frame_id, data=data, is_fd=True,
                            bitrate_switch=True, is_extended_id=False)
 
-    def encode_measurement(self, name: str, **signals: float) -> can.Message:
+    def encode_measurement(self, name: str, **signals: SignalValue) -> can.Message:
         """Like encode, but numbers beyond a field's range saturate at it, as a sensor does."""
         message = self.database.get_message_by_name(name)
         for signal in message.signals:
             value = signals.get(signal.name)
             if isinstance(value, float):
-                signals[signal.name] = min(max(value, signal.minimum), signal.maximum)
+                signals[signal.name] = _saturated(value, signal.minimum, signal.maximum)
         return self.encode(name, **signals)
 
     def decode(self, frame: can.Message) -> Decoded:
@@ -91,6 +103,8 @@ class Codec:
             signals = message.decode(bytes(frame.data), decode_choices=True, allow_excess=False)
         except (cantools.database.DecodeError, ValueError) as exc:
             raise BadFrame("malformed", f"{message.name}: {exc}") from exc
+        if not isinstance(signals, dict):
+            raise BadFrame("malformed", f"{message.name}: a container frame, which the protocol does not use")
         _check_ranges(message, signals)
         return Decoded(message.name, signals)
 
@@ -101,13 +115,22 @@ def _unused_value(signal: Signal) -> float:
     return max(0.0, signal.minimum) if signal.minimum is not None else 0.0
 
 
-def _check_ranges(message: Message, signals: dict[str, float]) -> None:
+def _saturated(value: float, low: float | None, high: float | None) -> float:
+    """value held within [low, high], either bound absent where the DBC gives none."""
+    if low is not None:
+        value = max(value, low)
+    return value if high is None else min(value, high)
+
+
+def _check_ranges(message: Message, signals: Mapping[str, SignalValue]) -> None:
     for signal in message.signals:
         value = signals[signal.name]
         if signal.choices is not None:
             if not isinstance(value, NamedSignalValue):
                 raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value}: not one of its DBC values")
             continue
+        if not isinstance(value, int | float):
+            raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value}: not a number")
         low, high = signal.minimum, signal.maximum
         if (low is not None and value < low) or (high is not None and value > high):
             raise BadFrame("out_of_range", f"{message.name}.{signal.name} = {value} outside [{low}, {high}]")
@@ -144,7 +167,10 @@ class SensorFrameLayout:
     def from_message(cls, message: Message) -> SensorFrameLayout:
         if message.length % 8:
             raise ValueError(f"regen.dbc: {message.name} must be a whole number of 64-bit words long")
-        samples_per_frame = int(message.get_signal_by_name("n_samples").maximum)
+        samples_per_frame_max = message.get_signal_by_name("n_samples").maximum
+        if samples_per_frame_max is None:
+            raise ValueError(f"regen.dbc: {message.name}.n_samples needs a maximum (the samples in one frame)")
+        samples_per_frame = int(samples_per_frame_max)
         names = ["sample_index", "n_samples"]
         names += [f"s{k}_{channel}_counts" for k in range(samples_per_frame) for channel in CHANNEL_NAMES]
         starts, lengths = np.array([_unsigned_field(message, name) for name in names]).T

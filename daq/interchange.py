@@ -32,12 +32,12 @@ import re
 import shutil
 import tempfile
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, TypeGuard, cast
 
 import numpy as np
 import pandas as pd
@@ -55,6 +55,9 @@ from daq.runfile import (
     sequence_numbers,
     write_run,
 )
+
+if TYPE_CHECKING:
+    from asammdf.blocks import mdf_v3, mdf_v4
 
 STANDARD_CONDITIONS = ("frequency_hz", "amplitude_m", "load_ohm", "accumulator_l", "drive_speed_rpm")
 OPTIONAL_KEYS = ("run_id", "started_utc", "notes", "campaign_id", "conditions_extra")
@@ -131,7 +134,8 @@ def parse_meta(raw: object, source: str, default_run_id: str) -> RunMeta:
     if problems:
         raise InterchangeError(problems)
     conditions = {key: _number_or_none(raw.get(key)) for key in STANDARD_CONDITIONS} | extra
-    return RunMeta(kind, conditions, float(rate), run_id, started, notes, raw.get("campaign_id"))
+    # Checked above: kind is one of KIND_RULES, rate a positive number.
+    return RunMeta(cast(str, kind), conditions, float(cast(float, rate)), run_id, started, notes, raw.get("campaign_id"))
 
 
 def meta_json(run: RunFile) -> dict[str, object]:
@@ -177,20 +181,21 @@ def _implausible_conditions(raw: Mapping[str, object], source: str) -> list[str]
     """Conditions beyond the rig's limits (Table 1, daq/hal.py RigLimits): unit slips, mostly."""
     limits = RigLimits()
     checks = [
-        ("amplitude_m", raw.get("amplitude_m"), "m", limits.displacement_max_m, "the stroke"),
-        ("accumulator_l", raw.get("accumulator_l"), "L", ACCUMULATOR_MAX_L, "any accumulator of the rig"),
-        ("drive_speed_rpm", raw.get("drive_speed_rpm"), "rpm", limits.generator_speed_max_rad_s / RPM,
-         "the generator's speed limit"),
+        ("amplitude_m", _number_or_none(raw.get("amplitude_m")), "m", limits.displacement_max_m, "the stroke"),
+        ("accumulator_l", _number_or_none(raw.get("accumulator_l")), "L", ACCUMULATOR_MAX_L,
+         "any accumulator of the rig"),
+        ("drive_speed_rpm", _number_or_none(raw.get("drive_speed_rpm")), "rpm",
+         limits.generator_speed_max_rad_s / RPM, "the generator's speed limit"),
     ]
     problems = [
-        f"{source} field {key!r}: {out_of_range(float(value), unit, 0.0, high)}; that is beyond {what} "
+        f"{source} field {key!r}: {out_of_range(value, unit, 0.0, high)}; that is beyond {what} "
         f"({high:g} {unit}): give the value in {unit}"
         for key, value, unit, high, what in checks
         if value is not None and value > high
     ]
-    frequency, amplitude = raw.get("frequency_hz"), raw.get("amplitude_m")
+    frequency, amplitude = _number_or_none(raw.get("frequency_hz")), _number_or_none(raw.get("amplitude_m"))
     if not problems and frequency is not None and amplitude is not None:
-        velocity = 2 * math.pi * float(frequency) * float(amplitude)
+        velocity = 2 * math.pi * frequency * amplitude
         if velocity > limits.velocity_max_m_s:
             problems.append(f"{source} fields 'frequency_hz' and 'amplitude_m': {frequency:g} Hz at {amplitude:g} m "
                             f"peaks at {velocity:.3g} m/s, beyond the rig's {limits.velocity_max_m_s:g} m/s; "
@@ -244,16 +249,21 @@ def _extra_problems(extra: object, source: str) -> list[str]:
     ]
 
 
-def _finite_number(value: object) -> bool:
+def _finite_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _positive_number(value: object) -> bool:
+def _positive_number(value: object) -> TypeGuard[int | float]:
     return _finite_number(value) and value > 0
 
 
 def _number_or_none(value: object) -> float | None:
-    return None if value is None else float(value)
+    """A condition _condition_problems has passed: a number, or None where absent."""
+    if value is None:
+        return None
+    if not _finite_number(value):
+        raise TypeError(f"{value!r} is not a number: check the conditions with _condition_problems first")
+    return float(value)
 
 
 def channel_names(raw_names: list[str], source: str) -> list[str]:
@@ -351,8 +361,8 @@ def header_comment(run: RunFile) -> str:
         ET.SubElement(common, "e", name=name).text = value
     for tree, values in (("conditions", run.conditions), ("metadata", run.metadata)):
         element = ET.SubElement(common, "tree", name=tree)
-        for key, value in values.items():
-            ET.SubElement(element, "e", name=key).text = "null" if value is None else str(value)
+        for key, entry in values.items():
+            ET.SubElement(element, "e", name=key).text = "null" if entry is None else str(entry)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -381,9 +391,10 @@ class Mf4Format:
         except Exception as exc:  # asammdf raises many types for a file it cannot parse
             raise InterchangeError([f"{path}: not a readable MDF4 file ({exc}); export it again as MDF 4"]) from None
         with mdf:
+            groups: Sequence[mdf_v3.Group | mdf_v4.Group] = mdf.groups
             signals = [
                 mdf.get(group=g, index=i)
-                for g, group in enumerate(mdf.groups)
+                for g, group in enumerate(groups)
                 for i in range(len(group.channels))
                 if mdf.masters_db.get(g) != i
             ]
@@ -567,7 +578,8 @@ def _runs_to_export(source: Path) -> tuple[list[RunFile], list[DamagedRun]]:
 
 
 def _export_problems(runs: list[RunFile], out_dir: Path, fmt: DataFormat) -> list[str]:
-    problems, seen = [], {}
+    problems: list[str] = []
+    seen: dict[str, Path] = {}
     for run in runs:
         try:
             parse_meta(meta_json(run), f"run {run.run_id} ({run.path})", run.run_id)

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 import can
 import numpy as np
 
-from daq.codec import Codec
+from daq.codec import Codec, SignalValue, numeric
 from daq.hal import ActuatorState, CommandResult, RigLimits
 from daq.sim.node import Node
 from daq.sim.trajectory import (
@@ -67,8 +67,9 @@ class ActuatorNode(Node):
     def go_safe(self) -> None:
         self._decelerate_then(ActuatorState.HOLDING, to_mid_stroke=False)
 
-    def profile_setup(self, signals: Mapping[str, float]) -> None:
+    def profile_setup(self, frame_signals: Mapping[str, SignalValue]) -> None:
         """ACT_PROFILE_SETUP: a new, empty profile buffer."""
+        signals = numeric(frame_signals)
         if self._state is ActuatorState.PROFILE:
             self.answer(int(signals["counter"]), CommandResult.REJECTED_STATE)
             return
@@ -78,8 +79,9 @@ class ActuatorNode(Node):
         self._profile_rate_hz = float(signals["sample_rate_hz"])
         self.answer(int(signals["counter"]), CommandResult.ACCEPTED)
 
-    def profile_data(self, signals: Mapping[str, float]) -> None:
+    def profile_data(self, frame_signals: Mapping[str, SignalValue]) -> None:
         """ACT_PROFILE_DATA: up to 30 points; points beyond n_points are ignored."""
+        signals = numeric(frame_signals)
         first = int(signals["first_point"])
         points = np.array([signals[f"point_{k:02d}_m"] for k in range(PROFILE_POINTS_PER_FRAME)])
         end = min(first + PROFILE_POINTS_PER_FRAME, len(self._profile))

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import can
 
-from daq.codec import Codec
+from daq.codec import Codec, SignalValue, numeric
 from daq.hal import CommandResult, Fault
 
 CLEAR_FAULTS = "CLEAR_FAULTS"
@@ -52,17 +52,18 @@ class Node(ABC):
     def status(self) -> can.Message:
         """The node's <prefix>_STATUS frame."""
 
-    def command(self, signals: Mapping[str, object]) -> None:
+    def command(self, signals: Mapping[str, SignalValue]) -> None:
         """Handle <prefix>_COMMAND (or another message answered like one)."""
         name = str(signals["command"])
+        numbers = numeric(signals)
         if name == CLEAR_FAULTS:
             self.faults = Fault.NONE
             result = CommandResult.ACCEPTED
         elif self.faults and name not in self.safe_commands:
             result = CommandResult.REJECTED_FAULT
         else:
-            result = self.execute(name, signals)
-        self.answer(int(signals["counter"]), result)
+            result = self.execute(name, numbers)
+        self.answer(int(numbers["counter"]), result)
 
     def answer(self, counter: int, result: CommandResult) -> None:
         self.last_counter, self.last_result = counter, result
@@ -85,5 +86,5 @@ class Node(ABC):
         return self.codec.encode(f"{self.prefix}_HEARTBEAT", counter=self._heartbeat_counter, state=self.state,
                                  faults=int(self.faults), node_time_s=round(node_time_s, 3) % 4294967.296)
 
-    def status_tail(self) -> dict[str, object]:
+    def status_tail(self) -> dict[str, SignalValue]:
         return {"last_counter": self.last_counter, "last_result": self.last_result.name}

@@ -30,14 +30,14 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import can
 import numpy as np
 
 from daq.bus import BusConfig, open_bus
 from daq.channels import CHANNEL_NAMES
-from daq.codec import BadFrame, Codec
+from daq.codec import BadFrame, Codec, SignalValue, numeric
 from daq.hal import Fault, RigLimits
 from daq.sim.actuator import ActuatorNode
 from daq.sim.drive import DriveNode
@@ -95,7 +95,7 @@ class SimulatedRig:
         self._bus: can.BusABC | None = None
         self._host = _HostWatch()
         self._pace = _Pace()
-        self._handlers = {
+        self._handlers: dict[str, Callable[[Mapping[str, SignalValue]], None]] = {
             "HOST_HEARTBEAT": self._host_heartbeat,
             "HOST_ESTOP": self._emergency_stop,
             "ACT_COMMAND": self.actuator.command,
@@ -113,6 +113,13 @@ class SimulatedRig:
     @property
     def accumulator_l(self) -> float:
         return self._simulator.accumulator_l
+
+    @property
+    def _live_bus(self) -> can.BusABC:
+        """The bus the nodes talk on, from start() on."""
+        if self._bus is None:
+            raise RuntimeError("the simulated rig is not started: call start() first")
+        return self._bus
 
     def start(self) -> SimulatedRig:
         self._simulator.warm_up()  # compile before the nodes go live: heartbeats must not wait on it
@@ -189,19 +196,19 @@ class SimulatedRig:
     def _receive(self, timeout_s: float) -> None:
         """Handle the host's frames; answer commands at once (after the last samples a
         STOP produced)."""
-        frame = self._bus.recv(timeout=timeout_s)
+        frame = self._live_bus.recv(timeout=timeout_s)
         while frame is not None:
             self._handle(frame)
-            frame = self._bus.recv(timeout=0.0)
+            frame = self._live_bus.recv(timeout=0.0)
         self._send_outbox()
         for node in self.nodes:
             for answer in node.answer_frames(self.time_s):
-                self._bus.send(answer)
+                self._live_bus.send(answer)
 
     def _send_outbox(self) -> None:
         frames, self.sensor.outbox = self.sensor.outbox, []
         for frame in frames:
-            self._bus.send(frame)
+            self._live_bus.send(frame)
 
     def _handle(self, frame: can.Message) -> None:
         try:
@@ -212,10 +219,10 @@ class SimulatedRig:
             return
         handler(decoded.signals)
 
-    def _host_heartbeat(self, signals: Mapping[str, float]) -> None:
-        self._host.heard(self.time_s, float(signals["ack_time_s"]))
+    def _host_heartbeat(self, signals: Mapping[str, SignalValue]) -> None:
+        self._host.heard(self.time_s, numeric(signals)["ack_time_s"])
 
-    def _emergency_stop(self, signals: Mapping[str, object]) -> None:
+    def _emergency_stop(self, signals: Mapping[str, SignalValue]) -> None:
         self.log.append((self.time_s, f"emergency stop ({signals['reason']})"))
         for node in self.nodes:
             node.trip(Fault.EMERGENCY_STOP)
@@ -242,7 +249,7 @@ class SimulatedRig:
         if self._blocks % HEARTBEAT_EVERY_BLOCKS == 0:
             frames += [node.heartbeat(self.time_s) for node in self.nodes]
         for frame in frames:
-            self._bus.send(frame)
+            self._live_bus.send(frame)
 
     def _apply_load_and_drive(self) -> None:
         if self.load_bank.load_ohm != self._simulator.load_ohm:

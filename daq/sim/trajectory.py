@@ -26,8 +26,9 @@ Samples = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Segment(Protocol):
-    duration_s: float
-    """math.inf for a segment that lasts until replaced."""
+    @property
+    def duration_s(self) -> float:
+        """math.inf for a segment that lasts until replaced."""
 
     def sample(self, tau_s: np.ndarray) -> Samples:
         """Displacement, velocity, acceleration at times since the segment began."""
