@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping
 
 import can
 
-from daq.codec import BadFrame, Codec
+from daq.codec import BadFrame, Codec, numeric
 from daq.hal import CommandRejected, CommandResult, Fault, NodeLost, RigEvent
 from daq.liveness import Liveness
 
@@ -172,7 +172,7 @@ class CanLink:
             self._latest[decoded.name] = decoded.signals
             self._arrival[decoded.name] = self._kept
             if "last_counter" in decoded.signals:
-                self._note_answer(decoded.name, int(decoded.signals["last_counter"]))
+                self._note_answer(decoded.name, int(numeric(decoded.signals)["last_counter"]))
             self._kept += 1
             self._cond.notify_all()
 

@@ -28,9 +28,9 @@ from rest until its per-cycle eta_v settles, the same ratio from its own flows.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -59,7 +59,9 @@ def theoretical_flow_m3_s(velocity_m_s: np.ndarray, a_cap_m2: float, a_rod_m2: f
 
 def motor_flow_m3_s(speed_rad_s: np.ndarray, d_m_m3_rev: float) -> np.ndarray:
     """Geometric motor flow D_m omega / (2 pi) (Eq 17 without leakage)."""
-    return motor.geometric_flow(np.asarray(speed_rad_s, dtype=float), d_m_m3_rev)
+    # Annotated for the compiled right-hand side's scalars; numba compiles it for an array too.
+    flow = cast(Callable[[np.ndarray, float], np.ndarray], motor.geometric_flow)
+    return flow(np.asarray(speed_rad_s, dtype=float), d_m_m3_rev)
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,8 @@ def measured_volumetric_efficiency(record: RunRecord, *, a_cap_m2: float, a_rod_
     q_t = theoretical_flow_m3_s(record.channels["velocity_m_s"], a_cap_m2, a_rod_m2)
     q_m = motor_flow_m3_s(record.channels["speed_rad_s"], d_m_m3_rev)
     sl = record.settled
+    if record.frequency_hz is None:
+        raise ValueError(f"run {record.run_id} has no frequency_hz: eta_v is for runs of the shock absorber (flow_runs)")
     return VolumetricEfficiency(
         run_id=record.run_id, kind=record.kind, frequency_hz=record.frequency_hz, amplitude_m=record.amplitude_m,
         load_ohm=record.load_ohm, accumulator_l=record.accumulator_l,
@@ -116,10 +120,15 @@ def predicted_volumetric_efficiency(
         q_t = theoretical_flow_m3_s(solution.channels["velocity_m_s"], params["a_cap_m2"], params["a_rod_m2"])
         q_m = motor_flow_m3_s(solution.channels["speed_rad_s"], params["d_m_m3_rev"])
         n = q_t.size - 1
-        ratio = lambda a, b: float(q_m[a:b].sum() / q_t[a:b].sum())  # noqa: E731  whole cycles, equal weights
-        if abs(ratio(n // 2, 3 * n // 4) - ratio(3 * n // 4, n)) < PREDICTION_TOLERANCE or cycles >= MAX_CYCLES:
-            return ratio(n // 2, n)
+        third_quarter, last_quarter = _flow_ratio(q_m, q_t, n // 2, 3 * n // 4), _flow_ratio(q_m, q_t, 3 * n // 4, n)
+        if abs(third_quarter - last_quarter) < PREDICTION_TOLERANCE or cycles >= MAX_CYCLES:
+            return _flow_ratio(q_m, q_t, n // 2, n)
         cycles *= 2
+
+
+def _flow_ratio(q_motor: np.ndarray, q_theoretical: np.ndarray, start: int, stop: int) -> float:
+    """eta_v over samples start:stop (whole cycles, equal weights)."""
+    return float(q_motor[start:stop].sum() / q_theoretical[start:stop].sum())
 
 
 def by_accumulator(rows: Sequence[dict]) -> list[dict]:

@@ -67,7 +67,7 @@ class ParameterSet:
     def values(self) -> dict[str, float]:
         return {n: p.value for n, p in self.parameters.items()}
 
-    def with_values(self, overrides: Mapping[str, float], origin: str = "override") -> ParameterSet:
+    def with_values(self, overrides: Mapping[str, float | str], origin: str = "override") -> ParameterSet:
         """A copy with some values replaced, each checked against the schema's range."""
         updated = dict(self.parameters)
         for name, value in overrides.items():

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-from model.identification.records import RunRecord
+from model.identification.records import RunRecord, known
 from model.identification.rotor import motor_torque_nm
 
 CHANNELS = ("displacement_m", "force_n", "p_motor_pa", "speed_rad_s", "current_a")
@@ -57,7 +57,7 @@ def _one(r: RunRecord, r_in: float, c_v: float, t_c: float, d_m: float, p_return
     torque = r.mean(motor_torque_nm(ch["p_motor_pa"], p_return, d_m, eta_m))
     friction = t_c + c_v * r.mean(ch["speed_rad_s"] ** 2) / r.mean(ch["speed_rad_s"])
     power_in = r.mean(ch["force_n"] * ch["velocity_m_s"])
-    captured = r.mean(ch["current_a"] ** 2) * (r_in + r.load_ohm)
+    captured = r.mean(ch["current_a"] ** 2) * (r_in + known(r.load_ohm, "load_ohm", r))
     mechanical = (torque - friction) / torque
     capture = captured / power_in
     return RunEfficiency(r.run_id, mechanical, capture, capture / mechanical, power_in, captured, r.window_s)

@@ -36,7 +36,7 @@ import numpy as np
 from scipy import optimize, signal
 
 from model.identification.estimate import Bounds, Fit, IdentificationError, bounded_estimate
-from model.identification.records import RunRecord
+from model.identification.records import RunRecord, known
 from model.identification.statistics import ci95
 from model.thinning import thinned
 
@@ -83,7 +83,7 @@ def fit_electrical_grid(
     """
     bounds = bounds or {}
     runs = loaded_runs(records)
-    loads = sorted({r.load_ohm for r in runs})
+    loads = sorted({known(r.load_ohm, "load_ohm", r) for r in runs})
     if len(loads) < 2:
         have = f"loads {loads} ohm" if loads else "no loaded sine runs"
         raise IdentificationError(
@@ -129,7 +129,7 @@ def drop_determined(runs: Sequence[RunRecord]) -> tuple[bool, str]:
     """Whether the loaded runs can tell a constant drop from k_V and R_in, and why."""
     speeds: dict[float, list[float]] = {}
     for r in runs:
-        speeds.setdefault(r.load_ohm, []).append(float(np.mean(r.channels["speed_rad_s"][r.settled])))
+        speeds.setdefault(known(r.load_ohm, "load_ohm", r), []).append(float(np.mean(r.channels["speed_rad_s"][r.settled])))
     two_speeds = [load for load, w in speeds.items() if max(w) > (1 + DISTINCT_SPEED) * min(w)]
     if len(speeds) >= 3 or (len(speeds) >= 2 and two_speeds):
         how = f"{len(speeds)} loads" if len(speeds) >= 3 else f"two loads, two speeds at {two_speeds[0]:g} ohm"
@@ -147,11 +147,12 @@ def _unit_voltages(r: RunRecord, r_in: float, l_in_h: float, i_d: float) -> tupl
     """Predicted voltage per unit k_V and per unit V_d (driven by tanh(I/I_d) of the
     measured current), over the whole run."""
     dt = 1.0 / r.sample_rate_hz
-    r_total = r_in + r.load_ohm
+    load_ohm = known(r.load_ohm, "load_ohm", r)
+    r_total = r_in + load_ohm
     per_k_v = predicted_current_a(r.channels["speed_rad_s"], dt, 1.0, r_total, l_in_h)
     per_drop = -predicted_current_a(np.tanh(r.channels["current_a"] / i_d), dt, 1.0, r_total, l_in_h) \
         if "current_a" in r.channels else np.zeros_like(per_k_v)
-    return r.load_ohm * per_k_v, r.load_ohm * per_drop
+    return load_ohm * per_k_v, load_ohm * per_drop
 
 
 def _sums(r: RunRecord, r_in: float, l_in_h: float, i_d: float) -> tuple[float, ...]:

@@ -29,7 +29,7 @@ from model.etav import (
     predicted_volumetric_efficiency,
 )
 from model.identification.estimate import Estimate, Fit, IdentificationError
-from model.identification.records import RunRecord
+from model.identification.records import RunRecord, known
 from model.identification.statistics import ci95_from_jacobian
 from model.parameters import ParameterSet
 
@@ -80,6 +80,7 @@ def _predicted(runs: Sequence[RunRecord], params: ParameterSet, eta_v_nominal: f
         key = (r.frequency_hz, r.amplitude_m, r.load_ohm, r.accumulator_l)
         if key not in cache:
             cache[key] = predicted_volumetric_efficiency(
-                trial, frequency_hz=r.frequency_hz, amplitude_m=r.amplitude_m, load_ohm=r.load_ohm,
-                accumulator_l=r.accumulator_l)
+                trial, frequency_hz=known(r.frequency_hz, "frequency_hz", r),
+                amplitude_m=known(r.amplitude_m, "amplitude_m", r), load_ohm=r.load_ohm,
+                accumulator_l=known(r.accumulator_l, "accumulator_l", r))
     return np.array([cache[(r.frequency_hz, r.amplitude_m, r.load_ohm, r.accumulator_l)] for r in runs])

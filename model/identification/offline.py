@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from model.identification.estimate import Bounds, Fit, IdentificationError, bounded_estimate
-from model.identification.records import RunRecord
+from model.identification.records import RunRecord, known
 from model.identification.statistics import linear_fit
 
 CHANNELS = ("speed_rad_s", "voltage_v", "current_a", "torque_nm")
@@ -46,7 +46,7 @@ def fit_offline_generator(records: Sequence[RunRecord], bounds: Bounds | None = 
     """
     bounds = {**(bounds or {}), "rectifier_drop_v": DROP_RANGE_V}
     runs = offline_runs(records)
-    loads = {r.load_ohm for r in runs}
+    loads = {known(r.load_ohm, "load_ohm", r) for r in runs}
     if len(loads) < 2 or len(runs) < 3:
         raise IdentificationError(
             "fit_offline_generator needs offline_generator runs (speed, voltage, current, torque) at two or more "
@@ -79,7 +79,7 @@ def _range(name: str, bounds: Bounds) -> tuple[float, float]:
 def _drop_determined(runs: Sequence[RunRecord]) -> tuple[bool, str]:
     speeds: dict[float, set[float]] = {}
     for r in runs:
-        speeds.setdefault(r.load_ohm, set()).add(round(r.mean(r.channels["speed_rad_s"]), 1))
+        speeds.setdefault(known(r.load_ohm, "load_ohm", r), set()).add(round(r.mean(r.channels["speed_rad_s"]), 1))
     loads_with_two = [load for load, w in speeds.items() if len(w) >= 2]
     if len(runs) >= MIN_RUNS_FOR_DROP and len(loads_with_two) >= 2:
         return True, f"determined: {len(runs)} offline runs, two or more speeds at {len(loads_with_two)} loads"

@@ -91,6 +91,14 @@ class RunRecord:
         return float(np.trapezoid(values[samples], t) / (t[-1] - t[0]))
 
 
+def known(value: float | None, name: str, record: RunRecord) -> float:
+    """A condition the run's selection guarantees (a loaded run's load_ohm, a sine run's
+    frequency_hz); ValueError if the run lacks it."""
+    if value is None:
+        raise ValueError(f"run {record.run_id} has no {name}")
+    return value
+
+
 def reduce_run(
     run_id: str, kind: str, sample_rate_hz: float, channels: Mapping[str, np.ndarray], *,
     t0_s: float = 0.0, load_ohm: float | None = None, frequency_hz: float | None = None,

@@ -24,7 +24,8 @@ intervals). eta_m is lumped into C_v, as in the paper (Eqs 33-37).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -46,7 +47,9 @@ CONSTANT_TORQUE_RANGE_NM = (-10.0, 10.0)
 
 def motor_torque_nm(p_motor_pa: np.ndarray, return_gauge_pa: float, d_m_m3_rev: float, eta_m: float = 1.0) -> np.ndarray:
     """Motor shaft torque from the measured inlet pressure (Eq 24), gauge pressures."""
-    return motor.motor_torque(np.asarray(p_motor_pa, dtype=float) - return_gauge_pa, d_m_m3_rev, eta_m)
+    # Annotated for the compiled right-hand side's scalars; numba compiles it for an array too.
+    torque = cast(Callable[[np.ndarray, float, float], np.ndarray], motor.motor_torque)
+    return torque(np.asarray(p_motor_pa, dtype=float) - return_gauge_pa, d_m_m3_rev, eta_m)
 
 
 def return_torque_nm(return_gauge_pa: float, d_m_m3_rev: float, eta_m: float = 1.0) -> float:

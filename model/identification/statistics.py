@@ -54,7 +54,7 @@ def effective_sample_size(residual_blocks: Sequence[np.ndarray]) -> float:
 
 
 def ci95_from_jacobian(
-    values: np.ndarray, jacobian: np.ndarray, residual_blocks: Sequence[np.ndarray]
+    values: Sequence[float] | np.ndarray, jacobian: np.ndarray, residual_blocks: Sequence[np.ndarray]
 ) -> list[tuple[float, float]]:
     """95 % intervals of least-squares values from the Jacobian of the residuals."""
     values = np.atleast_1d(np.asarray(values, dtype=float))
