@@ -16,7 +16,7 @@ import pytest
 
 from campaign.analysis.identification import identify_archive
 from model import load_parameters
-from tests.blind_archive import regen
+from tests.cli import run_regen as regen
 from tests.variant_archive import build, rig_truth
 
 RELATIVE = {"k_v": 0.02, "k_t": 0.02, "r_in_ohm": 0.02, "c_v_nm_s_rad": 0.10, "j_t_kg_m2": 0.10}
