@@ -5,6 +5,9 @@ Figs 8a/8b offline generator; each drawn from its fit's figure data
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
 from campaign.report.plotting import (
@@ -110,7 +113,7 @@ def viscous_friction(fit: Fit) -> ReportFigure:
     return rendered(fig, "fig06-viscous-friction", "Viscous friction from open-circuit runs", "Fig 6", caption)
 
 
-def friction_line_nm(figure: dict, speed_rad_s: np.ndarray) -> np.ndarray:
+def friction_line_nm(figure: Mapping[str, Any], speed_rad_s: np.ndarray) -> np.ndarray:
     """Fig 6's fitted line at these speeds: T_0 + C_v ω with the fitted intercept where
     the fit determined one (the points then keep the return pressure's torque), else C_v ω."""
     intercept = figure["intercept_nm"] if figure["coulomb_determined"] else 0.0
