@@ -2,20 +2,24 @@
 identification reads the tank pressure there, where the line is vented.
 
 The rig is drawn at random (daq/sim/variants.py, `variant = "random"` with a seeded seed)
-with an open or a boosted tank (drawn too, in [simulated_rig.truth]); the truth is sealed
-from the archive and the code under test reads only the archive. A constant back
+with an open tank and with a boosted one (its pressure drawn too, in [simulated_rig.truth]);
+the truth is sealed from the archive and the code under test reads only the archive. With
+an open tank the line falls to vacuum while the shaft coasts, the transducers read their
+rail (NaN) and the record windows are too broken for identification: the rest windows
+still read the tank. A constant back
 pressure at the motor's outlet (the motor_back_pressure mechanism) holds the line above
 the tank even at rest: the same rig with one clearly present is the case where the line
 is not vented, which the fit must recognise and bracket."""
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from campaign.analysis.identification import read_records
+from campaign.analysis.identification import read_records, read_rest_readings
 from campaign.execution.execute import run_campaign
 from campaign.planning.fields import CampaignError
 from campaign.planning.spec import REST_S, parse_campaign
@@ -66,14 +70,12 @@ record_s = 2.0
 """
 
 
-def _record(folder: Path, back_pressure_pa: float | None, extra_blocks: str = "") -> tuple[Path, dict[str, float]]:
-    """An archive recorded by a random rig with an open or boosted tank and this constant
-    back pressure at the motor outlet (None: none); the sealed truth."""
-    rng = np.random.default_rng(20160386)
+def _record(folder: Path, tank: str, back_pressure_pa: float, extra_blocks: str = "") -> tuple[Path, dict[str, float]]:
+    """An archive recorded by a random rig with an open or a boosted tank and this
+    constant back pressure at the motor outlet; the sealed truth."""
+    rng = np.random.default_rng([20160386, len(tank)])
     seed = int(rng.integers(1, 100_000))
-    tank_pa = 0.0 if rng.random() < 0.5 else float(rng.uniform(1.5e5, 3.0e5))
-    if back_pressure_pa is None:
-        back_pressure_pa = 0.0
+    tank_pa = {"open": 0.0, "boosted": float(rng.uniform(1.5e5, 3.0e5))}[tank]
     campaign = folder / "rest.toml"
     campaign.write_text(CAMPAIGN.format(rate=RATE_HZ, seed=seed, tank_pa=tank_pa, back_pressure_pa=back_pressure_pa)
                         + extra_blocks)
@@ -81,17 +83,17 @@ def _record(folder: Path, back_pressure_pa: float | None, extra_blocks: str = ""
     return run_campaign(campaign, folder / "archive").root, truth
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
+@pytest.fixture(scope="module", params=["open", "boosted"])
+def recorded(tmp_path_factory, request):
     """Vented at rest: no constant back pressure at the motor outlet."""
-    return _record(tmp_path_factory.mktemp("rest"), None, SLOW_SWEEP)
+    return _record(tmp_path_factory.mktemp(request.param), request.param, 0.0, SLOW_SWEEP)
 
 
 @pytest.fixture(scope="module")
 def held(tmp_path_factory):
     """The line held above the tank at rest by a clearly present outlet back pressure."""
     rng = np.random.default_rng(1066)
-    return _record(tmp_path_factory.mktemp("held"), float(rng.uniform(0.5e5, 2.0e5)))
+    return _record(tmp_path_factory.mktemp("held"), "boosted", float(rng.uniform(0.5e5, 2.0e5)))
 
 
 def test_every_hydraulic_run_file_starts_with_its_rest_window(recorded):
@@ -111,16 +113,18 @@ def test_every_hydraulic_run_file_starts_with_its_rest_window(recorded):
 
 def test_the_tank_pressure_is_read_from_the_rest_windows(recorded):
     archive, truth = recorded
-    assert f"{truth['return_gauge_pa']!r}" not in (archive / "campaign.toml").read_text()  # sealed
+    assert "truth" not in tomllib.loads((archive / "campaign.toml").read_text())["simulated_rig"]  # sealed
     records, _ = read_records(archive)
+    readings = read_rest_readings(archive)
+    assert sorted(readings) == sorted(run.run_id for run in Archive(archive).runs())
     params = load_parameters()
-    fit = fit_return_pressure_refill(records, a_cap_m2=params["a_cap_m2"], a_rod_m2=params["a_rod_m2"])
+    fit = fit_return_pressure_refill(records, a_cap_m2=params["a_cap_m2"], a_rod_m2=params["a_rod_m2"], rest=readings)
     estimate = fit.estimates["return_gauge_pa"]
     print(f"tank pressure: truth {truth['return_gauge_pa'] / 1e5:.4f} bar, estimate {estimate.value / 1e5:.4f} bar, "
           f"95 % CI [{estimate.ci95[0] / 1e5:.4f}, {estimate.ci95[1] / 1e5:.4f}]")
     assert fit.figure["determined"] and fit.figure["pressurised_at_rest"] == []
     assert abs(estimate.value - truth["return_gauge_pa"]) <= RETURN_PA
-    assert set(fit.runs_used) >= {r.run_id for r in records}
+    assert set(fit.runs_used) >= set(readings)
 
 
 def test_a_line_held_above_the_chambers_at_rest_is_said_and_bracketed(held):
@@ -128,14 +132,15 @@ def test_a_line_held_above_the_chambers_at_rest_is_said_and_bracketed(held):
     leakage may lift the chambers off the tank pressure, so the window does not read it."""
     archive, truth = held
     records, _ = read_records(archive)
-    rest = records[0].rest
+    readings = read_rest_readings(archive)
+    (run_id, rest), = readings.items()
     assert rest["p_acc_pa"] - rest["p_cap_pa"] > 0.2e5  # the physics the check is about
     params = load_parameters()
-    fit = fit_return_pressure_refill(records, a_cap_m2=params["a_cap_m2"], a_rod_m2=params["a_rod_m2"])
+    fit = fit_return_pressure_refill(records, a_cap_m2=params["a_cap_m2"], a_rod_m2=params["a_rod_m2"], rest=readings)
     estimate = fit.estimates["return_gauge_pa"]
     print(f"held line: truth {truth['return_gauge_pa'] / 1e5:.4f} bar, bracket [{estimate.ci95[0] / 1e5:.4f}, "
           f"{estimate.ci95[1] / 1e5:.4f}] bar; {fit.figure['detail']}")
-    assert not fit.figure["determined"] and fit.figure["pressurised_at_rest"] == [records[0].run_id]
+    assert not fit.figure["determined"] and fit.figure["pressurised_at_rest"] == [run_id]
     assert "pressurised" in fit.figure["detail"] and "rest_s" in fit.figure["detail"]
     assert estimate.ci95[1] - estimate.ci95[0] >= fit.evidence["p_cv_pa"].value  # the bracket, not a reading
 

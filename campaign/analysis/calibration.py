@@ -18,6 +18,7 @@ from campaign.analysis.identification import (
     ArchiveIdentification,
     identified_parameters,
     read_records,
+    read_rest_readings,
 )
 from model.identification import IdentificationError, identify
 from model.parameters import ParameterSet
@@ -39,7 +40,8 @@ def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str]
     records, skipped = read_records(archive)
     training = [r for r in records if r.run_id in plain or r.kind == "offline_generator"]
     try:
-        result = ArchiveIdentification(str(archive), identify(training, base), training, skipped)
+        result = ArchiveIdentification(str(archive), identify(training, base, read_rest_readings(archive, plain)),
+                                       training, skipped)
     except IdentificationError as exc:
         reason = " ".join(str(exc).split())
         return Nominal(base, f"the parameter set {base.name} as given: the training runs cannot be identified ({reason})")

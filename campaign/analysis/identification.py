@@ -2,8 +2,7 @@
 
 An archive is read one run at a time: each run's channels are read, reduced to a
 RunRecord (filtered, at 200 Hz: about 50 times smaller than the run) and released, so
-the memory held is that of one run plus the reduced records. A run's rest window (recorded
-at rest before its motion, /rest) goes with it as each channel's mean. Only complete runs of the
+the memory held is that of one run plus the reduced records. Only complete runs of the
 kinds the paper's Sections 4-5 use are read; every other run is listed as skipped, with
 the reason. A run with gaps (missing samples) or sensor dropouts (NaN) contributes its
 longest stretch of consecutive, finite samples.
@@ -12,7 +11,7 @@ longest stretch of consecutive, finite samples.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -28,6 +27,7 @@ from model.etav import (
 )
 from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
+from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
 from model.units import rpm_to_rad_s
 
@@ -35,6 +35,8 @@ KINDS = ("sine", "open_circuit", "offline_generator")
 IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
                            "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
+REST_KINDS = ("sine", "open_circuit")
+"""The runs with a rest window (recorded before the motion: hydraulic runs)."""
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
 
 
@@ -71,13 +73,31 @@ def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATI
     return records, skipped
 
 
+def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None = None) -> dict[str, dict[str, float]]:
+    """Each complete hydraulic run's rest window (recorded at rest before its motion, the
+    run file's /rest) as its reading (each channel's mean), by run id; only `run_ids`, if
+    given. A run whose record window identification cannot use still gives its reading."""
+    readings = {}
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun) or run.kind not in REST_KINDS or run.state != "complete":
+            continue  # a damaged file: read_records lists it
+        if run_ids is not None and run.run_id not in run_ids:
+            continue
+        try:
+            rest = run.rest()
+        except RunFileError:
+            continue
+        if rest is not None:
+            readings[run.run_id] = rest_reading(rest.channels)
+    return readings
 
 
 def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
-    """The paper's Section 4 over an archive; params gives the fixed parameters."""
+    """The paper's Section 4 over an archive (with its runs' rest windows); params gives
+    the fixed parameters."""
     records, skipped = read_records(root)
     try:
-        identification = identify(records, params)
+        identification = identify(records, params, read_rest_readings(root))
     except IdentificationError as exc:
         left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
         raise IdentificationError(f"{exc}{left_out}") from None
@@ -180,16 +200,9 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
             frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
             accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
-            rest=_rest_channels(run, names),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
-
-
-def _rest_channels(run: RunFile, names: list[str]) -> dict[str, np.ndarray]:
-    """The run's rest window (recorded at rest before the motion), the channels asked for; {} if none."""
-    rest = run.rest()
-    return {} if rest is None else {name: rest.channels[name] for name in names if name in rest.channels}
 
 
 def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple[int, int]:

@@ -60,9 +60,6 @@ class RunRecord:
     start: Mapping[str, float] = field(default_factory=dict)
     """Each channel's first sample as recorded (unfiltered): a run recorded from rest
     shows the circuit at the tank pressure there (return_pressure.py)."""
-    rest: Mapping[str, float] = field(default_factory=dict)
-    """Each channel's mean over the run's rest window (recorded at rest before the motion,
-    unfiltered); empty when the run has none (return_pressure.py)."""
 
     @property
     def sample_rate_hz(self) -> float:
@@ -107,10 +104,9 @@ def reduce_run(
     t0_s: float = 0.0, load_ohm: float | None = None, frequency_hz: float | None = None,
     amplitude_m: float | None = None, accumulator_l: float | None = None,
     drive_speed_rad_s: float | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-    rate_hz: float = ANALYSIS_RATE_HZ, rest: Mapping[str, np.ndarray] | None = None,
+    rate_hz: float = ANALYSIS_RATE_HZ,
 ) -> RunRecord:
-    """Filter, differentiate and resample one uniformly sampled, gap-free run; `rest`: the
-    channels of its rest window, if it has one (kept as each channel's mean)."""
+    """Filter, differentiate and resample one uniformly sampled, gap-free run."""
     if "speed_rad_s" not in channels:
         raise ValueError(f"run {run_id} has no speed_rad_s channel: every identification needs the shaft speed")
     step = max(1, int(round(sample_rate_hz / rate_hz)))
@@ -130,18 +126,7 @@ def reduce_run(
         load_ohm=load_ohm, frequency_hz=frequency_hz, amplitude_m=amplitude_m,
         accumulator_l=accumulator_l, drive_speed_rad_s=drive_speed_rad_s,
         start={name: float(values[0]) for name, values in channels.items() if len(values)},
-        rest=rest_means(rest or {}),
     )
-
-
-def rest_means(channels: Mapping[str, np.ndarray]) -> dict[str, float]:
-    """Each channel's mean over its finite samples (a channel without one is left out)."""
-    means = {}
-    for name, values in channels.items():
-        finite = np.asarray(values, float)[np.isfinite(values)]
-        if finite.size:
-            means[name] = float(finite.mean())
-    return means
 
 
 def cycle_period_s(kind: str, frequency_hz: float | None) -> float:

@@ -3,9 +3,10 @@
 At rest with the line vented the whole circuit sits at the tank pressure: the line
 drains to the tank through the motor, and the chambers, between the line and the tank
 behind their check valves, follow it once the valves' leakage has evened out the
-preloads. A run's rest window (recorded before its motion by `regen run`, rest_s;
-RunRecord.rest: each channel's mean) or, failing one, the first sample of a run recorded
-from rest (RunRecord.start) then reads P_r on every pressure transducer. Such a reading
+preloads. A run's rest window (recorded before its motion by `regen run`, rest_s; its
+reading: each channel's mean, `rest_reading`, passed by run id whether or not the run's
+record window is usable) or, failing one, the first sample of a run recorded from rest
+(RunRecord.start) then reads P_r on every pressure transducer. Such a reading
 counts where the shaft is still and all four transducers (p_cap, p_rod, p_acc, p_motor)
 agree within REST_SPREAD_PA. Where the line is still pressurised (p_acc or p_motor more
 than REST_SPREAD_PA above the chambers: the accumulator holding its charge since the last
@@ -46,7 +47,7 @@ stroke count; 0.5 Hz runs refill without cavitating.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from scipy import stats
@@ -60,6 +61,8 @@ CHANNELS = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "velocity_m_s")
 CHAMBERS = ("p_cap_pa", "p_rod_pa")
 LINE = ("p_acc_pa", "p_motor_pa")
 PRESSURES = (*CHAMBERS, *LINE)
+RestReadings = Mapping[str, Mapping[str, float]]
+"""Each run's reading at rest (its rest window's channel means), by run id."""
 RECORD_REST = "record a rest window before the motion (rest_s in the campaign, docs/campaign.md) with the line vented"
 REST_SPEED_RAD_S = 1.0
 REST_SPREAD_PA = 0.2e5
@@ -78,12 +81,24 @@ def refill_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
     return [r for r in records if r.kind in ("sine", "open_circuit") and r.has(*CHANNELS) and r.dynamic.any()]
 
 
+def rest_reading(channels: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """A rest window's reading: each channel's mean over its finite samples (a channel
+    without one is left out)."""
+    reading = {}
+    for name, values in channels.items():
+        finite = np.asarray(values, float)[np.isfinite(values)]
+        if finite.size:
+            reading[name] = float(finite.mean())
+    return reading
+
+
 def fit_return_pressure_refill(
     records: Sequence[RunRecord], *, a_cap_m2: float, a_rod_m2: float, bounds: Bounds | None = None,
+    rest: RestReadings | None = None,
 ) -> Fit:
-    """return_gauge_pa (Pa) from readings at rest (rest windows, or runs recorded from
-    rest) and from the refilling and delivering chambers, with the valves' preloads
-    (p_cv_pa, p_cv_refill_pa) as evidence.
+    """return_gauge_pa (Pa) from readings at rest (`rest`: rest windows by run id; else
+    the first samples of runs recorded from rest) and from the refilling and delivering
+    chambers, with the valves' preloads (p_cv_pa, p_cv_refill_pa) as evidence.
 
     figure: refill flow_m3_s and chamber_pa (thinned, refilling rows), the fitted
     drop coefficient valve_pa_s2_m6, rows (refilling, delivering) used, rest_readings,
@@ -91,7 +106,7 @@ def fit_return_pressure_refill(
     and detail (a sentence: how, or which runs would determine it).
     """
     bounds = bounds or {}
-    rest, pressurised = _rest(records, bounds)
+    rest, pressurised = _rest({**{r.run_id: r.start for r in records}, **(rest or {})}, bounds)
     valves = _valve_fit(records, a_cap_m2, a_rod_m2)
     if rest is None and isinstance(valves, str):
         raise IdentificationError(valves + _pressurised_note(pressurised) + f"; or {RECORD_REST}, "
@@ -122,23 +137,22 @@ def fit_return_pressure_refill(
     return Fit("fit_return_pressure_refill", {"return_gauge_pa": p_r}, tuple(runs), figure, evidence)
 
 
-def _rest(records: Sequence[RunRecord], bounds: Bounds) -> tuple[tuple[Estimate, int, tuple[str, ...]] | None,
-                                                             dict[str, float]]:
+def _rest(readings: RestReadings, bounds: Bounds) -> tuple[tuple[Estimate, int, tuple[str, ...]] | None,
+                                                     dict[str, float]]:
     """P_r from the readings at rest with the line vented (the number of readings, the
     runs), None without any; and the runs whose reading at rest found the line
     pressurised, with how far the line stood above the chambers (Pa)."""
     per_run, runs, pressurised = [], [], {}
-    for r in records:
-        reading = r.rest or r.start
+    for run_id, reading in readings.items():
         values = {name: reading[name] for name in PRESSURES if name in reading and math.isfinite(reading[name])}
         if len(values) < 2 or not abs(reading.get("speed_rad_s", math.nan)) < REST_SPEED_RAD_S:
             continue
         excess = _line_excess_pa(values)
         if excess > REST_SPREAD_PA:
-            pressurised[r.run_id] = excess
+            pressurised[run_id] = excess
         elif max(values.values()) - min(values.values()) < REST_SPREAD_PA:
             per_run.append(list(values.values()))
-            runs.append(r.run_id)
+            runs.append(run_id)
     if not per_run:
         return None, pressurised
     means = np.array([np.mean(v) for v in per_run])

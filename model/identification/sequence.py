@@ -38,7 +38,7 @@ from model.identification.inertia import fit_shaft_inertia
 from model.identification.leakage import fit_leakage_etav, leakage_runs
 from model.identification.offline import fit_offline_generator
 from model.identification.records import RunRecord
-from model.identification.return_pressure import fit_return_pressure_refill
+from model.identification.return_pressure import RestReadings, fit_return_pressure_refill
 from model.identification.torque_constant import fit_torque_constant
 from model.parameters import ParameterSet
 
@@ -99,16 +99,17 @@ def parameter_bounds(params: ParameterSet) -> Bounds:
             for name, p in params.parameters.items()}
 
 
-def identify(records: Sequence[RunRecord], params: ParameterSet) -> Identification:
+def identify(records: Sequence[RunRecord], params: ParameterSet, rest: RestReadings | None = None) -> Identification:
     """Every estimate of Section 4 from the runs; params gives the fixed parameters
     (D_m, areas, L_in, eta_m, nominal conditions), the ranges, and the return pressure
-    where the runs do not determine it."""
+    where the runs do not determine it; rest: the runs' readings at rest (rest windows,
+    by run id; return_pressure.py)."""
     bounds = parameter_bounds(params)
     motor = {"d_m_m3_rev": params["d_m_m3_rev"], "eta_m": params["eta_m"], "bounds": bounds}
     problems: list[str] = []
     electrical = _attempt(problems, lambda: fit_electrical_grid(
         records, l_in_h=params["l_in_h"], bounds=bounds, rectifier_current_a=params["rectifier_current_a"]))
-    returned: Fit | str = _return_pressure(records, params, bounds)
+    returned: Fit | str = _return_pressure(records, params, bounds, rest)
     p_r = returned[RETURN] if isinstance(returned, Fit) else _undetermined(params, bounds)
     rotor = _attempt(problems, lambda: _rotor(records, motor, p_r))
     offline = _attempt(problems, lambda: fit_offline_generator(records, bounds))
@@ -162,11 +163,12 @@ def _attempt(problems: list[str], fit: Callable):
         return None
 
 
-def _return_pressure(records: Sequence[RunRecord], params: ParameterSet, bounds: Bounds) -> Fit | str:
+def _return_pressure(records: Sequence[RunRecord], params: ParameterSet, bounds: Bounds,
+                     rest: RestReadings | None) -> Fit | str:
     """The return-pressure fit, or why these runs cannot determine it."""
     try:
         return fit_return_pressure_refill(records, a_cap_m2=params["a_cap_m2"], a_rod_m2=params["a_rod_m2"],
-                                          bounds=bounds)
+                                          bounds=bounds, rest=rest)
     except IdentificationError as exc:
         return str(exc)
 
