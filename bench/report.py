@@ -60,7 +60,7 @@ def warm_up() -> None:
     from campaign.report import plotting  # noqa: F401  (matplotlib)
     from model import Experiment, Sine, load_parameters, simulate
 
-    simulate(load_parameters(), Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 0.2), 1000.0).channels
+    _ = simulate(load_parameters(), Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 0.2), 1000.0).channels
 
 
 def main() -> None:

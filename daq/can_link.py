@@ -32,7 +32,7 @@ from typing import TypeVar
 
 import can
 
-from daq.codec import BadFrame, Codec, numeric
+from daq.codec import BadFrame, Codec, SignalValue, numeric
 from daq.hal import CommandRejected, CommandResult, Fault, NodeLost, RigEvent
 from daq.liveness import Liveness
 
@@ -95,7 +95,7 @@ class CanLink:
         for thread in self._threads:
             thread.join()
 
-    def send(self, name: str, **signals: object) -> None:
+    def send(self, name: str, **signals: SignalValue) -> None:
         frame = self.codec.encode(name, **signals)
         frame.is_rx = False
         with self._send_lock:
@@ -108,12 +108,17 @@ class CanLink:
         with self._tap_lock:
             return action(), self.frames_received, self.frames_sent
 
-    def latest(self, name: str) -> dict | None:
+    def latest(self, name: str) -> dict[str, SignalValue] | None:
         """The signals of the last frame received of that message."""
         with self._cond:
             return self._latest.get(name)
 
-    def command(self, node: str, message: str, **signals: object) -> None:
+    def latest_number(self, name: str, signal: str) -> float | None:
+        """One numeric signal of the last frame received of that message (None before one came)."""
+        frame = self.latest(name)
+        return None if frame is None else numeric(frame).get(signal)
+
+    def command(self, node: str, message: str, **signals: SignalValue) -> None:
         """Send a command and wait for the node's answer; raises unless ACCEPTED.
 
         Returns once a heartbeat sent after the answer has arrived too, so the node's
@@ -157,7 +162,7 @@ class CanLink:
             self._sensor_frames.clear()
         self._send_heartbeat()
 
-    def log(self, kind: str, source: str, message: str, data: Mapping[str, object] | None = None) -> None:
+    def log(self, kind: str, source: str, message: str, data: Mapping[str, float | int | str] | None = None) -> None:
         LOG.info("%s (%s): %s", kind, source, message)
         self._events.append(RigEvent(self.rig_time_s, kind, source, message, dict(data or {})))
 

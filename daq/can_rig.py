@@ -168,13 +168,16 @@ class CanSensorStream:
             yield from blocks
 
     def _report_loss_at_end(self, decoder: StreamDecoder) -> None:
-        self._link.wait_until(lambda: self._link.latest("SENSOR_STATUS")["rate_hz"] == 0, STOP_TIMEOUT_S)
+        self._link.wait_until(lambda: self._link.latest_number("SENSOR_STATUS", "rate_hz") == 0, STOP_TIMEOUT_S)
         for payloads in iter(lambda: self._link.take_sensor_frames(0, BLOCK_MAX_FRAMES, 0.0), []):
             for report in decoder.decode(payloads)[1]:
                 self._link.log(report.kind, "sensor", report.message, report.data)
-        report = decoder.lost_at_end(int(self._link.latest("SENSOR_STATUS")["samples_streamed"]))
-        if report is not None:
-            self._link.log(report.kind, "sensor", report.message, report.data)
+        streamed = self._link.latest_number("SENSOR_STATUS", "samples_streamed")
+        if streamed is None:
+            raise NodeLost("sensor: no SENSOR_STATUS after the stream stopped")
+        lost = decoder.lost_at_end(int(streamed))
+        if lost is not None:
+            self._link.log(lost.kind, "sensor", lost.message, lost.data)
 
 
 class CanRig:

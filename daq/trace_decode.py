@@ -26,7 +26,7 @@ import can
 import numpy as np
 
 from daq import busload
-from daq.codec import SENSOR_DATA, BadFrame, Codec
+from daq.codec import SENSOR_DATA, BadFrame, Codec, numeric
 
 HEARTBEAT_SUFFIX = "_HEARTBEAT"
 COUNTER_MODULUS = 256
@@ -163,7 +163,7 @@ class _Tally:
             self.undecodable.append(f"{frame.timestamp - self.t0_s:.6f} s, id 0x{frame.arbitration_id:X}: {exc}")
             return
         if decoded.name.endswith(HEARTBEAT_SUFFIX):
-            self._counter(decoded.name, int(decoded.signals["counter"]), frame.timestamp - self.t0_s)
+            self._counter(decoded.name, int(numeric(decoded.signals)["counter"]), frame.timestamp - self.t0_s)
 
     def _counter(self, name: str, counter: int, t_s: float) -> None:
         previous = self.counters.get(name)

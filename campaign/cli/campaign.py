@@ -132,7 +132,7 @@ def prediction_cells(plan: Plan, run: Run) -> list[Text]:
     if p is None:  # refused on its excitation before the model was asked
         return [Text("–", style="bold red") for _ in range(4)]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
-    cells = (
+    cells: tuple[tuple[float | None, float, set[str]], ...] = (
         (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),
         (p.peak_speed_rad_s, 1.0, {"limits.motor_speed_max_rad_s", "limits.generator_speed_max_rad_s"}),
         (p.peak_current_a, 1.0, {"limits.current_max_a"}),

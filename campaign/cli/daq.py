@@ -24,7 +24,7 @@ from campaign.cli.common import (
 )
 
 
-class ExportFormat(str, enum.Enum):
+class ExportFormat(enum.StrEnum):
     csv = "csv"
     mf4 = "mf4"
 

@@ -141,7 +141,7 @@ def simulate_command(
     seed: Annotated[int, typer.Option(help="road profile seed (road runs)")] = 0,
     sample_rate_hz: Annotated[float, typer.Option(help="output sample rate")] = 10_000.0,
     params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
-    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = None,
     out: Annotated[Path | None, typer.Option(metavar="FILE.h5", help="write the run as an HDF5 run file")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the summary as JSON (- = stdout)")] = None,
 ) -> None:
@@ -155,7 +155,7 @@ def simulate_command(
         amplitude_m = amplitude_mm / 1e3
     if out is not None and out.suffix != ".h5":
         fail(f"--out {out}: a run file ends in .h5, e.g. --out run.h5")
-    parameter_set = parameters_from_cli(params, set_)
+    parameter_set = parameters_from_cli(params, set_ or [])
     try:
         experiment = experiment_from_cli(kind, frequency_hz, amplitude_m, load_ohm, accumulator_l,
                                          drive_speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
@@ -194,7 +194,7 @@ def _describe(conditions: dict) -> str:
 
 def paper_check_command(
     params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
-    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = None,
     markdown: Annotated[Path | None, typer.Option(metavar="FILE.md", help="also write the table as Markdown")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the rows as JSON (- = stdout)")] = None,
 ) -> None:
@@ -207,7 +207,7 @@ def paper_check_command(
     check_output_file(json_out, "--json")
     json_to_stdout(json_out)
 
-    rows = run_checks(parameters_from_cli(params, set_))
+    rows = run_checks(parameters_from_cli(params, set_ or []))
     table = Table(title=f"model vs paper (Wang et al. 2016); tolerance {TOLERANCE:.0%}")
     for col in ("check", "conditions", "paper", "model", "deviation", "source"):
         table.add_column(col, justify="right" if col in ("paper", "model", "deviation") else "left")

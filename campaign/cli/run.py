@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -56,7 +57,7 @@ def register(app: typer.Typer) -> None:
     app.command("run")(run_command)
 
 
-def live_line(values: dict[str, float]) -> str:
+def live_line(values: Mapping[str, float]) -> str:
     """The channels an engineer watches, in their usual units."""
     parts = []
     for name, label, scale, unit in (("p_acc_pa", "p_line", 1e-5, "bar"), ("speed_rad_s", "ω", 1.0, "rad/s"),
@@ -90,7 +91,7 @@ class TerminalProgress:
         label = run.run_id + (f" (attempt {attempt})" if attempt > 1 else "")
         self.bars.reset(self.run, total=run.duration_s, description=label, visible=True, live="")
 
-    def block(self, run, t_s: float, values: dict[str, float]) -> None:
+    def block(self, run, t_s: float, values: Mapping[str, float]) -> None:
         self.bars.update(self.run, completed=t_s, live=live_line(values))
         self.bars.update(self.campaign, completed=self._done_s + t_s)
 
