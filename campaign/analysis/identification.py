@@ -11,7 +11,7 @@ longest stretch of consecutive, finite samples.
 from __future__ import annotations
 
 import os
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -26,7 +26,7 @@ from model.etav import (
     predicted_volumetric_efficiency,
 )
 from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
-from model.identification.records import EDGE_S
+from model.identification.records import EDGE_S, known
 from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
 from model.units import rpm_to_rad_s
@@ -162,8 +162,9 @@ def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[di
         key = (r.frequency_hz, r.amplitude_m, r.load_ohm, r.accumulator_l)
         if key not in predictions:
             predictions[key] = predicted_volumetric_efficiency(
-                params, frequency_hz=r.frequency_hz, amplitude_m=r.amplitude_m, load_ohm=r.load_ohm,
-                accumulator_l=r.accumulator_l)
+                params, frequency_hz=known(r.frequency_hz, "frequency_hz", r),
+                amplitude_m=known(r.amplitude_m, "amplitude_m", r), load_ohm=r.load_ohm,
+                accumulator_l=known(r.accumulator_l, "accumulator_l", r))
         rows.append({
             "run_id": r.run_id, "kind": r.kind, "frequency_hz": r.frequency_hz, "amplitude_m": r.amplitude_m,
             "load_ohm": r.load_ohm, "accumulator_l": r.accumulator_l, "eta_v_measured": measured.eta_v,
@@ -192,7 +193,7 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
     lo, hi = longest_clean_stretch(seq, data)
     if (hi - lo) / run.sample_rate_hz < MIN_DURATION_S:
         return f"shorter than {MIN_DURATION_S:g} s of consecutive, finite samples"
-    c = run.conditions
+    c = _numbers(run.conditions)
     rpm = c.get("drive_speed_rpm")
     try:
         return reduce_run(
@@ -217,3 +218,8 @@ def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple
             if stop - start > best[1] - best[0]:
                 best = (a + int(start), a + int(stop))
     return best
+
+
+def _numbers(conditions: Mapping[str, object]) -> dict[str, float]:
+    """A run file's conditions that are numbers (the unit-named ones analyses read)."""
+    return {k: float(v) for k, v in conditions.items() if isinstance(v, int | float) and not isinstance(v, bool)}

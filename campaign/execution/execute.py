@@ -37,9 +37,10 @@ import numpy as np
 
 from campaign.execution.backends import Hands, load_backend
 from campaign.execution.folder import CampaignFolder
-from campaign.execution.journal import Journal
+from campaign.execution.journal import FinishState, Journal
 from campaign.execution.sim_options import SimOptions
 from campaign.planning.plan import ManualStep, Plan, Run
+from campaign.planning.runs import known
 from campaign.planning.spec import Campaign
 from daq.atomic import NoSpaceLeft, require_free_space, run_file_bytes
 from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
@@ -172,7 +173,7 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, oper
     _finish(journal, progress, run, "complete", "")
 
 
-def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: str) -> None:
+def _finish(journal: Journal, progress: Progress, run: Run, state: FinishState, reason: str) -> None:
     journal.finish(run.run_id, state, reason)
     progress.run_finished(run, state, reason)
 
@@ -207,6 +208,8 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
         rig.actuator.stop()
         rig.drive.release()
         _log_events(writer, rig, clock)
+        if writer is None:
+            raise RigError(f"{run.run_id}: the stream ended before the record window began")
         window.end(rig, traces, writer)
         writer.close(complete=True)
     except BaseException as exc:
@@ -284,14 +287,15 @@ def _set_up(run: Run, rig: Rig) -> None:
     else:
         rig.load_bank.set_resistance_ohm(load)
     if run.is_offline:
-        rig.drive.set_speed_rad_s(rpm_to_rad_s(run.conditions.drive_speed_rpm))
+        rig.drive.set_speed_rad_s(rpm_to_rad_s(known(run.conditions.drive_speed_rpm, "drive_speed_rpm")))
     else:
         rig.drive.release()
 
 
 def _start_motion(run: Run, rig: Rig) -> None:
     if not run.is_offline:
-        rig.actuator.sine(run.conditions.frequency_hz, run.conditions.amplitude_m)
+        rig.actuator.sine(known(run.conditions.frequency_hz, "frequency_hz"),
+                          known(run.conditions.amplitude_m, "amplitude_m"))
 
 
 def _check_limits(rig: Rig, block: SensorBlock) -> None:
