@@ -106,26 +106,29 @@ def fit_return_pressure_refill(
     and detail (a sentence: how, or which runs would determine it).
     """
     bounds = bounds or {}
-    rest, pressurised = _rest({**{r.run_id: r.start for r in records}, **(rest or {})}, bounds)
+    at_rest, pressurised = _rest({**{r.run_id: r.start for r in records}, **(rest or {})}, bounds)
     valves = _valve_fit(records, a_cap_m2, a_rod_m2)
-    if rest is None and isinstance(valves, str):
+    if at_rest is None and isinstance(valves, str):
         raise IdentificationError(valves + _pressurised_note(pressurised) + f"; or {RECORD_REST}, "
                                   "which reads the tank pressure")
     evidence: dict[str, Estimate] = {}
-    figure: dict = {"rest_readings": 0 if rest is None else rest[1], "pressurised_at_rest": list(pressurised)}
+    figure: dict = {"rest_readings": 0 if at_rest is None else at_rest[1], "pressurised_at_rest": list(pressurised)}
     if not isinstance(valves, str):
         (difference, p_cv, used), valve_figure = valves
         figure.update(valve_figure)
         evidence["p_cv_pa"] = bounded_estimate("p_cv_pa", p_cv.value, p_cv.ci95, "Pa", bounds)
-    if rest is not None:
-        p_r, readings, runs = rest
+    runs: tuple[str, ...]
+    if at_rest is not None:
+        p_r, n_readings, rest_runs = at_rest
+        runs = rest_runs
         if not isinstance(valves, str):
             refill = (p_r.value - difference.value, _hypot_interval(p_r, difference, -1.0))
             evidence["p_cv_refill_pa"] = bounded_estimate("p_cv_refill_pa", refill[0], refill[1], "Pa", bounds)
             runs = tuple(dict.fromkeys((*runs, *used)))
-        figure.update(determined=True, detail=f"determined from {readings} readings at rest, the line vented, in "
-                                              f"{len(rest[2])} runs")
+        figure.update(determined=True, detail=f"determined from {n_readings} readings at rest, the line vented, in "
+                                              f"{len(rest_runs)} runs")
     else:
+        assert not isinstance(valves, str)  # refused above when neither reading nor valves fit
         lo, hi = difference.ci95[0], difference.ci95[1] + p_cv.value
         value = difference.value + p_cv.value / 2.0
         p_r = bounded_estimate("return_gauge_pa", value, (lo, hi), "Pa", bounds)
@@ -156,13 +159,13 @@ def _rest(readings: RestReadings, bounds: Bounds) -> tuple[tuple[Estimate, int, 
     if not per_run:
         return None, pressurised
     means = np.array([np.mean(v) for v in per_run])
-    readings = np.concatenate([np.asarray(v, float) for v in per_run])
-    value = float(np.mean(readings))
+    samples = np.concatenate([np.asarray(v, float) for v in per_run])
+    value = float(np.mean(samples))
     half = REST_RESOLUTION_PA
     if means.size >= 2:
         half = max(half, float(stats.t.ppf(0.975, means.size - 1) * np.std(means, ddof=1) / math.sqrt(means.size)))
     estimate = bounded_estimate("return_gauge_pa", value, (value - half, value + half), "Pa", bounds)
-    return (estimate, int(readings.size), tuple(runs)), pressurised
+    return (estimate, int(samples.size), tuple(runs)), pressurised
 
 
 def _line_excess_pa(values: dict[str, float]) -> float:
