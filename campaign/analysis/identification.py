@@ -28,6 +28,7 @@ from model.etav import (
 from model.identification import Identification, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
+from model.progress import Progress, Stages, counted, stage
 from model.units import rpm_to_rad_s
 
 KINDS = ("sine", "open_circuit", "offline_generator")
@@ -35,6 +36,8 @@ IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", 
                            "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
+READING, IDENTIFYING = "reading runs", "identifying (Section 4)"
+"""The stages of identify_archive, as a progress display names them."""
 
 
 @dataclass(frozen=True)
@@ -46,11 +49,14 @@ class ArchiveIdentification:
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Unusable]]:
+                 kinds: Sequence[str] = KINDS, progress: Progress | None = None,
+                 ) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
-    (offline runs, which have no shock absorber, are left out silently where not asked for)."""
+    (offline runs, which have no shock absorber, are left out silently where not asked for);
+    progress counts the run files."""
     records, skipped = [], []
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             skipped.append(damaged(run))
             continue
@@ -70,12 +76,12 @@ def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATI
     return records, skipped
 
 
-
-
-def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
-    """The paper's Section 4 over an archive; params gives the fixed parameters."""
-    records, skipped = read_records(root)
-    return ArchiveIdentification(str(root), identify(records, params), records, skipped)
+def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
+                     ) -> ArchiveIdentification:
+    """The paper's Section 4 over an archive; params gives the fixed parameters; stages
+    shows the runs read, then the identification's steps."""
+    records, skipped = read_records(root, progress=stage(stages, READING))
+    return ArchiveIdentification(str(root), identify(records, params, stage(stages, IDENTIFYING)), records, skipped)
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:

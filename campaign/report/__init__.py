@@ -4,6 +4,7 @@ prediction (a run predicted from its measured displacement), metrics (the per-ru
 numbers), traces and selection (what each figure shows), the figures, sections (the
 text) and html (the page)."""
 
+from campaign.report.acceptance import AcceptanceError
 from campaign.report.validation import ReportError, WrittenReport, write_report
 
-__all__ = ["ReportError", "WrittenReport", "write_report"]
+__all__ = ["AcceptanceError", "ReportError", "WrittenReport", "write_report"]

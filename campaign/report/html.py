@@ -29,6 +29,7 @@ th, td { border: 1px solid #d5d9de; padding: 3px 7px; text-align: right; white-s
 th { background: #eef1f5; }
 td.text, th.text { text-align: left; white-space: normal; }
 td.good { background: #e3f1df; } td.fair { background: #fdf1d8; } td.poor { background: #f7dcdc; }
+td.pass { color: #1d6b2c; font-weight: 600; } td.fail { color: #a51d1d; font-weight: 600; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: 4px; }
 .wide { overflow-x: auto; }
 .note { font-size: 0.86em; color: #4a5560; }
@@ -41,7 +42,7 @@ dl.meta dt { color: #4a5560; } dl.meta dd { margin: 0; }
 class Cell:
     text: str
     shade: str = ""
-    """'', 'good', 'fair' or 'poor'."""
+    """'', 'good', 'fair' or 'poor' (the NRMSE shading), 'pass' or 'fail' (a verdict)."""
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from campaign.report.traces import RunTraces, run_traces
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFileError
 from model.parameters import ParameterSet
+from model.progress import Progress, counted
 
 
 @dataclass
@@ -26,11 +27,14 @@ class ArchiveComparison:
         return {m["run_id"]: m for m in self.metrics}
 
 
-def compare_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveComparison:
+def compare_archive(root: str | os.PathLike, params: ParameterSet, progress: Progress | None = None,
+                    ) -> ArchiveComparison:
     """Every sine and open-circuit run predicted with params; the others listed as skipped
-    (offline runs silently: Figs 8a/8b show them)."""
+    (offline runs silently: Figs 8a/8b show them, the run index names them); progress
+    counts the run files."""
     out = ArchiveComparison()
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             out.skipped.append(damaged(run))
             continue

@@ -10,12 +10,15 @@ import numpy as np
 from campaign.analysis.identification import ArchiveIdentification
 from campaign.analysis.usable import Unusable
 from campaign.report import selection
+from campaign.report.acceptance import FAIL, PASS, Verdict
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
 from campaign.report.metrics import FLAT_FRACTION
 from campaign.report.plotting import conditions_label, decimals_for, unit_text
 from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_index import IndexedRun
 from campaign.report.runs import ArchiveComparison
+from campaign.report.shading import SHADING_RULE, nrmse_cell
 from campaign.report.validation_figures import (
     accumulator_figure,
     eta_v_figure,
@@ -29,8 +32,10 @@ CHANNEL_HEADINGS = {
     "force_n": "F", "p_cap_pa": "p_cap", "p_rod_pa": "p_rod", "p_acc_pa": "p_line", "p_motor_pa": "p_motor",
     "speed_rad_s": "ω", "voltage_v": "U", "current_a": "I", "torque_nm": "T", "power_reg_w": "P_reg",
 }
-GOOD, FAIR = 0.05, 0.15
-"""NRMSE shading: below GOOD green, below FAIR amber, above red."""
+CHANNEL_KEY = ("Channels: F force, p_cap/p_rod chambers, p_line accumulator port, p_motor motor inlet, ω speed, "
+               "U voltage, I current, T shaft torque, P_reg regenerated power.")
+MARKS = {PASS: " ✓", FAIL: " ✗"}
+"""The verdict beside a shaded NRMSE: within its limit, or not."""
 IDENTIFIED = (  # parameter, what, paper equation and figure, the paper's value
     ("k_v", "voltage constant", "Eq 32, Fig 5a", "0.9256"),
     ("r_in_ohm", "internal resistance", "Eq 32, Fig 5a", "5.6"),
@@ -58,25 +63,57 @@ def method_section(params_origin: str) -> Section:
     ])
 
 
-def summary_section(comparison: ArchiveComparison, skipped: Sequence[Unusable]) -> Section:
-    channels = [c for c in CHANNEL_HEADINGS if any(c in m["nrmse"] for m in comparison.metrics)]
+def summary_section(comparison: ArchiveComparison, skipped: Sequence[Unusable], verdict: Verdict,
+                    runs_in_archive: int) -> Section:
+    channels = compared_channels(comparison)
     rows = []
     for label, pick in (("median", np.median), ("worst", np.max)):
         row: list = [label]
         for c in channels:
             values = [m["nrmse"][c] for m in comparison.metrics if m["nrmse"].get(c) is not None]
-            row.append(_nrmse_cell(float(pick(values))) if values else "—")
+            row.append(nrmse_cell(float(pick(values))) if values else "—")
         rows.append(row)
-    kinds = {}
+    rows.append(["limit", *(_limit(verdict, c) for c in channels)])
+    rows.append(["runs within", *(_within(verdict, c) for c in channels)])
+    kinds: dict[str, int] = {}
     for m in comparison.metrics:
         kinds[m["kind"]] = kinds.get(m["kind"], 0) + 1
     counted = ", ".join(f"{n} {k.replace('_', '-')}" for k, n in sorted(kinds.items()))
     return Section("summary", "Summary", [
-        f"{len(comparison.metrics)} runs compared ({counted or 'none'}); {len(skipped)} not compared (listed at the "
-        "end). The table gives the NRMSE of each channel over the compared runs; the per-run tables follow the "
-        "figures.",
-    ], [Table("NRMSE over the compared runs", ["", *(CHANNEL_HEADINGS[c] for c in channels)], rows,
-              note=_shading_note())])
+        f"Verdict: {verdict.sentence()}",
+        f"The archive holds {runs_in_archive} run files, each listed in the run index at the end. "
+        f"{len(comparison.metrics)} runs compared ({counted or 'none'}); {len(skipped)} not compared (listed with "
+        "the reason). The table gives the NRMSE of each channel over the compared runs, the acceptance limit and "
+        "how many runs are within it; the per-run tables follow the figures.",
+    ], [Table("NRMSE over the compared runs", ["statistic", *(CHANNEL_HEADINGS[c] for c in channels)], rows,
+              note=f"{SHADING_RULE} {CHANNEL_KEY}")])
+
+
+def verdict_section(verdict: Verdict) -> Section:
+    acceptance = verdict.acceptance
+    return Section("verdict", "Verdict against the acceptance criteria", [
+        f"Acceptance criteria: {acceptance.source} (regen report --acceptance FILE gives another). A run passes a "
+        "channel when the channel's NRMSE is at most the file's limit for it; a run passes when every channel with "
+        "a limit passes; the archive passes when every compared run passes. A channel without a limit, or without "
+        "an NRMSE (measured range too small), is not judged; runs not compared are listed, not judged.",
+        "Shading and verdict say different things. The shading is a fixed scale, the same on every regen report, "
+        "for reading the tables at a glance: how close the prediction is. The verdict is whether it is close "
+        "enough, by the limits of the acceptance file: ✓ within the limit, ✗ beyond it.",
+        f"Overall: {verdict.sentence()}",
+    ], [Table("Verdict per channel", ["channel", "name", "NRMSE limit", "runs within the limit", "verdict"],
+              [[CHANNEL_HEADINGS.get(c, c), c, f"{limit:g}", _within(verdict, c), verdict_cell(_channel_verdict(verdict, c))]
+               for c, limit in acceptance.nrmse_max.items()], text_columns=2)])
+
+
+def run_index_section(index: Sequence[IndexedRun]) -> Section:
+    rows = [[str(r.number), r.run_id, r.kind, r.conditions, r.identification or "—", verdict_cell(r.comparison), r.file]
+            for r in index]
+    return Section("run-index", "Run index", [
+        f"Every run file of the archive ({len(index)}), numbered in the archive's order: what the identification "
+        "took from it (the estimates it entered; \"offline\": the generator alone, Figs 7-8), and whether it was "
+        "compared with its verdict, or why not.",
+    ], [Table("Runs of the archive", ["#", "run", "kind", "conditions", "identification used it for",
+                                      "comparison and verdict", "file"], rows, text_columns=7)])
 
 
 def identification_section(result: ArchiveIdentification | None, problem: str, base: ParameterSet) -> list[Section]:
@@ -164,28 +201,42 @@ def accumulator_section(comparison: ArchiveComparison) -> Section:
     return Section("accumulator", "Accumulator capacity and volumetric efficiency (paper Section 5.3)", [], blocks)
 
 
-def run_tables_section(comparison: ArchiveComparison) -> Section:
-    channels = [c for c in CHANNEL_HEADINGS if any(c in m["nrmse"] for m in comparison.metrics)]
-    nrmse_rows = [[m["run_id"], conditions_label(m["conditions"]),
-                   *(_nrmse_cell(m["nrmse"].get(c)) if c in m["nrmse"] else "" for c in channels)]
-                  for m in comparison.metrics]
+def run_tables_section(comparison: ArchiveComparison, verdict: Verdict, index: Sequence[IndexedRun]) -> Section:
+    channels = compared_channels(comparison)
+    numbers = {r.run_id: str(r.number) for r in index}
+    verdicts = verdict.by_run()
+    nrmse_rows = [["", "limit", "", *(_limit(verdict, c) for c in channels), ""]]
+    for m in comparison.metrics:
+        judged = verdicts[m["run_id"]]
+        nrmse_rows.append([numbers.get(m["run_id"], ""), m["run_id"], conditions_label(m["conditions"]),
+                           *(_judged_cell(m["nrmse"], c, judged.channels) for c in channels),
+                           verdict_cell(judged.verdict or "not judged")])
     value_rows = [[m["run_id"], _pair(m["mean_power_w"], "{:.1f}"), _pair(m["efficiency"], "{:.1%}"),
                    _pair(m["eta_v"], "{:.1%}"), _pair(m["peak_force_compression_n"], "{:.2f}", 1e-3),
                    _pair(m["peak_force_extension_n"], "{:.2f}", 1e-3)] for m in comparison.metrics]
     return Section("runs", "Per-run metrics", [
         "Measured / predicted over each run's settled whole cycles; the window is in metrics.json.",
     ], [
-        Table("NRMSE per channel", ["run", "conditions", *(CHANNEL_HEADINGS[c] for c in channels)], nrmse_rows,
-              text_columns=2, note=_shading_note() + " — : measured range too small to normalise by."),
+        Table("NRMSE per channel, with the verdict",
+              ["#", "run", "conditions", *(CHANNEL_HEADINGS[c] for c in channels), "verdict"], nrmse_rows,
+              text_columns=3,
+              note=f"{SHADING_RULE} ✓ within the channel's acceptance limit (first row), ✗ beyond it; no mark: "
+                   f"not judged. — : measured range too small to normalise by; blank: not recorded. #: the run's "
+                   f"number in the run index. {CHANNEL_KEY}"),
         Table("Power, efficiency and peak damping force (measured / predicted)",
               ["run", "mean power (W)", "efficiency", "η_v (Fig 18)", "peak compression (kN)",
                "peak extension (kN)"], value_rows),
     ])
 
 
+def compared_channels(comparison: ArchiveComparison) -> list[str]:
+    return [c for c in CHANNEL_HEADINGS if any(c in m["nrmse"] for m in comparison.metrics)]
+
+
 def skipped_section(skipped: Sequence[Unusable]) -> Section:
     if not skipped:
-        return Section("skipped", "Runs not compared", ["Every run of the archive was used."])
+        return Section("skipped", "Runs not compared", [
+            "Every sine and open-circuit run was compared; the offline runs enter the identification (run index)."])
     return Section("skipped", "Runs not compared", [], [
         Table("Runs left out, with the reason", ["run", "reason"], [[s.run_id, s.reason] for s in skipped],
               text_columns=2)])
@@ -196,17 +247,31 @@ def _value_interval(e: Estimate) -> tuple[str, str]:
     return f"{e.value:.{d}f}", f"[{e.ci95[0]:.{d}f}, {e.ci95[1]:.{d}f}]"
 
 
-def _nrmse_cell(value: float | None) -> Cell:
-    if value is None:
-        return Cell("—")
-    shade = "good" if value < GOOD else "fair" if value < FAIR else "poor"
-    return Cell(f"{value:.3f}", shade)
+def _judged_cell(nrmse: dict, channel: str, judged: dict[str, str]):
+    if channel not in nrmse:
+        return ""
+    return nrmse_cell(nrmse[channel], mark=MARKS.get(judged.get(channel, ""), ""))
 
 
-def _shading_note() -> str:
-    return (f"Shading: NRMSE below {GOOD:g} green, below {FAIR:g} amber, above red. Channels: F force, p_cap/p_rod "
-            "chambers, p_line accumulator port, p_motor motor inlet, ω speed, U voltage, I current, T shaft "
-            "torque, P_reg regenerated power.")
+def verdict_cell(text: str) -> Cell:
+    """A verdict ('pass', 'fail: p_acc_pa', ...) drawn as one; other text as it is."""
+    word = text.split(":")[0]
+    return Cell(text, word if word in (PASS, FAIL) else "")
+
+
+def _limit(verdict: Verdict, channel: str) -> str:
+    limit = verdict.acceptance.nrmse_max.get(channel)
+    return "not judged" if limit is None else f"≤ {limit:g}"
+
+
+def _within(verdict: Verdict, channel: str) -> str:
+    passed, judged = verdict.channel_counts(channel)
+    return f"{passed} of {judged}" if judged else "—"
+
+
+def _channel_verdict(verdict: Verdict, channel: str) -> str:
+    passed, judged = verdict.channel_counts(channel)
+    return "not judged" if not judged else PASS if passed == judged else FAIL
 
 
 def _pair(pair: dict, fmt: str, scale: float = 1.0) -> str:

@@ -8,6 +8,7 @@ the first file is written; each file is then written whole or not at all."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -20,20 +21,27 @@ from campaign.analysis.identification import (
 )
 from campaign.analysis.usable import Unusable
 from campaign.report import sections
+from campaign.report.acceptance import Verdict, judge, load_acceptance
 from campaign.report.html import Section, document
 from campaign.report.plotting import ReportFigure
 from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_index import IndexedRun, run_index
 from campaign.report.runs import ArchiveComparison, compare_archive
 from daq.atomic import write_atomic, write_json_atomic
 from model import load_parameters
 from model.identification import IdentificationError
 from model.parameters import ParameterSet
+from model.progress import Progress, Stages, counted, stage
 
 HTML_NAME = "report.html"
 METRICS_NAME = "metrics.json"
 NRMSE_DEFINITION = ("sqrt(mean((predicted - measured)^2)) / (max(measured) - min(measured)) per channel over the "
                     "run's settled whole cycles; null where the measured range is below 0.1 % of the sensor's "
                     "full scale")
+
+
+PREDICTING, DRAWING = "predicting runs", "drawing figures and tables"
+"""The report's own stages (identify_archive's come first)."""
 
 
 class ReportError(ValueError):
@@ -47,34 +55,45 @@ class WrittenReport:
     figures: list[Path]
     runs_compared: int
     skipped: list[Unusable]
+    verdict: Verdict
+    index: list[IndexedRun]
 
 
-def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file: Path | None = None) -> WrittenReport:
+def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file: Path | None = None,
+                 acceptance_file: Path | None = None, stages: Stages | None = None) -> WrittenReport:
+    """The report of archive into out, judged against acceptance_file (default
+    campaigns/acceptance.toml); stages shows the runs read, identified, predicted and the
+    sections drawn."""
+    acceptance = load_acceptance(acceptance_file, sections.CHANNEL_HEADINGS)
     base = load_parameters(params_file)
-    result, problem = _identified(archive, base)
+    result, problem = _identified(archive, base, stages)
     if result is None and params_file is None:
         raise ReportError(f"archive {archive} cannot identify the parameters the prediction needs:\n{problem}\n"
                           "add those runs, or give a parameter set with --params")
     params = base if params_file is not None else identified_parameters(base, result)
-    comparison = compare_archive(archive, params)
+    comparison = compare_archive(archive, params, stage(stages, PREDICTING))
     if not comparison.metrics:
         reasons = "; ".join(f"{s.run_id}: {s.reason}" for s in comparison.skipped) or "it holds no such runs"
         raise ReportError(f"archive {archive} has no complete sine or open-circuit run to compare ({reasons})")
     origin = (f"the parameter file {params_file}" if params_file is not None
               else f"the parameters identified from this archive (base: {base.name})")
     skipped = _skipped(comparison, result)
-    body = _sections(result, problem, base, comparison, skipped, origin)
+    verdict = judge(acceptance, comparison.metrics)
+    index = run_index(archive, {m["run_id"] for m in comparison.metrics}, verdict, result, skipped)
+    body = _sections(result, problem, base, comparison, skipped, origin, verdict, index, stage(stages, DRAWING))
     figures = [b for s in body for b in s.blocks if isinstance(b, ReportFigure)]
     title = f"Validation report: {_campaign_name(archive)}"
     html = document(title, "Model of Wang, Gu, Cattley & Ball (Energies 2016, 9, 386) against the runs of the "
-                    "archive, figure by figure as in the paper's Sections 4 and 5.", _meta(archive, origin), body)
+                    "archive, figure by figure as in the paper's Sections 4 and 5.",
+                    _meta(archive, origin, verdict), body)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_atomic(out / f"{f.name}.png", f.png) for f in figures]
     metrics_path = out / METRICS_NAME
-    write_json_atomic(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures))
+    write_json_atomic(metrics_path, _metrics_json(archive, params, origin, comparison, result, problem, skipped, figures,
+                                                  verdict, index))
     html_path = write_atomic(out / HTML_NAME, html)
-    return WrittenReport(html_path, metrics_path, paths, len(comparison.metrics), skipped)
+    return WrittenReport(html_path, metrics_path, paths, len(comparison.metrics), skipped, verdict, index)
 
 
 def _campaign_name(archive) -> str:
@@ -85,9 +104,9 @@ def _campaign_name(archive) -> str:
     return ", ".join(names) if names else Path(archive).name
 
 
-def _identified(archive, base: ParameterSet) -> tuple[ArchiveIdentification | None, str]:
+def _identified(archive, base: ParameterSet, stages: Stages | None) -> tuple[ArchiveIdentification | None, str]:
     try:
-        return identify_archive(archive, base), ""
+        return identify_archive(archive, base, stages), ""
     except IdentificationError as exc:
         return None, str(exc)
 
@@ -101,20 +120,29 @@ def _skipped(comparison: ArchiveComparison, result: ArchiveIdentification | None
 
 
 def _sections(result, problem: str, base: ParameterSet, comparison: ArchiveComparison, skipped: list[Unusable],
-              origin: str) -> list[Section]:
-    return [
-        sections.summary_section(comparison, skipped),
-        sections.method_section(origin),
-        *sections.identification_section(result, problem, base),
-        *sections.over_time_sections(comparison),
-        sections.accumulator_section(comparison),
-        sections.run_tables_section(comparison),
-        sections.skipped_section(skipped),
+              origin: str, verdict: Verdict, index: list[IndexedRun], progress: Progress | None) -> list[Section]:
+    """The page's sections, each drawn in turn (the figures take most of the time)."""
+    parts: list[Callable[[], Section | list[Section]]] = [
+        lambda: sections.summary_section(comparison, skipped, verdict, len(index)),
+        lambda: sections.verdict_section(verdict),
+        lambda: sections.method_section(origin),
+        lambda: sections.identification_section(result, problem, base),
+        lambda: sections.over_time_sections(comparison),
+        lambda: sections.accumulator_section(comparison),
+        lambda: sections.run_tables_section(comparison, verdict, index),
+        lambda: sections.skipped_section(skipped),
+        lambda: sections.run_index_section(index),
     ]
+    body: list[Section] = []
+    for part in counted(parts, len(parts), progress):
+        drawn = part()
+        body += drawn if isinstance(drawn, list) else [drawn]
+    return body
 
 
-def _meta(archive, origin: str) -> list[tuple[str, str]]:
+def _meta(archive, origin: str, verdict: Verdict) -> list[tuple[str, str]]:
     return [
+        ("verdict", verdict.sentence()),
         ("archive", str(Path(archive).resolve())),
         ("generated", datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")),
         ("prediction", origin),
@@ -124,14 +152,16 @@ def _meta(archive, origin: str) -> list[tuple[str, str]]:
 
 def _metrics_json(archive, params: ParameterSet, origin: str, comparison: ArchiveComparison,
                   result: ArchiveIdentification | None, problem: str, skipped: list[Unusable],
-                  figures: list[ReportFigure]) -> dict:
+                  figures: list[ReportFigure], verdict: Verdict, index: list[IndexedRun]) -> dict:
     return {
         "archive": str(archive),
         "parameters": {"name": params.name, "origin": origin},
         "nrmse_definition": NRMSE_DEFINITION,
         "comparison": {"rate_hz_max": COMPARISON_RATE_HZ, "lead_in_cycles": LEAD_IN_CYCLES,
                        "window": "settled whole cycles (model.identification.records.settled_window)"},
+        "verdict": verdict.to_json(),
         "runs": comparison.metrics,
+        "run_index": [r.to_json() for r in index],
         "skipped": [vars(s) for s in skipped],
         "identification": identification_json(result) if result else {"error": problem},
         "figures": [f"{f.name}.png" for f in figures],

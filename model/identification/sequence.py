@@ -41,7 +41,10 @@ from model.identification.records import RunRecord
 from model.identification.return_pressure import fit_return_pressure_refill
 from model.identification.torque_constant import fit_torque_constant
 from model.parameters import ParameterSet
+from model.progress import Progress, Steps
 
+STEPS = 5
+"""The steps 1-5 above, as progress counts them (step 6 is quick)."""
 ROTOR_TOLERANCE = 1e-6
 MAX_ROTOR_ROUNDS = 50
 ONLINE = ("k_v", "k_t", "r_in_ohm", "c_v_nm_s_rad", "j_t_kg_m2", "eta_v_nominal")
@@ -99,19 +102,24 @@ def parameter_bounds(params: ParameterSet) -> Bounds:
             for name, p in params.parameters.items()}
 
 
-def identify(records: Sequence[RunRecord], params: ParameterSet) -> Identification:
+def identify(records: Sequence[RunRecord], params: ParameterSet, progress: Progress | None = None) -> Identification:
     """Every estimate of Section 4 from the runs; params gives the fixed parameters
     (D_m, areas, L_in, eta_m, nominal conditions), the ranges, and the return pressure
-    where the runs do not determine it."""
+    where the runs do not determine it. progress counts the steps 1-5 of the module."""
+    steps = Steps(STEPS, progress)
     bounds = parameter_bounds(params)
     motor = {"d_m_m3_rev": params["d_m_m3_rev"], "eta_m": params["eta_m"], "bounds": bounds}
     problems: list[str] = []
     electrical = _attempt(problems, lambda: fit_electrical_grid(
         records, l_in_h=params["l_in_h"], bounds=bounds, rectifier_current_a=params["rectifier_current_a"]))
+    steps.done()
     returned: Fit | str = _return_pressure(records, params, bounds)
     p_r = returned[RETURN] if isinstance(returned, Fit) else _undetermined(params, bounds)
+    steps.done()
     rotor = _attempt(problems, lambda: _rotor(records, motor, p_r))
+    steps.done()
     offline = _attempt(problems, lambda: fit_offline_generator(records, bounds))
+    steps.done()
     if not leakage_runs(records):
         problems.append("fit_leakage_etav needs loaded sine runs with displacement_m and their conditions: add sine runs")
     if problems:
@@ -129,6 +137,7 @@ def identify(records: Sequence[RunRecord], params: ParameterSet) -> Identificati
                             return_gauge_pa=p_r.value,
                             coulomb_torque_nm=coulomb.value if coulomb else 0.0)
     order = (*ONLINE, *((RETURN,) if RETURN in online else ()))
+    steps.done()
     return Identification(fits, {name: online[name] for name in order}, offline, runs, rounds, evidence,
                           open_values(fits, returned, offline))
 
