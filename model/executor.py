@@ -9,8 +9,10 @@ One small interface, two backends (as python-can has one bus and many interfaces
         results = ex.map(fn, items)
 
 ``fn`` must be a module-level function and ``items`` picklable (they travel to other
-processes). The diagnosis maps its candidate fits over an executor
-(model/diagnosis/diagnose.py).
+processes). ``ex.map(fn, items, done)`` calls ``done()`` in this process as each item
+finishes, in whatever order they finish; `Counted` turns that into a model.progress
+Progress over every map of a computation. The diagnosis maps its candidate fits over an
+executor (model/diagnosis/diagnose.py).
 Local workers are started with the "spawn" method: a worker forked from a process that
 runs threads (a Dask client, h5py's) can inherit a held lock and hang. Like Dask's
 workers, each runs its linear algebra on one thread (``SINGLE_THREAD_ENV`` while the pool is
@@ -23,13 +25,17 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Protocol, TypeVar
+
+from model.progress import Progress
 
 CONNECT_TIMEOUT = "5s"
 SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 T = TypeVar("T")
 R = TypeVar("R")
+Done = Callable[[], None]
+"""Called in the calling process after each item of a map has finished."""
 
 
 class Executor(Protocol):
@@ -37,7 +43,7 @@ class Executor(Protocol):
 
     description: str
 
-    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]: ...
+    def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]: ...
 
     def close(self) -> None: ...
 
@@ -47,8 +53,13 @@ class SerialExecutor:
 
     description = "this process"
 
-    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
-        return [fn(item) for item in items]
+    def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]:
+        results = []
+        for item in items:
+            results.append(fn(item))
+            if done is not None:
+                done()
+        return results
 
     def close(self) -> None:
         pass
@@ -64,8 +75,12 @@ class LocalExecutor:
         os.environ.update({name: "1" for name in SINGLE_THREAD_ENV})
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
 
-    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
-        return list(self._pool.map(fn, items))
+    def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]:
+        futures = [self._pool.submit(fn, item) for item in items]
+        for _ in as_completed(futures):
+            if done is not None:
+                done()
+        return [f.result() for f in futures]
 
     def close(self) -> None:
         self._pool.shutdown()
@@ -90,13 +105,46 @@ class DaskExecutor:
         workers = len(self._client.scheduler_info().get("workers", {}))
         self.description = f"Dask scheduler {address} ({workers} workers)"
 
-    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
-        items = list(items)
-        futures = self._client.map(fn, items, pure=False)
+    def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]:
+        from distributed import as_completed as finished
+
+        futures = self._client.map(fn, list(items), pure=False)
+        for _ in finished(futures):
+            if done is not None:
+                done()
         return self._client.gather(futures)
 
     def close(self) -> None:
         self._client.close()
+
+
+class Counted:
+    """An executor whose items, over all its maps, are counted to a Progress as each
+    finishes: (items finished, items known). ``expected`` items are known before the first
+    map (the diagnosis's first round); each map adds those beyond it."""
+
+    def __init__(self, executor: Executor, progress: Progress, expected: int = 0):
+        self.executor, self.progress = executor, progress
+        self.description = executor.description
+        self.finished, self.submitted, self.known = 0, 0, expected
+        progress(0, expected)
+
+    def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]:
+        items = list(items)
+        self.submitted += len(items)
+        self.known = max(self.known, self.submitted)
+        self.progress(self.finished, self.known)
+
+        def finished_one() -> None:
+            self.finished += 1
+            self.progress(self.finished, self.known)
+            if done is not None:
+                done()
+
+        return self.executor.map(fn, items, finished_one)
+
+    def close(self) -> None:
+        self.executor.close()
 
 
 class _Managed:

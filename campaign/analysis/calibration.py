@@ -15,12 +15,16 @@ from collections.abc import Collection
 from dataclasses import dataclass
 
 from campaign.analysis.identification import (
+    IDENTIFYING,
     ArchiveIdentification,
     identified_parameters,
     read_records,
 )
 from model.identification import IdentificationError, identify
 from model.parameters import ParameterSet
+from model.progress import Stages, stage
+
+CALIBRATION_READING = "reading runs to calibrate"
 
 
 @dataclass(frozen=True)
@@ -31,15 +35,17 @@ class Nominal:
 
 
 def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str], base: ParameterSet,
-                      identify_parameters: bool = True) -> Nominal:
-    """base re-identified on the training runs (and the offline runs), where possible."""
+                      identify_parameters: bool = True, stages: Stages | None = None) -> Nominal:
+    """base re-identified on the training runs (and the offline runs), where possible;
+    stages shows the runs read, then the identification's steps."""
     if not identify_parameters:
         return Nominal(base, f"the parameter set {base.name} as given (identification not asked for)")
     plain = {run_id.rsplit("/", 1)[-1] for run_id in train_run_ids}
-    records, skipped = read_records(archive)
+    records, skipped = read_records(archive, progress=stage(stages, CALIBRATION_READING))
     training = [r for r in records if r.run_id in plain or r.kind == "offline_generator"]
     try:
-        result = ArchiveIdentification(str(archive), identify(training, base), training, skipped)
+        identification = identify(training, base, stage(stages, IDENTIFYING))
+        result = ArchiveIdentification(str(archive), identification, training, skipped)
     except IdentificationError as exc:
         reason = " ".join(str(exc).split())
         return Nominal(base, f"the parameter set {base.name} as given: the training runs cannot be identified ({reason})")

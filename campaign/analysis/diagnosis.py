@@ -18,12 +18,15 @@ from campaign.analysis.usable import Unusable
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
+from model.progress import Progress, counted
 
 
-def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[Unusable]]:
-    """Every run of the archive the diagnosis can use, and those it cannot, with why."""
+def read_archive(root: str | os.PathLike, progress: Progress | None = None) -> tuple[list[MeasuredRun], list[Unusable]]:
+    """Every run of the archive the diagnosis can use, and those it cannot, with why;
+    progress counts the run files."""
     used, aside = [], []
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             aside.append(Unusable(run.name, str(run.path), f"damaged: {run.reason}"))
             continue

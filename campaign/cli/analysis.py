@@ -50,6 +50,7 @@ def identify_command(
         identified_parameters,
         identify_archive,
     )
+    from campaign.cli.progress import progress_bars
     from daq.atomic import write_atomic
     from model.identification import IdentificationError
 
@@ -58,8 +59,8 @@ def identify_command(
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     try:
-        with console.status("reading and identifying..."):
-            result = identify_archive(archive, base)
+        with progress_bars() as stages:
+            result = identify_archive(archive, base, stages)
     except IdentificationError as exc:
         fail(f"archive {archive} cannot identify every parameter:\n" + str(exc))
     identified = identified_parameters(base, result)

@@ -48,6 +48,7 @@ def diagnose_command(
     """Diagnose the model against an archive: name the cause, extend the model, measure the gain."""
     from campaign.analysis.calibration import calibrate_nominal
     from campaign.analysis.diagnosis import read_archive
+    from campaign.cli.progress import progress_bars
     from model import load_parameters
     from model.diagnosis import Settings, SplitError, diagnose
     from model.diagnosis.split import split_runs
@@ -59,23 +60,25 @@ def diagnose_command(
         fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
-    runs, aside = read_archive(archive)
-    if not runs:
-        reasons = "; ".join(f"{a.run_id}: {a.reason}" for a in aside) or "no run files"
-        fail(f"archive {archive} has no run the diagnosis can use ({reasons})")
-    try:
-        base = load_parameters(params)
-        settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
-        split = split_runs(runs, settings.train_fraction, settings.hold_out)
-    except (ParameterError, SplitError) as exc:
-        fail(str(exc))
-    nominal = calibrate_nominal(archive, split.train, base, identify)
-    try:
-        with executor_for(scheduler, workers) as executor, console.status(f"fitting candidates on {executor.description}..."):
-            diagnosis = diagnose(runs, nominal.params, executor, settings, split)
-            where = executor.description
-    except ConnectionError as exc:
-        fail(str(exc))
+    with progress_bars() as stages:
+        runs, aside = read_archive(archive, stages("reading runs"))
+        if not runs:
+            reasons = "; ".join(f"{a.run_id}: {a.reason}" for a in aside) or "no run files"
+            fail(f"archive {archive} has no run the diagnosis can use ({reasons})")
+        try:
+            base = load_parameters(params)
+            settings = Settings(train_fraction=train_fraction, hold_out=_hold_out(hold_out), max_causes=max_causes)
+            split = split_runs(runs, settings.train_fraction, settings.hold_out)
+        except (ParameterError, SplitError) as exc:
+            fail(str(exc))
+        nominal = calibrate_nominal(archive, split.train, base, identify, stages)
+        try:
+            with executor_for(scheduler, workers) as executor:
+                fits = stages(f"fitting candidate models on {executor.description}")
+                diagnosis = diagnose(runs, nominal.params, executor, settings, split, fits)
+                where = executor.description
+        except ConnectionError as exc:
+            fail(str(exc))
     extended_path = out_params or (report / EXTENDED_NAME if report else json_out.with_suffix(".extended.toml"))
     payload = {**diagnosis.to_json(), "nominal": {"source": nominal.source},
                "extended_parameters": str(extended_path), "executor": where,
@@ -84,7 +87,8 @@ def diagnose_command(
     if report:
         from campaign.report.diagnosis import write_report
 
-        html = write_report(report, diagnosis, runs, payload, nominal.source)
+        with progress_bars() as stages:
+            html = write_report(report, diagnosis, runs, payload, nominal.source, stages("drawing the report"))
         console.print(f"wrote {html}", highlight=False)
     write_json(json_out, payload)
     _print_summary(payload)

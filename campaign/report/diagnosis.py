@@ -29,6 +29,7 @@ from model.diagnosis.metrics import (
 )
 from model.diagnosis.runs import COMPARED_CHANNELS, MeasuredRun
 from model.diagnosis.sparse import term_prediction
+from model.progress import Progress, counted
 
 HTML_NAME = "diagnosis.html"
 SCALE = {  # channel -> (label, factor from SI)
@@ -39,10 +40,11 @@ SCALE = {  # channel -> (label, factor from SI)
 }
 
 
-def write_report(out: Path, diagnosis: Diagnosis, runs: list[MeasuredRun], payload: dict, nominal_source: str) -> Path:
-    """DIR/diagnosis.html and DIR/<figure>.png; returns the HTML's path."""
+def write_report(out: Path, diagnosis: Diagnosis, runs: list[MeasuredRun], payload: dict, nominal_source: str,
+                 progress: Progress | None = None) -> Path:
+    """DIR/diagnosis.html and DIR/<figure>.png; returns the HTML's path; progress counts the figures."""
     out.mkdir(parents=True, exist_ok=True)
-    figures = _figures(diagnosis, runs)
+    figures = _figures(diagnosis, runs, progress)
     for f in figures.values():
         write_atomic(out / f"{f.name}.png", f.png)
     sections = _sections(diagnosis, payload, figures, nominal_source)
@@ -64,9 +66,10 @@ def _error_line(errors: dict) -> str:
             f"final {errors['final']['noise_multiple']:.1f}x: {one(errors['final'])}")
 
 
-def _figures(d: Diagnosis, runs: list[MeasuredRun]) -> dict[str, ReportFigure]:
-    figs = [_gain_figure(d), _ranking_figure(d), _residual_figure(d), _cycle_figure(d), _conditions_figure(d),
-            _balance_figure(d, runs)]
+def _figures(d: Diagnosis, runs: list[MeasuredRun], progress: Progress | None) -> dict[str, ReportFigure]:
+    drawers = [_gain_figure, _ranking_figure, _residual_figure, _cycle_figure, _conditions_figure,
+               lambda d: _balance_figure(d, runs)]
+    figs = [draw(d) for draw in counted(drawers, len(drawers), progress)]
     return {f.name: f for f in figs if f is not None}
 
 

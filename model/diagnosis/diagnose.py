@@ -40,9 +40,10 @@ from model.diagnosis.selection import (
 )
 from model.diagnosis.sparse import SparseFit
 from model.diagnosis.split import DEFAULT_TRAIN_FRACTION, Split, split_runs
-from model.executor import Executor
+from model.executor import Counted, Executor
 from model.mechanisms import MECHANISMS, Extension
 from model.parameters import ParameterSet
+from model.progress import Progress
 
 NOISE_MULTIPLE = 3.0
 """A channel's held-out NRMSE above this many times its noise NRMSE is structure left."""
@@ -187,10 +188,14 @@ def _ranking_row(rnd: Round) -> dict:
 
 
 def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Executor,
-             settings: Settings = Settings(), split: Split | None = None) -> Diagnosis:
+             settings: Settings = Settings(), split: Split | None = None, progress: Progress | None = None) -> Diagnosis:
     """The whole diagnosis of these runs against the nominal model (split by the
-    settings unless given: a caller that calibrates on the training runs splits first)."""
+    settings unless given: a caller that calibrates on the training runs splits first).
+    progress counts the model fits: the reference and the first round's candidates are
+    known at the start, each later round's when the round before accepts a cause."""
     split = split or split_runs(runs, settings.train_fraction, settings.hold_out)
+    if progress is not None:
+        executor = Counted(executor, progress, expected=1 + len(settings.mechanisms))
     by_id = {r.run_id: r for r in runs}
     prepared = {r.run_id: prepare(r, settings.rate_hz) for r in runs}
     train_measured = tuple(by_id[r] for r in split.train)
