@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from campaign.report.html import Cell, Section, Table, document
-from campaign.report.plotting import COLOURS, ReportFigure, new_figure, rendered
+from campaign.report.html import Section, Table, document
+from campaign.report.plotting import COLOURS, ReportFigure, legend_below, new_figure, rendered
+from campaign.report.shading import SHADING_RULE, nrmse_cell
 from daq.atomic import write_atomic
 from model.diagnosis import Diagnosis
 from model.diagnosis.balances import BALANCE_UNITS, balance_data
@@ -145,7 +146,7 @@ def _residual_figure(d: Diagnosis) -> ReportFigure:
         ax.set_xlabel("time (s)")
     for j in range(len(channels), rows * 2):
         axes[j // 2, j % 2].set_visible(False)
-    axes[0, 0].legend(fontsize=6)
+    legend_below(fig, axes[0, 0], ncols=2)
     return rendered(fig, "residuals", "Residuals on the held-out runs, per channel", "diagnosis",
                     "Measured minus predicted over time for each held-out run: dashed the nominal model, solid "
                     "the extended model. A residual that stays away from zero, or repeats with the cycle, is "
@@ -174,7 +175,7 @@ def _cycle_figure(d: Diagnosis) -> ReportFigure | None:
         axes[i // 2, i % 2].set_xlabel("phase of the excitation cycle")
     for j in range(len(channels), rows * 2):
         axes[j // 2, j % 2].set_visible(False)
-    axes[0, 0].legend(fontsize=6)
+    legend_below(fig, axes[0, 0], ncols=4)
     return rendered(fig, "cycle_residuals", "Nominal model's residual over one averaged cycle", "diagnosis",
                     "Measured minus predicted by the nominal model, folded on the excitation period and averaged "
                     "over each run's whole cycles (phase 0: the piston at full extension, about to compress).")
@@ -197,10 +198,21 @@ def _conditions_figure(d: Diagnosis) -> ReportFigure | None:
             ax.plot(xs, ya, "x", color=COLOURS[i % len(COLOURS)], label=f"{c} extended")
         ax.set_xlabel(cond)
         ax.set_ylabel("mean residual (% of range)")
-    axes[0, 0].legend(fontsize=6, ncols=2)
+    _conditions_legend(fig, _channels(d))
     return rendered(fig, "conditions", "How the residuals depend on the conditions", "diagnosis",
                     "Mean of measured minus predicted per run, as a percentage of the channel's range, against each "
                     "condition that varies across the runs: circles the nominal model, crosses the extended one.")
+
+
+def _conditions_legend(fig, channels: list[str]) -> None:
+    """Under the panels, never over the points: one entry per channel (its colour) and one per model (its marker)."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=COLOURS[i % len(COLOURS)], marker="s", linestyle="", label=c)
+               for i, c in enumerate(channels)]
+    handles += [Line2D([], [], color="k", marker=m, linestyle="", label=f"{label} model")
+                for m, label in (("o", "nominal"), ("x", "extended"))]
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=7)
 
 
 def _balance_figure(d: Diagnosis, runs: list[MeasuredRun]) -> ReportFigure | None:
@@ -230,10 +242,10 @@ def _sections(d: Diagnosis, payload: dict, figures: dict[str, ReportFigure], nom
         Section("summary", "Result", [payload["summary"], f"Nominal model: {nominal_source}."],
                 [_findings_table(payload), *fig("heldout_nrmse"), _power_table(d)]),
         Section("split", "Training and held-out runs", [d.split.rule], [_split_table(d)]),
-        Section("residuals", "What the nominal model gets wrong", [],
+        Section("wrong", "What the nominal model gets wrong", [],
                 [*fig("residuals"), *fig("cycle_residuals"), *fig("conditions"), _trend_table(d), _metrics_table(d)]),
         Section("causes", "Candidate causes", [], [*fig("ranking"), _ranking_table(payload)]),
-        Section("balances", "Beyond the library: balance residuals", [], fig("balances")),
+        Section("beyond-library", "Beyond the library: balance residuals", [], fig("balances")),
         Section("unexplained", "What is left", [u["description"] for u in payload["unexplained"]]
                 or ["Nothing the diagnosis can resolve is left."], []),
     ]
@@ -266,11 +278,13 @@ def _metrics_table(d: Diagnosis) -> Table:
         use = "held out" if run.run_id in d.split.held_out else "training"
         for c in run.channels:
             b, a = before[c], after[c]
-            rows.append([run.run_id, use, c, f"{b.nrmse:.4f}", Cell(f"{a.nrmse:.4f}", _shade(a.nrmse, b.noise_nrmse)),
+            rows.append([run.run_id, use, c, nrmse_cell(b.nrmse, 4), nrmse_cell(a.nrmse, 4),
                          f"{100 * b.bias_fraction:+.2f}", f"{1e3 * b.phase_lag_s:+.2f}", f"{b.noise_nrmse:.4f}"])
     return Table("Per run and channel", ["run", "use", "channel", "NRMSE nominal", "NRMSE extended",
                                          "bias nominal (% range)", "phase lag nominal (ms)", "noise NRMSE"], rows,
-                 text_columns=3, note="Phase lag: positive when the measurement lags the prediction.")
+                 text_columns=3, note=f"{SHADING_RULE} Noise NRMSE: what a perfect model would score, the "
+                                      "measurement noise over the range. Phase lag: positive when the measurement "
+                                      "lags the prediction.")
 
 
 def _trend_table(d: Diagnosis) -> Table | str:
@@ -286,10 +300,6 @@ def _trend_table(d: Diagnosis) -> Table | str:
     return Table("Trend of each channel's mean residual with the conditions (least-squares line over all runs)",
                  ["model", "channel", "condition", "slope (% of range per unit)", "correlation", "runs"], rows,
                  text_columns=3)
-
-
-def _shade(value: float, noise: float) -> str:
-    return "good" if value < 2 * noise else "fair" if value < 5 * noise else "poor"
 
 
 def _power_table(d: Diagnosis) -> Table:
@@ -317,7 +327,7 @@ def _ranking_table(payload: dict) -> Table:
                          "accepted" if rnd["accepted"] == c["cause"] else ""])
     return Table("Candidates per round (against the round's reference model)",
                  ["round", "cause", "cut in held-out error (%)", "z (noise)", "t (cycles better)", "significant",
-                  "contradiction", ""], rows,
+                  "contradiction", "outcome"], rows,
                  text_columns=2)
 
 

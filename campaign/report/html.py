@@ -66,6 +66,7 @@ class Section:
 
 
 def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[Section]) -> str:
+    _check_unique_ids(sections)
     numbers = _figure_numbers(sections)
     parts = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -76,6 +77,14 @@ def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[
     parts += [_section(s, numbers) for s in sections]
     parts += ["</main>", "</body>", "</html>"]
     return "\n".join(parts) + "\n"
+
+
+def _check_unique_ids(sections: list[Section]) -> None:
+    """Section anchors and figure names are the page's element ids: a link must find one."""
+    ids = [s.anchor for s in sections] + [b.name for s in sections for b in s.blocks if isinstance(b, ReportFigure)]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise ValueError(f"element ids used twice on the page: {', '.join(repeated)}")
 
 
 def _figure_numbers(sections: list[Section]) -> dict[str, int]:
