@@ -22,7 +22,9 @@ def shade(nrmse: float) -> str:
 
 
 def nrmse_cell(nrmse: float | None, digits: int = 3, mark: str = "") -> Cell:
-    """An NRMSE shaded on the scale, with an optional mark after it; — when there is none."""
+    """An NRMSE shaded on the scale, with an optional mark after it; — when there is none.
+    A value too small for the digits keeps two significant ones (never a bare 0.000)."""
     if nrmse is None:
         return Cell("—")
-    return Cell(f"{nrmse:.{digits}f}{mark}", shade(nrmse))
+    text = f"{nrmse:.{digits}f}" if nrmse == 0 or abs(nrmse) >= 10 ** -digits else f"{nrmse:.2g}"
+    return Cell(f"{text}{mark}", shade(nrmse))
