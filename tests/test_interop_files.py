@@ -47,13 +47,8 @@ OLD_H5PY_PYTHON = Path(sys.prefix) / "old-h5py" / "bin" / "python"
 """A venv with h5py 3.11 (HDF5 1.14), built once by `make test` (the Makefile's old-h5py target)."""
 
 
-def regen(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], capture_output=True, text=True,
-                          timeout=300, cwd=cwd)
-
-
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory) -> tuple[Path, datetime, datetime]:
+def recorded(tmp_path_factory, regen) -> tuple[Path, datetime, datetime]:
     """A run recorded by `regen run` on the simulated rig, with the wall-clock span of the run."""
     root = tmp_path_factory.mktemp("interop")
     (root / "interop.toml").write_text(CAMPAIGN)
@@ -148,7 +143,7 @@ def test_an_older_h5py_reads_every_object_of_a_recorded_run(recorded):
     assert old["metadata"] == run.metadata
 
 
-def test_the_mf4_header_holds_the_runs_start_conditions_and_metadata(recorded, tmp_path):
+def test_the_mf4_header_holds_the_runs_start_conditions_and_metadata(recorded, tmp_path, regen):
     from asammdf import MDF
 
     path, _, _ = recorded
@@ -174,7 +169,7 @@ data_sample_point_pct = 70.0
 auto_reset = true''')
 
 
-def test_the_documented_bus_settings_plan(tmp_path):
+def test_the_documented_bus_settings_plan(tmp_path, regen):
     (tmp_path / "pcan.toml").write_text(PCAN_CAMPAIGN)
     result = regen("plan", str(tmp_path / "pcan.toml"), "--json", str(tmp_path / "plan.json"))
     assert result.returncode == 0, result.stderr
@@ -188,7 +183,7 @@ def test_the_documented_bus_settings_plan(tmp_path):
     assert timing.data_sample_point == pytest.approx(70.0, abs=2.5)
 
 
-def test_a_clock_no_bit_timing_fits_names_the_field(tmp_path):
+def test_a_clock_no_bit_timing_fits_names_the_field(tmp_path, regen):
     (tmp_path / "bad.toml").write_text(PCAN_CAMPAIGN.replace("f_clock_hz = 80000000", "f_clock_hz = 7"))
     result = regen("plan", str(tmp_path / "bad.toml"))
     assert result.returncode == 2

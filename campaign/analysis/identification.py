@@ -25,7 +25,7 @@ from model.etav import (
     measured_volumetric_efficiency,
     predicted_volumetric_efficiency,
 )
-from model.identification import Identification, RunRecord, identify, reduce_run
+from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
 from model.parameters import ParameterSet
 from model.progress import Progress, Stages, counted, stage
@@ -81,7 +81,12 @@ def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stag
     """The paper's Section 4 over an archive; params gives the fixed parameters; stages
     shows the runs read, then the identification's steps."""
     records, skipped = read_records(root, progress=stage(stages, READING))
-    return ArchiveIdentification(str(root), identify(records, params, stage(stages, IDENTIFYING)), records, skipped)
+    try:
+        identification = identify(records, params, stage(stages, IDENTIFYING))
+    except IdentificationError as exc:
+        left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
+        raise IdentificationError(f"{exc}{left_out}") from None
+    return ArchiveIdentification(str(root), identification, records, skipped)
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:

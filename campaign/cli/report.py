@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_folder, console, fail, json_to_stdout, write_json
 
 
 def register(app: typer.Typer) -> None:
@@ -36,6 +36,7 @@ def report_command(
     from campaign.report import AcceptanceError, ReportError, write_report
     from model.parameters import ParameterError
 
+    check_output_folder(out)
     json_to_stdout(json_out)
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")

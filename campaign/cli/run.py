@@ -8,24 +8,48 @@ failed; 130 interrupted (Ctrl-C, SIGTERM). In every failure case the rig is left
 
 from __future__ import annotations
 
-from enum import Enum
+import logging
+import sys
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+from campaign.cli.common import (
+    ExitCode,
+    check_output_folder,
+    console,
+    fail,
+    is_no_space,
+    json_to_stdout,
+    no_space_message,
+    write_json,
+)
+from campaign.execution.backends import BACKENDS
 
 if TYPE_CHECKING:
     from campaign.execution.execute import Progress
 
-if TYPE_CHECKING:
-    from campaign.execution.execute import Progress
+Backend = StrEnum("Backend", {name: name for name in BACKENDS})  # type: ignore[misc]  # members from the registry
+"""The --backend choices: the registry's names."""
 
 
-class Backend(str, Enum):
-    sim = "sim"
-    can = "can"
+class LogLevel(StrEnum):
+    warning = "warning"
+    info = "info"
+    debug = "debug"
+
+
+def configure_logging(level: LogLevel) -> None:
+    """The `regen` loggers (regen.can: the CAN link) to stderr at `level`."""
+    if level is LogLevel.warning:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+    logger = logging.getLogger("regen")
+    logger.setLevel(level.value.upper())
+    logger.addHandler(handler)
 
 
 def register(app: typer.Typer) -> None:
@@ -87,19 +111,27 @@ def confirmation(yes: bool):
 def run_command(
     file: Annotated[Path, typer.Argument(help="campaign TOML file, e.g. campaigns/quick.toml")],
     out: Annotated[Path, typer.Option(metavar="ARCHIVE", help="archive folder (one per campaign)")],
-    backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend.sim,
+    backend: Annotated[Backend, typer.Option(help="sim: the simulated rig on a virtual CAN bus; can: the real rig")] = Backend("sim"),
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted archive: skip complete runs, redo the interrupted one")] = False,
     yes: Annotated[bool, typer.Option("--yes", help="answer the manual-step prompts (sim backend only)")] = False,
     params: Annotated[Path | None, typer.Option(metavar="FILE.toml", help="parameter set for the predictions (default: the paper's)")] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="pace the simulated rig to the wall clock")] = False,
     json_out: Annotated[Path | None, typer.Option(
         "--json", metavar="FILE", help="write the archive's runs with run_id, state and reason as JSON (- = stdout)")] = None,
+    can_trace: Annotated[list[Path] | None, typer.Option(
+        "--can-trace", metavar="FILE", help="also write every frame on the bus to this trace (.blf, .asc, .log, .mf4, "
+        ".csv); {run_id} in the name: one file per run; repeatable")] = None,
+    log_level: Annotated[LogLevel, typer.Option(help="log the CAN link to stderr (debug: every frame)")] = LogLevel.warning,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
+    from campaign.execution.backends import load_backend
+
     json_to_stdout(json_out)
-    if yes and backend is Backend.can:
+    if yes and not load_backend(backend.value).simulated:
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
-    folder = execute(file, out, backend.value, resume, yes, params, realtime)
+    check_output_folder(out)
+    configure_logging(log_level)
+    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
         from campaign.cli.campaign import archive_records, status_json
@@ -107,13 +139,16 @@ def run_command(
         write_json(json_out, status_json(folder.root, archive_records(folder.root)))
 
 
-def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool):
+def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool,
+            can_traces: list[Path]):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
-    from campaign.execution.execute import Interrupted, SimOptions, realism_of, run_campaign
+    from campaign.execution.execute import Interrupted, run_campaign
     from campaign.execution.folder import ArchiveError
     from campaign.execution.journal import JournalError
+    from campaign.execution.sim_options import SimOptions, realism_of
     from campaign.planning.plan import PlanError
     from campaign.planning.spec import CampaignError, load_campaign
+    from daq.can_trace import TraceError
     from daq.hal import RigError
     from model import ParameterError
 
@@ -125,8 +160,9 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
         sim_options = SimOptions(realism=realism_of(campaign), realtime=realtime)
         with progress.bars:
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
-                                sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks())
-    except (CampaignError, ParameterError, ArchiveError, JournalError) as exc:
+                                sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks(),
+                                can_traces=can_traces)
+    except (CampaignError, ParameterError, ArchiveError, JournalError, TraceError) as exc:
         fail(str(exc), ExitCode.BAD_INPUT)
     except PlanError as exc:
         fail(f"{exc}\n  nothing moved, nothing was written", ExitCode.REFUSED)
@@ -138,6 +174,12 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
              ExitCode.INTERRUPTED)
     except RigError as exc:
         fail(f"{exc}; the rig is safe. See regen status {out}", ExitCode.RIG)
+    except OSError as exc:
+        if not is_no_space(exc):
+            raise
+        started = (out / "journal.jsonl").exists()
+        again = f"Continue with: regen run {file} --out {out} --resume" if started else "Nothing was recorded"
+        fail(f"{no_space_message(exc)}. {again}", ExitCode.NO_SPACE)
 
 
 def _plan_runs(campaign):
