@@ -17,7 +17,7 @@ from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import compare, units
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs
-from model.executor import executor_for
+from model.executor import Counted, executor_for
 from model.mechanisms import (
     CONFOUNDED,
     MECHANISM_BY_ID,
@@ -167,13 +167,23 @@ def test_executors_map_in_order_locally_and_on_a_dask_cluster():
     with executor_for(None, 1) as serial:
         reference = serial.map(_final_speed, jobs)
     with executor_for(None, 2) as local:
-        assert local.map(_square, range(5)) == [0, 1, 4, 9, 16]
+        assert _counted_squares(local) == [0, 1, 4, 9, 16]
         assert local.map(_final_speed, jobs) == reference
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with executor_for(cluster.scheduler_address) as dask:
             assert "2 workers" in dask.description
-            assert dask.map(_square, range(5)) == [0, 1, 4, 9, 16]
+            assert _counted_squares(dask) == [0, 1, 4, 9, 16]
             assert dask.map(_final_speed, jobs) == reference
+
+
+def _counted_squares(executor) -> list[int]:
+    """Two maps through Counted: each map announced, every item counted once as it finishes,
+    the total growing from the expected 3 to the 5 submitted; results in the items' order."""
+    reports: list[tuple[int, int]] = []
+    counted = Counted(executor, lambda done, total: reports.append((done, total)), expected=3)
+    results = counted.map(_square, range(3)) + counted.map(_square, range(3, 5))
+    assert reports == [(0, 3), (0, 3), (1, 3), (2, 3), (3, 3), (3, 5), (4, 5), (5, 5)]
+    return results
 
 
 def test_no_dask_scheduler_is_a_clear_error():

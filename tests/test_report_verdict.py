@@ -12,7 +12,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -26,17 +25,13 @@ from campaign.report.shading import SHADING_RULE, nrmse_cell, shade
 from model import load_parameters
 from model.diagnosis import Settings, diagnose
 from model.executor import SerialExecutor
+from tests.cli import ROOT
+from tests.cli import run_regen as regen
 from tests.test_report import archive, true_params_file  # noqa: F401  (fixtures)
 
-ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="chromium absent: `make test` installs it (as root)")
 BAR = re.compile(r"(?P<stage>[A-Za-z][\w ()]+?)\s+━+\s+(?P<done>\d+)/(?P<total>\d+) elapsed \S+ remaining \S+")
-
-
-def regen(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT)
 
 
 def bars(stderr: str) -> dict[str, tuple[int, int]]:
