@@ -21,6 +21,7 @@ def progress_bars() -> Iterator[Stages]:
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
+        TaskID,
         TextColumn,
         TimeElapsedColumn,
         TimeRemainingColumn,
@@ -29,7 +30,7 @@ def progress_bars() -> Iterator[Stages]:
 
     bars = Bars(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("elapsed"),
                 TimeElapsedColumn(), TextColumn("remaining"), TimeRemainingColumn(), console=console)
-    tasks: dict[str, int] = {}
+    tasks: dict[str, TaskID] = {}
 
     def stages(description: str) -> Progress:
         def update(done: int, total: int) -> None:

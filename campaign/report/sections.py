@@ -106,8 +106,9 @@ def verdict_section(verdict: Verdict) -> Section:
 
 
 def run_index_section(index: Sequence[IndexedRun]) -> Section:
-    rows = [[str(r.number), r.run_id, r.kind, r.conditions, r.identification or "—", verdict_cell(r.comparison), r.file]
-            for r in index]
+    rows: list[list[str | Cell]] = [
+        [str(r.number), r.run_id, r.kind, r.conditions, r.identification or "—", verdict_cell(r.comparison), r.file]
+        for r in index]
     return Section("run-index", "Run index", [
         f"Every run file of the archive ({len(index)}), numbered in the archive's order: what the identification "
         "took from it (the estimates it entered; \"offline\": the generator alone, Figs 7-8), and whether it was "
@@ -213,7 +214,7 @@ def run_tables_section(comparison: ArchiveComparison, verdict: Verdict, index: S
     channels = compared_channels(comparison)
     numbers = {r.run_id: str(r.number) for r in index}
     verdicts = verdict.by_run()
-    nrmse_rows = [["", "limit", "", *(_limit(verdict, c) for c in channels), ""]]
+    nrmse_rows: list[list[str | Cell]] = [["", "limit", "", *(_limit(verdict, c) for c in channels), ""]]
     for m in comparison.metrics:
         judged = verdicts[m["run_id"]]
         nrmse_rows.append([numbers.get(m["run_id"], ""), m["run_id"], conditions_label(m["conditions"]),
@@ -255,7 +256,7 @@ def _value_interval(e: Estimate) -> tuple[str, str]:
     return f"{e.value:.{d}f}", f"[{e.ci95[0]:.{d}f}, {e.ci95[1]:.{d}f}]"
 
 
-def _judged_cell(nrmse: dict, channel: str, judged: dict[str, str]):
+def _judged_cell(nrmse: dict, channel: str, judged: dict[str, str]) -> str | Cell:
     if channel not in nrmse:
         return ""
     return nrmse_cell(nrmse[channel], mark=MARKS.get(judged.get(channel, ""), ""))
