@@ -19,6 +19,7 @@ from campaign.analysis.identification import (
     ArchiveIdentification,
     identified_parameters,
     read_records,
+    read_rest_readings,
 )
 from model.identification import IdentificationError, identify
 from model.parameters import ParameterSet
@@ -44,7 +45,7 @@ def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str]
     records, skipped = read_records(archive, progress=stage(stages, CALIBRATION_READING))
     training = [r for r in records if r.run_id in plain or r.kind == "offline_generator"]
     try:
-        identification = identify(training, base, stage(stages, IDENTIFYING))
+        identification = identify(training, base, read_rest_readings(archive, plain), stage(stages, IDENTIFYING))
         result = ArchiveIdentification(str(archive), identification, training, skipped)
     except IdentificationError as exc:
         reason = " ".join(str(exc).split())

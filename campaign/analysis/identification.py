@@ -11,7 +11,7 @@ longest stretch of consecutive, finite samples.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -27,6 +27,7 @@ from model.etav import (
 )
 from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
 from model.identification.records import EDGE_S
+from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
 from model.progress import Progress, Stages, counted, stage
 from model.units import rpm_to_rad_s
@@ -35,6 +36,8 @@ KINDS = ("sine", "open_circuit", "offline_generator")
 IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
                            "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
+REST_KINDS = ("sine", "open_circuit")
+"""The runs with a rest window (recorded before the motion: hydraulic runs)."""
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
 READING, IDENTIFYING = "reading runs", "identifying (Section 4)"
 """The stages of identify_archive, as a progress display names them."""
@@ -76,13 +79,32 @@ def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATI
     return records, skipped
 
 
+def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None = None) -> dict[str, dict[str, float]]:
+    """Each complete hydraulic run's rest window (recorded at rest before its motion, the
+    run file's /rest) as its reading (each channel's mean), by run id; only `run_ids`, if
+    given. A run whose record window identification cannot use still gives its reading."""
+    readings = {}
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun) or run.kind not in REST_KINDS or run.state != "complete":
+            continue  # a damaged file: read_records lists it
+        if run_ids is not None and run.run_id not in run_ids:
+            continue
+        try:
+            rest = run.rest()
+        except RunFileError:
+            continue
+        if rest is not None:
+            readings[run.run_id] = rest_reading(rest.channels)
+    return readings
+
+
 def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
                      ) -> ArchiveIdentification:
-    """The paper's Section 4 over an archive; params gives the fixed parameters; stages
-    shows the runs read, then the identification's steps."""
+    """The paper's Section 4 over an archive (with its runs' rest windows); params gives
+    the fixed parameters; stages shows the runs read, then the identification's steps."""
     records, skipped = read_records(root, progress=stage(stages, READING))
     try:
-        identification = identify(records, params, stage(stages, IDENTIFYING))
+        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING))
     except IdentificationError as exc:
         left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
         raise IdentificationError(f"{exc}{left_out}") from None

@@ -5,11 +5,14 @@ the backend (campaign/execution/backends/, chosen by name) connects a `CanRig` o
 python-can bus; with the sim backend the bus is python-can's virtual one and a
 `SimulatedRig` (the full model, daq/sim/) answers on it.
 
-Each run: set the load (or open it), set the drive (offline runs) or start the sine,
+Each run: set the load (or open it), set the drive (offline runs); on a hydraulic run
+with `rest_s`, record the rig at rest in a stream of its own (the rest window, the run
+file's /rest: docs/runfile.md; held in memory until the file opens); start the sine,
 then start the sensor stream (the simulated rig begins its recording there, from rest:
-daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle (interlocks checked on every block), record the
-record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
-the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
+daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle
+(interlocks checked on every block), record the record window into
+`<run_id>.h5.partial`, stop the actuator and the stream, and close the file, which
+renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
 the complete runs and redoes the interrupted one (its partial file is set aside in
 `superseded/`, never deleted).
@@ -30,6 +33,8 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+import numpy as np
+
 from campaign.execution.backends import Hands, load_backend
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import Journal
@@ -40,12 +45,14 @@ from daq.atomic import NoSpaceLeft, require_free_space, run_file_bytes
 from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
 from daq.channels import CHANNELS
 from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
-from daq.runfile import ChannelInfo, RunWriter
+from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from model import load_parameters
 from model.units import rpm_to_rad_s
 
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
+REST_PART = "rest"
+"""The rest window's part of a run: its recording key on the simulated rig is `<run_id>:rest`."""
 SETTLE_POLL_S = 0.05
 AT_REST_TIMEOUT_S = 30.0
 
@@ -76,9 +83,10 @@ class Operator:
         self.confirm = confirm
         self.hands = hands
 
-    def recording(self, run: Run) -> None:
-        """A run is about to start its stream (the simulated rig seeds its noise by the run id)."""
-        self.hands.recording(run.run_id)
+    def recording(self, run: Run, part: str = "") -> None:
+        """A run is about to start its stream, or its rest window's (`part`): the simulated
+        rig seeds its noise by the recording's key, the run id (`<run_id>:<part>`)."""
+        self.hands.recording(f"{run.run_id}:{part}" if part else run.run_id)
 
     def perform(self, step: ManualStep, rig: Rig) -> None:
         wait_at_rest(rig)
@@ -179,17 +187,18 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
     window = _BusWindow.begin(rig, traces, run.run_id)
     try:
         _set_up(run, rig)
+        rest = _record_rest(run, rig, operator, progress, stop, rate)
         _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
         operator.recording(run)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
-            progress.block(run, block.start_time_s, _live_values(block))
+            progress.block(run, run.rest_s + block.start_time_s, _live_values(block))
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, window)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, window, rest)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -235,6 +244,31 @@ class _StreamClock:
         return rig_time_s - self.rig_time_at_start_s
 
 
+def _record_rest(run: Run, rig: Rig, operator: Operator, progress: Progress, stop: StopRequest,
+                 rate: float) -> RestWindow | None:
+    """The rest window: rest_s of the rig at rest, in a stream of its own before the motion
+    is commanded (interlocks checked), on the run's time axis just before its sample 0
+    (the few ms the stream takes to restart are left out). None when the run has none."""
+    n = round(run.rest_s * rate)
+    if n == 0:
+        return None
+    operator.recording(run, REST_PART)
+    rig.sensors.start(rate)
+    blocks = []
+    for block in rig.sensors.blocks():
+        _check_limits(rig, block)
+        progress.block(run, block.start_time_s, _live_values(block))
+        stop.check()
+        blocks.append(block)
+        if block.end_sample >= n:
+            break
+    rig.sensors.stop()
+    seq = np.concatenate([block.first_sample + np.arange(block.n_samples) for block in blocks])
+    kept = seq < n
+    channels = {name: np.concatenate([block.channels[name] for block in blocks])[kept] for name in blocks[0].channels}
+    return RestWindow(seq[kept], channels, -n / rate, blocks[0].sample_rate_hz)
+
+
 def _reason(exc: BaseException) -> str:
     if isinstance(exc, (KeyboardInterrupt, Interrupted)):
         return INTERRUPTED
@@ -272,14 +306,16 @@ def _end_runs(traces: Sequence[CanTrace]) -> None:
 
 
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
-                 operator: Operator, window: _BusWindow) -> RunWriter:
+                 operator: Operator, window: _BusWindow, rest: RestWindow | None) -> RunWriter:
     """The run's file, opened when the first block of the record window arrives. Sample 0 of
     the file is stream sample `first_sample`, at run time t0_s = first_sample / rate (run
     time counts from the stream's start, when the motion starts); its wall-clock time is
-    now less the time the block's samples after it span (the block arrives once complete)."""
+    now less the time the block's samples after it span (the block arrives once complete).
+    `rest`: the run's rest window, written with it as /rest."""
     after_s = (block.end_sample - first_sample) / block.sample_rate_hz
     started_utc = datetime.now(UTC) - timedelta(seconds=after_s)
-    conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
+    conditions = {"load_ohm": None, **run.conditions.as_dict(), "rest_s": run.rest_s, "settle_s": run.settle_s,
+                  "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
     path = folder.run_path(run.run_id)
@@ -291,7 +327,7 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
         rig=operator.hands.rig_record,
-        metadata=plan.campaign.metadata,
+        metadata=plan.campaign.metadata, rest=rest,
     )
 
 

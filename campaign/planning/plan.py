@@ -26,6 +26,7 @@ from campaign.planning.runs import (
     ManualStep,
     Run,
     RunKind,
+    known,
 )
 from campaign.planning.spec import (
     Block,
@@ -108,6 +109,7 @@ class Plan:
             "kind": run.kind,
             **run.conditions.as_dict(),
             "repetition": run.repetition,
+            "rest_s": run.rest_s,
             "settle_s": run.settle_s,
             "record_s": run.record_s,
             "duration_s": run.duration_s,
@@ -214,6 +216,7 @@ def _block_runs(block: Block) -> Iterator[Run]:
                 settle_s=timing.settle.seconds(frequency_hz),
                 record_s=timing.record.seconds(frequency_hz),
                 blocks=(block.name,),
+                rest_s=timing.rest_s,
             )
 
 
@@ -224,6 +227,7 @@ def _merge(runs: Iterator[Run]) -> list[Run]:
         first = merged.get(run.run_id)
         merged[run.run_id] = run if first is None else replace(
             first,
+            rest_s=max(first.rest_s, run.rest_s),
             settle_s=max(first.settle_s, run.settle_s),
             record_s=max(first.record_s, run.record_s),
             blocks=(*first.blocks, *run.blocks),
@@ -235,7 +239,7 @@ def _group(runs: list[Run]) -> tuple[Group, ...]:
     hydraulic = [run for run in runs if not run.is_offline]
     groups = [
         Group(_fit_accumulator(litres), tuple(run for run in hydraulic if run.conditions.accumulator_l == litres))
-        for litres in sorted({run.conditions.accumulator_l for run in hydraulic})
+        for litres in sorted({known(run.conditions.accumulator_l, "accumulator_l") for run in hydraulic})
     ]
     offline = tuple(run for run in runs if run.is_offline)
     return tuple(groups + ([Group(OFFLINE_SETUP, offline)] if offline else []))

@@ -29,6 +29,13 @@ class Conditions:
         return {key: value for key, value in self.__dict__.items() if value is not None}
 
 
+def known(value: float | None, name: str) -> float:
+    """A condition the run's kind always has (a plan builds no run without it); ValueError if missing."""
+    if value is None:
+        raise ValueError(f"the run's conditions have no {name}")
+    return value
+
+
 @dataclass(frozen=True)
 class Run:
     run_id: str
@@ -39,10 +46,12 @@ class Run:
     record_s: float
     blocks: tuple[str, ...]
     """The campaign blocks that asked for this run."""
+    rest_s: float = 0.0
+    """Recorded at rest before the motion (0: none; offline runs have none)."""
 
     @property
     def duration_s(self) -> float:
-        return self.settle_s + self.record_s
+        return self.rest_s + self.settle_s + self.record_s
 
     @property
     def is_offline(self) -> bool:

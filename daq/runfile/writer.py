@@ -29,6 +29,7 @@ from daq.runfile.schema import (
     PARTIAL_SUFFIX,
     SCHEMA_VERSION,
     ChannelInfo,
+    RestWindow,
     check_header,
     checked_samples,
     conditions_json,
@@ -55,6 +56,7 @@ class RunWriter:
     ``over_can``: the samples came over a CAN bus, and ``count_can_frames`` records the
     frames of the run in ``/can_frames``; ``can_traces``: the raw CAN trace files holding
     the run's frames, relative to the run file's folder (docs/can-trace.md).
+    ``rest``: the samples recorded at rest before the motion, written whole as /rest.
 
     ``append`` buffers blocks in memory; the buffer goes to the file when it holds
     ``chunk_samples`` samples and, from a background thread, at least every
@@ -81,6 +83,7 @@ class RunWriter:
         can_traces: Sequence[str] = (),
         rig: Mapping[str, object] | None = None,
         metadata: Mapping[str, object] | None = None,
+        rest: RestWindow | None = None,
         flush_interval_s: float = 0.5,
         chunk_samples: int = 10_000,
     ):
@@ -115,7 +118,9 @@ class RunWriter:
             **({"metadata_json": metadata_json(metadata)} if metadata else {}),
         }
         snapshots = {"parameters_toml": parameters_toml, "campaign_toml": campaign_toml}
-        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, over_can)
+        rest_arrays = None if rest is None else _checked_rest(rest, self._names, self.sample_rate_hz)
+        self._h5 = _create_swmr_file(self.partial_path, header, self._infos, snapshots, chunk_samples, over_can,
+                                     rest_arrays)
         self._fd = os.open(self.partial_path, os.O_RDONLY)
         self._lock = threading.Lock()
         self._pending: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -125,6 +130,9 @@ class RunWriter:
         self._closed = False
         self._error: BaseException | None = None
         self._stop = threading.Event()
+        if rest is not None:
+            self._log("run", f"rest window: {rest.n_samples} samples at rest before the motion, "
+                      f"{rest.duration_s:g} s (/rest)", rest.t0_s)
         self._log("run", "recording started", self.t0_s)
         self._flush()
         self._flusher = threading.Thread(
@@ -343,13 +351,25 @@ def write_run(
     return writer.path
 
 
+def _checked_rest(rest: RestWindow, names: Sequence[str], sample_rate_hz: float) -> tuple[RestWindow, dict[str, np.ndarray]]:
+    """The rest window's channels as the run's, its sequence numbers increasing."""
+    if rest.sample_rate_hz != sample_rate_hz:
+        raise ValueError(f"the rest window is sampled at {rest.sample_rate_hz:g} Hz but the run at {sample_rate_hz:g} Hz: "
+                         "record both at the run's rate")
+    arrays = checked_samples(rest.channels, names, copy=False)
+    seq = np.asarray(rest.seq, dtype=np.uint64)
+    if len(arrays[names[0]]) != seq.size or np.any(np.diff(seq.astype(np.int64)) < 1):
+        raise ValueError("the rest window's seq must number each of its samples, increasing")
+    return rest, arrays
+
+
 LIBVER = ("v110", "v110")
 """The HDF5 file format written: that of HDF5 1.10, the oldest with SWMR (docs/runfile.md).
 HDF5 1.10 to 2.x, h5dump included, read every object; "latest" under HDF5 2.0 would
 write datatype messages that 1.14 and older cannot read."""
 
 
-def _create_swmr_file(path, header, infos, snapshots, chunk_samples, over_can) -> h5py.File:
+def _create_swmr_file(path, header, infos, snapshots, chunk_samples, over_can, rest=None) -> h5py.File:
     """Lay out every group and dataset, then start SWMR writing; appear as ``path`` only then."""
     creating = path.with_name("." + path.name + ".creating")
     h5 = h5py.File(creating, "w", libver=LIBVER)
@@ -376,11 +396,32 @@ def _create_swmr_file(path, header, infos, snapshots, chunk_samples, over_can) -
     for name, text in snapshots.items():
         if text is not None:
             group.create_dataset(name, data=text, dtype=h5py.string_dtype())
+    if rest is not None:
+        _lay_out_rest(h5, infos, *rest)
     h5.swmr_mode = True
     h5.flush()
     os.link(creating, path)  # fails rather than replace a file that appeared meanwhile
     os.unlink(creating)
     return h5
+
+
+def _lay_out_rest(h5: h5py.File, infos: Sequence[ChannelInfo], rest: RestWindow,
+                  arrays: Mapping[str, np.ndarray]) -> None:
+    """/rest, laid out as the run's own samples (seq, a time_s scale, channels with their
+    attributes) and written whole before SWMR starts: it ends before the run's sample 0."""
+    group = h5.create_group("rest")
+    group.attrs.update({"t0_s": float(rest.t0_s), "duration_s": rest.duration_s})
+    group.create_dataset("seq", data=np.asarray(rest.seq, dtype=np.uint64))
+    time_s = group.create_dataset("time_s", data=rest.time_s(), dtype="<f8")
+    time_s.attrs.update({"unit": "s", "description": "run time of each rest sample: t0_s + seq / sample_rate_hz"})
+    time_s.make_scale("time_s")
+    channels = group.create_group("channels", track_order=True)
+    for info in infos:
+        ds = channels.create_dataset(info.name, data=arrays[info.name], dtype="<f8")
+        ds.attrs.update({k: v for k, v in vars(info).items() if k != "name"})
+        ds.attrs["quantisation_step"] = info.quantisation_step
+        ds.dims[0].attach_scale(time_s)
+        ds.dims[0].label = "time_s"
 
 
 def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
