@@ -29,6 +29,7 @@ from model.identification import Identification, IdentificationError, RunRecord,
 from model.identification.records import EDGE_S, known
 from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
+from model.progress import Progress, Stages, counted, stage
 from model.units import rpm_to_rad_s
 
 KINDS = ("sine", "open_circuit", "offline_generator")
@@ -38,6 +39,8 @@ ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
 REST_KINDS = ("sine", "open_circuit")
 """The runs with a rest window (recorded before the motion: hydraulic runs)."""
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
+READING, IDENTIFYING = "reading runs", "identifying (Section 4)"
+"""The stages of identify_archive, as a progress display names them."""
 
 
 @dataclass(frozen=True)
@@ -49,11 +52,14 @@ class ArchiveIdentification:
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Unusable]]:
+                 kinds: Sequence[str] = KINDS, progress: Progress | None = None,
+                 ) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
-    (offline runs, which have no shock absorber, are left out silently where not asked for)."""
+    (offline runs, which have no shock absorber, are left out silently where not asked for);
+    progress counts the run files."""
     records, skipped = [], []
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             skipped.append(damaged(run))
             continue
@@ -92,12 +98,13 @@ def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None 
     return readings
 
 
-def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
+def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
+                     ) -> ArchiveIdentification:
     """The paper's Section 4 over an archive (with its runs' rest windows); params gives
-    the fixed parameters."""
-    records, skipped = read_records(root)
+    the fixed parameters; stages shows the runs read, then the identification's steps."""
+    records, skipped = read_records(root, progress=stage(stages, READING))
     try:
-        identification = identify(records, params, read_rest_readings(root))
+        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING))
     except IdentificationError as exc:
         left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
         raise IdentificationError(f"{exc}{left_out}") from None

@@ -29,6 +29,7 @@ th, td { border: 1px solid #d5d9de; padding: 3px 7px; text-align: right; white-s
 th { background: #eef1f5; }
 td.text, th.text { text-align: left; white-space: normal; }
 td.good { background: #e3f1df; } td.fair { background: #fdf1d8; } td.poor { background: #f7dcdc; }
+td.pass { color: #1d6b2c; font-weight: 600; } td.fail { color: #a51d1d; font-weight: 600; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: 4px; }
 .wide { overflow-x: auto; }
 .note { font-size: 0.86em; color: #4a5560; }
@@ -41,7 +42,7 @@ dl.meta dt { color: #4a5560; } dl.meta dd { margin: 0; }
 class Cell:
     text: str
     shade: str = ""
-    """'', 'good', 'fair' or 'poor'."""
+    """'', 'good', 'fair' or 'poor' (the NRMSE shading), 'pass' or 'fail' (a verdict)."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class Section:
 
 
 def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[Section]) -> str:
+    _check_unique_ids(sections)
     numbers = _figure_numbers(sections)
     parts = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -75,6 +77,14 @@ def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[
     parts += [_section(s, numbers) for s in sections]
     parts += ["</main>", "</body>", "</html>"]
     return "\n".join(parts) + "\n"
+
+
+def _check_unique_ids(sections: list[Section]) -> None:
+    """Section anchors and figure names are the page's element ids: a link must find one."""
+    ids = [s.anchor for s in sections] + [b.name for s in sections for b in s.blocks if isinstance(b, ReportFigure)]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise ValueError(f"element ids used twice on the page: {', '.join(repeated)}")
 
 
 def _figure_numbers(sections: list[Section]) -> dict[str, int]:
