@@ -60,7 +60,7 @@ def measured_run(run: RunFile) -> MeasuredRun:
         run_id=_unique_id(run), kind=run.kind, time_s=run.time_s(),
         channels={name: run.channel(name) for name in run.channel_names},
         sample_rate_hz=run.sample_rate_hz,
-        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(cond["accumulator_l"]),
+        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(run.condition("accumulator_l") or math.nan),
         frequency_hz=_number(cond.get("frequency_hz")), amplitude_m=_number(cond.get("amplitude_m")),
         quantisation={name: info.quantisation_step for name, info in run.channel_info.items()
                       if math.isfinite(info.quantisation_step)},

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from campaign.report.html import Section, Table, document
+from campaign.report.html import Cell, Section, Table, document
 from campaign.report.plotting import COLOURS, ReportFigure, legend_below, new_figure, rendered
 from campaign.report.shading import SHADING_RULE, nrmse_cell
 from daq.atomic import write_atomic
@@ -271,7 +271,7 @@ def _split_table(d: Diagnosis) -> Table:
 
 
 def _metrics_table(d: Diagnosis) -> Table:
-    rows = []
+    rows: list[list[str | Cell]] = []
     for run in d.prepared.values():
         before = channel_metrics(run, d.baseline.predictions[run.run_id])
         after = channel_metrics(run, d.final.predictions[run.run_id])

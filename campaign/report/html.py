@@ -5,6 +5,7 @@ Every text is escaped here; callers pass plain text."""
 from __future__ import annotations
 
 import base64
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from html import escape
 
@@ -48,8 +49,8 @@ class Cell:
 @dataclass(frozen=True)
 class Table:
     caption: str
-    header: list[str]
-    rows: list[list[str | Cell]]
+    header: Sequence[str]
+    rows: Sequence[Sequence[str | Cell]]
     text_columns: int = 1
     """The leading columns holding text (left-aligned)."""
     note: str = ""
@@ -60,7 +61,7 @@ class Section:
     anchor: str
     heading: str
     paragraphs: list[str] = field(default_factory=list)
-    blocks: list[ReportFigure | Table | str] = field(default_factory=list)
+    blocks: Sequence[ReportFigure | Table | str] = field(default_factory=list)
     """Figures, tables, and (as str) a sentence saying why a figure is not there."""
     level: int = 2
 

@@ -181,7 +181,7 @@ def offline_torque(fit: Fit) -> ReportFigure:
     return rendered(fig, "fig08b-offline-torque", "Offline torque constant", "Fig 8b", caption)
 
 
-def _per_load(f: dict, x: str, y: str, line):
+def _per_load(f: Mapping[str, Any], x: str, y: str, line):
     fig, axes = new_figure(1, 1, width_in=6.0, row_height_in=3.6)
     ax = axes[0, 0]
     for colour, load in zip(COLOURS, sorted(set(f["load_ohm"]))):

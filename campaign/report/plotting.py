@@ -6,17 +6,21 @@ from __future__ import annotations
 import io
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+if TYPE_CHECKING:
+    from matplotlib.typing import HashableList
+
 DPI = 110
 COLOURS = ("#1f4e79", "#c0504d", "#4f8a3c", "#8064a2", "#d08a1a", "#2c9fa8", "#7f7f7f", "#b5487a")
 MEASURED = {"linestyle": "-", "linewidth": 1.4}
 PREDICTED = {"linestyle": "--", "linewidth": 1.4}
-STYLE = {
+STYLE: dict[Any, Any] = {
     "font.size": 9, "axes.titlesize": 9.5, "axes.labelsize": 9, "legend.fontsize": 8,
     "axes.grid": True, "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
 }
@@ -49,7 +53,7 @@ def new_figure(rows: int, cols: int, width_in: float = 9.0, row_height_in: float
     return fig, axes
 
 
-def new_mosaic(layout: list[list[str]], width_in: float = 9.0, row_height_in: float = 2.6):
+def new_mosaic(layout: list[HashableList[str]], width_in: float = 9.0, row_height_in: float = 2.6):
     """Panels named as in matplotlib's subplot_mosaic (a name repeated spans cells)."""
     plt.rcParams.update(STYLE)
     fig = plt.figure(figsize=(width_in, row_height_in * len(layout)), layout="constrained")

@@ -98,7 +98,7 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison:
     predicted = _best_prediction(run, params, measured, rate, round(period_s * rate), accumulator_l, window)
     measured["velocity_m_s"] = smooth_derivatives(measured["displacement_m"], rate)[1]
     channels = [n for n in names if n not in INPUTS and n in predicted]
-    load = run.conditions.get("load_ohm")
+    load = run.condition("load_ohm")
     if load:
         for series in (measured, predicted):
             series[POWER] = series["voltage_v"] ** 2 / load
@@ -131,7 +131,7 @@ def _check(run: RunFile) -> tuple[float, float]:
         raise NotComparable("no frequency_hz or accumulator_l in its conditions")
     if run.kind == "sine" and not c.get("load_ohm"):
         raise NotComparable("a sine run without load_ohm in its conditions")
-    return 1.0 / float(c["frequency_hz"]), float(c["accumulator_l"])
+    return 1.0 / float(run.condition("frequency_hz") or math.nan), float(run.condition("accumulator_l") or math.nan)
 
 
 def _measured(run: RunFile, names: list[str]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -166,7 +166,7 @@ def _predict(run: RunFile, params: ParameterSet, displacement_m: np.ndarray, lea
              accumulator_l: float) -> dict[str, np.ndarray]:
     """The model's channels on the measured samples (the lead-in cut off)."""
     displacement_m = np.concatenate([lead, displacement_m])
-    load = run.conditions.get("load_ohm")
+    load = run.condition("load_ohm")
     kind = "displacement" if run.kind == "sine" else "open_circuit"
     excitation = MeasuredDisplacement(np.arange(displacement_m.size) / rate_hz, displacement_m)
     experiment = Experiment(kind, excitation, load if kind == "displacement" else None, accumulator_l,

@@ -14,34 +14,40 @@ what it varies, or it returns nothing and the report says why.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol, TypeVar
 
 
 class HasConditions(Protocol):
-    run_id: str
-    kind: str
-    conditions: dict
+    @property
+    def run_id(self) -> str: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def conditions(self) -> Mapping[str, Any]: ...
 
 
-def loaded_sine(runs: Sequence[HasConditions]) -> list[HasConditions]:
+R = TypeVar("R", bound=HasConditions)
+
+
+def loaded_sine(runs: Sequence[R]) -> list[R]:
     return sorted((r for r in runs if r.conditions.get("load_ohm") and r.conditions.get("frequency_hz")
                    and r.conditions.get("amplitude_m") and r.kind == "sine"), key=lambda r: r.run_id)
 
 
-def by_excitation(runs: Sequence[HasConditions]) -> list[HasConditions]:
-    chosen: dict[tuple, HasConditions] = {}
+def by_excitation(runs: Sequence[R]) -> list[R]:
+    chosen: dict[tuple, R] = {}
     for r in sorted(loaded_sine(runs), key=lambda r: (_c(r, "load_ohm"), _c(r, "accumulator_l"), r.run_id)):
         chosen.setdefault(excitation(r), r)
     return [chosen[key] for key in sorted(chosen)]
 
 
-def by_load(runs: Sequence[HasConditions]) -> list[HasConditions]:
+def by_load(runs: Sequence[R]) -> list[R]:
     return _study(runs, "load_ohm", lambda r: (*excitation(r), _c(r, "accumulator_l")),
                   tie=lambda key: (key[0] * key[1], key[2]))
 
 
-def by_accumulator(runs: Sequence[HasConditions]) -> list[HasConditions]:
+def by_accumulator(runs: Sequence[R]) -> list[R]:
     return _study(runs, "accumulator_l", lambda r: (*excitation(r), _c(r, "load_ohm")),
                   tie=lambda key: (key[0] * key[1], -key[2]))
 
@@ -50,10 +56,10 @@ def excitation(r: HasConditions) -> tuple[float, float]:
     return _c(r, "frequency_hz"), _c(r, "amplitude_m")
 
 
-def _study(runs: Sequence[HasConditions], varied: str, fixed: Callable[[HasConditions], tuple],
-           tie: Callable[[tuple], tuple]) -> list[HasConditions]:
+def _study(runs: Sequence[R], varied: str, fixed: Callable[[R], tuple],
+           tie: Callable[[tuple], tuple]) -> list[R]:
     """One run per value of `varied` in the group of equal `fixed` with the most values."""
-    groups: dict[tuple, dict[float, HasConditions]] = {}
+    groups: dict[tuple, dict[float, R]] = {}
     for r in loaded_sine(runs):
         groups.setdefault(fixed(r), {}).setdefault(_c(r, varied), r)
     if not groups:

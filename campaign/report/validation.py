@@ -67,10 +67,13 @@ def write_report(archive: str | os.PathLike, out: str | os.PathLike, params_file
     acceptance = load_acceptance(acceptance_file, sections.CHANNEL_HEADINGS)
     base = load_parameters(params_file)
     result, problem = _identified(archive, base, stages)
-    if result is None and params_file is None:
+    if params_file is not None:
+        params = base
+    elif result is None:
         raise ReportError(f"archive {archive} cannot identify the parameters the prediction needs:\n{problem}\n"
                           "add those runs, or give a parameter set with --params")
-    params = base if params_file is not None else identified_parameters(base, result)
+    else:
+        params = identified_parameters(base, result)
     comparison = compare_archive(archive, params, stage(stages, PREDICTING))
     if not comparison.metrics:
         reasons = "; ".join(f"{s.run_id}: {s.reason}" for s in comparison.skipped) or "it holds no such runs"

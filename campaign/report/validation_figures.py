@@ -6,6 +6,7 @@ the per-run metrics (metrics.py)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ MIN_SPAN_PP = 5.0
 """The efficiency axis spans at least this many percentage points, so that 0.1 pp does not look like a trend."""
 TIME_NOTE = (f"The last {TIME_CYCLES} settled cycles of each run, measured (solid) and predicted (dashed) by the model "
              "driven by the run's measured displacement; time from the start of the cycles shown.")
+
+if TYPE_CHECKING:
+    from matplotlib.typing import HashableList
 
 
 def time_figure(name: str, title: str, paper: str, channel: str, runs: Sequence[RunTraces], what: str) -> ReportFigure:
@@ -81,8 +85,9 @@ def accumulator_figure(runs: Sequence[RunTraces], metrics: dict[str, dict]) -> R
     (Fig 17), and the efficiency at each capacity (Figs 16d, 17d)."""
     channels = ("p_motor_pa", "speed_rad_s", "power_reg_w")
     sources = (("predicted", "Fig 16", PREDICTED), ("measured", "Fig 17", MEASURED))
-    fig, axes = new_mosaic([[f"{c}/{s}" for s, _, _ in sources] for c in channels] + [["efficiency"] * 2],
-                           width_in=10.0, row_height_in=2.5)
+    layout: list[HashableList[str]] = [[f"{c}/{s}" for s, _, _ in sources] for c in channels]
+    layout.append(["efficiency", "efficiency"])
+    fig, axes = new_mosaic(layout, width_in=10.0, row_height_in=2.5)
     for row, channel in enumerate(channels):
         for source, figure, style in sources:
             ax = axes[f"{channel}/{source}"]
@@ -94,9 +99,9 @@ def accumulator_figure(runs: Sequence[RunTraces], metrics: dict[str, dict]) -> R
     eff = axes["efficiency"]
     capacity = [r.conditions["accumulator_l"] for r in runs]
     shown = []
-    for source, style, colour in (("measured", "o-", COLOURS[0]), ("predicted", "s--", COLOURS[1])):
+    for source, marker, colour in (("measured", "o-", COLOURS[0]), ("predicted", "s--", COLOURS[1])):
         values = [100 * (metrics[r.run_id]["efficiency"][source] or np.nan) for r in runs]
-        eff.plot(capacity, values, style, color=colour, label=source)
+        eff.plot(capacity, values, marker, color=colour, label=source)
         shown += values
     lo, hi = np.nanmin(shown), np.nanmax(shown)
     pad = max(MIN_SPAN_PP - (hi - lo), 1.0) / 2

@@ -59,6 +59,14 @@ class RunFile:
     def __repr__(self) -> str:
         return f"RunFile({str(self.path)!r})"
 
+    def condition(self, name: str) -> float | None:
+        """A numeric condition (`load_ohm`, `accumulator_l`, ...); None if the run has none,
+        or a text one, under that name."""
+        value = self.conditions.get(name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return None
+        return float(value)
+
     @property
     def state(self) -> str:
         """complete, aborted or incomplete (never closed: killed, or still being written)."""
