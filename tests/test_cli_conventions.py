@@ -22,11 +22,6 @@ COMMANDS = ("simulate", "paper-check", "import", "export", "plan", "status", "ru
             "report", "diagnose")
 
 
-def regen(*args: str, umask: int | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT, preexec_fn=None if umask is None else (lambda: os.umask(umask)))
-
-
 def test_importing_the_cli_loads_no_heavy_module():
     probe = ("import sys, campaign.cli.app; "
              "print([m for m in ('numpy', 'scipy', 'h5py', 'matplotlib', 'pandas', 'numba', 'model') if m in sys.modules])")
@@ -35,7 +30,7 @@ def test_importing_the_cli_loads_no_heavy_module():
     assert out.stdout.strip() == "[]"
 
 
-def test_version_completion_and_exit_codes_in_help():
+def test_version_completion_and_exit_codes_in_help(regen):
     from importlib import metadata
 
     version = regen("--version")
@@ -48,7 +43,7 @@ def test_version_completion_and_exit_codes_in_help():
 
 
 @pytest.mark.parametrize("command", COMMANDS)
-def test_flags_are_shown_as_flags(command):
+def test_flags_are_shown_as_flags(command, regen):
     result = regen(command, "--help")
     assert result.returncode == 0, result.stderr
     assert "<bool>" not in result.stdout
@@ -75,7 +70,7 @@ BAD_INPUT = [
 
 
 @pytest.mark.parametrize("args", BAD_INPUT, ids=lambda a: " ".join(a[:2]))
-def test_every_command_reports_bad_input_on_stderr_alone(args):
+def test_every_command_reports_bad_input_on_stderr_alone(args, regen):
     result = regen(*args)
     assert result.returncode == 2, result.stdout + result.stderr
     assert result.stdout == ""
@@ -84,7 +79,7 @@ def test_every_command_reports_bad_input_on_stderr_alone(args):
 
 
 @pytest.fixture(scope="module")
-def archive(tmp_path_factory) -> tuple[Path, dict]:
+def archive(tmp_path_factory, regen) -> tuple[Path, dict]:
     """`regen run --json -` under umask 022: the archive and the JSON it printed."""
     root = tmp_path_factory.mktemp("conventions")
     (root / "c.toml").write_text(CAMPAIGN.replace("regen-interop-test", "regen-conventions-test")
@@ -94,7 +89,7 @@ def archive(tmp_path_factory) -> tuple[Path, dict]:
     return root / "archive", json.loads(result.stdout)
 
 
-def test_run_json_to_stdout_is_the_archive_status_and_nothing_else(archive):
+def test_run_json_to_stdout_is_the_archive_status_and_nothing_else(archive, regen):
     path, document = archive
     assert document["counts"] == {"complete": 1}
     assert document["runs"][0]["run_id"] == "sweep-1hz-25mm-20ohm-0.32l-r1"
@@ -102,7 +97,7 @@ def test_run_json_to_stdout_is_the_archive_status_and_nothing_else(archive):
     assert json.loads(status.stdout) == document
 
 
-def test_export_and_import_give_json_to_stdout(archive, tmp_path):
+def test_export_and_import_give_json_to_stdout(archive, tmp_path, regen):
     path, _ = archive
     exported = regen("export", str(path), "--format", "csv", "--out", str(tmp_path / "csv"), "--json", "-")
     assert exported.returncode == 0, exported.stderr
@@ -114,7 +109,7 @@ def test_export_and_import_give_json_to_stdout(archive, tmp_path):
     assert run["run_id"] == "sweep-1hz-25mm-20ohm-0.32l-r1" and run["n_samples"] == 1000
 
 
-def test_json_through_a_link_writes_the_target_and_keeps_the_link(archive, tmp_path):
+def test_json_through_a_link_writes_the_target_and_keeps_the_link(archive, tmp_path, regen):
     path, document = archive
     target = tmp_path / "target.json"
     target.write_text("")
@@ -129,7 +124,7 @@ def _modes(folder: Path) -> dict[str, int]:
     return {str(p.relative_to(folder)): stat.S_IMODE(p.stat().st_mode) for p in folder.rglob("*") if p.is_file()}
 
 
-def test_files_written_honour_the_umask(archive, tmp_path):
+def test_files_written_honour_the_umask(archive, tmp_path, regen):
     path, _ = archive
     report = regen("report", str(path), "--out", str(tmp_path / "report"), "--params",
                    str(ROOT / "model" / "parameter_sets" / "wang2016.toml"), "--json", str(tmp_path / "r.json"),
@@ -141,7 +136,7 @@ def test_files_written_honour_the_umask(archive, tmp_path):
     assert {k: m for k, m in modes.items() if m != 0o644} == {}
 
 
-def test_one_vocabulary_for_kinds_and_amplitudes_with_the_old_spellings_accepted():
+def test_one_vocabulary_for_kinds_and_amplitudes_with_the_old_spellings_accepted(regen):
     common = ("simulate", "--duration-s", "1", "--sample-rate-hz", "200", "--json", "-")
     canonical = regen(*common, "--kind", "offline_generator", "--drive-speed-rpm", "300")
     old = regen(*common, "--kind", "offline", "--speed-rpm", "300")
@@ -164,7 +159,7 @@ def chromium(url: str, *args: str, profile: Path) -> subprocess.CompletedProcess
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium absent: `make test` installs it (apt-get install chromium, as root)")
-def test_the_report_in_a_headless_browser_is_titled_by_the_campaign_with_unique_ids(archive, tmp_path):
+def test_the_report_in_a_headless_browser_is_titled_by_the_campaign_with_unique_ids(archive, tmp_path, regen):
     path, _ = archive
     result = regen("report", str(path), "--out", str(tmp_path / "report"), "--params",
                    str(ROOT / "model" / "parameter_sets" / "wang2016.toml"))

@@ -5,8 +5,6 @@ data that went through `regen export` and `regen import`, and refusals of bad in
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -14,13 +12,8 @@ from model import load_parameters
 from tests.diagnose_rig import record_direct, record_through_can, rig_truth
 from tests.test_diagnose_hidden import SEED
 
-REGEN = [sys.executable, "-m", "campaign.cli"]
 FINDING_KEYS = {"cause", "balance", "term", "parameters", "ci95", "gain", "alternatives", "separating_measurement",
                 "evidence"}
-
-
-def regen(*args, timeout=600):
-    return subprocess.run([*REGEN, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +25,7 @@ def rectifier_archive(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive):
+def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_everything(tmp_path, rectifier_archive, regen):
     from distributed import LocalCluster
 
     archive, hidden = rectifier_archive
@@ -73,7 +66,7 @@ def test_diagnose_names_a_hidden_rectifier_drop_on_a_dask_scheduler_and_writes_e
 
 
 @pytest.mark.slow
-def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive):
+def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectifier_archive, regen):
     archive, hidden = rectifier_archive
     exported, imported = tmp_path / "exported", tmp_path / "imported"
     assert regen("export", str(archive), "--format", "csv", "--out", str(exported)).returncode == 0
@@ -97,7 +90,7 @@ def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectif
     (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers"),
     (["--params", "missing.toml"], "no such parameter file"),
 ])
-def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment):
+def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment, regen):
     archive, _ = rectifier_archive
     js = tmp_path / "d.json"
     proc = regen("diagnose", str(archive), "--json", str(js), *args)
@@ -106,7 +99,7 @@ def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archi
     assert not js.exists() and not (tmp_path / "d.extended.toml").exists()
 
 
-def test_diagnose_refuses_a_folder_without_runs(tmp_path):
+def test_diagnose_refuses_a_folder_without_runs(tmp_path, regen):
     proc = regen("diagnose", str(tmp_path), "--json", str(tmp_path / "d.json"))
     assert proc.returncode == 2 and "no run the diagnosis can use" in proc.stderr
     proc = regen("diagnose", str(tmp_path / "nope"), "--json", str(tmp_path / "d.json"))

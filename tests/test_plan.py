@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -69,7 +67,7 @@ def test_paper_matrix_expands_to_every_distinct_run():
     assert len({run.run_id for run in plan.runs}) == 46
     shared = plan.run("sweep-1hz-25mm-20ohm-0.32l-r1")
     assert shared.blocks == ("validate-load", "validate-accumulator")
-    assert plan.run("sweep-0.5hz-25mm-11ohm-0.16l-r1").duration_s == 60.0  # 10 + 20 cycles at 0.5 Hz
+    assert plan.run("sweep-0.5hz-25mm-11ohm-0.16l-r1").duration_s == 60.5  # 0.5 s at rest, 10 + 20 cycles at 0.5 Hz
     assert plan.run("offline-900rpm-40ohm-r1").conditions.as_dict() == {"load_ohm": 40.0, "drive_speed_rpm": 900.0}
 
 
@@ -112,7 +110,7 @@ def test_quick_campaign_covers_every_kind_and_is_short():
     plan = expand(load_campaign(QUICK))
     assert {run.kind for run in plan.runs} == {"sweep", "open_circuit", "offline_generator"}
     assert {step.action for step in plan.manual_steps} == {"fit_accumulator", "offline_setup"}
-    assert all(run.duration_s <= 11.0 for run in plan.runs)
+    assert all(run.duration_s <= 11.5 for run in plan.runs)  # 0.5 s at rest, 8 s settling, 3 s recorded
     assert plan.run_time_s <= 70.0  # three loads, so the demo's diagnosis holds out the middle one
 
 
@@ -171,11 +169,7 @@ def test_excitation_limits_need_no_model():
     assert str(fields["limits.displacement_max_m"]).endswith("excitation amplitude 120 mm exceeds the limit 100 mm (limits.displacement_max_m)")
 
 
-def regen(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "campaign.cli", *args], cwd=ROOT, capture_output=True, text=True, timeout=300)
-
-
-def test_cli_plan_writes_runs_as_json(tmp_path):
+def test_cli_plan_writes_runs_as_json(tmp_path, regen):
     out = tmp_path / "plan.json"
     result = regen("plan", str(QUICK), "--json", str(out))
     assert result.returncode == 0, result.stderr
@@ -189,7 +183,7 @@ def test_cli_plan_writes_runs_as_json(tmp_path):
     assert document["totals"]["manual_steps"] == 3
 
 
-def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path):
+def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path, regen):
     path = campaign_file(tmp_path, QUICK.read_text() + "\n[limits]\npressure_max_pa = 40e5\n")
     out = tmp_path / "plan.json"
     result = regen("plan", str(path), "--json", str(out))
@@ -200,7 +194,7 @@ def test_cli_refuses_a_plan_over_a_limit_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
-def test_cli_plan_with_a_bad_parameter_file_exits_2(tmp_path):
+def test_cli_plan_with_a_bad_parameter_file_exits_2(tmp_path, regen):
     params = tmp_path / "params.toml"
     params.write_text("[k_v]\nvalue = 0.93\nunit = \"V*s/rad\"\n[j_t]\nvalue = 0.03\nunit = \"kg*m^2\"\n")
     result = regen("plan", str(QUICK), "--params", str(params))

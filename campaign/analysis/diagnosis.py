@@ -18,12 +18,15 @@ from campaign.analysis.usable import Unusable
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
+from model.progress import Progress, counted
 
 
-def read_archive(root: str | os.PathLike) -> tuple[list[MeasuredRun], list[Unusable]]:
-    """Every run of the archive the diagnosis can use, and those it cannot, with why."""
+def read_archive(root: str | os.PathLike, progress: Progress | None = None) -> tuple[list[MeasuredRun], list[Unusable]]:
+    """Every run of the archive the diagnosis can use, and those it cannot, with why;
+    progress counts the run files."""
     used, aside = [], []
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             aside.append(Unusable(run.name, str(run.path), f"damaged: {run.reason}"))
             continue
@@ -57,7 +60,7 @@ def measured_run(run: RunFile) -> MeasuredRun:
         run_id=_unique_id(run), kind=run.kind, time_s=run.time_s(),
         channels={name: run.channel(name) for name in run.channel_names},
         sample_rate_hz=run.sample_rate_hz,
-        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(cond["accumulator_l"]),
+        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(run.condition("accumulator_l") or math.nan),
         frequency_hz=_number(cond.get("frequency_hz")), amplitude_m=_number(cond.get("amplitude_m")),
         quantisation={name: info.quantisation_step for name, info in run.channel_info.items()
                       if math.isfinite(info.quantisation_step)},

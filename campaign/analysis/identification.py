@@ -11,7 +11,7 @@ longest stretch of consecutive, finite samples.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,16 +25,22 @@ from model.etav import (
     measured_volumetric_efficiency,
     predicted_volumetric_efficiency,
 )
-from model.identification import Identification, RunRecord, identify, reduce_run
-from model.identification.records import EDGE_S
+from model.identification import Identification, IdentificationError, RunRecord, identify, reduce_run
+from model.identification.records import EDGE_S, known
+from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
+from model.progress import Progress, Stages, counted, stage
 from model.units import rpm_to_rad_s
 
 KINDS = ("sine", "open_circuit", "offline_generator")
 IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
                            "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
+REST_KINDS = ("sine", "open_circuit")
+"""The runs with a rest window (recorded before the motion: hydraulic runs)."""
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
+READING, IDENTIFYING = "reading runs", "identifying (Section 4)"
+"""The stages of identify_archive, as a progress display names them."""
 
 
 @dataclass(frozen=True)
@@ -46,11 +52,14 @@ class ArchiveIdentification:
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS) -> tuple[list[RunRecord], list[Unusable]]:
+                 kinds: Sequence[str] = KINDS, progress: Progress | None = None,
+                 ) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
-    (offline runs, which have no shock absorber, are left out silently where not asked for)."""
+    (offline runs, which have no shock absorber, are left out silently where not asked for);
+    progress counts the run files."""
     records, skipped = [], []
-    for run in Archive(root).scan():
+    archive = Archive(root)
+    for run in counted(archive.scan(), len(archive.paths()), progress):
         if isinstance(run, DamagedRun):
             skipped.append(damaged(run))
             continue
@@ -70,12 +79,36 @@ def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATI
     return records, skipped
 
 
+def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None = None) -> dict[str, dict[str, float]]:
+    """Each complete hydraulic run's rest window (recorded at rest before its motion, the
+    run file's /rest) as its reading (each channel's mean), by run id; only `run_ids`, if
+    given. A run whose record window identification cannot use still gives its reading."""
+    readings = {}
+    for run in Archive(root).scan():
+        if isinstance(run, DamagedRun) or run.kind not in REST_KINDS or run.state != "complete":
+            continue  # a damaged file: read_records lists it
+        if run_ids is not None and run.run_id not in run_ids:
+            continue
+        try:
+            rest = run.rest()
+        except RunFileError:
+            continue
+        if rest is not None:
+            readings[run.run_id] = rest_reading(rest.channels)
+    return readings
 
 
-def identify_archive(root: str | os.PathLike, params: ParameterSet) -> ArchiveIdentification:
-    """The paper's Section 4 over an archive; params gives the fixed parameters."""
-    records, skipped = read_records(root)
-    return ArchiveIdentification(str(root), identify(records, params), records, skipped)
+def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
+                     ) -> ArchiveIdentification:
+    """The paper's Section 4 over an archive (with its runs' rest windows); params gives
+    the fixed parameters; stages shows the runs read, then the identification's steps."""
+    records, skipped = read_records(root, progress=stage(stages, READING))
+    try:
+        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING))
+    except IdentificationError as exc:
+        left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
+        raise IdentificationError(f"{exc}{left_out}") from None
+    return ArchiveIdentification(str(root), identification, records, skipped)
 
 
 def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> ParameterSet:
@@ -136,8 +169,9 @@ def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[di
         key = (r.frequency_hz, r.amplitude_m, r.load_ohm, r.accumulator_l)
         if key not in predictions:
             predictions[key] = predicted_volumetric_efficiency(
-                params, frequency_hz=r.frequency_hz, amplitude_m=r.amplitude_m, load_ohm=r.load_ohm,
-                accumulator_l=r.accumulator_l)
+                params, frequency_hz=known(r.frequency_hz, "frequency_hz", r),
+                amplitude_m=known(r.amplitude_m, "amplitude_m", r), load_ohm=r.load_ohm,
+                accumulator_l=known(r.accumulator_l, "accumulator_l", r))
         rows.append({
             "run_id": r.run_id, "kind": r.kind, "frequency_hz": r.frequency_hz, "amplitude_m": r.amplitude_m,
             "load_ohm": r.load_ohm, "accumulator_l": r.accumulator_l, "eta_v_measured": measured.eta_v,
@@ -166,7 +200,7 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
     lo, hi = longest_clean_stretch(seq, data)
     if (hi - lo) / run.sample_rate_hz < MIN_DURATION_S:
         return f"shorter than {MIN_DURATION_S:g} s of consecutive, finite samples"
-    c = run.conditions
+    c = _numbers(run.conditions)
     rpm = c.get("drive_speed_rpm")
     try:
         return reduce_run(
@@ -191,3 +225,8 @@ def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple
             if stop - start > best[1] - best[0]:
                 best = (a + int(start), a + int(stop))
     return best
+
+
+def _numbers(conditions: Mapping[str, object]) -> dict[str, float]:
+    """A run file's conditions that are numbers (the unit-named ones analyses read)."""
+    return {k: float(v) for k, v in conditions.items() if isinstance(v, int | float) and not isinstance(v, bool)}

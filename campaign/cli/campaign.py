@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import ExitCode, console, fail, json_to_stdout, write_json
+from campaign.cli.common import ExitCode, check_output_file, console, fail, json_to_stdout, write_json
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -45,6 +45,7 @@ def plan_command(
     ] = None,
 ) -> None:
     """Show the expanded, ordered run list with the model's predicted peaks; refuse unsafe runs."""
+    check_output_file(json_path, "--json")
     from campaign.planning.plan import PlanError
 
     json_to_stdout(json_path)
@@ -131,7 +132,7 @@ def prediction_cells(plan: Plan, run: Run) -> list[Text]:
     if p is None:  # refused on its excitation before the model was asked
         return [Text("–", style="bold red") for _ in range(4)]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
-    cells = (
+    cells: tuple[tuple[float | None, float, set[str]], ...] = (
         (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),
         (p.peak_speed_rad_s, 1.0, {"limits.motor_speed_max_rad_s", "limits.generator_speed_max_rad_s"}),
         (p.peak_current_a, 1.0, {"limits.current_max_a"}),
@@ -164,6 +165,7 @@ def status_command(
     ] = None,
 ) -> None:
     """What is complete, incomplete, failed and still pending in a campaign archive, with reasons."""
+    check_output_file(json_path, "--json")
     json_to_stdout(json_path)
     records = archive_records(archive)
     console.print(status_table(archive, records))

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from campaign.cli.common import console, fail, json_to_stdout, write_json
+from campaign.cli.common import check_output_file, console, fail, json_to_stdout, require_free_space, write_json
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -140,17 +141,21 @@ def simulate_command(
     seed: Annotated[int, typer.Option(help="road profile seed (road runs)")] = 0,
     sample_rate_hz: Annotated[float, typer.Option(help="output sample rate")] = 10_000.0,
     params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
-    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = None,
     out: Annotated[Path | None, typer.Option(metavar="FILE.h5", help="write the run as an HDF5 run file")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the summary as JSON (- = stdout)")] = None,
 ) -> None:
     """Simulate one run of the rig from rest and summarise its last whole cycles."""
+    check_output_file(out)
+    check_output_file(json_out, "--json")
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        fail(f"--sample-rate-hz {sample_rate_hz:g}: give a positive rate in Hz, e.g. --sample-rate-hz 10000")
     json_to_stdout(json_out)
     if amplitude_mm is not None:
         amplitude_m = amplitude_mm / 1e3
     if out is not None and out.suffix != ".h5":
         fail(f"--out {out}: a run file ends in .h5, e.g. --out run.h5")
-    parameter_set = parameters_from_cli(params, set_)
+    parameter_set = parameters_from_cli(params, set_ or [])
     try:
         experiment = experiment_from_cli(kind, frequency_hz, amplitude_m, load_ohm, accumulator_l,
                                          drive_speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
@@ -158,6 +163,11 @@ def simulate_command(
         fail(str(exc))
     from model import simulate
 
+    if out is not None:
+        from daq.atomic import run_file_bytes
+        from daq.channels import CHANNEL_NAMES
+
+        require_free_space(out.parent, run_file_bytes(duration_s * sample_rate_hz, len(CHANNEL_NAMES)))
     solution = simulate(parameter_set, experiment, sample_rate_hz)
     summary = solution.summary()
     console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
@@ -184,7 +194,7 @@ def _describe(conditions: dict) -> str:
 
 def paper_check_command(
     params: Annotated[Path | None, typer.Option("--params", metavar="FILE.toml", help="parameter file")] = None,
-    set_: Annotated[list[str], typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = [],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override a parameter: NAME=VALUE (repeatable)")] = None,
     markdown: Annotated[Path | None, typer.Option(metavar="FILE.md", help="also write the table as Markdown")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE", help="write the rows as JSON (- = stdout)")] = None,
 ) -> None:
@@ -193,9 +203,11 @@ def paper_check_command(
 
     from model.paper import TOLERANCE, run_checks
 
+    check_output_file(markdown, "--markdown")
+    check_output_file(json_out, "--json")
     json_to_stdout(json_out)
 
-    rows = run_checks(parameters_from_cli(params, set_))
+    rows = run_checks(parameters_from_cli(params, set_ or []))
     table = Table(title=f"model vs paper (Wang et al. 2016); tolerance {TOLERANCE:.0%}")
     for col in ("check", "conditions", "paper", "model", "deviation", "source"):
         table.add_column(col, justify="right" if col in ("paper", "model", "deviation") else "left")
@@ -205,7 +217,10 @@ def paper_check_command(
                       f"[{colour}]{100 * r['deviation']:+.1f} %[/{colour}]", r["source"])
     console.print(table)
     if markdown is not None:
-        markdown.write_text(_markdown(rows))
+        from daq.atomic import write_atomic
+
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(markdown, _markdown(rows))
     if json_out is not None:
         write_json(json_out, {"rows": rows, "tolerance": TOLERANCE})
 

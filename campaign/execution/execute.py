@@ -1,48 +1,59 @@
 """Executing a plan through the HAL, with the journal: `regen run`.
 
-One code path for the real and the simulated rig: both are a `CanRig` on a python-can
-bus; with the sim backend the bus is python-can's virtual one and a `SimulatedRig` (the
-full model, daq/sim/) answers on it.
+One code path for the real and the simulated rig, typed against the HAL (`daq.hal.Rig`):
+the backend (campaign/execution/backends/, chosen by name) connects a `CanRig` on a
+python-can bus; with the sim backend the bus is python-can's virtual one and a
+`SimulatedRig` (the full model, daq/sim/) answers on it.
 
-Each run: set the load (or open it), set the drive (offline runs) or start the sine,
+Each run: set the load (or open it), set the drive (offline runs); on a hydraulic run
+with `rest_s`, record the rig at rest in a stream of its own (the rest window, the run
+file's /rest: docs/runfile.md; held in memory until the file opens); start the sine,
 then start the sensor stream (the simulated rig begins its recording there, from rest:
-daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle (interlocks checked on every block), record the
-record window into `<run_id>.h5.partial`, stop the actuator and the stream, and close
-the file, which renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
+daq/sim/rig.py, so a run's samples do not depend on the host's timing), let it settle
+(interlocks checked on every block), record the record window into
+`<run_id>.h5.partial`, stop the actuator and the stream, and close the file, which
+renames it to `<run_id>.h5`. The journal (campaign/execution/journal.py) records
 every start and end, so `--resume` after Ctrl-C, a crash, SIGKILL or power loss skips
 the complete runs and redoes the interrupted one (its partial file is set aside in
 `superseded/`, never deleted).
+
+With `can_traces`, every frame on the bus goes to raw CAN traces too (daq/can_trace.py);
+each run file names the traces holding its frames and counts the frames of the run.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+import numpy as np
+
+from campaign.execution.backends import Hands, load_backend
 from campaign.execution.folder import CampaignFolder
-from campaign.execution.journal import Journal
+from campaign.execution.journal import FinishState, Journal
+from campaign.execution.sim_options import SimOptions
 from campaign.planning.plan import ManualStep, Plan, Run
-from campaign.planning.spec import Campaign, SimulatedRigConfig
-from daq.adc import step
-from daq.atomic import require_free_space, run_file_bytes
-from daq.bus import BusConfig
-from daq.can_rig import CanRig
+from campaign.planning.runs import known
+from campaign.planning.spec import Campaign
+from daq.atomic import NoSpaceLeft, require_free_space, run_file_bytes
+from daq.can_trace import CanTrace, TraceError, check_trace_name, open_traces, stop_traces
 from daq.channels import CHANNELS
-from daq.hal import ActuatorState, LimitViolation, RigError, SensorBlock
-from daq.runfile import ChannelInfo, RunWriter
-from daq.sim import Realism, SimulatedRig
-from daq.sim.variants import draw_variant
-from model import ParameterSet, load_parameters
+from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
+from daq.runfile import ChannelInfo, RestWindow, RunWriter
+from model import load_parameters
 from model.units import rpm_to_rad_s
 
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
+REST_PART = "rest"
+"""The rest window's part of a run: its recording key on the simulated rig is `<run_id>:rest`."""
 SETTLE_POLL_S = 0.05
 AT_REST_TIMEOUT_S = 30.0
 
@@ -56,21 +67,6 @@ class Interrupted(Exception):
 
 
 @dataclass
-class SimOptions:
-    """What the simulated rig does that the host side never sees. None: as the
-    campaign's [simulated_rig] says."""
-
-    hidden_overrides: Mapping[str, float] = field(default_factory=dict)
-    """Parameter values of the rig on top of the campaign's truth (file, variant, table)."""
-    realism: Realism | None = None
-    realtime: bool = False
-    sim_rate_hz: float | None = None
-    """Rate the simulated sensor node samples at; the campaign's rate by default."""
-    rtol: float | None = None
-    """The rig's integration tolerance; the campaign's simulated_rig.rtol by default."""
-
-
-@dataclass
 class Progress:
     """Callbacks for the terminal (or a test): all optional."""
 
@@ -81,67 +77,35 @@ class Progress:
 
 
 class Operator:
-    """Manual steps: the person at the rig, or the simulated rig's stand-in."""
+    """Manual steps: the person at the rig confirms each; the backend's hands then do their
+    part (the simulated rig fits the accumulator itself)."""
 
-    def __init__(self, confirm: Callable[[str], bool], sim: SimulatedRig | None) -> None:
+    def __init__(self, confirm: Callable[[str], bool], hands: Hands) -> None:
         self.confirm = confirm
-        self.sim = sim
+        self.hands = hands
 
-    def recording(self, run: Run) -> None:
-        """A run is about to start its stream: the simulated rig seeds its noise by the run id."""
-        if self.sim is not None:
-            self.sim.name_next_recording(run.run_id)
+    def recording(self, run: Run, part: str = "") -> None:
+        """A run is about to start its stream, or its rest window's (`part`): the simulated
+        rig seeds its noise by the recording's key, the run id (`<run_id>:<part>`)."""
+        self.hands.recording(f"{run.run_id}:{part}" if part else run.run_id)
 
-    def perform(self, step: ManualStep, rig: CanRig) -> None:
+    def perform(self, step: ManualStep, rig: Rig) -> None:
         wait_at_rest(rig)
         if not self.confirm(f"manual step {step.step_id}: {step.instruction}"):
             raise Interrupted(f"operator declined manual step {step.step_id}")
-        if self.sim is not None and step.action == "fit_accumulator":
-            self.sim.change_accumulator(step.accumulator_l)
+        self.hands.manual_step(step)
 
 
 @contextmanager
 def open_rig(campaign: Campaign, backend: str, sim_options: SimOptions | None,
-             confirm: Callable[[str], bool]) -> Iterator[tuple[CanRig, Operator]]:
-    """The rig the campaign runs on, connected, with its operator."""
-    if backend == "can":
-        rig = CanRig.open(campaign.bus, name=campaign.rig.name, limits=campaign.limits)
-        try:
-            yield rig, Operator(confirm, None)
-        finally:
-            rig.close()
-        return
-    options = sim_options or SimOptions()
-    bus = BusConfig(interface="virtual", channel=f"regen-sim-{id(options):x}-{time.monotonic_ns()}")
-    sim = SimulatedRig(bus, accumulator_l=campaign.rig.accumulators_l[0], parameters=rig_truth(campaign.simulated_rig),
-                       hidden_overrides=options.hidden_overrides, realism=options.realism or realism_of(campaign),
-                       sample_rate_hz=options.sim_rate_hz or campaign.sample_rate_hz, realtime=options.realtime,
-                       rtol=options.rtol or campaign.simulated_rig.rtol)
-    with sim:
-        rig = CanRig.open(bus, name=f"{campaign.rig.name} (simulated)", limits=campaign.limits)
-        try:
-            yield rig, Operator(confirm, sim)
-        finally:
-            rig.close()
+             confirm: Callable[[str], bool], traces: Sequence[CanTrace] = ()) -> Iterator[tuple[Rig, Operator]]:
+    """The rig the campaign runs on (`backend`: a name in BACKENDS), connected, with its
+    operator; `traces` get every frame on its bus."""
+    with load_backend(backend).connect(campaign, sim_options, traces) as (rig, hands):
+        yield rig, Operator(confirm, hands)
 
 
-def rig_truth(cfg: SimulatedRigConfig) -> ParameterSet:
-    """The simulated rig's own parameters: the truth file (or the packaged set), the random
-    variant drawn with the seed over it, the [simulated_rig.truth] values over both."""
-    truth = load_parameters(cfg.truth_file)
-    if cfg.variant == "random":
-        truth = truth.with_values(draw_variant(cfg.seed), origin="simulated_rig.variant")
-    return truth.with_values(cfg.truth_overrides, origin="simulated_rig.truth")
-
-
-def realism_of(campaign: Campaign) -> Realism:
-    """The campaign's [simulated_rig] table as the simulated sensor node's Realism."""
-    cfg = campaign.simulated_rig
-    return Realism(noise_std={c.name: cfg.noise_counts * step(c) for c in CHANNELS},
-                   frame_loss=cfg.frame_loss, seed=cfg.seed)
-
-
-def wait_at_rest(rig: CanRig) -> None:
+def wait_at_rest(rig: Rig) -> None:
     """Stop the actuator and wait until it is idle at mid-stroke (manual steps need it)."""
     rig.actuator.stop()
     deadline = time.monotonic() + AT_REST_TIMEOUT_S
@@ -151,8 +115,8 @@ def wait_at_rest(rig: CanRig) -> None:
         rig.wait_s(SETTLE_POLL_S)
 
 
-def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
-                 progress: Progress) -> None:
+def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
+                 progress: Progress, traces: Sequence[CanTrace] = ()) -> None:
     """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
     tripped interlock or a rig error the rig is made safe, the run's file is kept marked
     incomplete, the journal says why, and the exception propagates."""
@@ -164,7 +128,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Oper
                 if isinstance(entry, ManualStep):
                     operator.perform(entry, rig)
                 else:
-                    _journalled_run(entry, plan, folder, rig, operator, journal, progress, stop)
+                    _journalled_run(entry, plan, folder, rig, operator, journal, progress, stop, traces)
         except KeyboardInterrupt:
             rig.make_safe()
             raise Interrupted(INTERRUPTED) from None
@@ -186,14 +150,14 @@ def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progr
     return complete
 
 
-def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
-                    journal: Journal, progress: Progress, stop: StopRequest) -> None:
+def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
+                    journal: Journal, progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     require_free_space(folder.root, run_file_bytes(run.record_s * plan.campaign.sample_rate_hz, len(CHANNELS)))
     attempt = journal.start(run.run_id)
     folder.set_aside(run.run_id, attempt - 1)  # whatever an earlier attempt, or an emptied journal, left
     progress.run_started(run, attempt)
     try:
-        _execute_run(run, plan, folder, rig, operator, progress, stop)
+        _execute_run(run, plan, folder, rig, operator, progress, stop, traces)
     except (KeyboardInterrupt, Interrupted):
         _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
@@ -203,34 +167,39 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, o
     except RigError as exc:
         _finish(journal, progress, run, "failed", f"rig error: {exc}")
         raise
+    except NoSpaceLeft as exc:
+        _finish(journal, progress, run, "incomplete", f"stopped: {exc.strerror}")
+        raise
     _finish(journal, progress, run, "complete", "")
 
 
-def _finish(journal: Journal, progress: Progress, run: Run, state: str, reason: str) -> None:
+def _finish(journal: Journal, progress: Progress, run: Run, state: FinishState, reason: str) -> None:
     journal.finish(run.run_id, state, reason)
     progress.run_finished(run, state, reason)
 
 
-def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, operator: Operator,
-                 progress: Progress, stop: StopRequest) -> None:
+def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
+                 progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
     settle_samples, record_samples = round(run.settle_s * rate), round(run.record_s * rate)
     writer, clock = None, None
+    window = _BusWindow.begin(rig, traces, run.run_id)
     try:
         _set_up(run, rig)
+        rest = _record_rest(run, rig, operator, progress, stop, rate)
         _start_motion(run, rig)  # from rest: the stream misses at most a few ms of a slow positioning move
         operator.recording(run)
         clock = _StreamClock(rig.time_s)
         rig.sensors.start(rate)
         for block in rig.sensors.blocks():
             _check_limits(rig, block)
-            progress.block(run, block.start_time_s, _live_values(block))
+            progress.block(run, run.rest_s + block.start_time_s, _live_values(block))
             stop.check()
             if block.end_sample <= settle_samples:
                 continue
-            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator)
+            writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, window, rest)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
             if block.end_sample >= settle_samples + record_samples:
@@ -239,10 +208,33 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: CanRig, oper
         rig.actuator.stop()
         rig.drive.release()
         _log_events(writer, rig, clock)
+        if writer is None:
+            raise RigError(f"{run.run_id}: the stream ended before the record window began")
+        window.end(rig, traces, writer)
         writer.close(complete=True)
     except BaseException as exc:
-        _abandon(writer, rig, _reason(exc), clock)
+        _abandon(writer, rig, _reason(exc), clock, window, traces)
         raise
+
+
+@dataclass(frozen=True)
+class _BusWindow:
+    """A run's stretch of the bus: the trace files its frames go to, and the frame
+    counters at its start (the run file gets the difference at its end)."""
+
+    trace_paths: tuple[Path, ...]
+    received: int
+    sent: int
+
+    @classmethod
+    def begin(cls, rig: Rig, traces: Sequence[CanTrace], run_id: str) -> _BusWindow:
+        paths, received, sent = rig.between_frames(lambda: tuple(trace.begin_run(run_id) for trace in traces))
+        return cls(paths, received, sent)
+
+    def end(self, rig: Rig, traces: Sequence[CanTrace], writer: RunWriter | None) -> None:
+        _, received, sent = rig.between_frames(lambda: _end_runs(traces))
+        if writer is not None:
+            writer.count_can_frames(received - self.received, sent - self.sent)
 
 
 @dataclass(frozen=True)
@@ -255,13 +247,38 @@ class _StreamClock:
         return rig_time_s - self.rig_time_at_start_s
 
 
+def _record_rest(run: Run, rig: Rig, operator: Operator, progress: Progress, stop: StopRequest,
+                 rate: float) -> RestWindow | None:
+    """The rest window: rest_s of the rig at rest, in a stream of its own before the motion
+    is commanded (interlocks checked), on the run's time axis just before its sample 0
+    (the few ms the stream takes to restart are left out). None when the run has none."""
+    n = round(run.rest_s * rate)
+    if n == 0:
+        return None
+    operator.recording(run, REST_PART)
+    rig.sensors.start(rate)
+    blocks = []
+    for block in rig.sensors.blocks():
+        _check_limits(rig, block)
+        progress.block(run, block.start_time_s, _live_values(block))
+        stop.check()
+        blocks.append(block)
+        if block.end_sample >= n:
+            break
+    rig.sensors.stop()
+    seq = np.concatenate([block.first_sample + np.arange(block.n_samples) for block in blocks])
+    kept = seq < n
+    channels = {name: np.concatenate([block.channels[name] for block in blocks])[kept] for name in blocks[0].channels}
+    return RestWindow(seq[kept], channels, -n / rate, blocks[0].sample_rate_hz)
+
+
 def _reason(exc: BaseException) -> str:
     if isinstance(exc, (KeyboardInterrupt, Interrupted)):
         return INTERRUPTED
     return f"{type(exc).__name__}: {exc}"
 
 
-def _set_up(run: Run, rig: CanRig) -> None:
+def _set_up(run: Run, rig: Rig) -> None:
     wait_at_rest(rig)
     rig.clear_faults()
     load = run.conditions.load_ohm
@@ -270,48 +287,52 @@ def _set_up(run: Run, rig: CanRig) -> None:
     else:
         rig.load_bank.set_resistance_ohm(load)
     if run.is_offline:
-        rig.drive.set_speed_rad_s(rpm_to_rad_s(run.conditions.drive_speed_rpm))
+        rig.drive.set_speed_rad_s(rpm_to_rad_s(known(run.conditions.drive_speed_rpm, "drive_speed_rpm")))
     else:
         rig.drive.release()
 
 
-def _start_motion(run: Run, rig: CanRig) -> None:
+def _start_motion(run: Run, rig: Rig) -> None:
     if not run.is_offline:
-        rig.actuator.sine(run.conditions.frequency_hz, run.conditions.amplitude_m)
+        rig.actuator.sine(known(run.conditions.frequency_hz, "frequency_hz"),
+                          known(run.conditions.amplitude_m, "amplitude_m"))
 
 
-def _check_limits(rig: CanRig, block: SensorBlock) -> None:
+def _check_limits(rig: Rig, block: SensorBlock) -> None:
     violations: list[LimitViolation] = rig.limits.violations(block.channels)
     if violations:
         raise InterlockTripped("; ".join(str(v) for v in violations))
 
 
+def _end_runs(traces: Sequence[CanTrace]) -> None:
+    for trace in traces:
+        trace.end_run()
+
+
 def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBlock, first_sample: int,
-                 operator: Operator) -> RunWriter:
+                 operator: Operator, window: _BusWindow, rest: RestWindow | None) -> RunWriter:
     """The run's file, opened when the first block of the record window arrives. Sample 0 of
     the file is stream sample `first_sample`, at run time t0_s = first_sample / rate (run
     time counts from the stream's start, when the motion starts); its wall-clock time is
-    now less the time the block's samples after it span (the block arrives once complete)."""
+    now less the time the block's samples after it span (the block arrives once complete).
+    `rest`: the run's rest window, written with it as /rest."""
     after_s = (block.end_sample - first_sample) / block.sample_rate_hz
     started_utc = datetime.now(UTC) - timedelta(seconds=after_s)
-    conditions = {"load_ohm": None, **run.conditions.as_dict(), "settle_s": run.settle_s, "record_s": run.record_s}
+    conditions = {"load_ohm": None, **run.conditions.as_dict(), "rest_s": run.rest_s, "settle_s": run.settle_s,
+                  "record_s": run.record_s}
     infos = [ChannelInfo.nominal(name, block.calibration[name].gain, block.calibration[name].offset)
              for name in block.channels]
+    path = folder.run_path(run.run_id)
     return RunWriter(
-        folder.run_path(run.run_id), run_id=run.run_id, campaign_id=plan.campaign.name,
+        path, run_id=run.run_id, campaign_id=plan.campaign.name,
+        over_can=True, can_traces=[os.path.relpath(trace, path.parent) for trace in window.trace_paths],
         kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
         started_utc=started_utc, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",
-        rig=_rig_record(plan.campaign) if operator.sim is not None else None,
-        metadata=plan.campaign.metadata,
+        rig=operator.hands.rig_record,
+        metadata=plan.campaign.metadata, rest=rest,
     )
-
-
-def _rig_record(campaign: Campaign) -> dict[str, object]:
-    """What the run file says of a simulated rig: that it was, its variant and seed; never its values."""
-    cfg = campaign.simulated_rig
-    return {"simulated": True, "variant": cfg.variant, "seed": cfg.seed}
 
 
 def _record(writer: RunWriter, block: SensorBlock, first: int, end: int) -> None:
@@ -322,7 +343,7 @@ def _record(writer: RunWriter, block: SensorBlock, first: int, end: int) -> None
     writer.append({name: values[lo:hi] for name, values in block.channels.items()}, block.first_sample + lo - first)
 
 
-def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> None:
+def _log_events(writer: RunWriter | None, rig: Rig, clock: _StreamClock) -> None:
     """The rig's events since the last call into the run file, on the run's time axis
     (events of the settling period come first, at times before t0_s)."""
     if writer is None:
@@ -331,13 +352,15 @@ def _log_events(writer: RunWriter | None, rig: CanRig, clock: _StreamClock) -> N
         writer.event(event.kind, event.message, clock.run_time_s(event.rig_time_s), event.source)
 
 
-def _abandon(writer: RunWriter | None, rig: CanRig, reason: str, clock: _StreamClock | None = None) -> None:
+def _abandon(writer: RunWriter | None, rig: Rig, reason: str, clock: _StreamClock | None,
+             window: _BusWindow, traces: Sequence[CanTrace]) -> None:
     """Make the rig safe and keep what was recorded, marked incomplete with the reason."""
     try:
         rig.make_safe()
     finally:
         if writer is not None and clock is not None:
             _log_events(writer, rig, clock)
+        window.end(rig, traces, writer)
         if writer is not None:
             writer.close(complete=False, reason=reason)
 
@@ -380,11 +403,12 @@ class StopRequest:
 def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,
                  params_file: Path | None = None, sim_options: SimOptions | None = None,
                  confirm: Callable[[str], bool] = lambda text: True,
-                 progress: Progress | None = None) -> CampaignFolder:
-    """Plan, refuse what exceeds a limit, then execute into the archive folder `out`.
+                 progress: Progress | None = None, can_traces: Sequence[str | Path] = ()) -> CampaignFolder:
+    """Plan, refuse what exceeds a limit, then execute into the archive folder `out`,
+    every frame on the bus also into each of `can_traces` (daq/can_trace.py).
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
-    ParameterError, PlanError, ArchiveError and NoSpaceLeft (the whole plan's run files
+    ParameterError, PlanError, ArchiveError, TraceError and NoSpaceLeft (the whole plan's run files
     would not fit on the disk) before anything moves or is written; NoSpaceLeft also
     between runs, before a run that would not fit.
     """
@@ -393,6 +417,8 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     from campaign.planning.predict import Predictor
     from campaign.planning.spec import load_campaign
 
+    for template in can_traces:
+        check_trace_name(template)
     campaign = load_campaign(campaign_file)
     folder = resume_folder(out, campaign_file) if resume else None
     if folder is None:
@@ -403,6 +429,12 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
                                 for run in plan.runs))
     with CampaignFolder(Path(out)).locked():  # before anything is written: one writer per folder
         folder = folder or start_folder(out, campaign_file, plan.as_json(), params.to_toml())
-        with open_rig(campaign, backend, sim_options, confirm) as (rig, operator):
-            execute_plan(plan, folder, rig, operator, progress or Progress())
+        traces = open_traces(can_traces)
+        try:
+            with open_rig(campaign, backend, sim_options, confirm, traces) as (rig, operator):
+                execute_plan(plan, folder, rig, operator, progress or Progress(), traces)
+        finally:
+            problems = stop_traces(traces)
+    if problems:
+        raise TraceError("; ".join(problems) + "; the run files are complete")
     return folder

@@ -30,7 +30,8 @@ class CampaignError(ValueError):
 
 
 def join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
+    shown = key if key.replace("_", "").replace("-", "").isalnum() else f'"{key}"'  # TOML's quoted key: "" or "a b"
+    return f"{path}.{shown}" if path else shown
 
 
 def did_you_mean(word: str, choices: Collection[str]) -> str:
@@ -75,6 +76,14 @@ def positive_value(value: Any, field: str, example: str) -> float:
         raise CampaignError(field, "missing", f"add {example}")
     if not _is_number(value) or value <= 0:
         raise CampaignError(field, f"must be a positive number, got {value!r}", f"write {example}")
+    return float(value)
+
+
+def non_negative(parent: Mapping[str, Any], key: str, path: str, example: str, default: float) -> float:
+    """A number of at least 0 (0 turns something off); `example` as for `positive`."""
+    value = parent.get(key, default)
+    if not _is_number(value) or value < 0:
+        raise CampaignError(join(path, key), f"must be a number of at least 0, got {value!r}", f"write {key} = {example}")
     return float(value)
 
 

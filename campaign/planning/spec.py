@@ -1,7 +1,8 @@
 """Campaign files: what an engineer writes on the whiteboard, as TOML, checked before use.
 
 A campaign has a name and description, the rig and CAN bus it runs on, the sample rate,
-how long each run settles and records (in excitation cycles or seconds), how often each
+how long each hydraulic run records at rest before its motion (``rest_s``), how long each
+run settles and records (in excitation cycles or seconds), how often each
 run repeats, the rig's limits (Table 1 of Wang et al. 2016 by default) and any number of
 blocks. A block is one of
 
@@ -79,6 +80,8 @@ class Timing:
     settle: Span
     record: Span
     repetitions: int
+    rest_s: float = 0.0
+    """Seconds recorded at rest before the motion (hydraulic runs; 0: none)."""
 
 
 @dataclass(frozen=True)
@@ -170,9 +173,11 @@ class Campaign:
 
 TOP_KEYS = (
     "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
-    "metadata", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+    "metadata", "rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
-TIMING_KEYS = ("settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
+TIMING_KEYS = ("rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
+REST_S = 0.5
+"""Default rest window of every hydraulic run (docs/campaign.md, "The rest window")."""
 BLOCK_KEYS = {
     "sweep": ("excitations", "load_ohm", "accumulator_l"),
     "open_circuit": ("excitations", "accumulator_l"),
@@ -193,6 +198,13 @@ def load_campaign(path: str | Path) -> Campaign:
             "give the path of a campaign TOML file, e.g. campaigns/quick.toml",
             str(path),
         ) from None
+    except IsADirectoryError:
+        raise CampaignError(
+            "(file)", "is a folder", "give the campaign TOML file itself, e.g. campaigns/quick.toml", str(path)
+        ) from None
+    except OSError as exc:
+        raise CampaignError("(file)", f"cannot be read ({exc.strerror})", "give a readable campaign TOML file",
+                            str(path)) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(
             "(file)",
@@ -228,24 +240,32 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     """Validate a parsed campaign table."""
     fields.reject_unknown(data, TOP_KEYS, "")
     name = fields.text(data, "name", "")
-    header = {
-        "name": name,
-        "description": fields.text(data, "description", "", default=name),
-        "sample_rate_hz": _sample_rate(data),
-        "manual_step_s": fields.positive(data, "manual_step_s", "", "600", default=600.0),
-        "rig": _rig(fields.table(data, "rig", "")),
-        "bus": _bus(fields.table(data, "bus", ""), "bus"),
-        "limits": _limits(fields.table(data, "limits", ""), "limits"),
-        "simulated_rig": _simulated_rig(fields.table(data, "simulated_rig", "")),
-        "metadata": _metadata(fields.table(data, "metadata", "")),
-    }
+    description = fields.text(data, "description", "", default=name)
+    sample_rate_hz = _sample_rate(data)
+    manual_step_s = fields.positive(data, "manual_step_s", "", "600", default=600.0)
+    rig = _rig(fields.table(data, "rig", ""))
+    bus = _bus(fields.table(data, "bus", ""), "bus")
+    limits = _limits(fields.table(data, "limits", ""), "limits")
+    simulated_rig = _simulated_rig(fields.table(data, "simulated_rig", ""))
+    metadata = _metadata(fields.table(data, "metadata", ""))
     defaults = _timing_defaults(data)
     blocks = tuple(
-        _block(block, i, defaults, header["rig"])
+        _block(block, i, defaults, rig)
         for i, block in enumerate(fields.table_list(data, "blocks", "", '[{kind = "sweep", ...}]'))
     )
     _reject_repeated_names(blocks)
-    return Campaign(**header, blocks=blocks)
+    return Campaign(
+        name=name,
+        description=description,
+        sample_rate_hz=sample_rate_hz,
+        manual_step_s=manual_step_s,
+        rig=rig,
+        bus=bus,
+        limits=limits,
+        blocks=blocks,
+        simulated_rig=simulated_rig,
+        metadata=metadata,
+    )
 
 
 def _sample_rate(data: Mapping[str, Any]) -> float:
@@ -464,6 +484,7 @@ def _timing_defaults(data: Mapping[str, Any]) -> dict[str, Any]:
         "settle": _span(data, "settle", "", None),
         "record": _span(data, "record", "", None),
         "repetitions": fields.count(data, "repetitions", "", default=1),
+        "rest_s": fields.non_negative(data, "rest_s", "", "0.5", default=REST_S),
     }
 
 
@@ -488,7 +509,21 @@ def _timing(data: Mapping[str, Any], path: str, defaults: dict[str, Any], kind: 
         spans["settle"],
         spans["record"],
         fields.count(data, "repetitions", path, default=defaults["repetitions"]),
+        _rest_s(data, path, defaults["rest_s"], kind),
     )
+
+
+def _rest_s(data: Mapping[str, Any], path: str, default: float, kind: str) -> float:
+    """A hydraulic block's rest window; an offline block has none (no hydraulic circuit)."""
+    if kind != "offline_generator":
+        return fields.non_negative(data, "rest_s", path, "0.5", default=default)
+    if data.get("rest_s", 0) != 0:
+        raise CampaignError(
+            fields.join(path, "rest_s"),
+            "offline-generator runs have no hydraulic circuit to record at rest",
+            "remove rest_s from this block (the top-level rest_s applies to hydraulic blocks only)",
+        )
+    return 0.0
 
 
 def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: RigConfig) -> Block:
@@ -501,26 +536,30 @@ def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: R
             fields.did_you_mean(kind, BLOCK_KEYS),
         )
     fields.reject_unknown(data, ("kind", "name", "description", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
-    common = {
-        "name": fields.text(data, "name", path, default=f"{kind}-{index + 1}"),
-        "description": str(data.get("description", "")),
-        "timing": _timing(data, path, defaults, kind),
-    }
+    name = fields.text(data, "name", path, default=f"{kind}-{index + 1}")
+    description = str(data.get("description", ""))
+    timing = _timing(data, path, defaults, kind)
     if kind == "offline_generator":
         return OfflineGeneratorBlock(
+            name=name,
+            description=description,
             drive_speed_rpm=fields.positive_list(data, "drive_speed_rpm", path, "[150, 300, 450]"),
             load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
-            **common,
+            timing=timing,
         )
-    excitations = _excitations(data, path, common["timing"])
+    excitations = _excitations(data, path, timing)
     accumulators = _accumulators(data, path, rig)
     if kind == "open_circuit":
-        return OpenCircuitBlock(excitations=excitations, accumulator_l=accumulators, **common)
+        return OpenCircuitBlock(
+            name=name, description=description, excitations=excitations, accumulator_l=accumulators, timing=timing,
+        )
     return SweepBlock(
+        name=name,
+        description=description,
         excitations=excitations,
         load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
         accumulator_l=accumulators,
-        **common,
+        timing=timing,
     )
 
 

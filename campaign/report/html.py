@@ -5,6 +5,7 @@ Every text is escaped here; callers pass plain text."""
 from __future__ import annotations
 
 import base64
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from html import escape
 
@@ -29,6 +30,7 @@ th, td { border: 1px solid #d5d9de; padding: 3px 7px; text-align: right; white-s
 th { background: #eef1f5; }
 td.text, th.text { text-align: left; white-space: normal; }
 td.good { background: #e3f1df; } td.fair { background: #fdf1d8; } td.poor { background: #f7dcdc; }
+td.pass { color: #1d6b2c; font-weight: 600; } td.fail { color: #a51d1d; font-weight: 600; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: 4px; }
 .wide { overflow-x: auto; }
 .note { font-size: 0.86em; color: #4a5560; }
@@ -41,14 +43,14 @@ dl.meta dt { color: #4a5560; } dl.meta dd { margin: 0; }
 class Cell:
     text: str
     shade: str = ""
-    """'', 'good', 'fair' or 'poor'."""
+    """'', 'good', 'fair' or 'poor' (the NRMSE shading), 'pass' or 'fail' (a verdict)."""
 
 
 @dataclass(frozen=True)
 class Table:
     caption: str
-    header: list[str]
-    rows: list[list[str | Cell]]
+    header: Sequence[str]
+    rows: Sequence[Sequence[str | Cell]]
     text_columns: int = 1
     """The leading columns holding text (left-aligned)."""
     note: str = ""
@@ -59,12 +61,13 @@ class Section:
     anchor: str
     heading: str
     paragraphs: list[str] = field(default_factory=list)
-    blocks: list[ReportFigure | Table | str] = field(default_factory=list)
+    blocks: Sequence[ReportFigure | Table | str] = field(default_factory=list)
     """Figures, tables, and (as str) a sentence saying why a figure is not there."""
     level: int = 2
 
 
 def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[Section]) -> str:
+    _check_unique_ids(sections)
     numbers = _figure_numbers(sections)
     parts = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -75,6 +78,14 @@ def document(title: str, lead: str, meta: list[tuple[str, str]], sections: list[
     parts += [_section(s, numbers) for s in sections]
     parts += ["</main>", "</body>", "</html>"]
     return "\n".join(parts) + "\n"
+
+
+def _check_unique_ids(sections: list[Section]) -> None:
+    """Section anchors and figure names are the page's element ids: a link must find one."""
+    ids = [s.anchor for s in sections] + [b.name for s in sections for b in s.blocks if isinstance(b, ReportFigure)]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise ValueError(f"element ids used twice on the page: {', '.join(repeated)}")
 
 
 def _figure_numbers(sections: list[Section]) -> dict[str, int]:

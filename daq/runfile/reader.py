@@ -18,6 +18,7 @@ from daq.runfile.schema import (
     PARTIAL_SUFFIX,
     SCHEMA_VERSION,
     ChannelInfo,
+    RestWindow,
     RunFileError,
 )
 
@@ -44,6 +45,9 @@ class RunFile:
             self.t0_s = float(attrs["t0_s"])
             self.started_utc: str | None = attrs.get("started_utc")
             self.notes: str | None = attrs.get("notes")
+            self.can_traces = tuple(Path(os.path.normpath(self.path.parent / str(name)))
+                                    for name in attrs.get("can_traces", ()))
+            """The raw CAN trace files holding the run's frames (docs/can-trace.md)."""
             self.rig: dict[str, object] = json.loads(attrs.get("rig_json", "{}"))
             """What recorded it: for the simulated rig {"simulated": true, "variant": ..., "seed": ...}."""
             self.conditions: dict[str, object] = json.loads(attrs["conditions_json"])
@@ -55,6 +59,14 @@ class RunFile:
     def __repr__(self) -> str:
         return f"RunFile({str(self.path)!r})"
 
+    def condition(self, name: str) -> float | None:
+        """A numeric condition (`load_ohm`, `accumulator_l`, ...); None if the run has none,
+        or a text one, under that name."""
+        value = self.conditions.get(name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return None
+        return float(value)
+
     @property
     def state(self) -> str:
         """complete, aborted or incomplete (never closed: killed, or still being written)."""
@@ -63,6 +75,16 @@ class RunFile:
         if state == "complete" and self.path.name.endswith(PARTIAL_SUFFIX):
             return "incomplete"  # killed between closing and the rename
         return state
+
+    @property
+    def can_frames(self) -> dict[str, int] | None:
+        """Frames the host read (``received``) and sent (``sent``) during the run; None
+        for a run that did not come over CAN (simulated, imported)."""
+        with self._open() as h5:
+            if "can_frames" not in h5:
+                return None
+            row = h5["can_frames"][()]
+            return {name: int(row[name]) for name in row.dtype.names}
 
     @property
     def end_reason(self) -> str:
@@ -107,6 +129,15 @@ class RunFile:
         for field in ("utc", "source", "kind", "message"):
             frame[field] = [b.decode("utf-8", errors="replace") for b in rows[field]]
         return frame
+
+    def rest(self) -> RestWindow | None:
+        """The samples recorded at rest before the motion (/rest), or None: the run has none."""
+        with self._open() as h5:
+            group = h5.get("rest")
+            if group is None:
+                return None
+            return RestWindow(group["seq"][:], {name: ds[:] for name, ds in group["channels"].items()},
+                              float(group.attrs["t0_s"]), self.sample_rate_hz)
 
     def seq(self, start_s: float | None = None, stop_s: float | None = None) -> np.ndarray:
         """Sequence numbers of the recorded samples in [start_s, stop_s)."""
