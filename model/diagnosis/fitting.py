@@ -31,7 +31,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from model.diagnosis.comparison import PreparedRun, at_samples
 from model.diagnosis.prediction import predict
@@ -113,7 +113,7 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
     return free
 
 
-def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]):
+def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> OptimizeResult:
     """The least-squares fit from the given values (else the initial ones), and from each of
     the other ``starts`` of a parameter not given (one parameter moved at a time), each run
     for ``SCREEN_EVALUATIONS``; the best is carried on to convergence. A start is fitted, not
@@ -122,7 +122,7 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
     lower = np.array([p.lower / p.scale for p in free])
     upper = np.array([p.upper / p.scale for p in free])
 
-    def run(u0: np.ndarray, evaluations: int):
+    def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
         return least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
