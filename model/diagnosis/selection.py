@@ -30,7 +30,7 @@ from model.diagnosis.fitting import FitOutcome, FitTask, fit
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
-from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, confounded_with
+from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, Extension, confounded_with
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
@@ -77,6 +77,7 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
     baseline, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
                                            CALIBRATED)])
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
+    baseline = polished(inputs, baseline, first, executor)
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
     while True:
         accepted = rounds[-1].accepted
@@ -87,7 +88,27 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
         if not pool or len(rounds) >= inputs.max_causes:
             return baseline, rounds, reference
         outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
+        reference = polished(inputs, reference, outcomes, executor)
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
+
+
+def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[FitOutcome],
+             executor: Executor) -> FitOutcome:
+    """The reference re-fitted from the calibrated values of the candidate with the lowest
+    training cost, its own mechanism left out; kept if it fits the training runs better.
+    Each candidate re-fits every calibrated value from the reference, with its own starts,
+    so it may simply have converged further: without this, a null rig's tank pressure fitted
+    at 1.06 bar (the rig's: 1.00) was claimed for what a better-converged calibration gives
+    without it. The reference gets every chance its candidates had."""
+    best = min(outcomes, key=lambda o: o.training_cost, default=None)
+    if best is None or best.training_cost >= reference.training_cost:
+        return reference
+    mechanisms = reference.extension.mechanisms
+    own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
+    start = Extension(mechanisms, {k: v for k, v in best.extension.values.items() if k in CALIBRATED or k in own})
+    refit, = executor.map(fit, [FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start,
+                                        CALIBRATED)])
+    return refit if refit.training_cost < reference.training_cost else reference
 
 
 def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Executor) -> FitOutcome:
