@@ -102,13 +102,6 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
     return h
 
 
-@jit
-def peer_channels(ys, xs, vs, c, out) -> None:
-    """The peer's second pass: every derived channel from the stored states."""
-    for k in range(ys.shape[0]):
-        derive(ys[k], xs[k], vs[k], c, out, k)
-
-
 def best(run: Callable[[], object]) -> tuple[float, object]:
     """The shortest of REPEATS wall times of run(), after one untimed call (compilation)."""
     result = run()
@@ -145,7 +138,7 @@ def ours_states_only(params):
         states = np.empty((t.size - 1, N_STATES))
         stats = np.zeros(N_STATS, dtype=np.int64)
         integrate(y, 0.0, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-                  states, np.empty((0, 0)), stats)
+                  states, stats)
         return stats
 
     return run
@@ -164,7 +157,7 @@ def peer(params):
         peer_integrate(y, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
                        states[1:], stats)
         derived = np.empty((N_CHANNELS, t.size))
-        peer_channels(states, x, v, c, derived)
+        derive(states, x, v, c, derived)  # the peer's second compiled pass
         sol = Solution(time_s=t, channels={**dict(zip(DERIVED_NAMES, derived)), "displacement_m": x,
                                            "velocity_m_s": v},
                        conditions={}, constants=c, j_t=params["j_t_kg_m2"], l_in=params["l_in_h"],
@@ -222,7 +215,7 @@ def reference(params) -> tuple[float, float]:
     ys = np.ascontiguousarray(res.y.T)
     x, v, _ = EXCITATION.sample(t_eval)
     out = np.empty((N_CHANNELS, len(t_eval)))
-    peer_channels(ys, x, v, c, out)
+    derive(ys, x, v, c, out)
     m = t_eval >= DURATION_S - 5.0
     return elapsed, float(np.mean(out[DERIVED_NAMES.index("power_reg_w"), m]))
 

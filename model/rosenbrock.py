@@ -7,8 +7,8 @@ L-stable linearly-implicit method needs no Newton iterations: one 6x6 LU factori
 and two solves per step. The exact Jacobian keeps its order; the embedded first-order
 solution gives the error estimate, so the step grows to milliseconds on the smooth parts
 of a cycle and shrinks at valve openings. Output at the requested sample rate comes from
-cubic Hermite interpolation between steps, and every derived channel (model/derived.py) is
-computed at each output sample in the same pass, into preallocated rows.
+cubic Hermite interpolation between steps; the derived channels (model/derived.py) are
+computed from the stored states afterwards, in one compiled loop over the block.
 
 ROS2 (Verwer, Spee, Blom, Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt 2,
 applied to the autonomous system with time as an extra state (so df/dt enters exactly):
@@ -25,7 +25,6 @@ import math
 import numpy as np
 
 from model.compiled import jit
-from model.derived_kernel import derive
 from model.system import N_STATES, evaluate
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -86,16 +85,13 @@ def _input(t, t0, dt, xs, vs, accs):
 
 
 @jit
-def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, out_ch, stats):
+def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
     """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
 
     xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out_y[k] receives the state
-    at t0 + (k+1) dt and, unless out_ch has no rows, out_ch[:, k] every derived channel
-    there (out_ch: (N_CHANNELS, n) or (0, 0) for the states alone). Returns the step size
-    to continue with. stats counts right-hand-side and Jacobian evaluations, steps and
+    at t0 + (k+1) dt. Returns the step size to continue with. stats counts right-hand-side and Jacobian evaluations, steps and
     rejected steps.
     """
-    with_channels = out_ch.shape[0] > 0
     n_out = len(xs) - 1
     t_end = t0 + n_out * dt
     f = np.empty(N_STATES)
@@ -154,8 +150,6 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, out_c
             t_step_end = t + h
             while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
                 _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y[next_out])
-                if with_channels:
-                    derive(out_y[next_out], xs[next_out + 1], vs[next_out + 1], c, out_ch, next_out)
                 next_out += 1
             t = t_step_end
             y[:] = y_new

@@ -31,7 +31,7 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 class Block:
     """Consecutive output samples: time, states, and every channel (measured names +
-    internals), computed by the integrator in the same compiled pass as the states."""
+    internals), derived from the states in one compiled loop after the integration."""
 
     def __init__(self, time_s: np.ndarray, states: np.ndarray, displacement_m: np.ndarray,
                  velocity_m_s: np.ndarray, derived: np.ndarray) -> None:
@@ -121,16 +121,15 @@ class Simulator:
         accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
         states = np.empty((n + 1, N_STATES))
         states[0] = self.y
-        derived = np.empty((N_CHANNELS, n + 1))
-        first = 0 if include_present else 1
-        if include_present:
-            derive(self.y, x0, v0, self._constants, derived, 0)
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], derived[:, 1:], self.stats)
+                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], self.stats)
+        first = 0 if include_present else 1
+        derived = np.empty((N_CHANNELS, n + 1 - first))
+        derive(states[first:], xs[first:], vs[first:], self._constants, derived)
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return Block(time_s, states[first:], xs[first:], vs[first:], derived[:, first:])
+        return Block(time_s, states[first:], xs[first:], vs[first:], derived)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]
