@@ -1,10 +1,11 @@
 """Benchmark: `regen simulate`'s work against a compiled Rosenbrock peer, in one process.
 
 Simulates 10 s of 1 Hz / 25 mm / 20 ohm / 0.32 L with 10 kHz output, and times, best of
-several, each of:
+several taken in turns (round by round, so that the shared machine's load falls on all
+alike), each of:
 
 - ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes (the
-  states and every derived channel at 10 kHz in one compiled pass, the per-cycle
+  states at 10 kHz, then every derived channel from them in one compiled loop, the per-cycle
   summary and the energy audit);
 - ours, integration alone: the same integrator asked for the states only;
 - the peer: a compiled Rosenbrock integrator written the way a peer project would write
@@ -50,7 +51,7 @@ from model.system import N_STATES, STATE_NOMINALS, build_constants, evaluate, in
 DURATION_S = 10.0
 FS_HZ = 10_000.0
 EXCITATION = Sine(1.0, 0.025)
-REPEATS = 7
+REPEATS = 9
 
 
 @jit
@@ -89,7 +90,7 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
             stats[0] += 1
             stats[2] += 1
             while next_out < n_out and (next_out + 1) * dt <= t + h + 1e-9 * dt:
-                _hermite(y, f, y_new, f_new, t, h, (next_out + 1) * dt, out_y[next_out])
+                _hermite(y, f, y_new, f_new, t, h, (next_out + 1) * dt, out_y, next_out)
                 next_out += 1
             t += h
             y[:] = y_new
@@ -102,15 +103,18 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
     return h
 
 
-def best(run: Callable[[], object]) -> tuple[float, object]:
-    """The shortest of REPEATS wall times of run(), after one untimed call (compilation)."""
-    result = run()
-    fastest = math.inf
+def best_of_interleaved(runs: dict[str, Callable[[], object]]) -> dict[str, tuple[float, object]]:
+    """The shortest of REPEATS wall times of each run(), after one untimed call each
+    (compilation). The runs take turns, round by round, so that a change in the shared
+    machine's load falls on all of them alike and their ratios stay comparable."""
+    results = {name: run() for name, run in runs.items()}
+    fastest = dict.fromkeys(runs, math.inf)
     for _ in range(REPEATS):
-        t0 = time.perf_counter()
-        result = run()
-        fastest = min(fastest, time.perf_counter() - t0)
-    return fastest, result
+        for name, run in runs.items():
+            t0 = time.perf_counter()
+            results[name] = run()
+            fastest[name] = min(fastest[name], time.perf_counter() - t0)
+    return {name: (fastest[name], results[name]) for name in runs}
 
 
 def ours(params) -> dict:
@@ -227,16 +231,23 @@ def _power(sol) -> float:
 
 def main() -> None:
     params = load_parameters()
-    t_ours, (sol, _) = best(ours(params))
-    t_states, stats = best(ours_states_only(params))
-    t_peer, (peer_sol, _, peer_stats) = best(peer(params))
-    t_peer_states, _ = best(lambda: peer_integrate(
-        initial_state(build_constants(params, 0.32, 20.0)), 1.0 / FS_HZ, *_samples(params)[1:4],
-        build_constants(params, 0.32, 20.0), DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-        np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)))
+    c = build_constants(params, 0.32, 20.0)
+    x, v, a = _samples(params)[1:4]
+    timed = best_of_interleaved({
+        "ours": ours(params),
+        "states": ours_states_only(params),
+        "peer": peer(params),
+        "peer_states": lambda: peer_integrate(
+            initial_state(c), 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+            np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)),
+    })
+    t_ours, (sol, _) = timed["ours"]
+    t_states, _ = timed["states"]
+    t_peer, (peer_sol, _, peer_stats) = timed["peer"]
+    t_peer_states, _ = timed["peer_states"]
     t_ref, p_ref = reference(params)
     rt = lambda seconds: DURATION_S / seconds  # noqa: E731
-    print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}:")
+    print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}, in turns:")
     print(f"  ours (simulate + summary, {len(DERIVED_NAMES)} channels): {t_ours * 1e3:7.1f} ms  {rt(t_ours):6.0f} x real time"
           f"   ({sol.stats['rhs_evaluations']} RHS, {sol.stats['jacobian_evaluations']} Jacobian evaluations,"
           f" {sol.stats['steps']} steps)")

@@ -36,11 +36,26 @@ LOSS_CHANNELS = (
 
 @jit
 def integral(y, t):
-    """The trapezoidal rule: np.trapezoid(y, t), in one pass without temporaries."""
-    total = 0.0
-    for k in range(1, t.size):
-        total += 0.5 * (y[k] + y[k - 1]) * (t[k] - t[k - 1])
-    return total
+    """The trapezoidal rule: np.trapezoid(y, t), in one pass without temporaries.
+
+    The intervals are summed into four partial sums, interval k into sum k mod 4, added
+    at the end: four independent chains of additions the processor overlaps, where one
+    chain waits out every addition's latency (about 4x faster; the same sum to within
+    the order of its floating-point additions).
+    """
+    s0 = s1 = s2 = s3 = 0.0
+    n = t.size
+    k = 1
+    while k + 3 < n:
+        s0 += (y[k] + y[k - 1]) * (t[k] - t[k - 1])
+        s1 += (y[k + 1] + y[k]) * (t[k + 1] - t[k])
+        s2 += (y[k + 2] + y[k + 1]) * (t[k + 2] - t[k + 1])
+        s3 += (y[k + 3] + y[k + 2]) * (t[k + 3] - t[k + 2])
+        k += 4
+    while k < n:
+        s0 += (y[k] + y[k - 1]) * (t[k] - t[k - 1])
+        k += 1
+    return 0.5 * ((s0 + s1) + (s2 + s3))
 
 
 def _integral(y: np.ndarray, t: np.ndarray) -> float:
@@ -81,12 +96,15 @@ def _chamber_energy(p_gauge, volume, c):
     the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
     total = 0.0
     previous = 0.0
+    log_previous = 0.0
     for k in range(p_gauge.size):
         p = p_gauge[k] + c.p_atm
         integrand = p_gauge[k] * volume[k] * p / bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+        log_p = math.log(p)  # once per sample: this interval's end is the next one's start
         if k > 0:
-            total += 0.5 * (integrand + previous) * (math.log(p) - math.log(p_gauge[k - 1] + c.p_atm))
+            total += 0.5 * (integrand + previous) * (log_p - log_previous)
         previous = integrand
+        log_previous = log_p
     return total
 
 

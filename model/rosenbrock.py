@@ -149,7 +149,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
             stats[2] += 1
             t_step_end = t + h
             while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
-                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y[next_out])
+                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y, next_out)
                 next_out += 1
             t = t_step_end
             y[:] = y_new
@@ -163,12 +163,13 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
 
 
 @jit
-def _hermite(y0, f0, y1, f1, t, h, t_out, out) -> None:
-    """Cubic Hermite interpolation of the step [t, t+h] at t_out."""
+def _hermite(y0, f0, y1, f1, t, h, t_out, out, row) -> None:
+    """Cubic Hermite interpolation of the step [t, t+h] at t_out, into out[row] (indexed,
+    not a view of the row: no reference counting per output sample)."""
     s = (t_out - t) / h
     h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
     h10 = s * (1.0 - s) ** 2
     h01 = s * s * (3.0 - 2.0 * s)
     h11 = s * s * (s - 1.0)
-    for i in range(len(out)):
-        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+    for i in range(out.shape[1]):
+        out[row, i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
