@@ -35,7 +35,9 @@ N_STATS = 4
 
 @jit
 def _lu_factor(m, piv) -> None:
-    n = m.shape[0]
+    """LU with partial pivoting of the N_STATES x N_STATES m, in place. The size is the
+    compile-time constant, not m.shape[0], so that the compiler unrolls the short loops."""
+    n = N_STATES
     for k in range(n):
         p = k
         big = abs(m[k, k])
@@ -58,7 +60,8 @@ def _lu_factor(m, piv) -> None:
 
 @jit
 def _lu_solve(m, piv, b) -> None:
-    n = m.shape[0]
+    """Solve with _lu_factor's m and piv, b in place."""
+    n = N_STATES
     for k in range(n):
         p = piv[k]
         if p != k:
@@ -153,9 +156,9 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
                 next_out += 1
             t = t_step_end
             y[:] = y_new
-            f[:] = f_new
-            ft[:] = ft_new
-            jac[:, :] = jac_new
+            f, f_new = f_new, f  # the accepted step's evaluation becomes the present one
+            ft, ft_new = ft_new, ft
+            jac, jac_new = jac_new, jac
         else:
             stats[3] += 1
         h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
