@@ -174,13 +174,13 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
     q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c), omega, c)
     t_m = motor.motor_torque(dp, c.d_m, c.eta_m)
     t_rf = _friction(omega, c)
-    residual = t_m - c.k_t * current - t_rf - c.j_t * domega
-    terms = {
+    residual = np.asarray(t_m - c.k_t * current - t_rf - c.j_t * domega, dtype=float)
+    terms: dict[str, np.ndarray] = {
         "sign(omega)": np.tanh(omega / c.omega_c), "1": np.ones_like(omega), "omega": omega,
         "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m, "dp": dp,
         "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
     }
-    return residual, terms, t_m, np.ones(omega.size, bool)
+    return residual, terms, np.asarray(t_m, dtype=float), np.ones(omega.size, bool)
 
 
 def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:

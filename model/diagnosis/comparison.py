@@ -68,7 +68,7 @@ class PreparedRun:
     def n_grid(self) -> int:
         return self.drive[0].size
 
-    def conditions(self) -> dict[str, object]:
+    def conditions(self) -> dict[str, float | None]:
         return {"load_ohm": self.load_ohm, "accumulator_l": self.accumulator_l,
                 "frequency_hz": self.frequency_hz, "amplitude_m": self.amplitude_m}
 

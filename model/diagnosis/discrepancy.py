@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ def physical(channel: str, value_si: float) -> str:
 def model_error(runs: Sequence[PreparedRun], predictions: Predictions) -> dict:
     """The held-out error of one model's predictions: per channel, and where it concentrates."""
     per_run = {run.run_id: nrmse(run, predictions[run.run_id]) for run in runs}
-    channels = {}
+    channels: dict[str, dict[str, Any]] = {}
     for c in dict.fromkeys(c for run in runs for c in run.channels):
         held = [run for run in runs if c in run.channels]
         value = math.sqrt(np.mean([per_run[r.run_id][c] ** 2 for r in held]))

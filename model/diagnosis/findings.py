@@ -146,7 +146,7 @@ def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceDat
 
 def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceData]) -> list[dict]:
     """Generic terms left in the final model's balances that hold on held-out runs."""
-    out = []
+    out: list[dict] = []
     for balance, fit in final_fits.items():
         for t in generic_terms(fit):
             share = held_out_share(t, fit, held)

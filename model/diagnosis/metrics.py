@@ -63,7 +63,7 @@ def phase_lag_s(measured: np.ndarray, predicted: np.ndarray, rate_hz: float, max
     if k_max < 1:
         return 0.0
     lags = np.arange(-k_max, k_max + 1)
-    misfit = np.array([_misfit(measured, predicted, k) for k in lags])
+    misfit = np.array([_misfit(measured, predicted, int(k)) for k in lags])
     i = int(np.argmin(misfit))
     shift = float(lags[i])
     if 0 < i < lags.size - 1:
@@ -117,8 +117,8 @@ def condition_dependence(runs: Sequence[PreparedRun],
     for c in channels:
         trends = []
         for cond in CONDITIONS:
-            pairs = [(run.conditions()[cond], metrics[run.run_id][c].bias_fraction) for run in runs
-                     if c in run.channels and run.conditions()[cond] is not None]
+            pairs = [(float(level), metrics[run.run_id][c].bias_fraction) for run in runs
+                     if c in run.channels and (level := run.conditions()[cond]) is not None]
             trend = _trend(cond, pairs)
             if trend:
                 trends.append(trend)

@@ -62,7 +62,7 @@ class MeasuredRun:
             names.remove("current_a")
         return tuple(names)
 
-    def conditions(self) -> dict[str, object]:
+    def conditions(self) -> dict[str, float | None]:
         """The run's conditions under unit-named keys (None: not set)."""
         return {"load_ohm": self.load_ohm, "accumulator_l": self.accumulator_l,
                 "frequency_hz": self.frequency_hz, "amplitude_m": self.amplitude_m}

@@ -97,7 +97,7 @@ def _make(runs: Sequence[MeasuredRun], condition: str, chosen: tuple, rule: str)
 
 
 def _value(run: MeasuredRun, condition: str) -> float | None:
-    return run.conditions()[condition]  # type: ignore[return-value]
+    return run.conditions()[condition]
 
 
 def _levels(runs: Sequence[MeasuredRun], condition: str) -> tuple[float | None, ...]:
