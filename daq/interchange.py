@@ -597,9 +597,9 @@ def _export_problems(runs: list[RunFile], out_dir: Path, fmt: DataFormat) -> lis
 
 STAGING_PREFIX = ".regen-staging-"
 STAGING_LOCK = ".lock"
-STAGING_GRACE_S = 60.0
-"""A staging folder without its lock file is left alone this long (its creator may be
-between creating it and locking it)."""
+CREATION_LOCK_WAIT_S = 10.0
+"""How long to wait for the parent folder's lock (held for microseconds by another import
+or export creating its staging folder; for a whole campaign by `regen run`)."""
 
 
 @contextmanager
@@ -610,10 +610,11 @@ def _staging(parent: Path) -> Iterator[Path]:
     process dies), so staging folders left by a killed import or export, which nobody
     holds, are removed here first.
     """
-    _remove_abandoned_staging(parent)
-    staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=parent))
-    lock = open(staging / STAGING_LOCK, "wb")
-    fcntl.flock(lock, fcntl.LOCK_EX)
+    with _folder_locked(parent):
+        _remove_abandoned_staging(parent)
+        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=parent))
+        lock = open(staging / STAGING_LOCK, "wb")
+        fcntl.flock(lock, fcntl.LOCK_EX)
     try:
         yield staging
     finally:
@@ -621,16 +622,38 @@ def _staging(parent: Path) -> Iterator[Path]:
         shutil.rmtree(staging, ignore_errors=True)
 
 
+@contextmanager
+def _folder_locked(parent: Path) -> Iterator[None]:
+    """An exclusive flock on the folder itself (no file is added to it) while a staging
+    folder is created and locked, and abandoned ones are looked for: a staging folder found
+    then without its lock is one whose creator died before locking it."""
+    fd = os.open(parent, os.O_RDONLY)
+    try:
+        deadline = time.monotonic() + CREATION_LOCK_WAIT_S
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise InterchangeError([f"{parent} is in use by another regen (a campaign being run or "
+                                            "recorded into it): wait for it to finish, or choose another folder"]) from None
+                time.sleep(0.01)
+        yield
+    finally:
+        os.close(fd)
+
+
 def _remove_abandoned_staging(parent: Path) -> None:
+    """Staging folders nobody holds (the caller holds the folder's lock)."""
     for folder in parent.glob(STAGING_PREFIX + "*"):
         try:
             with open(folder / STAGING_LOCK, "rb") as lock:
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             continue  # a live import or export
-        except FileNotFoundError:  # killed before it took its lock, or about to take it
-            if time.time() - folder.stat().st_mtime < STAGING_GRACE_S:
-                continue
+        except FileNotFoundError:
+            pass  # its creator died between creating and locking it
         shutil.rmtree(folder, ignore_errors=True)
 
 
