@@ -7,8 +7,8 @@ L-stable linearly-implicit method needs no Newton iterations: one 6x6 LU factori
 and two solves per step. The exact Jacobian keeps its order; the embedded first-order
 solution gives the error estimate, so the step grows to milliseconds on the smooth parts
 of a cycle and shrinks at valve openings. Output at the requested sample rate comes from
-cubic Hermite interpolation between steps, and every derived channel (model/derived.py) is
-computed at each output sample in the same pass, into preallocated rows.
+cubic Hermite interpolation between steps; the derived channels (model/derived.py) are
+computed from the stored states afterwards, in one compiled loop over the block.
 
 ROS2 (Verwer, Spee, Blom, Hundsdorfer, SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt 2,
 applied to the autonomous system with time as an extra state (so df/dt enters exactly):
@@ -25,7 +25,6 @@ import math
 import numpy as np
 
 from model.compiled import jit
-from model.derived_kernel import derive
 from model.system import N_STATES, evaluate
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -36,7 +35,9 @@ N_STATS = 4
 
 @jit
 def _lu_factor(m, piv) -> None:
-    n = m.shape[0]
+    """LU with partial pivoting of the N_STATES x N_STATES m, in place. The size is the
+    compile-time constant, not m.shape[0], so that the compiler unrolls the short loops."""
+    n = N_STATES
     for k in range(n):
         p = k
         big = abs(m[k, k])
@@ -59,7 +60,8 @@ def _lu_factor(m, piv) -> None:
 
 @jit
 def _lu_solve(m, piv, b) -> None:
-    n = m.shape[0]
+    """Solve with _lu_factor's m and piv, b in place."""
+    n = N_STATES
     for k in range(n):
         p = piv[k]
         if p != k:
@@ -86,16 +88,13 @@ def _input(t, t0, dt, xs, vs, accs):
 
 
 @jit
-def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, out_ch, stats):
+def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
     """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
 
     xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out_y[k] receives the state
-    at t0 + (k+1) dt and, unless out_ch has no rows, out_ch[:, k] every derived channel
-    there (out_ch: (N_CHANNELS, n) or (0, 0) for the states alone). Returns the step size
-    to continue with. stats counts right-hand-side and Jacobian evaluations, steps and
+    at t0 + (k+1) dt. Returns the step size to continue with. stats counts right-hand-side and Jacobian evaluations, steps and
     rejected steps.
     """
-    with_channels = out_ch.shape[0] > 0
     n_out = len(xs) - 1
     t_end = t0 + n_out * dt
     f = np.empty(N_STATES)
@@ -153,15 +152,13 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, out_c
             stats[2] += 1
             t_step_end = t + h
             while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
-                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y[next_out])
-                if with_channels:
-                    derive(out_y[next_out], xs[next_out + 1], vs[next_out + 1], c, out_ch, next_out)
+                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y, next_out)
                 next_out += 1
             t = t_step_end
             y[:] = y_new
-            f[:] = f_new
-            ft[:] = ft_new
-            jac[:, :] = jac_new
+            f, f_new = f_new, f  # the accepted step's evaluation becomes the present one
+            ft, ft_new = ft_new, ft
+            jac, jac_new = jac_new, jac
         else:
             stats[3] += 1
         h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
@@ -169,12 +166,13 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, out_c
 
 
 @jit
-def _hermite(y0, f0, y1, f1, t, h, t_out, out) -> None:
-    """Cubic Hermite interpolation of the step [t, t+h] at t_out."""
+def _hermite(y0, f0, y1, f1, t, h, t_out, out, row) -> None:
+    """Cubic Hermite interpolation of the step [t, t+h] at t_out, into out[row] (indexed,
+    not a view of the row: no reference counting per output sample)."""
     s = (t_out - t) / h
     h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
     h10 = s * (1.0 - s) ** 2
     h01 = s * s * (3.0 - 2.0 * s)
     h11 = s * s * (s - 1.0)
-    for i in range(len(out)):
-        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+    for i in range(out.shape[1]):
+        out[row, i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
