@@ -43,10 +43,14 @@ from daq.stream_decoder import StreamDecoder
 
 CONNECT_TIMEOUT_S = 2.0
 PROFILE_POINTS_PER_FRAME = 30
-BLOCK_MAX_FRAMES = 3334
-"""A block holds at most a second of the 10 kHz stream,"""
+BLOCK_MAX_S = 0.25
+"""A block holds at most a quarter second of the stream at any rate (the interlock and
+Ctrl-C act between blocks, so they act within that much rig time; a block of a 1 kHz
+stream could otherwise hold 10 s),"""
 BLOCK_MIN_S = 0.05
 """and, if they come within 0.1 s, at least 50 ms of samples."""
+BLOCK_MAX_FRAMES = 3334
+"""What the stream's end drains at a time."""
 STOP_TIMEOUT_S = 1.0
 T = TypeVar("T")
 
@@ -125,6 +129,7 @@ class CanSensorStream:
         self._calibration = calibration
         self._decoder: StreamDecoder | None = None
         self._min_frames = 1
+        self._max_frames = BLOCK_MAX_FRAMES
 
     @property
     def streaming(self) -> bool:
@@ -143,7 +148,9 @@ class CanSensorStream:
             self._link.accept_sensor_frames = False
             raise
         self._decoder = StreamDecoder(self._link.codec.sensor, float(rate_hz), self._calibration)
-        self._min_frames = max(1, int(rate_hz * BLOCK_MIN_S) // self._link.codec.sensor.samples_per_frame)
+        per_frame = self._link.codec.sensor.samples_per_frame
+        self._min_frames = max(1, int(rate_hz * BLOCK_MIN_S) // per_frame)
+        self._max_frames = max(self._min_frames, math.ceil(rate_hz * BLOCK_MAX_S / per_frame))
 
     def stop(self) -> None:
         """Stop acquisition; samples lost after the last one received become a gap event."""
@@ -159,7 +166,7 @@ class CanSensorStream:
     def blocks(self, timeout_s: float = 2.0) -> Iterator[SensorBlock]:
         while self._decoder is not None:
             decoder = self._decoder
-            payloads = self._link.take_sensor_frames(self._min_frames, BLOCK_MAX_FRAMES, timeout_s)
+            payloads = self._link.take_sensor_frames(self._min_frames, self._max_frames, timeout_s)
             if not payloads:
                 raise NodeLost(f"sensor: no SENSOR_DATA for {timeout_s:g} s while streaming")
             blocks, reports = decoder.decode(payloads)

@@ -103,10 +103,9 @@ def test_hidden_overrides_change_the_physics_only():
     for overrides in ({}, {"c_v_nm_s_rad": 0.05}):
         with simulated_rig(hidden_overrides=overrides) as (_, rig, __):
             rig.load_bank.set_resistance_ohm(20.0)
-            rig.sensors.start(1000)
             rig.actuator.sine(1.0, 0.025)
-            rig.wait_s(2.0)
-            blocks = take(rig, 2000)
-            speeds.append(np.mean(np.concatenate([b.channels["speed_rad_s"][-1000:] for b in blocks])))
+            rig.sensors.start(1000)  # the recording starts from rest with the motion (reproducible)
+            speed = np.concatenate([b.channels["speed_rad_s"] for b in take(rig, 5000)])
+            speeds.append(np.mean(speed[2000:5000]))  # three whole cycles after two of spin-up
             assert "c_v_nm_s_rad" not in repr(vars(rig))
     assert speeds[1] < 0.95 * speeds[0]
