@@ -12,9 +12,8 @@ from __future__ import annotations
 import math
 import os
 
-import numpy as np
-
 from campaign.analysis.usable import Unusable
+from campaign.planning.runs import known
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
 from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
@@ -55,13 +54,12 @@ def _unusable(run: RunFile) -> str | None:
 
 def measured_run(run: RunFile) -> MeasuredRun:
     """One run file read into memory as the diagnosis sees it."""
-    cond = run.conditions
     return MeasuredRun(
         run_id=_unique_id(run), kind=run.kind, time_s=run.time_s(),
         channels={name: run.channel(name) for name in run.channel_names},
         sample_rate_hz=run.sample_rate_hz,
-        load_ohm=_number(cond.get("load_ohm")), accumulator_l=float(run.condition("accumulator_l") or math.nan),
-        frequency_hz=_number(cond.get("frequency_hz")), amplitude_m=_number(cond.get("amplitude_m")),
+        load_ohm=run.condition("load_ohm"), accumulator_l=known(run.condition("accumulator_l"), "accumulator_l"),
+        frequency_hz=run.condition("frequency_hz"), amplitude_m=run.condition("amplitude_m"),
         quantisation={name: info.quantisation_step for name, info in run.channel_info.items()
                       if math.isfinite(info.quantisation_step)},
     )
@@ -70,9 +68,3 @@ def measured_run(run: RunFile) -> MeasuredRun:
 def _unique_id(run: RunFile) -> str:
     return f"{run.campaign_id}/{run.run_id}" if run.campaign_id else run.run_id
 
-
-def _number(value: object) -> float | None:
-    if value is None:
-        return None
-    value = float(value)  # type: ignore[arg-type]
-    return value if np.isfinite(value) else None

@@ -11,7 +11,7 @@ longest stretch of consecutive, finite samples.
 from __future__ import annotations
 
 import os
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -200,14 +200,14 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
     lo, hi = longest_clean_stretch(seq, data)
     if (hi - lo) / run.sample_rate_hz < MIN_DURATION_S:
         return f"shorter than {MIN_DURATION_S:g} s of consecutive, finite samples"
-    c = _numbers(run.conditions)
-    rpm = c.get("drive_speed_rpm")
+    c = run.condition
+    rpm = c("drive_speed_rpm")
     try:
         return reduce_run(
             run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
-            t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c.get("load_ohm"),
-            frequency_hz=c.get("frequency_hz"), amplitude_m=c.get("amplitude_m"),
-            accumulator_l=c.get("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
+            t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c("load_ohm"),
+            frequency_hz=c("frequency_hz"), amplitude_m=c("amplitude_m"),
+            accumulator_l=c("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
@@ -225,8 +225,3 @@ def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple
             if stop - start > best[1] - best[0]:
                 best = (a + int(start), a + int(stop))
     return best
-
-
-def _numbers(conditions: Mapping[str, object]) -> dict[str, float]:
-    """A run file's conditions that are numbers (the unit-named ones analyses read)."""
-    return {k: float(v) for k, v in conditions.items() if isinstance(v, int | float) and not isinstance(v, bool)}

@@ -70,7 +70,7 @@ def write_json(path: Path, document: Any) -> None:
     replaced) when `path` is a link or not a regular file, such as /dev/stdout or a pipe."""
     import json
 
-    from daq.atomic import jsonable, write_json_atomic
+    from daq.atomic import jsonable, write_atomic
 
     text = json.dumps(jsonable(document), indent=2) + "\n"
     if str(path) == "-":
@@ -82,7 +82,7 @@ def write_json(path: Path, document: Any) -> None:
             file.write(text)
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(path, document)
+        write_atomic(path, text)
     console.print(f"wrote {path}", markup=False)
 
 

@@ -118,7 +118,6 @@ def lead_in(displacement_m: np.ndarray, cycle_samples: int, cycles: int) -> np.n
 
 def _check(run: RunFile) -> tuple[float, float]:
     """The excitation period and the accumulator, or why the run cannot be predicted."""
-    c = run.conditions
     if run.kind not in KINDS:
         raise NotComparable(f"kind {run.kind} is not predicted here (only {', '.join(KINDS)} runs)")
     if run.state != "complete":
@@ -127,11 +126,12 @@ def _check(run: RunFile) -> tuple[float, float]:
     if missing:
         raise NotComparable(f"no {' or '.join(missing)} channel: the prediction is driven by the displacement "
                             "and settles on the speed")
-    if not c.get("frequency_hz") or not c.get("accumulator_l"):
+    frequency_hz, accumulator_l = run.condition("frequency_hz"), run.condition("accumulator_l")
+    if not frequency_hz or not accumulator_l:
         raise NotComparable("no frequency_hz or accumulator_l in its conditions")
-    if run.kind == "sine" and not c.get("load_ohm"):
+    if run.kind == "sine" and not run.condition("load_ohm"):
         raise NotComparable("a sine run without load_ohm in its conditions")
-    return 1.0 / float(run.condition("frequency_hz") or math.nan), float(run.condition("accumulator_l") or math.nan)
+    return 1.0 / frequency_hz, accumulator_l
 
 
 def _measured(run: RunFile, names: list[str]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
