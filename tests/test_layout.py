@@ -42,7 +42,7 @@ GRAPH = _graph()
 
 def test_the_graph_is_read():
     assert len(GRAPH) > 100
-    assert "model.system" in GRAPH["model.solver"] or any(m.startswith("model.") for m in GRAPH["model.solver"])
+    assert "campaign.planning.runs" in GRAPH["campaign.planning.plan"]  # an edge the source has
 
 
 def test_model_imports_neither_daq_nor_campaign():
