@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from model import Experiment, Sine, load_parameters, simulate
+from model.comparison.grid import PreparedRun
+from model.comparison.measured_run import MeasuredRun
+from model.comparison.noise import noise_std
 from model.diagnosis.balances import TERMS, BalanceData
-from model.diagnosis.comparison import PreparedRun
-from model.diagnosis.noise import noise_std
-from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import compare, units
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs

@@ -15,10 +15,10 @@ import pytest
 
 from campaign.execution.simulated_run import run_conditions, write_solution
 from campaign.report import ReportError, write_report
-from campaign.report.metrics import nrmse
-from campaign.report.prediction import LEAD_IN_CYCLES, lead_in, lead_in_cycles
-from campaign.report.runs import compare_archive
-from campaign.report.selection import by_accumulator, by_excitation, by_load
+from campaign.report.archive_comparison import compare_archive
+from campaign.report.figure_runs import by_accumulator, by_excitation, by_load
+from campaign.report.run_comparison import LEAD_IN_CYCLES, lead_in, lead_in_cycles
+from campaign.report.run_table import nrmse
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import write_run
 from model import Experiment, Hold, Sine, Solution, simulate

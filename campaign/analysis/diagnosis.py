@@ -16,7 +16,7 @@ from campaign.analysis.usable import Unusable
 from campaign.planning.runs import known
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
-from model.diagnosis.runs import HYDRAULIC_KINDS, MeasuredRun
+from model.comparison.measured_run import HYDRAULIC_KINDS, MeasuredRun
 from model.progress import Progress, counted
 
 

@@ -18,6 +18,7 @@ from campaign.report.html import Cell, Section, Table, document
 from campaign.report.plotting import COLOURS, ReportFigure, legend_below, new_figure, rendered
 from campaign.report.shading import SHADING_RULE, nrmse_cell
 from daq.atomic import write_atomic
+from model.comparison.measured_run import COMPARED_CHANNELS, MeasuredRun
 from model.diagnosis import Diagnosis
 from model.diagnosis.balances import BALANCE_UNITS, balance_data
 from model.diagnosis.findings import held_out_nrmse
@@ -28,7 +29,6 @@ from model.diagnosis.metrics import (
     condition_dependence,
     cycle_residual,
 )
-from model.diagnosis.runs import COMPARED_CHANNELS, MeasuredRun
 from model.diagnosis.sparse import term_prediction
 from model.progress import Progress, counted
 

@@ -9,15 +9,15 @@ import numpy as np
 
 from campaign.analysis.identification import ArchiveIdentification
 from campaign.analysis.usable import Unusable
-from campaign.report import selection
+from campaign.report import figure_runs
 from campaign.report.acceptance import FAIL, PASS, Verdict
+from campaign.report.archive_comparison import ArchiveComparison
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
-from campaign.report.metrics import FLAT_FRACTION
 from campaign.report.plotting import ReportFigure, conditions_label, decimals_for, unit_text
-from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_comparison import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
 from campaign.report.run_index import IndexedRun
-from campaign.report.runs import ArchiveComparison
+from campaign.report.run_table import FLAT_FRACTION
 from campaign.report.shading import SHADING_RULE, nrmse_cell
 from campaign.report.validation_figures import (
     accumulator_figure,
@@ -150,8 +150,8 @@ def identification_section(result: ArchiveIdentification | None, problem: str, b
 
 def over_time_sections(comparison: ArchiveComparison) -> list[Section]:
     runs = comparison.traces
-    excitations = selection.by_excitation(runs)
-    loads = selection.by_load(runs)
+    excitations = figure_runs.by_excitation(runs)
+    loads = figure_runs.by_load(runs)
     by_excitation: list = [
         time_figure("fig11-pressure", "Predicted and measured motor inlet pressure", "Fig 11", "p_motor_pa",
                     excitations, "Motor inlet pressure (bar, gauge) at each excitation, each at its lowest load and "
@@ -187,7 +187,7 @@ def force_loops(name: str, title: str, paper: str, runs: list, varied: str) -> R
 
 
 def accumulator_section(comparison: ArchiveComparison) -> Section:
-    runs = selection.by_accumulator(comparison.traces)
+    runs = figure_runs.by_accumulator(comparison.traces)
     metrics = comparison.metrics_by_run
     if runs:
         blocks: list = [accumulator_figure(runs, metrics),

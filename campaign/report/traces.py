@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from campaign.report.prediction import Comparison
+from campaign.report.run_comparison import Comparison
 from model.thinning import thinned
 
 TIME_CYCLES = 3

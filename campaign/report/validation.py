@@ -22,11 +22,11 @@ from campaign.analysis.identification import (
 from campaign.analysis.usable import Unusable
 from campaign.report import sections
 from campaign.report.acceptance import Verdict, judge, load_acceptance
+from campaign.report.archive_comparison import ArchiveComparison, compare_archive
 from campaign.report.html import Section, document
 from campaign.report.plotting import ReportFigure
-from campaign.report.prediction import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_comparison import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
 from campaign.report.run_index import IndexedRun, run_index
-from campaign.report.runs import ArchiveComparison, compare_archive
 from daq.atomic import write_atomic, write_json_atomic
 from model import load_parameters
 from model.identification import IdentificationError

@@ -7,8 +7,8 @@ their terms), evidence (what the balances say about a candidate), selection (ran
 forward selection), gain (power and efficiency), findings (the JSON), diagnose (all of it).
 """
 
+from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.diagnose import Diagnosis, Settings, diagnose
-from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.split import Split, SplitError
 
 __all__ = ["Diagnosis", "MeasuredRun", "Settings", "Split", "SplitError", "diagnose"]

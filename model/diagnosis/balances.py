@@ -44,9 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from model.comparison.measured_run import MeasuredRun
 from model.compiled import jit
 from model.components import accumulator, bulk_modulus, cylinder, motor, rotor
-from model.diagnosis.runs import MeasuredRun
 from model.differentiate import smooth_derivatives
 from model.parameters import ParameterSet
 from model.system import Constants, build_constants

@@ -18,8 +18,9 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+from model.comparison.grid import DEFAULT_RATE_HZ, PreparedRun, prepare
+from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.balances import BalanceData, balance_data
-from model.diagnosis.comparison import DEFAULT_RATE_HZ, PreparedRun, prepare
 from model.diagnosis.discrepancy import describe, model_error
 from model.diagnosis.evidence import balance_evidence
 from model.diagnosis.findings import (
@@ -31,7 +32,6 @@ from model.diagnosis.findings import (
 from model.diagnosis.fitting import FitOutcome
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
-from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.selection import (
     DEFAULT_MAX_CAUSES,
     Round,

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from model.diagnosis.comparison import PreparedRun, nrmse
+from model.comparison.grid import PreparedRun, nrmse
 from model.diagnosis.metrics import PHASE_BINS, cycle_residual
 
 Predictions = Mapping[str, Mapping[str, np.ndarray]]

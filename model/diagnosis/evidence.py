@@ -26,10 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model.comparison.grid import PreparedRun
+from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.balances import TERMS, balance_data
-from model.diagnosis.comparison import PreparedRun
 from model.diagnosis.refill import refill_error
-from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.sparse import SelectedTerm, SparseFit, sparse_fit
 from model.mechanisms import Mechanism, signature_owners
 from model.parameters import ParameterSet

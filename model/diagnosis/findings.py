@@ -16,8 +16,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from model.comparison.grid import PreparedRun, nrmse
 from model.diagnosis.balances import BALANCE_UNITS, TERMS, BalanceData
-from model.diagnosis.comparison import PreparedRun, nrmse
 from model.diagnosis.evidence import (
     SIGNATURE,
     calibrated_parameter,

@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import OptimizeResult, least_squares
 
-from model.diagnosis.comparison import PreparedRun, at_samples
-from model.diagnosis.prediction import predict
+from model.comparison.grid import PreparedRun, at_samples
+from model.comparison.prediction import predict
 from model.mechanisms import (
     MECHANISM_BY_ID,
     Extension,

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import comparison
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
 
 MAX_LAG_S = 0.05
 PHASE_BINS = 50

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
 
 CHAMBERS = ("p_cap_pa", "p_rod_pa")
 

@@ -24,10 +24,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
+from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
 from model.diagnosis.fitting import FitOutcome, FitTask, fit
-from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
 from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, Extension, confounded_with

@@ -56,7 +56,7 @@ import numpy as np
 from scipy.stats import norm
 from scipy.stats import t as student_t
 
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
 
 ALPHA = 0.01
 """Family-wise significance level against the noise; divided among the candidates tested together."""

@@ -18,7 +18,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from model.diagnosis.runs import MeasuredRun
+from model.comparison.measured_run import MeasuredRun
 
 CONDITIONS = ("load_ohm", "accumulator_l", "frequency_hz", "amplitude_m")
 DEFAULT_TRAIN_FRACTION = 0.7

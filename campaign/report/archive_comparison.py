@@ -7,8 +7,8 @@ import os
 from dataclasses import dataclass, field
 
 from campaign.analysis.usable import Unusable, damaged
-from campaign.report.metrics import run_metrics
-from campaign.report.prediction import NotComparable, compare_run
+from campaign.report.run_comparison import NotComparable, compare_run
+from campaign.report.run_table import run_metrics
 from campaign.report.traces import RunTraces, run_traces
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFileError

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from campaign.report.prediction import POWER, Comparison
+from campaign.report.run_comparison import POWER, Comparison
 from daq.channels import CHANNEL_BY_NAME
 from model import comparison
 from model.etav import measured_volumetric_efficiency

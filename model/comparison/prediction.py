@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from model.diagnosis.comparison import PreparedRun
+from model.comparison.grid import PreparedRun
 from model.parameters import ParameterSet
 from model.simulator import Simulator
 from model.system import Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import comparison
-from model.diagnosis.noise import noise_std
-from model.diagnosis.runs import MeasuredRun
+from model.comparison import convention as comparison
+from model.comparison.measured_run import MeasuredRun
+from model.comparison.noise import noise_std
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
