@@ -11,13 +11,10 @@ import shutil
 import numpy as np
 import pytest
 
-from campaign.analysis.identification import (
-    identified_parameters,
-    identify_archive,
-    longest_clean_stretch,
-)
+from campaign.analysis.identification import identified_parameters, identify_archive
 from daq.archive import Archive
 from model import load_parameters
+from model.comparison.measured_run import longest_clean_stretch
 from model.identification import IdentificationError, fit_electrical_grid, reduce_run
 from model.identification.statistics import integrated_autocorrelation_time
 from tests.blind_archive import build, round_trip, true_mean

@@ -17,11 +17,11 @@ from campaign.execution.simulated_run import run_conditions, write_solution
 from campaign.report import ReportError, write_report
 from campaign.report.archive_comparison import compare_archive
 from campaign.report.figure_runs import by_accumulator, by_excitation, by_load
-from campaign.report.run_comparison import LEAD_IN_CYCLES, lead_in, lead_in_cycles
 from campaign.report.run_table import nrmse
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import write_run
 from model import Experiment, Hold, Sine, Solution, simulate
+from model.comparison.prediction import LEAD_IN_CYCLES, RTOL, lead_in, lead_in_cycles
 
 RATE_HZ = 1000.0
 SINE_S = 6.0
@@ -41,11 +41,15 @@ WRONG = {"k_v": 1.10, "c_v_nm_s_rad": 1.5, "eta_v_nominal": 0.95}
 @pytest.fixture(scope="session")
 def archive(tmp_path_factory, params) -> Path:
     """Noise-free runs simulated with the paper's parameters: loads 20 and 40 ohm,
-    accumulators 0.16 and 0.32 L, open circuit, and offline runs (enough to identify)."""
+    accumulators 0.16 and 0.32 L, open circuit, and offline runs (enough to identify).
+    Integrated as tightly as the report predicts, so that a comparison sees the model, not
+    the integrator: at simulate()'s default tolerance the open-circuit run's two-cycle
+    swing is off the converged one by 3 % NRMSE in speed."""
     folder = tmp_path_factory.mktemp("report") / "archive"
     for run_id, load, acc, start_s in SINE_RUNS:
         kind = "sine" if load else "open_circuit"
-        solution = simulate(params, Experiment(kind, Sine(1.0, 0.025), load, acc, start_s + SINE_S), RATE_HZ)
+        experiment = Experiment(kind, Sine(1.0, 0.025), load, acc, start_s + SINE_S)
+        solution = simulate(params, experiment, RATE_HZ, rtol=RTOL)
         write_recorded(folder / f"{run_id}.h5", solution, run_id, start_s)
     for run_id, rpm, load in OFFLINE_RUNS:
         experiment = Experiment("offline_generator", Hold(), load, 0.16, 2.0, drive_speed_rad_s=rpm * np.pi / 30)
@@ -138,9 +142,7 @@ def test_true_parameters_predict_the_noise_free_runs_closely(true_metrics):
     for row in true_metrics["runs"]:
         values = {ch: v for ch, v in row["nrmse"].items() if v is not None}
         assert {"p_motor_pa", "speed_rad_s", "force_n"} <= set(values)
-        # an open-circuit run swings between two cycles near the accumulator's pre-charge: sensitive to the
-        # displacement's filtering, which the model's own run did not go through
-        assert max(values.values()) < (0.005 if row["kind"] == "sine" else 0.05), (row["run_id"], values)
+        assert max(values.values()) < 0.005, (row["run_id"], values)
         assert row["eta_v"]["predicted"] == pytest.approx(row["eta_v"]["measured"], abs=0.005)
         if row["mean_power_w"]["measured"] is not None:
             assert row["mean_power_w"]["predicted"] == pytest.approx(row["mean_power_w"]["measured"], rel=0.01)
@@ -203,8 +205,8 @@ def test_nrmse_is_rms_error_over_the_measured_range():
 
 
 def test_only_a_record_in_motion_gets_a_lead_in(true_metrics):
-    assert lead_in_cycles(np.array([0.0, 1.0])) == (0,)
-    assert lead_in_cycles(np.array([90.0, 91.0])) == (LEAD_IN_CYCLES, LEAD_IN_CYCLES + 1)
+    assert lead_in_cycles(1.0) == (0,)
+    assert lead_in_cycles(-90.0) == (LEAD_IN_CYCLES, LEAD_IN_CYCLES + 1)
     windows = {row["run_id"]: row["window_s"] for row in true_metrics["runs"]}
     assert windows["sine-20ohm-032l"][0] >= 6.0  # the run's own clock: recorded from 6 s
 

@@ -14,11 +14,10 @@ import os
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
-import numpy as np
-
 from campaign.analysis.usable import Unusable, damaged
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
+from model.comparison.measured_run import longest_clean_stretch
 from model.etav import (
     by_accumulator,
     flow_runs,
@@ -211,17 +210,3 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
-
-
-def longest_clean_stretch(seq: np.ndarray, data: dict[str, np.ndarray]) -> tuple[int, int]:
-    """[lo, hi) of the longest run of consecutive sequence numbers with every value finite."""
-    good = np.logical_and.reduce([np.isfinite(v) for v in data.values()]) if data else np.ones(seq.size, bool)
-    breaks = np.flatnonzero(np.diff(seq.astype(np.int64)) != 1) + 1
-    best = (0, 0)
-    for a, b in zip(np.r_[0, breaks], np.r_[breaks, seq.size]):
-        padded = np.r_[False, good[a:b], False]
-        edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-        for start, stop in zip(edges[::2], edges[1::2]):
-            if stop - start > best[1] - best[0]:
-                best = (a + int(start), a + int(stop))
-    return best

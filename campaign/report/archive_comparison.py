@@ -7,7 +7,7 @@ import os
 from dataclasses import dataclass, field
 
 from campaign.analysis.usable import Unusable, damaged
-from campaign.report.run_comparison import NotComparable, compare_run
+from campaign.report.run_comparison import compare_run
 from campaign.report.run_table import run_metrics
 from campaign.report.traces import RunTraces, run_traces
 from daq.archive import Archive, DamagedRun
@@ -42,11 +42,10 @@ def compare_archive(root: str | os.PathLike, params: ParameterSet, progress: Pro
             continue
         try:
             comparison = compare_run(run, params)
-        except NotComparable as exc:
-            out.skipped.append(Unusable(run.run_id, str(run.path), str(exc)))
-            continue
         except RunFileError as exc:
-            out.skipped.append(Unusable(run.run_id, str(run.path), f"damaged: {exc}"))
+            comparison = Unusable(run.run_id, str(run.path), f"damaged: {exc}")
+        if isinstance(comparison, Unusable):
+            out.skipped.append(comparison)
             continue
         out.metrics.append(run_metrics(comparison, params))
         out.traces.append(run_traces(comparison))

@@ -15,7 +15,7 @@ from campaign.report.archive_comparison import ArchiveComparison
 from campaign.report.html import Cell, Section, Table
 from campaign.report.identification_figures import identification_figures
 from campaign.report.plotting import ReportFigure, conditions_label, decimals_for, unit_text
-from campaign.report.run_comparison import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_comparison import COMPARISON_RATE_HZ
 from campaign.report.run_index import IndexedRun
 from campaign.report.run_table import FLAT_FRACTION
 from campaign.report.shading import SHADING_RULE, nrmse_cell
@@ -25,6 +25,7 @@ from campaign.report.validation_figures import (
     loops_figure,
     time_figure,
 )
+from model.comparison.prediction import LEAD_IN_CYCLES
 from model.identification import Estimate
 from model.parameters import ParameterSet
 
@@ -49,12 +50,13 @@ IDENTIFIED = (  # parameter, what, paper equation and figure, the paper's value
 def method_section(params_origin: str) -> Section:
     return Section("method", "How measured and predicted are compared", [
         f"Prediction: {params_origin}. Each sine and open-circuit run is predicted by the model driven by the run's "
-        f"own measured displacement (block-averaged to at most {COMPARISON_RATE_HZ:g} Hz, then low-pass filtered at "
-        "30 Hz and differentiated for the velocity). The model starts from rest, so the displacement is preceded by "
-        f"{LEAD_IN_CYCLES} copies of the run's last whole cycle; the settled response is compared over the run's "
+        "own measured displacement (low-pass filtered at 30 Hz and differentiated for the velocity), both compared "
+        f"on a grid of block means of at most {COMPARISON_RATE_HZ:g} Hz. The model starts from rest, so a run "
+        f"recorded in motion is preceded by {LEAD_IN_CYCLES} copies of its last whole cycle; the settled response is "
+        "compared over the run's "
         "settled whole cycles (those after which every cycle's mean shaft speed stays within 0.5 % of the last "
         "one's).",
-        "NRMSE per channel = RMS(predicted − measured) / (max − min of measured), over those cycles: 0 is a "
+        "NRMSE per channel = RMS(measured − predicted) / (max − min of measured), over those cycles: 0 is a "
         "perfect prediction; a prediction right on average that misses the ripple scores about 0.3. A channel "
         f"whose measured range is below {100 * FLAT_FRACTION:g} % of its sensor's full scale (the current of an "
         "open-circuit run) has no NRMSE (shown as —).",

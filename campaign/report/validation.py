@@ -25,17 +25,18 @@ from campaign.report.acceptance import Verdict, judge, load_acceptance
 from campaign.report.archive_comparison import ArchiveComparison, compare_archive
 from campaign.report.html import Section, document
 from campaign.report.plotting import ReportFigure
-from campaign.report.run_comparison import COMPARISON_RATE_HZ, LEAD_IN_CYCLES
+from campaign.report.run_comparison import COMPARISON_RATE_HZ
 from campaign.report.run_index import IndexedRun, run_index
 from daq.atomic import write_atomic, write_json_atomic
 from model import load_parameters
+from model.comparison.prediction import LEAD_IN_CYCLES
 from model.identification import IdentificationError
 from model.parameters import ParameterSet
 from model.progress import Progress, Stages, counted, stage
 
 HTML_NAME = "report.html"
 METRICS_NAME = "metrics.json"
-NRMSE_DEFINITION = ("sqrt(mean((predicted - measured)^2)) / (max(measured) - min(measured)) per channel over the "
+NRMSE_DEFINITION = ("sqrt(mean((measured - predicted)^2)) / (max(measured) - min(measured)) per channel over the "
                     "run's settled whole cycles; null where the measured range is below 0.1 % of the sensor's "
                     "full scale")
 
@@ -162,7 +163,7 @@ def _metrics_json(archive, params: ParameterSet, origin: str, comparison: Archiv
         "parameters": {"name": params.name, "origin": origin},
         "nrmse_definition": NRMSE_DEFINITION,
         "comparison": {"rate_hz_max": COMPARISON_RATE_HZ, "lead_in_cycles": LEAD_IN_CYCLES,
-                       "window": "settled whole cycles (model.identification.records.settled_window)"},
+                       "window": "settled whole cycles (model.comparison.window, Start.SETTLED)"},
         "verdict": verdict.to_json(),
         "runs": comparison.metrics,
         "run_index": [r.to_json() for r in index],

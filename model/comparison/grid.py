@@ -1,14 +1,27 @@
-"""Prediction against measurement, sample by sample, on a decimated grid.
+"""A measured run prepared for comparison with the model, sample by sample, on a grid.
 
 Each run is prepared once: the model's input (the measured displacement, its velocity and
-acceleration, model/differentiate.py) on a uniform grid at ``rate_hz``, and the recorded
-samples that fall on that grid. The diagnosis compares at 1 kHz by default: the rig's
-signals have no content the model resolves above a few hundred hertz, the measurement
-noise stays white (every tenth 10 kHz sample, not averages), and the model's cost is set
-by its own adaptive steps, not by the output rate.
+acceleration, model/differentiate.py, filtered at the run's own rate) on a uniform grid at
+``rate_hz``, and the recorded samples that fall on that grid. Both reports compare at
+1 kHz: the rig's signals have no content the model resolves above a few hundred hertz,
+and the model's cost is set by its own adaptive steps, not by the output rate.
+
+How a 10 kHz run comes down to the grid is the one choice the two reports make apart
+(``Decimation``):
+
+- ``PICK`` (the diagnosis): every tenth sample, not averages, so the measurement noise
+  stays white with the per-sample standard deviation noise_std estimates, which the
+  diagnosis's NRMSE weights and significance tests assume;
+- ``BLOCK_MEAN`` (the validation report): the mean of each block of ten, an anti-alias
+  filter that leaves 0.5-2 Hz signals and their harmonics unchanged and keeps noise out of
+  the figures and the peak values; grid sample k is then the block's centre, and the
+  drive is sampled there, so predicted sample k is still measured sample k.
+
+At 1 kHz or below (a step of one sample) the two are the same.
 
 The first and last ``edge_s`` of a run are left out of the comparison: the zero-phase
-filter that differentiates the displacement is least accurate at the ends.
+filter that differentiates the displacement is least accurate at the ends (a comparison
+over the settled whole cycles, window.py, leaves out more and prepares with edge_s = 0).
 
 A ``sensor_skew`` (model/mechanisms.py) is applied here, not in the model: channel c
 measured with delay tau_c is compared with the prediction at t - tau_c.
@@ -17,8 +30,9 @@ measured with delay tau_c is compared with the prediction at t - tau_c.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
@@ -28,6 +42,13 @@ from model.comparison.noise import noise_std
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
+
+
+class Decimation(Enum):
+    """How the recorded samples come down to the grid (see the module)."""
+
+    PICK = "pick"
+    BLOCK_MEAN = "block mean"
 
 
 @dataclass(frozen=True)
@@ -48,8 +69,11 @@ class PreparedRun:
     """Grid index of each compared sample."""
     measured: dict[str, np.ndarray] = field(repr=False)
     noise_std: dict[str, float] = field(repr=False)
+    """Per recorded sample (on a PICK grid, per compared sample)."""
     scale: dict[str, float] = field(repr=False)
     """Range (max - min) of each measured channel: the NRMSE's normaliser."""
+    start_s: float = 0.0
+    """Grid sample 0 on the run's clock (s): its first recorded sample, or the first block's centre."""
 
     @property
     def channels(self) -> tuple[str, ...]:
@@ -61,7 +85,7 @@ class PreparedRun:
 
     @property
     def time_s(self) -> np.ndarray:
-        """Time of each compared sample from the run's start (s)."""
+        """Time of each compared sample from grid sample 0 (s); start_s + time_s is the run's clock."""
         return self.index / self.rate_hz
 
     @property
@@ -77,28 +101,56 @@ class PreparedRun:
         return 1.0 / (self.index.size * self.scale[channel] ** 2)
 
 
-def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = DEFAULT_EDGE_S) -> PreparedRun:
-    """Decimate a measured run onto the comparison grid and estimate its noise."""
+def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = DEFAULT_EDGE_S,
+            decimation: Decimation = Decimation.PICK, channels: Sequence[str] | None = None) -> PreparedRun:
+    """A measured run on the comparison grid, with its noise estimated; channels: those
+    compared (default run.compared()), kept where every one of them is finite."""
     step = max(1, int(round(run.sample_rate_hz / rate_hz)))
     grid_rate = run.sample_rate_hz / step
     exp = run.experiment()
-    n_grid = int(math.floor(exp.duration_s * grid_rate + 1e-9)) + 1
-    drive = exp.excitation.sample(np.arange(n_grid) / grid_rate)
     seq = run.sequence()
+    names = run.compared() if channels is None else tuple(channels)
+    span = 0 if decimation is Decimation.PICK else step - 1  # recorded samples a grid sample covers beyond its first
+    centre = 0.5 * span
+    n_grid, index, values, keep = _decimated(run, names, step, decimation)
     edge = int(math.ceil(edge_s * run.sample_rate_hz))
-    names = run.compared()
-    keep = (seq % step == 0) & (seq >= edge) & (seq <= seq[-1] - edge)
+    first = index * step
+    keep &= (first >= edge) & (first + span <= seq[-1] - edge)
     for c in names:
-        keep &= np.isfinite(run.channels[c])
-    measured = {c: np.asarray(run.channels[c], dtype=float)[keep] for c in names}
+        keep &= np.isfinite(values[c])
+    measured = {c: values[c][keep] for c in names}
     return PreparedRun(
         run_id=run.run_id, kind=run.kind, load_ohm=run.load_ohm, accumulator_l=run.accumulator_l,
-        frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate, drive=drive,
+        frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate,
+        drive=exp.excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate),
         initial={c: v for c in run.channels if math.isfinite(v := run.initial_value(c))},
-        index=seq[keep] // step, measured=measured,
+        index=index[keep], measured=measured,
         noise_std={c: noise_std(_finite(run.channels[c]), run.quantisation.get(c, math.nan)) for c in names},
         scale={c: _range(measured[c]) for c in names},
+        start_s=float(run.time_s[0]) + centre / run.sample_rate_hz,
     )
+
+
+def _decimated(run: MeasuredRun, names: Sequence[str], step: int, decimation: Decimation,
+               ) -> tuple[int, np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Grid size, each recorded value's grid index, the values and which are on the grid."""
+    seq = run.sequence()
+    if decimation is Decimation.PICK:
+        n_grid = int(seq[-1]) // step + 1
+        return n_grid, seq // step, {c: np.asarray(run.channels[c], dtype=float) for c in names}, seq % step == 0
+    n_grid = (int(seq[-1]) + 1) // step
+    return (n_grid, *_block_means(seq, {c: run.channels[c] for c in names}, step, n_grid))
+
+
+def _block_means(seq: np.ndarray, channels: Mapping[str, np.ndarray], step: int, n_blocks: int,
+                 ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Block index, each channel's block means and which blocks are whole (every sample recorded)."""
+    block = seq // step
+    inside = block < n_blocks
+    counts = np.bincount(block[inside], minlength=n_blocks)
+    means = {c: np.bincount(block[inside], np.asarray(v, dtype=float)[inside], minlength=n_blocks) / np.maximum(counts, 1)
+             for c, v in channels.items()}
+    return np.arange(n_blocks), means, counts == step
 
 
 def _finite(values: np.ndarray) -> np.ndarray:
