@@ -7,7 +7,7 @@ The criteria are a TOML file (campaigns/acceptance.toml is the default, docs/rep
     p_motor_pa = 0.10
 
 A run passes a channel when the channel's NRMSE over the run's settled cycles
-(campaign/report/metrics.py) is at most the channel's limit. A channel without a limit,
+(campaign/report/run_table.py) is at most the channel's limit. A channel without a limit,
 or without an NRMSE (its measured range too small to normalise by), is not judged. A run
 passes when every channel judged in it passes; the archive passes when every compared run
 passes and at least one was judged. Runs the report could not compare are listed, not judged.

@@ -1,7 +1,7 @@
 """The numbers of the report's per-run table, measured beside predicted, over the
-comparison window (the settled whole cycles, campaign/report/prediction.py).
+comparison window (the settled whole cycles, campaign/report/run_comparison.py).
 
-NRMSE of a channel: model/comparison.py's, the one regen uses everywhere (residual =
+NRMSE of a channel: model/comparison/convention.py's, the one regen uses everywhere (residual =
 measured - predicted, RMS over the measured range max - min), over the window,
 
     NRMSE = sqrt(mean((y_meas - y_pred)^2)) / (max(y_meas) - min(y_meas)).

@@ -177,10 +177,10 @@ def at_samples(run: PreparedRun, grid: Mapping[str, np.ndarray], skews_s: Mappin
 
 
 def residuals(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Measured minus predicted (model/comparison.py), per channel, at the compared samples."""
+    """Measured minus predicted (convention.py), per channel, at the compared samples."""
     return {c: comparison.residual(run.measured[c], predicted[c]) for c in run.channels}
 
 
 def nrmse(run: PreparedRun, predicted: Mapping[str, np.ndarray]) -> dict[str, float]:
-    """The NRMSE (model/comparison.py), per channel."""
+    """The NRMSE (convention.py), per channel."""
     return {c: comparison.nrmse(run.measured[c], predicted[c], run.scale[c]) for c in run.channels}

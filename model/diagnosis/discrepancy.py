@@ -2,7 +2,7 @@
 
 The diagnosis's summary leads with this: before naming causes, say how wrong the model
 is. Per channel, the held-out NRMSE (RMS over the held-out runs) in multiples of the
-channel's noise NRMSE (model/diagnosis/noise.py: the error a perfect model would have) and
+channel's noise NRMSE (model/comparison/noise.py: the error a perfect model would have) and
 the RMS error in the channel's unit. Then where it concentrates:
 
 - channel: the one furthest above its noise;

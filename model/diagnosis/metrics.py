@@ -1,7 +1,7 @@
 """What the simulation gets wrong, per run and channel.
 
 - NRMSE: RMS of measured minus predicted over the measured range (max - min), as
-  model/comparison.py defines it for every comparison in regen.
+  model/comparison/convention.py defines it for every comparison in regen.
 - bias: the mean of measured minus predicted, in the channel's unit and as a fraction of
   the range.
 - phase lag: the shift of the prediction that best aligns it with the measurement, in
