@@ -15,7 +15,8 @@ from model import load_parameters
 from model.comparison import nrmse, residual
 from model.comparison.grid import Decimation, prepare
 from model.comparison.measured_run import MeasuredRun
-from model.comparison.window import Start, comparison_window
+from model.comparison.start import PHASES, Start
+from model.comparison.window import comparison_window
 
 RATE_HZ = 10_000.0
 
@@ -68,15 +69,17 @@ def test_a_gap_drops_only_its_samples_or_its_whole_blocks():
 
 
 def test_the_window_is_every_compared_sample_or_the_settled_whole_cycles():
-    grid = prepare(_run(), 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN, channels=("speed_rad_s",))
-    assert comparison_window(grid, Start.MEASURED) == slice(0, grid.index.size)
-    settled = comparison_window(grid, Start.SETTLED)
+    measured = prepare(_run(), 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN, channels=("speed_rad_s",))
+    assert comparison_window(measured) == slice(0, measured.index.size)
+    grid = prepare(_run(), 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN, channels=("speed_rad_s",),
+                   start=Start.SETTLED)
+    settled = comparison_window(grid)
     assert settled.stop == grid.index.size - 200  # EDGE_S = 0.2 s before the end
     assert (settled.stop - 1 - settled.start) % 1000 == 0  # whole 1 s cycles
     gappy = prepare(_run(drop=slice(10_005, 10_012)), 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN,
-                    channels=("speed_rad_s",))
+                    channels=("speed_rad_s",), start=Start.SETTLED)
     with pytest.raises(ValueError, match="clean stretch"):
-        comparison_window(gappy, Start.SETTLED)
+        comparison_window(gappy)
 
 
 def test_the_clean_stretch_is_the_longest_without_gaps_or_nan():
@@ -97,3 +100,18 @@ def test_a_run_the_report_cannot_compare_is_unusable_with_the_reason(tmp_path, k
                      "load_ohm": 20.0, "accumulator_l": 0.16}, kind=kind, sample_rate_hz=RATE_HZ, run_id="r")
     result = compare_run(RunFile(path), load_parameters())
     assert isinstance(result, Unusable) and result.run_id == "r" and reason in result.reason, result
+
+
+def test_a_run_settled_from_rest_in_motion_is_led_in_without_the_filters_edge():
+    run = _run()  # starts at 20 rad/s: in motion
+    settled = prepare(run, 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN, channels=("speed_rad_s",),
+                      start=Start.SETTLED)
+    measured = prepare(run, 1000.0, edge_s=0.0, decimation=Decimation.BLOCK_MEAN, channels=("speed_rad_s",))
+    assert measured.lead_in == () and settled.lead_in[0].size == max(PHASES) * 1000
+    v_true = 2 * np.pi * 0.025 * np.cos(2 * np.pi * settled.start_s)
+    assert abs(settled.drive[1][0] - v_true) < 1e-7 < abs(measured.drive[1][0] - v_true)  # no edge at the seam
+    step = np.max(np.abs(np.diff(settled.drive[0])))
+    assert abs(settled.lead_in[0][-1] - settled.drive[0][0]) <= step * 1.01  # the phase runs on
+    at_rest = MeasuredRun("r", "sine", run.time_s, {**run.channels, "speed_rad_s": np.zeros(run.time_s.size)},
+                          RATE_HZ, 20.0, 0.16, 1.0, 0.025)
+    assert prepare(at_rest, 1000.0, edge_s=0.0, start=Start.SETTLED).lead_in == ()

@@ -21,7 +21,8 @@ from campaign.report.run_table import nrmse
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import write_run
 from model import Experiment, Hold, Sine, Solution, simulate
-from model.comparison.prediction import LEAD_IN_CYCLES, RTOL, lead_in, lead_in_cycles
+from model.comparison.prediction import RTOL
+from model.comparison.start import LEAD_IN_CYCLES, lead_in, lead_in_cycles
 
 RATE_HZ = 1000.0
 SINE_S = 6.0

@@ -11,8 +11,9 @@ signals and their harmonics unchanged). The measured displacement drives the mod
 same grid, so predicted sample k is measured sample k: no interpolation.
 
 Prediction: model.comparison.prediction with Start.SETTLED (from rest, led in by
-LEAD_IN_CYCLES copies of the run's last whole cycle when the record starts in motion, the
-phase of a two-cycle response resolved on the measured speed). Window:
+LEAD_IN_CYCLES copies of the run's last whole cycle when the record starts in motion,
+model.comparison.start; the phase of a two-cycle response resolved on the measured
+speed). Window:
 model.comparison.window's settled whole cycles, found on the measured speed as the
 identification finds them.
 
@@ -32,7 +33,8 @@ from daq.channels import CHANNEL_NAMES
 from daq.runfile import RunFile
 from model.comparison.grid import Decimation, prepare
 from model.comparison.prediction import predict
-from model.comparison.window import Start, comparison_window
+from model.comparison.start import Start
+from model.comparison.window import comparison_window
 from model.parameters import ParameterSet
 
 COMPARISON_RATE_HZ = 1000.0
@@ -87,11 +89,11 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison | Unusable:
     names = [n for n in CHANNEL_NAMES if n in run.channel_info and n != "velocity_m_s"]
     try:
         prepared = prepare(measured_run(run).clean_stretch(names), COMPARISON_RATE_HZ, edge_s=0.0,
-                           decimation=Decimation.BLOCK_MEAN, channels=names)
-        window = comparison_window(prepared, Start.SETTLED)
+                           decimation=Decimation.BLOCK_MEAN, channels=names, start=Start.SETTLED)
+        window = comparison_window(prepared)
     except ValueError as exc:  # too short: for the filter, or for a whole cycle and the window's edges
         return Unusable(run.run_id, str(run.path), str(exc))
-    grid = predict(params, prepared, Start.SETTLED)
+    grid = predict(params, prepared)
     measured = {**prepared.measured, "velocity_m_s": prepared.drive[1][prepared.index]}
     predicted = {n: values[prepared.index] for n, values in grid.items() if n in (*names, *INPUTS)}
     channels = [n for n in names if n not in INPUTS and n in predicted]

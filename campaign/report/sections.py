@@ -25,7 +25,7 @@ from campaign.report.validation_figures import (
     loops_figure,
     time_figure,
 )
-from model.comparison.prediction import LEAD_IN_CYCLES
+from model.comparison.start import LEAD_IN_CYCLES
 from model.identification import Estimate
 from model.parameters import ParameterSet
 

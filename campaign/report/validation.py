@@ -29,7 +29,7 @@ from campaign.report.run_comparison import COMPARISON_RATE_HZ
 from campaign.report.run_index import IndexedRun, run_index
 from daq.atomic import write_atomic, write_json_atomic
 from model import load_parameters
-from model.comparison.prediction import LEAD_IN_CYCLES
+from model.comparison.start import LEAD_IN_CYCLES
 from model.identification import IdentificationError
 from model.parameters import ParameterSet
 from model.progress import Progress, Stages, counted, stage

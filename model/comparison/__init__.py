@@ -7,10 +7,11 @@ report (campaign/report/, regen report). One idea per module:
 - measured_run: MeasuredRun, a recorded run (samples and conditions) and the model's
   experiment driven by its displacement;
 - noise: a channel's measurement noise from its samples;
-- grid: a run prepared onto the comparison grid (PreparedRun);
-- prediction: the model's prediction on that grid, started from the measured state or
-  settled from rest (Start);
-- window: which compared samples a comparison is judged over.
+- start: where the prediction starts (Start: from the measured state, the diagnosis; or
+  settled from rest after a lead-in, the validation report);
+- grid: a run prepared onto the comparison grid for a start (PreparedRun);
+- prediction: the model's prediction on that grid;
+- window: which compared samples a comparison is judged over, by its start.
 """
 
 from model.comparison.convention import measured_range, nrmse, residual

@@ -19,6 +19,11 @@ How a 10 kHz run comes down to the grid is the one choice the two reports make a
 
 At 1 kHz or below (a step of one sample) the two are the same.
 
+Where the prediction will start (start.py) is chosen here too: a run prepared to be
+predicted settled from rest that starts in motion gets its lead-in drive, the run's last
+whole cycle repeated before it and filtered with it at the run's own rate, so the drive
+runs into the record without the filter's edge at its first sample.
+
 The first and last ``edge_s`` of a run are left out of the comparison: the zero-phase
 filter that differentiates the displacement is least accurate at the ends (a comparison
 over the settled whole cycles, window.py, leaves out more and prepares with edge_s = 0).
@@ -39,6 +44,9 @@ import numpy as np
 from model.comparison import convention as comparison
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
+from model.comparison.start import Start, lead_in, lead_in_cycles
+from model.excitation import MeasuredDisplacement
+from model.experiment import Experiment
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
@@ -74,6 +82,10 @@ class PreparedRun:
     """Range (max - min) of each measured channel: the NRMSE's normaliser."""
     start_s: float = 0.0
     """Grid sample 0 on the run's clock (s): its first recorded sample, or the first block's centre."""
+    start: Start = Start.MEASURED
+    lead_in: tuple[np.ndarray, ...] = field(default=(), repr=False)
+    """Start.SETTLED, a run that starts in motion: the drive over the most lead-in cycles
+    start.lead_in_cycles tries, on the grid before sample 0 (empty: no lead-in)."""
 
     @property
     def channels(self) -> tuple[str, ...]:
@@ -102,9 +114,11 @@ class PreparedRun:
 
 
 def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = DEFAULT_EDGE_S,
-            decimation: Decimation = Decimation.PICK, channels: Sequence[str] | None = None) -> PreparedRun:
-    """A measured run on the comparison grid, with its noise estimated; channels: those
-    compared (default run.compared()), kept where every one of them is finite."""
+            decimation: Decimation = Decimation.PICK, channels: Sequence[str] | None = None,
+            start: Start = Start.MEASURED) -> PreparedRun:
+    """A measured run on the comparison grid, with its noise estimated, to be predicted from
+    start; channels: those compared (default run.compared()), kept where every one of them
+    is finite."""
     step = max(1, int(round(run.sample_rate_hz / rate_hz)))
     grid_rate = run.sample_rate_hz / step
     exp = run.experiment()
@@ -119,16 +133,33 @@ def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = 
     for c in names:
         keep &= np.isfinite(values[c])
     measured = {c: values[c][keep] for c in names}
+    lead, drive = _drive(run, exp, start, centre, step, n_grid)
     return PreparedRun(
         run_id=run.run_id, kind=run.kind, load_ohm=run.load_ohm, accumulator_l=run.accumulator_l,
         frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate,
-        drive=exp.excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate),
+        drive=drive,
         initial={c: v for c in run.channels if math.isfinite(v := run.initial_value(c))},
         index=index[keep], measured=measured,
         noise_std={c: noise_std(_finite(run.channels[c]), run.quantisation.get(c, math.nan)) for c in names},
         scale={c: _range(measured[c]) for c in names},
-        start_s=float(run.time_s[0]) + centre / run.sample_rate_hz,
+        start_s=float(run.time_s[0]) + centre / run.sample_rate_hz, start=start, lead_in=lead,
     )
+
+
+def _drive(run: MeasuredRun, exp: Experiment, start: Start, centre: float, step: int, n_grid: int,
+           ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The drive before grid sample 0 (the lead-in, empty without one) and from it on."""
+    grid_rate = run.sample_rate_hz / step
+    speed = run.initial_value("speed_rad_s") if "speed_rad_s" in run.channels else 0.0
+    cycles = max(lead_in_cycles(speed)) if start is Start.SETTLED else 0
+    if cycles == 0 or run.period_s is None:
+        return (), exp.excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate)
+    _, x = run.uniform_displacement()
+    lead = lead_in(x, round(run.period_s * run.sample_rate_hz), cycles)
+    joined = MeasuredDisplacement(np.arange(lead.size + x.size) / run.sample_rate_hz, np.concatenate([lead, x]))
+    before = lead.size // step
+    x, v, a = joined.sample((lead.size + centre) / run.sample_rate_hz + np.arange(-before, n_grid) / grid_rate)
+    return (x[:before], v[:before], a[:before]), (x[before:], v[before:], a[before:])
 
 
 def _decimated(run: MeasuredRun, names: Sequence[str], step: int, decimation: Decimation,

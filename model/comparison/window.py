@@ -1,8 +1,8 @@
-"""Where the model's prediction starts, and so which compared samples it is judged over.
+"""Which compared samples a comparison is judged over: decided by where the prediction
+starts (start.py), so the rule is one.
 
-- ``Start.MEASURED`` (the diagnosis): the model starts from the state the run starts in
-  (prediction.py), so it should follow the run from its first sample; every compared
-  sample is judged (grid.py has already left out the filter's edges).
+- ``Start.MEASURED`` (the diagnosis): the model follows the run from its first sample, so
+  every compared sample is judged (grid.py has already left out the filter's edges).
 - ``Start.SETTLED`` (the validation report): the model starts from rest, led in to its
   settled response, so only the run's settled whole cycles are judged: found on the
   measured speed by model.identification.records.settled_window, as the identification
@@ -14,27 +14,19 @@
 
 from __future__ import annotations
 
-from enum import Enum
-
 import numpy as np
 
 from model.comparison.grid import PreparedRun
+from model.comparison.start import Start
 from model.identification.records import settled_window
 
 
-class Start(Enum):
-    """Where the prediction starts (see the module)."""
+def comparison_window(run: PreparedRun) -> slice:
+    """The compared samples (positions in run.index) the comparison is judged over.
 
-    MEASURED = "from the measured state"
-    SETTLED = "settled from rest"
-
-
-def comparison_window(run: PreparedRun, start: Start) -> slice:
-    """The compared samples (positions in run.index) a comparison is judged over.
-
-    Raises ValueError when the run is too short for a settled window (less than one whole
-    cycle plus the edges), or its compared samples have gaps."""
-    if start is Start.MEASURED:
+    Raises ValueError when a run to be settled is too short for a settled window (less
+    than one whole cycle plus the edges), or its compared samples have gaps."""
+    if run.start is Start.MEASURED:
         return slice(0, run.index.size)
     if run.period_s is None:
         raise ValueError("a run without an excitation period has no whole cycles to settle on")
