@@ -102,8 +102,9 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison | Unusable:
         for series in (measured, predicted):
             series[POWER] = series["voltage_v"] ** 2 / load
         channels.append(POWER)
-    return Comparison(run.run_id, run.kind, dict(run.conditions), 1.0 / known(run.condition("frequency_hz"), "frequency_hz"),
-                      prepared.start_s + prepared.time_s, measured, predicted, tuple(channels), window)
+    period_s = 1.0 / known(run.condition("frequency_hz"), "frequency_hz")
+    return Comparison(run.run_id, run.kind, dict(run.conditions), period_s, prepared.start_s + prepared.time_s,
+                      measured, predicted, tuple(channels), window)
 
 
 def _unusable(run: RunFile) -> str | None:

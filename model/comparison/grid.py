@@ -46,7 +46,6 @@ from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
 from model.comparison.start import Start, lead_in, lead_in_cycles
 from model.excitation import MeasuredDisplacement
-from model.experiment import Experiment
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
@@ -121,7 +120,6 @@ def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = 
     is finite."""
     step = max(1, int(round(run.sample_rate_hz / rate_hz)))
     grid_rate = run.sample_rate_hz / step
-    exp = run.experiment()
     seq = run.sequence()
     names = run.compared() if channels is None else tuple(channels)
     span = 0 if decimation is Decimation.PICK else step - 1  # recorded samples a grid sample covers beyond its first
@@ -133,7 +131,7 @@ def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = 
     for c in names:
         keep &= np.isfinite(values[c])
     measured = {c: values[c][keep] for c in names}
-    lead, drive = _drive(run, exp, start, centre, step, n_grid)
+    lead, drive = _drive(run, start, centre, step, n_grid)
     return PreparedRun(
         run_id=run.run_id, kind=run.kind, load_ohm=run.load_ohm, accumulator_l=run.accumulator_l,
         frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate,
@@ -146,14 +144,14 @@ def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = 
     )
 
 
-def _drive(run: MeasuredRun, exp: Experiment, start: Start, centre: float, step: int, n_grid: int,
+def _drive(run: MeasuredRun, start: Start, centre: float, step: int, n_grid: int,
            ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The drive before grid sample 0 (the lead-in, empty without one) and from it on."""
     grid_rate = run.sample_rate_hz / step
     speed = run.initial_value("speed_rad_s") if "speed_rad_s" in run.channels else 0.0
     cycles = max(lead_in_cycles(speed)) if start is Start.SETTLED else 0
     if cycles == 0 or run.period_s is None:
-        return (), exp.excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate)
+        return (), run.experiment().excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate)
     _, x = run.uniform_displacement()
     lead = lead_in(x, round(run.period_s * run.sample_rate_hz), cycles)
     joined = MeasuredDisplacement(np.arange(lead.size + x.size) / run.sample_rate_hz, np.concatenate([lead, x]))
