@@ -13,7 +13,8 @@ from campaign.report.run_comparison import compare_run
 from daq.runfile import RunFile, write_run
 from model import load_parameters
 from model.comparison import nrmse, residual
-from model.comparison.grid import Decimation, prepare
+from model.comparison.decimation import Decimation
+from model.comparison.grid import prepare
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.start import PHASES, Start
 from model.comparison.window import comparison_window

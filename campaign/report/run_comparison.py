@@ -31,7 +31,8 @@ from campaign.analysis.usable import Unusable
 from campaign.planning.runs import known
 from daq.channels import CHANNEL_NAMES
 from daq.runfile import RunFile
-from model.comparison.grid import Decimation, prepare
+from model.comparison.decimation import Decimation
+from model.comparison.grid import prepare
 from model.comparison.prediction import predict
 from model.comparison.start import Start
 from model.comparison.window import comparison_window

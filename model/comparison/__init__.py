@@ -9,6 +9,7 @@ report (campaign/report/, regen report). One idea per module:
 - noise: a channel's measurement noise from its samples;
 - start: where the prediction starts (Start: from the measured state, the diagnosis; or
   settled from rest after a lead-in, the validation report);
+- decimation: picked samples (the diagnosis) or block means (the validation report);
 - grid: a run prepared onto the comparison grid for a start (PreparedRun);
 - prediction: the model's prediction on that grid;
 - window: which compared samples a comparison is judged over, by its start.

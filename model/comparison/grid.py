@@ -1,32 +1,18 @@
-"""A measured run prepared for comparison with the model, sample by sample, on a grid.
+"""Prediction against measurement, sample by sample, on a decimated grid.
 
 Each run is prepared once: the model's input (the measured displacement, its velocity and
-acceleration, model/differentiate.py, filtered at the run's own rate) on a uniform grid at
-``rate_hz``, and the recorded samples that fall on that grid. Both reports compare at
-1 kHz: the rig's signals have no content the model resolves above a few hundred hertz,
-and the model's cost is set by its own adaptive steps, not by the output rate.
-
-How a 10 kHz run comes down to the grid is the one choice the two reports make apart
-(``Decimation``):
-
-- ``PICK`` (the diagnosis): every tenth sample, not averages, so the measurement noise
-  stays white with the per-sample standard deviation noise_std estimates, which the
-  diagnosis's NRMSE weights and significance tests assume;
-- ``BLOCK_MEAN`` (the validation report): the mean of each block of ten, an anti-alias
-  filter that leaves 0.5-2 Hz signals and their harmonics unchanged and keeps noise out of
-  the figures and the peak values; grid sample k is then the block's centre, and the
-  drive is sampled there, so predicted sample k is still measured sample k.
-
-At 1 kHz or below (a step of one sample) the two are the same.
-
-Where the prediction will start (start.py) is chosen here too: a run prepared to be
-predicted settled from rest that starts in motion gets its lead-in drive, the run's last
-whole cycle repeated before it and filtered with it at the run's own rate, so the drive
-runs into the record without the filter's edge at its first sample.
+acceleration, model/differentiate.py) on a uniform grid at ``rate_hz``, and the recorded
+samples that fall on that grid. Both reports compare at 1 kHz by default: the rig's
+signals have no content the model resolves above a few hundred hertz, and the model's
+cost is set by its own adaptive steps, not by the output rate. How the samples come down
+to the grid is decimation.py's choice: every tenth 10 kHz sample for the diagnosis (the
+measurement noise stays white), block means for the validation report. Where the
+prediction will start is chosen here too (start.py): a run to be settled from rest that
+starts in motion gets its lead-in drive.
 
 The first and last ``edge_s`` of a run are left out of the comparison: the zero-phase
-filter that differentiates the displacement is least accurate at the ends (a comparison
-over the settled whole cycles, window.py, leaves out more and prepares with edge_s = 0).
+filter that differentiates the displacement is least accurate at the ends (the settled
+window, window.py, leaves out more: the validation report prepares with edge_s = 0).
 
 A ``sensor_skew`` (model/mechanisms.py) is applied here, not in the model: channel c
 measured with delay tau_c is compared with the prediction at t - tau_c.
@@ -37,25 +23,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 
 from model.comparison import convention as comparison
+from model.comparison.decimation import Decimation, decimated
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
-from model.comparison.start import Start, lead_in, lead_in_cycles
-from model.excitation import MeasuredDisplacement
+from model.comparison.start import Start, lead_in_cycles, led_in
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
-
-
-class Decimation(Enum):
-    """How the recorded samples come down to the grid (see the module)."""
-
-    PICK = "pick"
-    BLOCK_MEAN = "block mean"
 
 
 @dataclass(frozen=True)
@@ -115,71 +93,43 @@ class PreparedRun:
 def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = DEFAULT_EDGE_S,
             decimation: Decimation = Decimation.PICK, channels: Sequence[str] | None = None,
             start: Start = Start.MEASURED) -> PreparedRun:
-    """A measured run on the comparison grid, with its noise estimated, to be predicted from
-    start; channels: those compared (default run.compared()), kept where every one of them
-    is finite."""
+    """Decimate a measured run onto the comparison grid and estimate its noise, to be
+    predicted from start; channels: those compared (default run.compared()), kept where
+    every one of them is finite."""
     step = max(1, int(round(run.sample_rate_hz / rate_hz)))
     grid_rate = run.sample_rate_hz / step
-    seq = run.sequence()
     names = run.compared() if channels is None else tuple(channels)
-    span = 0 if decimation is Decimation.PICK else step - 1  # recorded samples a grid sample covers beyond its first
-    centre = 0.5 * span
-    n_grid, index, values, keep = _decimated(run, names, step, decimation)
+    n_grid, index, values, keep = decimated(run, names, step, decimation)
+    centre_s = 0.5 * decimation.span(step) / run.sample_rate_hz
+    lead, drive = _drive(run, start, centre_s, grid_rate, n_grid)
+    seq = run.sequence()
     edge = int(math.ceil(edge_s * run.sample_rate_hz))
-    first = index * step
-    keep &= (first >= edge) & (first + span <= seq[-1] - edge)
+    keep &= (index * step >= edge) & (index * step + decimation.span(step) <= seq[-1] - edge)
     for c in names:
         keep &= np.isfinite(values[c])
     measured = {c: values[c][keep] for c in names}
-    lead, drive = _drive(run, start, centre, step, n_grid)
     return PreparedRun(
         run_id=run.run_id, kind=run.kind, load_ohm=run.load_ohm, accumulator_l=run.accumulator_l,
-        frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate,
-        drive=drive,
+        frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m, rate_hz=grid_rate, drive=drive,
         initial={c: v for c in run.channels if math.isfinite(v := run.initial_value(c))},
         index=index[keep], measured=measured,
         noise_std={c: noise_std(_finite(run.channels[c]), run.quantisation.get(c, math.nan)) for c in names},
         scale={c: _range(measured[c]) for c in names},
-        start_s=float(run.time_s[0]) + centre / run.sample_rate_hz, start=start, lead_in=lead,
+        start_s=float(run.time_s[0]) + centre_s, start=start, lead_in=lead,
     )
 
 
-def _drive(run: MeasuredRun, start: Start, centre: float, step: int, n_grid: int,
+def _drive(run: MeasuredRun, start: Start, centre_s: float, grid_rate: float, n_grid: int,
            ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """The drive before grid sample 0 (the lead-in, empty without one) and from it on."""
-    grid_rate = run.sample_rate_hz / step
+    """The lead-in's drive (empty without one) and the drive at centre_s + k / grid_rate."""
     speed = run.initial_value("speed_rad_s") if "speed_rad_s" in run.channels else 0.0
     cycles = max(lead_in_cycles(speed)) if start is Start.SETTLED else 0
-    if cycles == 0 or run.period_s is None:
-        return (), run.experiment().excitation.sample(centre / run.sample_rate_hz + np.arange(n_grid) / grid_rate)
-    _, x = run.uniform_displacement()
-    lead = lead_in(x, round(run.period_s * run.sample_rate_hz), cycles)
-    joined = MeasuredDisplacement(np.arange(lead.size + x.size) / run.sample_rate_hz, np.concatenate([lead, x]))
-    before = lead.size // step
-    x, v, a = joined.sample((lead.size + centre) / run.sample_rate_hz + np.arange(-before, n_grid) / grid_rate)
+    if cycles == 0:
+        return (), run.experiment().excitation.sample(centre_s + np.arange(n_grid) / grid_rate)
+    excitation, lead_s = led_in(run, cycles)
+    before = int(lead_s * grid_rate + 1e-9)
+    x, v, a = excitation.sample(lead_s + centre_s + np.arange(-before, n_grid) / grid_rate)
     return (x[:before], v[:before], a[:before]), (x[before:], v[before:], a[before:])
-
-
-def _decimated(run: MeasuredRun, names: Sequence[str], step: int, decimation: Decimation,
-               ) -> tuple[int, np.ndarray, dict[str, np.ndarray], np.ndarray]:
-    """Grid size, each recorded value's grid index, the values and which are on the grid."""
-    seq = run.sequence()
-    if decimation is Decimation.PICK:
-        n_grid = int(seq[-1]) // step + 1
-        return n_grid, seq // step, {c: np.asarray(run.channels[c], dtype=float) for c in names}, seq % step == 0
-    n_grid = (int(seq[-1]) + 1) // step
-    return (n_grid, *_block_means(seq, {c: run.channels[c] for c in names}, step, n_grid))
-
-
-def _block_means(seq: np.ndarray, channels: Mapping[str, np.ndarray], step: int, n_blocks: int,
-                 ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-    """Block index, each channel's block means and which blocks are whole (every sample recorded)."""
-    block = seq // step
-    inside = block < n_blocks
-    counts = np.bincount(block[inside], minlength=n_blocks)
-    means = {c: np.bincount(block[inside], np.asarray(v, dtype=float)[inside], minlength=n_blocks) / np.maximum(counts, 1)
-             for c, v in channels.items()}
-    return np.arange(n_blocks), means, counts == step
 
 
 def _finite(values: np.ndarray) -> np.ndarray:

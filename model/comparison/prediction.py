@@ -1,17 +1,13 @@
-"""The model's prediction for a measured run, driven by the run's own displacement on its
-comparison grid (grid.py), started where the run was prepared to start (start.py):
+"""The model's prediction for a measured run: driven by the run's own displacement and
+started from the state the run starts in, or settled from rest (start.py).
 
-``Start.MEASURED`` (the diagnosis). A run need not start with the rig at rest (a
-recording can begin while the shaft turns), so the model starts from the measured initial
-pressures, speed and current rather than from rest (model/system.py's initial_state): ln P
-for the four pressure states, with the accumulator's liquid side at the line pressure
-measured at its port.
+A run need not start with the rig at rest (a recording can begin while the shaft turns),
+so the model starts from the measured initial pressures, speed and current rather than
+from rest (model/system.py's initial_state): ln P for the four pressure states, with the
+accumulator's liquid side at the line pressure measured at its port.
 
-``Start.SETTLED`` (the validation report). The model starts from rest, after the lead-in
-the preparation gave a run that starts in motion; of the two lead-ins (LEAD_IN_CYCLES and
-one cycle more, the two phases of a response that repeats every two cycles) the one
-nearer the measured speed over the comparison window (window.py) is kept; for a response
-that repeats every cycle the two are the same.
+A run prepared with Start.SETTLED (the validation report) starts from rest, after its
+lead-in if it has one: of start.PHASES, the one nearer the measured speed over the window.
 """
 
 from __future__ import annotations
@@ -30,9 +26,8 @@ from model.system import Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD
 RTOL = 1e-5
 """Integrator tolerance for predictions: ten times tighter than simulate()'s default, so
 that the adaptive step pattern, which changes discretely with the parameters, does not
-make the fitted cost rough at the scale of a finite-difference step, and so that a
-validation judges the model, not the integrator (at 1e-4 an open-circuit run's two-cycle
-swing near the pre-charge is off the converged one by 3 % NRMSE in speed)."""
+make the fitted cost rough at the scale of a finite-difference step (and the validation
+report's open-circuit runs are off the converged ones by 3 % NRMSE at 1e-4)."""
 MIN_ABSOLUTE_PA = 1.0e3
 """Floor on a measured absolute pressure used as a log-pressure state."""
 
@@ -40,28 +35,27 @@ PRESSURE_STATES = ((Y_CAP, "p_cap_pa"), (Y_ROD, "p_rod_pa"), (Y_LINE, "p_acc_pa"
 
 
 def predict(params: ParameterSet, run: PreparedRun) -> dict[str, np.ndarray]:
-    """Every model channel on the run's comparison grid (k / rate_hz from grid sample 0)."""
-    if run.start is Start.MEASURED:
-        return _simulate(params, run, run.drive, from_measured=True)
-    return _settled(params, run)
+    """Every model channel on the run's comparison grid (k / rate_hz from its start)."""
+    if run.start is Start.SETTLED:
+        return _settled(params, run)
+    return _simulate(params, run, run.drive, from_measured=True)
 
 
 def _settled(params: ParameterSet, run: PreparedRun) -> dict[str, np.ndarray]:
-    """Of the lead-ins tried, the prediction nearest the measured speed over the window."""
+    """From rest; of the lead-ins, the prediction nearest the measured speed over the window."""
     if not run.lead_in:
         return _simulate(params, run, run.drive, from_measured=False)
+    assert run.period_s is not None  # the preparation gives a lead-in only to a periodic run
     window = comparison_window(run)
     speed, at = run.measured["speed_rad_s"][window], run.index[window]
-    assert run.period_s is not None  # the preparation gives a lead-in only to a periodic run
     candidates = (_led_in(params, run, round(cycles * run.period_s * run.rate_hz)) for cycles in PHASES)
     return min(candidates, key=lambda p: float(np.mean((p["speed_rad_s"][at] - speed) ** 2)))
 
 
 def _led_in(params: ParameterSet, run: PreparedRun, samples: int) -> dict[str, np.ndarray]:
-    """The prediction from rest after the last samples of the lead-in, on the run's grid (the lead-in cut off)."""
+    """From rest after the lead-in's last samples, on the run's grid (the lead-in cut off)."""
     drive = tuple(np.concatenate([lead[lead.size - samples:], d]) for lead, d in zip(run.lead_in, run.drive))
-    channels = _simulate(params, run, drive, from_measured=False)
-    return {name: values[samples:] for name, values in channels.items()}
+    return {name: values[samples:] for name, values in _simulate(params, run, drive, from_measured=False).items()}
 
 
 def _simulate(params: ParameterSet, run: PreparedRun, drive: tuple[np.ndarray, ...],

@@ -12,7 +12,9 @@ comparison makes once, when it prepares the run (grid.py):
   settled responses repeat every two cycles, not every one (open circuit at 1 Hz/20 mm:
   cycle mean speeds alternate 96 and 103 rad/s); which of the two phases a run is in
   depends on its history before the record, which the record does not hold, so both are
-  tried (LEAD_IN_CYCLES and one cycle more).
+  tried (LEAD_IN_CYCLES and one cycle more). The lead-in is filtered with the record, at
+  the run's own rate, so the drive runs into the record without the filter's edge at its
+  first sample.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from enum import Enum
 
 import numpy as np
 
+from model.comparison.measured_run import MeasuredRun
+from model.excitation import MeasuredDisplacement
 from model.identification.records import MIN_SPEED_RAD_S
 
 LEAD_IN_CYCLES = 20
@@ -48,3 +52,14 @@ def lead_in(series: np.ndarray, cycle_samples: int, cycles: int) -> np.ndarray:
         raise ValueError(f"shorter than one excitation cycle ({cycle_samples} samples)")
     first = (whole - 1) * cycle_samples
     return np.tile(series[first:first + cycle_samples], cycles)
+
+
+def led_in(run: MeasuredRun, cycles: int) -> tuple[MeasuredDisplacement, float]:
+    """The run's displacement after cycles copies of its last whole cycle, filtered as one,
+    and the lead-in's duration (s): the record's first sample is at that time."""
+    if run.period_s is None:
+        raise ValueError(f"run {run.run_id} has no excitation period to repeat")
+    _, x = run.uniform_displacement()
+    lead = lead_in(x, round(run.period_s * run.sample_rate_hz), cycles)
+    joined = np.concatenate([lead, x])
+    return MeasuredDisplacement(np.arange(joined.size) / run.sample_rate_hz, joined), lead.size / run.sample_rate_hz
