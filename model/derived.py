@@ -86,7 +86,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _shaft("loss_copper_w", "W", "Eq 29", "current * current * c.r_in if c.load_connected > 0.0 else 0.0",
        "winding (copper) loss"),
     _shaft("loss_rectifier_w", "W", "Eq 29",
-       "c.v_d * math.tanh(current / c.i_d) * current if c.load_connected > 0.0 else 0.0",
+       "generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0",
        "rectifier forward-drop loss (the `rectifier_drop` extension)"),
     _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
        "mechanical power the k_T/k_V mismatch converts to no electrical power"),

@@ -52,7 +52,7 @@ def derive(ys, xs, vs, c, out) -> None:
         out[6, k] = power_captured_w
         loss_copper_w = current * current * c.r_in if c.load_connected > 0.0 else 0.0  # W, Eq 29
         out[7, k] = loss_copper_w
-        loss_rectifier_w = c.v_d * math.tanh(current / c.i_d) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
+        loss_rectifier_w = generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
         out[8, k] = loss_rectifier_w
         loss_conversion_w = (c.k_t - c.k_v) * current * omega  # W, Eqs 27-28
         out[9, k] = loss_conversion_w

@@ -21,9 +21,22 @@ def emf(omega: float, k_v: float) -> float:
 
 
 @jit
+def _drop_shape(current: float, v_d: float, i_d: float) -> float:
+    """tanh(I / I_d), the smoothed sign of the rectifier's drop; 0 (not evaluated) when
+    V_d = 0, where it is multiplied by 0: the paper's model pays no tanh per sample."""
+    return math.tanh(current / i_d) if v_d != 0.0 else 0.0
+
+
+@jit
+def rectifier_drop(current: float, v_d: float, i_d: float) -> float:
+    """The rectifier's forward drop V_d tanh(I / I_d) (V). Eq 29's extension."""
+    return v_d * _drop_shape(current, v_d, i_d)
+
+
+@jit
 def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in: float, v_d: float, i_d: float) -> tuple[float, float, float]:
     """dI/dt (A/s), d/domega and d/dI. Eq 29."""
-    th = math.tanh(current / i_d)
+    th = _drop_shape(current, v_d, i_d)
     rate = (emf(omega, k_v) - r_total * current - v_d * th) / l_in
     return rate, k_v / l_in, -(r_total + v_d * (1.0 - th * th) / i_d) / l_in
 

@@ -14,8 +14,9 @@ from model.compiled import jit
 
 @jit
 def friction_torque(omega: float, c_v: float, t_c: float, omega_c: float, c_w: float) -> tuple[float, float]:
-    """Resisting torque T_rf (N m) and dT_rf/domega."""
-    th = math.tanh(omega / omega_c)
+    """Resisting torque T_rf (N m) and dT_rf/domega. The Coulomb term's tanh is not
+    evaluated when T_c = 0 (the paper's model), where it is multiplied by 0."""
+    th = math.tanh(omega / omega_c) if t_c != 0.0 else 0.0
     t = c_v * omega + t_c * th + c_w * omega * abs(omega)
     return t, c_v + t_c * (1.0 - th * th) / omega_c + 2.0 * c_w * abs(omega)
 
