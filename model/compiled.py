@@ -8,3 +8,7 @@ raising, which removes a branch from every division in the right-hand side.
 import numba
 
 jit = numba.njit(cache=True, error_model="numpy")
+
+jit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
+"""The same, for a function that its compiled callers take in at numba's level (its body
+in theirs, as a loop body): for one called per output sample with the run's constants."""

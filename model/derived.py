@@ -11,8 +11,10 @@ its model's variables, this table is the one place a channel is written:
 `regen channels` (a hidden command) rewrites both; tests/test_model_channels.py fails if
 either is out of date.
 
-An expression is numba-compilable Python over the state vector `y` (read as `ys[k, i]`
-at sample k in the kernel, so that no per-sample view is made), the excitation's
+An expression is numba-compilable Python over the state vector `y`, the absolute
+pressures `p` = exp(y[:4]) of its log-pressure states (given to the kernel: for a block,
+numpy's vectorised exp computes them for all samples at once, several times faster than
+one exp call per pressure and sample, which was half the channels' cost), the excitation's
 displacement `x` and velocity `v`, the run's `Constants` `c` (model/system.py), the
 component modules (model/components/), the right-hand side's own component calls
 (`_valve`, `_refill_valve`, `_motor`, `_hose_drop_on_delivery`, `_beta` of
@@ -26,7 +28,6 @@ Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums 
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,10 +92,10 @@ QUANTITIES: tuple[Quantity, ...] = (
     _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
        "mechanical power the k_T/k_V mismatch converts to no electrical power"),
     # ---- the hydraulic circuit -------------------------------------------------------
-    _q("p_cap", "Pa", "Eq 10", "math.exp(y[Y_CAP])", "cap-end chamber, absolute (state)", output=False),
-    _q("p_rod", "Pa", "Eq 11", "math.exp(y[Y_ROD])", "rod-end chamber, absolute (state)", output=False),
-    _q("p_line", "Pa", "Eq 16", "math.exp(y[Y_LINE])", "motor node (hose), absolute (state)", output=False),
-    _q("p_acc", "Pa", "Eqs 12-14", "math.exp(y[Y_ACC])", "accumulator liquid (= gas), absolute (state)",
+    _q("p_cap", "Pa", "Eq 10", "p[Y_CAP]", "cap-end chamber, absolute (state)", output=False),
+    _q("p_rod", "Pa", "Eq 11", "p[Y_ROD]", "rod-end chamber, absolute (state)", output=False),
+    _q("p_line", "Pa", "Eq 16", "p[Y_LINE]", "motor node (hose), absolute (state)", output=False),
+    _q("p_acc", "Pa", "Eqs 12-14", "p[Y_ACC]", "accumulator liquid (= gas), absolute (state)",
        output=False),
     _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
     _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
@@ -165,16 +166,21 @@ DOC_END = "<!-- end of channel table -->"
 _KERNEL_HEAD = '''"""Derived channels at every output sample: GENERATED from model/derived.py by
 `regen channels`. Do not edit; change the table.
 
-derive() runs over a whole block of samples the integrator (model/rosenbrock.py) has
-stored, in one compiled loop: no call and no copy of the constants per sample.
+derive_sample() computes one sample's channels; derive_block() runs it over a block of
+states the integrator (model/rosenbrock.py) has stored, in one compiled loop (no call and
+no copy of the constants per sample), after one vectorised exp of the block's pressures.
 """
 
 import math
 
-from model.compiled import jit
+import numpy as np
+
+from model.compiled import jit, jit_inline
 from model.components import accumulator, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
+    N_PRESSURES,
+    N_STATES,
     Y_ACC,
     Y_CAP,
     Y_CURRENT,
@@ -191,16 +197,44 @@ from model.system import (
 N_CHANNELS = {n}
 
 
+def derive_block(states, xs, vs, c, out) -> None:
+    """Every derived channel at sample k (state states[:, k], displacement xs[k],
+    velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n). The
+    pressures first, by numpy's vectorised exp over the whole block."""
+    _derive_block(states, np.exp(states[:N_PRESSURES]), xs, vs, c, out)
+
+
+@jit
+def _derive_block(states, pressures, xs, vs, c, out) -> None:
+    y = np.empty(N_STATES)
+    p = np.empty(N_PRESSURES)
+    for k in range(states.shape[1]):
+        for i in range(N_STATES):
+            y[i] = states[i, k]
+        for i in range(N_PRESSURES):
+            p[i] = pressures[i, k]
+        derive_sample(y, p, xs[k], vs[k], c, out, k)
+
+
 @jit
 def derive(ys, xs, vs, c, out) -> None:
-    """Every derived channel at sample k (state ys[k], displacement xs[k], velocity
-    vs[k]) into out[:, k], for every k."""
+    """The same from row-major states ys[k], each pressure by its own exp: the channels
+    as a second compiled pass over stored states computes them (bench/simulate.py's
+    peer, and the reference derive_block is tested against)."""
+    y = np.empty(N_STATES)
+    p = np.empty(N_PRESSURES)
     for k in range(ys.shape[0]):
-        x = xs[k]
-        v = vs[k]'''
+        for i in range(N_STATES):
+            y[i] = ys[k, i]
+        for i in range(N_PRESSURES):
+            p[i] = math.exp(y[i])
+        derive_sample(y, p, xs[k], vs[k], c, out, k)
 
-_STATE = re.compile(r"\by\[")
-"""A state y[i] in an expression; the kernel reads it as ys[k, i] (no per-sample view)."""
+
+@jit_inline
+def derive_sample(y, p, x, v, c, out, col) -> None:
+    """Every derived channel at state y (absolute pressures p = exp(y[:4])), displacement
+    x and velocity v into out[:, col]."""'''
 
 
 def kernel_source() -> str:
@@ -210,16 +244,16 @@ def kernel_source() -> str:
 
     def emit(q: Quantity) -> None:
         tag = ", ".join(part for part in (q.unit, q.equation) if part)
-        lines.append(f"        {q.name} = {_STATE.sub('ys[k, ', q.expression)}  # {tag}")
+        lines.append(f"    {q.name} = {q.expression}  # {tag}")
         if q.output:
-            lines.append(f"        out[{row[q.name]}, k] = {q.name}")
+            lines.append(f"    out[{row[q.name]}, col] = {q.name}")
 
     for q in QUANTITIES:
         if not q.hydraulic:
             emit(q)
-    lines.append("        if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected")
-    lines += [f"            out[{row[q.name]}, k] = {q.offline}" for q in CHANNELS if q.hydraulic]
-    lines.append("            continue")
+    lines.append("    if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected")
+    lines += [f"        out[{row[q.name]}, col] = {q.offline}" for q in CHANNELS if q.hydraulic]
+    lines.append("        return")
     for q in QUANTITIES:
         if q.hydraulic:
             emit(q)

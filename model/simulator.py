@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from model.derived import DERIVED_NAMES
-from model.derived_kernel import N_CHANNELS, derive
+from model.derived_kernel import N_CHANNELS, derive_block
 from model.parameters import ParameterSet
 from model.rosenbrock import N_STATS, integrate
 from model.system import (
@@ -31,7 +31,8 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 class Block:
     """Consecutive output samples: time, states, and every channel (measured names +
-    internals), derived from the states in one compiled loop after the integration."""
+    internals), derived from the states in one compiled loop after the integration
+    (model/derived_kernel.py's derive_block)."""
 
     def __init__(self, time_s: np.ndarray, states: np.ndarray, displacement_m: np.ndarray,
                  velocity_m_s: np.ndarray, derived: np.ndarray) -> None:
@@ -119,17 +120,17 @@ class Simulator:
         xs = np.concatenate(([x0], np.asarray(displacement_m, dtype=float)))
         vs = np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float)))
         accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
-        states = np.empty((n + 1, N_STATES))
-        states[0] = self.y
+        states = np.empty((N_STATES, n + 1))  # channel-major: each state's samples contiguous
+        states[:, 0] = self.y
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states[1:], self.stats)
+                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
         first = 0 if include_present else 1
         derived = np.empty((N_CHANNELS, n + 1 - first))
-        derive(states[first:], xs[first:], vs[first:], self._constants, derived)
+        derive_block(states[:, first:], xs[first:], vs[first:], self._constants, derived)
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return Block(time_s, states[first:], xs[first:], vs[first:], derived)
+        return Block(time_s, states[:, first:].T, xs[first:], vs[first:], derived)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

@@ -39,6 +39,8 @@ from model.parameters import ParameterSet
 
 N_STATES = 6
 Y_CAP, Y_ROD, Y_LINE, Y_ACC, Y_OMEGA, Y_CURRENT = range(N_STATES)
+N_PRESSURES = 4
+"""The first four states are log-pressures."""
 STATE_NAMES = ("ln_p_cap", "ln_p_rod", "ln_p_line", "ln_p_acc", "speed_rad_s", "current_a")
 STATE_NOMINALS = np.array([1.0, 1.0, 1.0, 1.0, 100.0, 5.0])
 """Error-control scale per state: 1 in log-pressure, 100 rad/s, 5 A."""

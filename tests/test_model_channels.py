@@ -20,6 +20,8 @@ from model.derived import (
     doc_with_table,
     kernel_source,
 )
+from model.derived_kernel import N_CHANNELS, derive
+from model.simulator import Simulator
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -84,3 +86,20 @@ def test_offline_setup_blanks_the_hydraulics_by_flag():
             assert np.all(np.isnan(values)), q.name
     assert sol.channels["speed_rad_s"][-1] == pytest.approx(60.0)
     assert sol.channels["power_reg_w"][-1] > 0.0
+
+
+def test_the_vectorised_pressures_give_each_samples_channels():
+    """A run's channels (the block's pressures by numpy's vectorised exp) are those of the
+    straightforward pass, one exp per pressure and sample, to round-off."""
+    t = np.arange(2001) / 2000.0
+    x, v, a = Sine(1.0, 0.025).sample(t)
+    sim = Simulator(load_parameters(), 0.32, 2000.0, initial_displacement_m=float(x[0]),
+                    initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]))
+    sim.set_load_ohm(20.0)
+    block = sim.run(x[1:], v[1:], a[1:], include_present=True)
+    reference = np.empty((N_CHANNELS, t.size))
+    derive(np.ascontiguousarray(block.states), x, v, sim.constants, reference)
+    for name, expected in zip(DERIVED_NAMES, reference):
+        scale = max(np.abs(expected).max(), 1e-300)
+        assert np.abs(block.channels[name] - expected).max() <= 1e-12 * scale, name
+    assert block.channels["p_cap_pa"].max() > 1e6  # the run is not at rest
