@@ -63,6 +63,19 @@ def _integral(y: np.ndarray, t: np.ndarray) -> float:
 
 
 @jit
+def _integrals(series, t):
+    out = np.empty(len(series))
+    for j in range(len(series)):
+        out[j] = integral(series[j], t)
+    return out
+
+
+def integrals(series: dict[str, np.ndarray], t: np.ndarray) -> dict[str, float]:
+    """integral(y, t) of each named series, in one compiled call (not one per series)."""
+    return dict(zip(series, (float(w) for w in _integrals(tuple(series.values()), t))))
+
+
+@jit
 def _beta(p, c):
     """The effective bulk modulus (Pa) at each absolute pressure of p (Eqs 43-44)."""
     out = np.empty(p.size)
@@ -90,17 +103,23 @@ def _acc_compliance(p, c):
     return out
 
 
-@jit
-def _chamber_energy(p_gauge, volume, c):
+def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
     """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
-    the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
+    the integrand is smooth even as a refilling chamber's pressure falls by decades); ln P
+    by numpy's vectorised log over the window, not one log call per sample."""
+    p = p_gauge + c.p_atm
+    return float(_chamber_energy_kernel(p_gauge, volume, p, np.log(p), c))
+
+
+@jit
+def _chamber_energy_kernel(p_gauge, volume, p_abs, log_p_abs, c):
     total = 0.0
     previous = 0.0
     log_previous = 0.0
     for k in range(p_gauge.size):
-        p = p_gauge[k] + c.p_atm
+        p = p_abs[k]
         integrand = p_gauge[k] * volume[k] * p / bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
-        log_p = math.log(p)  # once per sample: this interval's end is the next one's start
+        log_p = log_p_abs[k]
         if k > 0:
             total += 0.5 * (integrand + previous) * (log_p - log_previous)
         previous = integrand
@@ -126,9 +145,10 @@ def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_
 
 def audit(time_s: np.ndarray, ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict:
     """The energy balance over the samples given (use whole cycles). Energies in J."""
-    w_in = _integral(ch["power_in_w"], time_s)
-    w_reg = _integral(ch["power_reg_w"], time_s)
-    losses = {name.removesuffix("_w") + "_j": _integral(ch[name], time_s) for name in LOSS_CHANNELS}
+    works = integrals({name: ch[name] for name in ("power_in_w", "power_reg_w", *LOSS_CHANNELS)}, time_s)
+    w_in = works.pop("power_in_w")
+    w_reg = works.pop("power_reg_w")
+    losses = {name.removesuffix("_w") + "_j": w for name, w in works.items()}
     stored = stored_energy_change(ch, c, j_t, l_in)
     residual = w_in - w_reg - sum(losses.values()) - sum(stored.values())
     return {

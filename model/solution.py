@@ -11,6 +11,9 @@ from model import energy
 from model.system import Constants
 
 SUMMARY_CYCLES = 5
+_MEANS = ("power_in_w", "power_reg_w", "power_captured_w", "torque_motor_nm", "loss_friction_w", "speed_rad_s",
+          "q_motor_geometric_m3_s", "p_motor_pa", "p_acc_pa", "voltage_v", "current_a", "torque_nm")
+"""The channels whose means over a window the summaries report, integrated in one call."""
 
 
 @dataclass
@@ -64,11 +67,13 @@ class Solution:
     def _metrics(self, sl: slice) -> dict:
         ch = {k: v[sl] for k, v in self.channels.items()}
         t = self.time_s[sl]
-        mean = lambda name: float(energy.integral(ch[name], t) / (t[-1] - t[0]))  # noqa: E731
-        p_in, p_reg, p_capt = mean("power_in_w"), mean("power_reg_w"), mean("power_captured_w")
         v = ch["velocity_m_s"]
-        q_t = np.where(v > 0, self.constants.a_cap * v, -self.constants.a_rod * v)
-        q_t_mean = float(energy.integral(q_t, t) / (t[-1] - t[0]))
+        swept = np.where(v > 0, self.constants.a_cap * v, -self.constants.a_rod * v)
+        works = energy.integrals({**{name: ch[name] for name in _MEANS}, "swept": swept}, t)
+        means = {name: float(w / (t[-1] - t[0])) for name, w in works.items()}
+        mean = means.__getitem__
+        p_in, p_reg, p_capt = mean("power_in_w"), mean("power_reg_w"), mean("power_captured_w")
+        q_t_mean = mean("swept")
         dp_shaft = mean("torque_motor_nm")
         t_rf = mean("loss_friction_w") / max(mean("speed_rad_s"), 1e-9)
         eta_m = (dp_shaft - t_rf) / dp_shaft if dp_shaft > 0 else math.nan
