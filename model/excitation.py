@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from model.compiled import jit
 from model.differentiate import DEFAULT_CUTOFF_HZ, smooth_derivatives
 
 
@@ -35,10 +36,23 @@ class Sine:
         return 1.0 / self.frequency_hz
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        w = 2.0 * math.pi * self.frequency_hz
-        s = self.amplitude_m
-        cos = np.cos(w * t)
-        return -s * cos, s * w * np.sin(w * t), (s * w * w) * cos
+        t = np.asarray(t, dtype=float)
+        x, v, a = np.empty(t.shape), np.empty(t.shape), np.empty(t.shape)
+        _sample_sine(np.ascontiguousarray(t).reshape(-1), 2.0 * math.pi * self.frequency_hz, self.amplitude_m,
+                     x.reshape(-1), v.reshape(-1), a.reshape(-1))
+        return x, v, a
+
+
+@jit
+def _sample_sine(t, w, s, x, v, a) -> None:
+    """x = -S cos(w t), v = S w sin(w t), a = S w^2 cos(w t) in one compiled pass: the
+    compiler takes each sample's cosine and sine in one sincos call, and no temporaries."""
+    for k in range(t.size):
+        phase = w * t[k]
+        cos = math.cos(phase)
+        x[k] = -s * cos
+        v[k] = s * w * math.sin(phase)
+        a[k] = (s * w * w) * cos
 
 
 @dataclass(frozen=True)
