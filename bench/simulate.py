@@ -4,9 +4,10 @@ Simulates 10 s of 1 Hz / 25 mm / 20 ohm / 0.32 L with 10 kHz output, and times, 
 several taken in turns (round by round, so that the shared machine's load falls on all
 alike), each of:
 
-- ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes (the
-  states at 10 kHz, then every derived channel from them in one compiled loop, the per-cycle
-  summary and the energy audit);
+- ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes
+  (sampling the excitation, the states at 10 kHz, every derived channel from them: the
+  block's pressures by one vectorised exp, then the 39 channels in one compiled loop into
+  a fresh (39, n) buffer, 31 MB; then the summary and the energy audit);
 - ours, integration alone: the same integrator asked for the states only;
 - the peer: a compiled Rosenbrock integrator written the way a peer project would write
   one, on the same compiled model (the same right-hand side, analytic Jacobian, ROS2
@@ -14,15 +15,32 @@ alike), each of:
   with `numpy.linalg.solve` (LAPACK, factorising per solve), the states stored at 10 kHz
   and the derived channels computed from them in a second compiled pass, then the same
   summary;
+- the peer, integration alone;
+- the excitation's sampling, which ours pays inside simulate() and the peer is given
+  (sampled once, before the timing);
 - the reference: the same model as plain Python (numba's decorator replaced by the
   identity) integrated by scipy.integrate.solve_ivp (Radau, rtol 1e-8, analytic
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
 
+What the peer shares with ours, exactly: the model's compiled right-hand side and
+Jacobian (model.system.evaluate), the excitation's samples and their linear interpolation
+(model.rosenbrock._input), the Hermite output (model.rosenbrock._hermite), the
+per-sample channel code (model.derived_kernel.derive_sample, through derive: one exp per
+pressure and sample, where ours takes the block's pressures by one vectorised exp; the
+same channels to 1e-12 of each one's scale, tests/test_model_channels.py), and
+Solution.summary (the same compiled means, peaks and energy audit, over the same
+channels). Its own are the integrator loop (LAPACK solves, numpy temporaries per step),
+the stored states and the second pass.
+
 Prints the throughput of each (simulated seconds per wall second) and the ratios:
-ours / peer (issue 14's target: >= 2), ours / our integration alone (what the derived
-channels and the summary cost), the peer's integration / ours (issue 14 measured a
-compiled Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44),
-ours / reference, and the power's difference from the reference (target within 0.1 %).
+ours / peer (issue 14's target: >= 2), ours / our integration alone (what the channels
+and the summary cost), the peer's integration / ours (issue 14 measured a compiled
+Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44), ours /
+reference, and the power's difference from the reference (target within 0.1 %). Then
+where the ratio's floor is: the work after the integration (the channels, the 31 MB
+they fill, the summary) is the same code on both sides but for the pressures' exp, so
+the line "ratio 2 needs" compares the most ours may spend on it for a ratio of 2 with
+what the peer spends on it.
 
 Run: .venv/bin/python bench/simulate.py
 """
@@ -63,8 +81,6 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
     ft = np.empty(N_STATES)
     jac = np.empty((N_STATES, N_STATES))
     f1 = np.empty(N_STATES)
-    ft1 = np.empty(N_STATES)
-    jac1 = np.empty((N_STATES, N_STATES))
     f_new = np.empty(N_STATES)
     ft_new = np.empty(N_STATES)
     jac_new = np.empty((N_STATES, N_STATES))
@@ -80,7 +96,7 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
         m = np.eye(N_STATES) - GAMMA * h * jac
         k1 = np.linalg.solve(m, f + GAMMA * h * ft)
         x, v, a = _input(t + h, 0.0, dt, xs, vs, accs)
-        evaluate(y + h * k1, x, v, a, c, f1, jac1, ft1)
+        evaluate(y + h * k1, x, v, a, c, f1, None, None)
         stats[0] += 1
         k2 = np.linalg.solve(m, f1 - 2.0 * k1 - GAMMA * h * ft)
         y_new = y + 1.5 * h * k1 + 0.5 * h * k2
@@ -233,6 +249,7 @@ def main() -> None:
     params = load_parameters()
     c = build_constants(params, 0.32, 20.0)
     x, v, a = _samples(params)[1:4]
+    t = _samples(params)[0]
     timed = best_of_interleaved({
         "ours": ours(params),
         "states": ours_states_only(params),
@@ -240,11 +257,13 @@ def main() -> None:
         "peer_states": lambda: peer_integrate(
             initial_state(c), 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
             np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)),
+        "excitation": lambda: EXCITATION.sample(t),
     })
     t_ours, (sol, _) = timed["ours"]
     t_states, _ = timed["states"]
     t_peer, (peer_sol, _, peer_stats) = timed["peer"]
     t_peer_states, _ = timed["peer_states"]
+    t_excitation, _ = timed["excitation"]
     t_ref, p_ref = reference(params)
     rt = lambda seconds: DURATION_S / seconds  # noqa: E731
     print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}, in turns:")
@@ -260,6 +279,11 @@ def main() -> None:
     print(f"ratio ours / our integration alone:     {t_states / t_ours:5.2f}   (1 = channels and summary free)")
     print(f"ratio peer / our integration alone:     {t_states / t_peer_states:5.2f}   (issue 14's peer: 176/400 = 0.44)")
     print(f"ratio ours / reference:                 {t_ref / t_ours:5.0f}")
+    after_ours, after_peer = t_ours - t_states, t_peer - t_peer_states
+    print(f"after the integration: ours {after_ours * 1e3:.1f} ms (of it the excitation's sampling"
+          f" {t_excitation * 1e3:.1f} ms, which the peer is given), peer {after_peer * 1e3:.1f} ms")
+    print(f"ratio 2 needs ours after the integration <= peer / 2 - our integration = {(t_peer / 2 - t_states) * 1e3:.1f} ms,"
+          f" {100 * (t_peer / 2 - t_states) / after_peer:.0f} % of the peer's own cost of the same code")
     p_ours, p_peer = _power(sol), _power(peer_sol)
     print(f"mean regenerated power: ours {p_ours:.3f} W, peer {p_peer:.3f} W, reference {p_ref:.3f} W,"
           f" ours - reference {100 * (p_ours - p_ref) / p_ref:+.4f} %   (target within 0.1 %)")

@@ -104,8 +104,6 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
     ft_new = np.empty(N_STATES)
     jac_new = np.empty((N_STATES, N_STATES))
     f1 = np.empty(N_STATES)
-    ft1 = np.empty(N_STATES)
-    jac1 = np.empty((N_STATES, N_STATES))
     m = np.empty((N_STATES, N_STATES))
     piv = np.empty(N_STATES, dtype=np.int64)
     k1 = np.empty(N_STATES)
@@ -134,7 +132,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
         for i in range(N_STATES):
             y1[i] = y[i] + h * k1[i]
         x, v, a = _input(t + h, t0, dt, xs, vs, accs)
-        evaluate(y1, x, v, a, c, f1, jac1, ft1)
+        evaluate(y1, x, v, a, c, f1, None, None)  # the stage needs the rates alone
         stats[0] += 1
         for i in range(N_STATES):
             k2[i] = f1[i] - 2.0 * k1[i] - GAMMA * h * ft[i]

@@ -12,8 +12,8 @@ derived from the states are one table, model/derived.py.
 
 The kernel's contract (what model/rosenbrock.py relies on): evaluate(y, x, v, a, c, f,
 jac, ft) writes f = dy/dt, jac = df/dy and ft = df/dt at time-fixed inputs, into
-preallocated arrays, allocating nothing; it is pure (the same arguments, the same
-outputs).
+preallocated arrays (jac and ft None: f alone), allocating nothing; it is pure (the same
+arguments, the same outputs).
 """
 
 from __future__ import annotations
@@ -194,18 +194,23 @@ def _node_volume(p_acc: float, c) -> tuple[float, float]:
 
 @jit
 def evaluate(y, x, v, a, c, f, jac, ft) -> None:
-    """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31)."""
+    """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31). With jac
+    and ft None, the rates alone: numba compiles that case with the derivatives' code
+    removed (about 0.65 of the time; a Rosenbrock stage needs only the rates)."""
     f[:] = 0.0
-    jac[:, :] = 0.0
-    ft[:] = 0.0
+    if jac is not None:
+        jac[:, :] = 0.0
+    if ft is not None:
+        ft[:] = 0.0
     omega = y[Y_OMEGA]
     current = y[Y_CURRENT]
     if c.load_connected > 0.0:
         r_total = c.r_in + c.r_load
         di, di_dw, di_di = generator.current_rate(omega, current, c.k_v, r_total, c.l_in, c.v_d, c.i_d)
         f[Y_CURRENT] = di
-        jac[Y_CURRENT, Y_OMEGA] = di_dw
-        jac[Y_CURRENT, Y_CURRENT] = di_di
+        if jac is not None:
+            jac[Y_CURRENT, Y_OMEGA] = di_dw
+            jac[Y_CURRENT, Y_CURRENT] = di_di
     if c.mode == MODE_OFFLINE:
         return
     p_cap = math.exp(y[Y_CAP])
@@ -231,44 +236,51 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
     beta, dbeta = _beta(p_cap, c)
     r, dr_dy, dr_dq = chamber.log_pressure_rate(p_cap, beta, dbeta, q_cap_piston - q_co + q_ci, v_cap)
     f[Y_CAP] = r
-    jac[Y_CAP, Y_CAP] = dr_dy + dr_dq * (-dq_co - dq_ci) * p_cap
-    jac[Y_CAP, Y_LINE] = dr_dq * dq_co * p_line
-    ft[Y_CAP] = dr_dq * c.a_cap * a + r * c.a_cap * v / v_cap
+    if jac is not None:
+        jac[Y_CAP, Y_CAP] = dr_dy + dr_dq * (-dq_co - dq_ci) * p_cap
+        jac[Y_CAP, Y_LINE] = dr_dq * dq_co * p_line
+    if ft is not None:
+        ft[Y_CAP] = dr_dq * c.a_cap * a + r * c.a_cap * v / v_cap
 
     # rod-end chamber (Eq 11)
     beta, dbeta = _beta(p_rod, c)
     r, dr_dy, dr_dq = chamber.log_pressure_rate(p_rod, beta, dbeta, q_rod_piston - q_ro + q_ri, v_rod)
     f[Y_ROD] = r
-    jac[Y_ROD, Y_ROD] = dr_dy + dr_dq * (-dq_ro - dq_ri) * p_rod
-    jac[Y_ROD, Y_LINE] = dr_dq * dq_ro * p_line
-    ft[Y_ROD] = -dr_dq * c.a_rod * a - r * c.a_rod * v / v_rod
+    if jac is not None:
+        jac[Y_ROD, Y_ROD] = dr_dy + dr_dq * (-dq_ro - dq_ri) * p_rod
+        jac[Y_ROD, Y_LINE] = dr_dq * dq_ro * p_line
+    if ft is not None:
+        ft[Y_ROD] = -dr_dq * c.a_rod * a - r * c.a_rod * v / v_rod
 
     # motor node / hose (Eq 16)
     beta, dbeta = _beta(p_line, c)
     v_node, dv_node = _node_volume(p_acc, c)
     r, dr_dy, dr_dq = chamber.log_pressure_rate(p_line, beta, dbeta, q_co + q_ro - q_m - q_a, v_node)
     f[Y_LINE] = r
-    jac[Y_LINE, Y_LINE] = dr_dy + dr_dq * (-dq_co - dq_ro - dqm_dp * de_line - dq_a) * p_line
-    jac[Y_LINE, Y_CAP] = dr_dq * (dq_co - dqm_dp * de_cap) * p_cap
-    jac[Y_LINE, Y_ROD] = dr_dq * (dq_ro - dqm_dp * de_rod) * p_rod
-    jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc - r / v_node * dv_node * p_acc
-    jac[Y_LINE, Y_OMEGA] = -dr_dq * dqm_dw
+    if jac is not None:
+        jac[Y_LINE, Y_LINE] = dr_dy + dr_dq * (-dq_co - dq_ro - dqm_dp * de_line - dq_a) * p_line
+        jac[Y_LINE, Y_CAP] = dr_dq * (dq_co - dqm_dp * de_cap) * p_cap
+        jac[Y_LINE, Y_ROD] = dr_dq * (dq_ro - dqm_dp * de_rod) * p_rod
+        jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc - r / v_node * dv_node * p_acc
+        jac[Y_LINE, Y_OMEGA] = -dr_dq * dqm_dw
 
     # accumulator (Eqs 12-15)
     beta, dbeta = _beta(p_acc, c)
     cmp, dcmp = accumulator.compliance(p_acc, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band, c.band_below)
     r, dr_dy, dr_dq = accumulator.log_pressure_rate(p_acc, cmp, dcmp, q_a)
     f[Y_ACC] = r
-    jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
-    jac[Y_ACC, Y_LINE] = dr_dq * dq_a * p_line
+    if jac is not None:
+        jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
+        jac[Y_ACC, Y_LINE] = dr_dq * dq_a * p_line
 
     # rotor (Eqs 24-26)
     t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
     k_tm = motor.torque_per_pressure(c.d_m, c.eta_m)
     f[Y_OMEGA] = rotor.angular_acceleration(motor.motor_torque(dp_m, c.d_m, c.eta_m),
                                             generator.load_torque(current, c.k_t), t_f, c.j_t)
-    jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * de_line * p_line / c.j_t
-    jac[Y_OMEGA, Y_CAP] = k_tm * ddp_dp * de_cap * p_cap / c.j_t
-    jac[Y_OMEGA, Y_ROD] = k_tm * ddp_dp * de_rod * p_rod / c.j_t
-    jac[Y_OMEGA, Y_OMEGA] = (k_tm * ddp_dw - dt_f) / c.j_t
-    jac[Y_OMEGA, Y_CURRENT] = -c.k_t / c.j_t
+    if jac is not None:
+        jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * de_line * p_line / c.j_t
+        jac[Y_OMEGA, Y_CAP] = k_tm * ddp_dp * de_cap * p_cap / c.j_t
+        jac[Y_OMEGA, Y_ROD] = k_tm * ddp_dp * de_rod * p_rod / c.j_t
+        jac[Y_OMEGA, Y_OMEGA] = (k_tm * ddp_dw - dt_f) / c.j_t
+        jac[Y_OMEGA, Y_CURRENT] = -c.k_t / c.j_t

@@ -48,6 +48,9 @@ def test_analytic_jacobian_matches_finite_differences(params, seed, variant):
     h = 1e-7
     numeric_t = (_eval(y, x + v * h, v + a * h, a, c)[0] - _eval(y, x - v * h, v - a * h, a, c)[0]) / (2 * h)
     np.testing.assert_allclose(ft, numeric_t, rtol=1e-4, atol=1e-6 * np.abs(f).max())
+    rates = np.empty(N_STATES)
+    evaluate(y, x, v, a, c, rates, None, None)  # the rates alone, as a Rosenbrock stage asks
+    assert np.array_equal(rates, f)
 
 
 def test_check_valve_opens_continuously_and_smoothly():
