@@ -10,5 +10,6 @@ import numba
 jit = numba.njit(cache=True, error_model="numpy")
 
 jit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
-"""The same, for a function that its compiled callers take in at numba's level (its body
-in theirs, as a loop body): for one called per output sample with the run's constants."""
+"""The same, inlined by numba into each compiled caller (its body becomes part of
+theirs): for the per-sample channel code, which a real call per sample would hand the
+run's ~50 constants every time."""

@@ -14,7 +14,7 @@ either is out of date.
 An expression is numba-compilable Python over the state vector `y`, the absolute
 pressures `p` = exp(y[:4]) of its log-pressure states (given to the kernel: for a block,
 numpy's vectorised exp computes them for all samples at once, several times faster than
-one exp call per pressure and sample, which was half the channels' cost), the excitation's
+one exp call per pressure and sample, about a sixth of the channels' arithmetic), the excitation's
 displacement `x` and velocity `v`, the run's `Constants` `c` (model/system.py), the
 component modules (model/components/), the right-hand side's own component calls
 (`_valve`, `_refill_valve`, `_motor`, `_hose_drop_on_delivery`, `_beta` of
@@ -187,6 +187,7 @@ from model.system import (
     Y_LINE,
     Y_OMEGA,
     Y_ROD,
+    Constants,
     _beta,
     _hose_drop_on_delivery,
     _motor,
@@ -197,7 +198,7 @@ from model.system import (
 N_CHANNELS = {n}
 
 
-def derive_block(states, xs, vs, c, out) -> None:
+def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n). The
     pressures first, by numpy's vectorised exp over the whole block."""

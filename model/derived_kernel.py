@@ -22,6 +22,7 @@ from model.system import (
     Y_LINE,
     Y_OMEGA,
     Y_ROD,
+    Constants,
     _beta,
     _hose_drop_on_delivery,
     _motor,
@@ -32,7 +33,7 @@ from model.system import (
 N_CHANNELS = 39
 
 
-def derive_block(states, xs, vs, c, out) -> None:
+def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n). The
     pressures first, by numpy's vectorised exp over the whole block."""
