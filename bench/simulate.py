@@ -18,6 +18,8 @@ alike), each of:
 - the peer, integration alone;
 - the excitation's sampling, which ours pays inside simulate() and the peer is given
   (sampled once, before the timing);
+- the parts of the work after the integration: the peer's channel pass alone (stored
+  states to a fresh (39, n) buffer) and the summary alone (of one of our runs);
 - the reference: the same model as plain Python (numba's decorator replaced by the
   identity) integrated by scipy.integrate.solve_ivp (Radau, rtol 1e-8, analytic
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
@@ -38,9 +40,9 @@ and the summary cost), the peer's integration / ours (issue 14 measured a compil
 Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44), ours /
 reference, and the power's difference from the reference (target within 0.1 %). Then
 where the ratio's floor is: the work after the integration (the channels, the 31 MB
-they fill, the summary) is the same code on both sides but for the pressures' exp, so
-the line "ratio 2 needs" compares the most ours may spend on it for a ratio of 2 with
-what the peer spends on it.
+they fill, the summary) is the same code on both sides but for the pressures' exp, and
+the line "ratio 2 needs" gives the most ours may spend on it for a ratio of 2, to set
+beside the channel pass and the summary.
 
 Run: .venv/bin/python bench/simulate.py
 """
@@ -187,6 +189,22 @@ def peer(params):
     return run
 
 
+def channel_pass(params):
+    """The peer's second pass alone: every channel from stored states into fresh memory."""
+    t, x, v, a, c = _samples(params)
+    states = np.empty((t.size, N_STATES))
+    states[0] = initial_state(c)
+    peer_integrate(initial_state(c), 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+                   states[1:], np.zeros(N_STATS, dtype=np.int64))
+
+    def run():
+        derived = np.empty((N_CHANNELS, t.size))
+        derive(states, x, v, c, derived)
+        return derived
+
+    return run
+
+
 @contextlib.contextmanager
 def _pure_python_model():
     """Import model.system afresh with numba.njit as the identity: plain Python."""
@@ -258,12 +276,16 @@ def main() -> None:
             initial_state(c), 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
             np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)),
         "excitation": lambda: EXCITATION.sample(t),
+        "channels": channel_pass(params),
+        "summary": simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S), FS_HZ).summary,
     })
     t_ours, (sol, _) = timed["ours"]
     t_states, _ = timed["states"]
     t_peer, (peer_sol, _, peer_stats) = timed["peer"]
     t_peer_states, _ = timed["peer_states"]
     t_excitation, _ = timed["excitation"]
+    t_channels, _ = timed["channels"]
+    t_summary, _ = timed["summary"]
     t_ref, p_ref = reference(params)
     rt = lambda seconds: DURATION_S / seconds  # noqa: E731
     print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}, in turns:")
@@ -280,10 +302,10 @@ def main() -> None:
     print(f"ratio peer / our integration alone:     {t_states / t_peer_states:5.2f}   (issue 14's peer: 176/400 = 0.44)")
     print(f"ratio ours / reference:                 {t_ref / t_ours:5.0f}")
     after_ours, after_peer = t_ours - t_states, t_peer - t_peer_states
-    print(f"after the integration: ours {after_ours * 1e3:.1f} ms (of it the excitation's sampling"
-          f" {t_excitation * 1e3:.1f} ms, which the peer is given), peer {after_peer * 1e3:.1f} ms")
-    print(f"ratio 2 needs ours after the integration <= peer / 2 - our integration = {(t_peer / 2 - t_states) * 1e3:.1f} ms,"
-          f" {100 * (t_peer / 2 - t_states) / after_peer:.0f} % of the peer's own cost of the same code")
+    print(f"after the integration: ours {after_ours * 1e3:.1f} ms, peer {after_peer * 1e3:.1f} ms; of it the same code on"
+          f" both sides: the channel pass {t_channels * 1e3:.1f} ms (the peer's, into fresh memory),"
+          f" the summary {t_summary * 1e3:.1f} ms; ours also samples the excitation, {t_excitation * 1e3:.1f} ms")
+    print(f"ratio 2 needs ours after the integration <= peer / 2 - our integration = {(t_peer / 2 - t_states) * 1e3:.1f} ms")
     p_ours, p_peer = _power(sol), _power(peer_sol)
     print(f"mean regenerated power: ours {p_ours:.3f} W, peer {p_peer:.3f} W, reference {p_ref:.3f} W,"
           f" ours - reference {100 * (p_ours - p_ref) / p_ref:+.4f} %   (target within 0.1 %)")

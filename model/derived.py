@@ -200,20 +200,22 @@ N_CHANNELS = {n}
 
 def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
-    velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n). The
-    pressures first, by numpy's vectorised exp over the whole block."""
-    _derive_block(states, np.exp(states[:N_PRESSURES]), xs, vs, c, out)
+    velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
+    used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
+    place (no new buffer, whose fresh pages would cost more than the exp)."""
+    np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
+    _derive_block(states, xs, vs, c, out)
 
 
 @jit
-def _derive_block(states, pressures, xs, vs, c, out) -> None:
-    y = np.empty(N_STATES)
+def _derive_block(states, xs, vs, c, out) -> None:
+    y = np.full(N_STATES, np.nan)  # its log-pressures are gone: the channels read p
     p = np.empty(N_PRESSURES)
     for k in range(states.shape[1]):
-        for i in range(N_STATES):
-            y[i] = states[i, k]
         for i in range(N_PRESSURES):
-            p[i] = pressures[i, k]
+            p[i] = states[i, k]
+        for i in range(N_PRESSURES, N_STATES):
+            y[i] = states[i, k]
         derive_sample(y, p, xs[k], vs[k], c, out, k)
 
 

@@ -30,14 +30,13 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 
 class Block:
-    """Consecutive output samples: time, states, and every channel (measured names +
-    internals), derived from the states in one compiled loop after the integration
+    """Consecutive output samples: time and every channel (measured names + internals),
+    derived from the states in one compiled loop after the integration
     (model/derived_kernel.py's derive_block)."""
 
-    def __init__(self, time_s: np.ndarray, states: np.ndarray, displacement_m: np.ndarray,
-                 velocity_m_s: np.ndarray, derived: np.ndarray) -> None:
+    def __init__(self, time_s: np.ndarray, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+                 derived: np.ndarray) -> None:
         self.time_s = time_s
-        self.states = states
         self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
         """Every derived channel (model/derived.py), displacement_m and velocity_m_s."""
         self.channels["displacement_m"] = displacement_m
@@ -126,11 +125,11 @@ class Simulator:
                             self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
         first = 0 if include_present else 1
         derived = np.empty((N_CHANNELS, n + 1 - first))
-        derive_block(states[:, first:], xs[first:], vs[first:], self._constants, derived)
+        derive_block(states[:, first:], xs[first:], vs[first:], self._constants, derived)  # uses states up
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])
-        return Block(time_s, states[:, first:].T, xs[first:], vs[first:], derived)
+        return Block(time_s, xs[first:], vs[first:], derived)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

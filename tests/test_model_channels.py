@@ -20,8 +20,10 @@ from model.derived import (
     doc_with_table,
     kernel_source,
 )
-from model.derived_kernel import N_CHANNELS, derive
-from model.simulator import Simulator
+from model.derived_kernel import N_CHANNELS, derive, derive_block
+from model.rosenbrock import N_STATS, integrate
+from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
+from model.system import N_STATES, STATE_NOMINALS, build_constants, initial_state
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -89,17 +91,20 @@ def test_offline_setup_blanks_the_hydraulics_by_flag():
 
 
 def test_the_vectorised_pressures_give_each_samples_channels():
-    """A run's channels (the block's pressures by numpy's vectorised exp) are those of the
+    """A block's channels (its pressures by numpy's vectorised exp) are those of the
     straightforward pass, one exp per pressure and sample, to round-off."""
     t = np.arange(2001) / 2000.0
     x, v, a = Sine(1.0, 0.025).sample(t)
-    sim = Simulator(load_parameters(), 0.32, 2000.0, initial_displacement_m=float(x[0]),
-                    initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]))
-    sim.set_load_ohm(20.0)
-    block = sim.run(x[1:], v[1:], a[1:], include_present=True)
+    c = build_constants(load_parameters(), 0.32, 20.0)
+    states = np.empty((t.size, N_STATES))
+    states[0] = initial_state(c)
+    integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+              states[1:], np.zeros(N_STATS, dtype=np.int64))
     reference = np.empty((N_CHANNELS, t.size))
-    derive(np.ascontiguousarray(block.states), x, v, sim.constants, reference)
-    for name, expected in zip(DERIVED_NAMES, reference):
+    derive(states, x, v, c, reference)
+    block = np.empty((N_CHANNELS, t.size))
+    derive_block(np.ascontiguousarray(states.T), x, v, c, block)
+    for name, expected, got in zip(DERIVED_NAMES, reference, block):
         scale = max(np.abs(expected).max(), 1e-300)
-        assert np.abs(block.channels[name] - expected).max() <= 1e-12 * scale, name
-    assert block.channels["p_cap_pa"].max() > 1e6  # the run is not at rest
+        assert np.abs(got - expected).max() <= 1e-12 * scale, name
+    assert block[DERIVED_NAMES.index("p_cap_pa")].max() > 1e6  # the run is not at rest
