@@ -25,7 +25,8 @@ alike), each of:
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
 
 What the peer shares with ours, exactly: the model's compiled right-hand side and
-Jacobian (model.system.evaluate), the excitation's samples and their linear interpolation
+Jacobian (model.system.evaluate; at the second stage the rates alone, as ours asks for
+them, since the stage needs no Jacobian), the excitation's samples and their linear interpolation
 (model.rosenbrock._input), the Hermite output (model.rosenbrock._hermite), the
 per-sample channel code (model.derived_kernel.derive_sample, through derive: one exp per
 pressure and sample, where ours takes the block's pressures by one vectorised exp; the
