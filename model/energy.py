@@ -72,7 +72,8 @@ def _integrals(series, t):
 
 def integrals(series: dict[str, np.ndarray], t: np.ndarray) -> dict[str, float]:
     """integral(y, t) of each named series, in one compiled call (not one per series)."""
-    return dict(zip(series, (float(w) for w in _integrals(tuple(series.values()), t))))
+    arrays = tuple(np.ascontiguousarray(y, dtype=float) for y in series.values())  # one array type: a uniform tuple
+    return dict(zip(series, (float(w) for w in _integrals(arrays, t))))
 
 
 @jit
