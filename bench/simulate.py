@@ -26,9 +26,9 @@ alike), each of:
 
 What the peer shares with ours, exactly: the model's compiled right-hand side and
 Jacobian (model.system.evaluate; at the second stage the rates alone, as ours asks for
-them, since the stage needs no Jacobian), the excitation's samples and their linear interpolation
-(model.rosenbrock._input), the Hermite output (model.rosenbrock._hermite), the
-per-sample channel code (model.derived_kernel.derive_sample, through derive: one exp per
+them, since the stage needs no Jacobian), the excitation's samples and their linear
+interpolation (model.rosenbrock._input), the Hermite output (model.rosenbrock._hermite),
+the per-sample channel code (model.derived_kernel.derive_sample, through derive: one exp per
 pressure and sample, where ours takes the block's pressures by one vectorised exp; the
 same channels to 1e-12 of each one's scale, tests/test_model_channels.py), and
 Solution.summary (the same compiled means, peaks and energy audit, over the same
