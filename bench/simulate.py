@@ -63,7 +63,7 @@ from scipy.integrate import solve_ivp
 from model import Experiment, Sine, load_parameters, simulate
 from model.compiled import jit
 from model.derived import DERIVED_NAMES
-from model.derived_kernel import N_CHANNELS, derive
+from model.derived_kernel import N_CHANNELS, derive, derive_block
 from model.rosenbrock import GAMMA, N_STATS, _hermite, _input, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
 from model.solution import Solution
@@ -168,11 +168,13 @@ def ours_states_only(params):
 
 
 def peer(params):
-    """The peer's whole job: states, then channels, then the same summary as ours."""
-    t, x, v, a, c = _samples(params)
+    """The peer's whole job: the excitation's samples, states, then channels, then the
+    same summary as ours."""
+    t, _, _, _, c = _samples(params)
     exp = Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S)
 
     def run():
+        x, v, a = EXCITATION.sample(t)
         y = initial_state(c)
         states = np.empty((t.size, N_STATES))
         states[0] = y
@@ -180,7 +182,7 @@ def peer(params):
         peer_integrate(y, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
                        states[1:], stats)
         derived = np.empty((N_CHANNELS, t.size))
-        derive(states, x, v, c, derived)  # the peer's second compiled pass
+        derive_block(np.ascontiguousarray(states.T), x, v, c, derived)  # the peer's second compiled pass
         sol = Solution(time_s=t, channels={**dict(zip(DERIVED_NAMES, derived)), "displacement_m": x,
                                            "velocity_m_s": v},
                        conditions={}, constants=c, j_t=params["j_t_kg_m2"], l_in=params["l_in_h"],
@@ -200,7 +202,7 @@ def channel_pass(params):
 
     def run():
         derived = np.empty((N_CHANNELS, t.size))
-        derive(states, x, v, c, derived)
+        derive_block(np.ascontiguousarray(states.T), x, v, c, derived)
         return derived
 
     return run

@@ -28,6 +28,7 @@ Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums 
 
 from __future__ import annotations
 
+import ast
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,7 +88,8 @@ QUANTITIES: tuple[Quantity, ...] = (
     _shaft("loss_copper_w", "W", "Eq 29", "current * current * c.r_in if c.load_connected > 0.0 else 0.0",
        "winding (copper) loss"),
     _shaft("loss_rectifier_w", "W", "Eq 29",
-       "generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0",
+       "(generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current"
+       " if c.load_connected > 0.0 else 0.0",
        "rectifier forward-drop loss (the `rectifier_drop` extension)"),
     _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
        "mechanical power the k_T/k_V mismatch converts to no electrical power"),
@@ -148,7 +150,8 @@ QUANTITIES: tuple[Quantity, ...] = (
     _power("power_return_w", "Eqs 9, 17", "(c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)",
        "power exchanged with the return reservoir at P_r"),
     _power("loss_friction_w", "Eqs 25-26",
-       "rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega", "shaft friction"),
+       "(rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0"
+       " else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega", "shaft friction"),
 )
 """Every derived quantity, in the order it is computed."""
 
@@ -166,9 +169,13 @@ DOC_END = "<!-- end of channel table -->"
 _KERNEL_HEAD = '''"""Derived channels at every output sample: GENERATED from model/derived.py by
 `regen channels`. Do not edit; change the table.
 
-derive_sample() computes one sample's channels; derive_block() runs it over a block of
-states the integrator (model/rosenbrock.py) has stored, in one compiled loop (no call and
-no copy of the constants per sample), after one vectorised exp of the block's pressures.
+derive_block() computes a block's channels column by column: after one vectorised exp of
+the block's pressures, it takes the samples a chunk at a time (CHUNK, so that the chunk's
+rows stay in the cache), and each quantity in one loop of its own over the chunk, which
+the compiler vectorises (SIMD: several samples per instruction, the branches as selects);
+a quantity's inputs are the rows above it in the chunk. derive_sample() computes one
+sample's channels in the table's order; derive() runs it over row-major states, the
+straightforward pass the block's channels are tested against.
 """
 
 import math
@@ -196,6 +203,8 @@ from model.system import (
 )
 
 N_CHANNELS = {n}
+CHUNK = 1024
+"""Samples per chunk of derive_block: its rows, 39 x 8 kB, stay in the L2 cache."""
 
 
 def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
@@ -208,22 +217,9 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
 
 
 @jit
-def _derive_block(states, xs, vs, c, out) -> None:
-    y = np.full(N_STATES, np.nan)  # its log-pressures are gone: the channels read p
-    p = np.empty(N_PRESSURES)
-    for k in range(states.shape[1]):
-        for i in range(N_PRESSURES):
-            p[i] = states[i, k]
-        for i in range(N_PRESSURES, N_STATES):
-            y[i] = states[i, k]
-        derive_sample(y, p, xs[k], vs[k], c, out, k)
-
-
-@jit
 def derive(ys, xs, vs, c, out) -> None:
-    """The same from row-major states ys[k], each pressure by its own exp: the channels
-    as a second compiled pass over stored states computes them (bench/simulate.py's
-    peer, and the reference derive_block is tested against)."""
+    """The same from row-major states ys[k], sample by sample, each pressure by its own
+    exp: the straightforward pass, which derive_block is tested against."""
     y = np.empty(N_STATES)
     p = np.empty(N_PRESSURES)
     for k in range(ys.shape[0]):
@@ -260,7 +256,126 @@ def kernel_source() -> str:
     for q in QUANTITIES:
         if q.hydraulic:
             emit(q)
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, "", "", *_block_source()]) + "\n"
+
+
+_SAMPLE = "k"
+"""The sample a chunk's loop is at, k0 <= k < k1, unsigned: numba tests a signed index
+for a negative one (Python's wrap-around), which turns the vectorised loop's contiguous
+loads and stores into gathers and scatters."""
+
+
+class _Columns(ast.NodeTransformer):
+    """An expression over one sample's names made one over the block's columns at sample
+    k0 + i: a state y[Y_.] or pressure p[Y_.] from its row of states (the pressures
+    there after derive_block's exp), x and v from xs and vs, a channel from its row of
+    out, an intermediate from its chunk-long scratch row, or inlined (see _inlined)."""
+
+    def __init__(self, columns: dict[str, str], inlined: dict[str, ast.expr]) -> None:
+        self.columns = columns
+        self.inlined = inlined
+
+    def visit_Subscript(self, node: ast.Subscript) -> ast.expr:
+        if isinstance(node.value, ast.Name) and node.value.id in ("y", "p"):
+            return ast.parse(f"states[{ast.unparse(node.slice)}, {_SAMPLE}]", mode="eval").body
+        return self.generic_visit(node)
+
+    def visit_Name(self, node: ast.Name) -> ast.expr:
+        if node.id in self.inlined:
+            return self.inlined[node.id]
+        if node.id in self.columns:
+            return ast.parse(self.columns[node.id], mode="eval").body
+        return node
+
+
+def _inlined(q: Quantity) -> bool:
+    """An intermediate not kept in a row of its own but written into each use: a state or
+    pressure (one load), or a tuple its uses index (a row holds one number)."""
+    if ast.parse(q.expression, mode="eval").body.__class__ is ast.Subscript and q.expression[:2] in ("y[", "p["):
+        return True
+    uses = [node for later in QUANTITIES for node in ast.walk(ast.parse(later.expression, mode="eval"))
+            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == q.name]
+    return bool(uses)
+
+
+def _loops(target: str, expression: str, tag: str, indent: str) -> list[str]:
+    """The loop over the chunk that sets target to expression; a conditional expression
+    whose test reads the constants alone decided before it, each branch in a loop of its
+    own (in one loop the vectoriser would compute both branches for every sample: an
+    extension's tanh the paper's model never evaluates, say)."""
+    choice = _constant_choice(expression)
+    if choice is None:
+        return [f"{indent}for k in range(k0, k1):  # {tag}", f"{indent}    {target} = {expression}"]
+    test, then, otherwise = choice
+    return [f"{indent}if {test}:", *_loops(target, then, tag, indent + "    "),
+            f"{indent}else:", *_loops(target, otherwise, tag, indent + "    ")]
+
+
+def _constant_choice(expression: str) -> tuple[str, str, str] | None:
+    """The first conditional expression in expression whose test reads nothing but the
+    constants c: its test, and expression with it replaced by its body, by its orelse."""
+    nodes = list(ast.walk(ast.parse(expression, mode="eval")))
+    at = next((i for i, node in enumerate(nodes) if isinstance(node, ast.IfExp) and _reads_constants_only(node.test)),
+              None)
+    if at is None:
+        return None
+
+    def choosing(branch: str) -> str:
+        tree = ast.parse(expression, mode="eval")
+        chosen = list(ast.walk(tree))[at]
+
+        class Choose(ast.NodeTransformer):
+            def visit(self, node: ast.AST) -> ast.AST:
+                return getattr(chosen, branch) if node is chosen else super().visit(node)
+
+        return ast.unparse(Choose().visit(tree))
+
+    return ast.unparse(nodes[at].test), choosing("body"), choosing("orelse")  # type: ignore[attr-defined]
+
+
+def _reads_constants_only(test: ast.expr) -> bool:
+    nodes = list(ast.walk(test))
+    return not any(isinstance(node, ast.Subscript | ast.Call) for node in nodes) and all(
+        node.id == "c" for node in nodes if isinstance(node, ast.Name))
+
+
+def _block_source() -> list[str]:
+    """_derive_block: the table's quantities in its order, each in one loop per chunk."""
+    row = {q.name: i for i, q in enumerate(CHANNELS)}
+    columns = {"x": f"xs[{_SAMPLE}]", "v": f"vs[{_SAMPLE}]"}
+    inlined: dict[str, ast.expr] = {}
+    scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q)]
+    lines = [
+        "@jit",
+        "def _derive_block(states, xs, vs, c, out) -> None:",
+        '    """derive_block\'s loops, the pressures already in states."""',
+        *(f"    {name} = np.empty(CHUNK)" for name in scratch),
+        "    for start in range(0, states.shape[1], CHUNK):",
+        "        k0 = np.uint64(start)",
+        "        k1 = np.uint64(min(start + CHUNK, states.shape[1]))",
+    ]
+
+    def emit(q: Quantity, indent: str) -> None:
+        expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
+        if not q.output and _inlined(q):
+            inlined[q.name] = ast.parse(f"({expression})", mode="eval").body
+            return
+        target = f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
+        tag = ", ".join(part for part in (q.unit, q.equation) if part)
+        lines.extend(_loops(target, expression, f"{q.name}, {tag}", indent))
+        columns[q.name] = target
+
+    for q in QUANTITIES:
+        if not q.hydraulic:
+            emit(q, "        ")
+    lines.append("        if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected")
+    lines.append("            for k in range(k0, k1):")
+    lines += [f"                out[{row[q.name]}, {_SAMPLE}] = {q.offline}" for q in CHANNELS if q.hydraulic]
+    lines.append("            continue")
+    for q in QUANTITIES:
+        if q.hydraulic:
+            emit(q, "        ")
+    return lines
 
 
 def doc_table() -> str:

@@ -1,9 +1,13 @@
 """Derived channels at every output sample: GENERATED from model/derived.py by
 `regen channels`. Do not edit; change the table.
 
-derive_sample() computes one sample's channels; derive_block() runs it over a block of
-states the integrator (model/rosenbrock.py) has stored, in one compiled loop (no call and
-no copy of the constants per sample), after one vectorised exp of the block's pressures.
+derive_block() computes a block's channels column by column: after one vectorised exp of
+the block's pressures, it takes the samples a chunk at a time (CHUNK, so that the chunk's
+rows stay in the cache), and each quantity in one loop of its own over the chunk, which
+the compiler vectorises (SIMD: several samples per instruction, the branches as selects);
+a quantity's inputs are the rows above it in the chunk. derive_sample() computes one
+sample's channels in the table's order; derive() runs it over row-major states, the
+straightforward pass the block's channels are tested against.
 """
 
 import math
@@ -31,6 +35,8 @@ from model.system import (
 )
 
 N_CHANNELS = 39
+CHUNK = 1024
+"""Samples per chunk of derive_block: its rows, 39 x 8 kB, stay in the L2 cache."""
 
 
 def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
@@ -43,22 +49,9 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
 
 
 @jit
-def _derive_block(states, xs, vs, c, out) -> None:
-    y = np.full(N_STATES, np.nan)  # its log-pressures are gone: the channels read p
-    p = np.empty(N_PRESSURES)
-    for k in range(states.shape[1]):
-        for i in range(N_PRESSURES):
-            p[i] = states[i, k]
-        for i in range(N_PRESSURES, N_STATES):
-            y[i] = states[i, k]
-        derive_sample(y, p, xs[k], vs[k], c, out, k)
-
-
-@jit
 def derive(ys, xs, vs, c, out) -> None:
-    """The same from row-major states ys[k], each pressure by its own exp: the channels
-    as a second compiled pass over stored states computes them (bench/simulate.py's
-    peer, and the reference derive_block is tested against)."""
+    """The same from row-major states ys[k], sample by sample, each pressure by its own
+    exp: the straightforward pass, which derive_block is tested against."""
     y = np.empty(N_STATES)
     p = np.empty(N_PRESSURES)
     for k in range(ys.shape[0]):
@@ -91,7 +84,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[6, col] = power_captured_w
     loss_copper_w = current * current * c.r_in if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[7, col] = loss_copper_w
-    loss_rectifier_w = generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
+    loss_rectifier_w = (generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[8, col] = loss_rectifier_w
     loss_conversion_w = (c.k_t - c.k_v) * current * omega  # W, Eqs 27-28
     out[9, col] = loss_conversion_w
@@ -191,5 +184,163 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[36, col] = loss_back_pressure_w
     power_return_w = (c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)  # W, Eqs 9, 17
     out[37, col] = power_return_w
-    loss_friction_w = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega  # W, Eqs 25-26
+    loss_friction_w = (rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0 else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega  # W, Eqs 25-26
     out[38, col] = loss_friction_w
+
+
+@jit
+def _derive_block(states, xs, vs, c, out) -> None:
+    """derive_block's loops, the pressures already in states."""
+    delivery_drop = np.empty(CHUNK)
+    q_m = np.empty(CHUNK)
+    dp_m = np.empty(CHUNK)
+    hose_drop = np.empty(CHUNK)
+    for start in range(0, states.shape[1], CHUNK):
+        k0 = np.uint64(start)
+        k1 = np.uint64(min(start + CHUNK, states.shape[1]))
+        for k in range(k0, k1):  # speed_rad_s, rad/s, Eq 26
+            out[0, k] = states[Y_OMEGA, k]
+        for k in range(k0, k1):  # current_a, A, Eq 29
+            out[1, k] = states[Y_CURRENT, k]
+        for k in range(k0, k1):  # emf_v, V, Eq 28
+            out[2, k] = generator.emf(states[Y_OMEGA, k], c.k_v)
+        if c.load_connected > 0.0:
+            for k in range(k0, k1):  # voltage_v, V, Eq 30
+                out[3, k] = states[Y_CURRENT, k] * c.r_load
+        else:
+            for k in range(k0, k1):  # voltage_v, V, Eq 30
+                out[3, k] = out[2, k]
+        for k in range(k0, k1):  # torque_nm, N*m, Eq 27
+            out[4, k] = generator.load_torque(states[Y_CURRENT, k], c.k_t) + c.c_gen * states[Y_OMEGA, k]
+        if c.load_connected > 0.0:
+            for k in range(k0, k1):  # power_reg_w, W, Eq 31
+                out[5, k] = states[Y_CURRENT, k] * states[Y_CURRENT, k] * c.r_load
+        else:
+            for k in range(k0, k1):  # power_reg_w, W, Eq 31
+                out[5, k] = 0.0
+        if c.load_connected > 0.0:
+            for k in range(k0, k1):  # power_captured_w, W, Eqs 29-31
+                out[6, k] = states[Y_CURRENT, k] * states[Y_CURRENT, k] * (c.r_in + c.r_load)
+        else:
+            for k in range(k0, k1):  # power_captured_w, W, Eqs 29-31
+                out[6, k] = 0.0
+        if c.load_connected > 0.0:
+            for k in range(k0, k1):  # loss_copper_w, W, Eq 29
+                out[7, k] = states[Y_CURRENT, k] * states[Y_CURRENT, k] * c.r_in
+        else:
+            for k in range(k0, k1):  # loss_copper_w, W, Eq 29
+                out[7, k] = 0.0
+        if c.load_connected > 0.0:
+            if c.v_d != 0.0:
+                for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
+                    out[8, k] = generator.rectifier_drop(states[Y_CURRENT, k], c.v_d, c.i_d) * states[Y_CURRENT, k]
+            else:
+                for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
+                    out[8, k] = 0.0 * states[Y_CURRENT, k]
+        else:
+            for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
+                out[8, k] = 0.0
+        for k in range(k0, k1):  # loss_conversion_w, W, Eqs 27-28
+            out[9, k] = (c.k_t - c.k_v) * states[Y_CURRENT, k] * states[Y_OMEGA, k]
+        if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected
+            for k in range(k0, k1):
+                out[10, k] = math.nan
+                out[11, k] = math.nan
+                out[12, k] = math.nan
+                out[13, k] = math.nan
+                out[14, k] = math.nan
+                out[15, k] = math.nan
+                out[16, k] = math.nan
+                out[17, k] = math.nan
+                out[18, k] = math.nan
+                out[19, k] = math.nan
+                out[20, k] = math.nan
+                out[21, k] = math.nan
+                out[22, k] = math.nan
+                out[23, k] = math.nan
+                out[24, k] = math.nan
+                out[25, k] = math.nan
+                out[26, k] = math.nan
+                out[27, k] = math.nan
+                out[28, k] = math.nan
+                out[29, k] = math.nan
+                out[30, k] = 0.0
+                out[31, k] = 0.0
+                out[32, k] = 0.0
+                out[33, k] = 0.0
+                out[34, k] = 0.0
+                out[35, k] = 0.0
+                out[36, k] = 0.0
+                out[37, k] = 0.0
+                out[38, k] = 0.0
+            continue
+        for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+            out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
+        for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+            out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
+        for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+            out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
+        for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+            out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
+        for k in range(k0, k1):  # delivery_drop, Pa, Eq 23
+            delivery_drop[k - k0] = _hose_drop_on_delivery(out[10, k], out[11, k], c)
+        for k in range(k0, k1):  # q_m, m3/s, Eqs 17-23
+            q_m[k - k0] = _motor(states[Y_LINE, k] - delivery_drop[k - k0], states[Y_OMEGA, k], c)[0]
+        for k in range(k0, k1):  # dp_m, Pa, Eqs 20-23
+            dp_m[k - k0] = _motor(states[Y_LINE, k] - delivery_drop[k - k0], states[Y_OMEGA, k], c)[3]
+        for k in range(k0, k1):  # hose_drop, Pa, Eqs 20-23
+            hose_drop[k - k0] = delivery_drop[k - k0] + c.r_p * (1.0 - c.hose_delivery) * q_m[k - k0]
+        for k in range(k0, k1):  # p_cap_pa, Pa, Eq 10
+            out[14, k] = states[Y_CAP, k] - c.p_atm
+        for k in range(k0, k1):  # p_rod_pa, Pa, Eq 11
+            out[15, k] = states[Y_ROD, k] - c.p_atm
+        for k in range(k0, k1):  # p_acc_pa, Pa, Eq 16
+            out[16, k] = states[Y_LINE, k] - c.p_atm
+        for k in range(k0, k1):  # p_motor_pa, Pa, Eqs 20-23
+            out[17, k] = states[Y_LINE, k] - hose_drop[k - k0] - c.p_atm
+        for k in range(k0, k1):  # p_gas_pa, Pa, Eqs 12-14
+            out[18, k] = states[Y_ACC, k] - c.p_atm
+        for k in range(k0, k1):  # p_motor_out_pa, Pa, Section 5.3
+            out[19, k] = c.p_return + c.p_b0 + c.r_b * q_m[k - k0] - c.p_atm
+        for k in range(k0, k1):  # force_n, N, Eq 6
+            out[20, k] = cylinder.force(out[14, k], out[15, k], c.a_cap, c.a_rod)
+        for k in range(k0, k1):  # torque_motor_nm, N*m, Eq 24
+            out[21, k] = motor.motor_torque(dp_m[k - k0], c.d_m, c.eta_m)
+        for k in range(k0, k1):  # q_acc_m3_s, m3/s, Eq 15
+            out[22, k] = orifice.orifice_flow(states[Y_LINE, k] - states[Y_ACC, k], c.acc_gain, c.p_t)[0]
+        for k in range(k0, k1):  # q_motor_m3_s, m3/s, Eqs 17-23
+            out[23, k] = q_m[k - k0]
+        for k in range(k0, k1):  # q_motor_geometric_m3_s, m3/s, Eq 17
+            out[24, k] = motor.geometric_flow(states[Y_OMEGA, k], c.d_m)
+        for k in range(k0, k1):  # q_leak_m3_s, m3/s, Eqs 18-19
+            out[25, k] = q_m[k - k0] - out[24, k]
+        for k in range(k0, k1):  # acc_liquid_m3, m3, Eqs 12-13
+            out[26, k] = accumulator.liquid_volume(states[Y_ACC, k], c.v_c, c.p_pc, c.k_gas)
+        for k in range(k0, k1):  # v_cap_m3, m3, Eq 4
+            out[27, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]
+        for k in range(k0, k1):  # v_rod_m3, m3, Eq 5
+            out[28, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]
+        for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+            out[29, k] = _beta(states[Y_LINE, k], c)[0]
+        for k in range(k0, k1):  # power_in_w, W, Eq 7
+            out[30, k] = out[20, k] * vs[k]
+        for k in range(k0, k1):  # loss_valves_w, W, Eqs 8-9
+            out[31, k] = (states[Y_CAP, k] - states[Y_LINE, k]) * out[10, k] + (states[Y_ROD, k] - states[Y_LINE, k]) * out[11, k] + (c.p_return - states[Y_CAP, k]) * out[12, k] + (c.p_return - states[Y_ROD, k]) * out[13, k]
+        for k in range(k0, k1):  # loss_acc_port_w, W, Eq 15
+            out[32, k] = (states[Y_LINE, k] - states[Y_ACC, k]) * out[22, k]
+        for k in range(k0, k1):  # loss_hose_w, W, Eqs 20-23
+            out[33, k] = hose_drop[k - k0] * q_m[k - k0]
+        for k in range(k0, k1):  # loss_leakage_w, W, Eqs 18-19
+            out[34, k] = dp_m[k - k0] * out[25, k]
+        for k in range(k0, k1):  # loss_motor_mech_w, W, Eq 24
+            out[35, k] = (1.0 - c.eta_m) * dp_m[k - k0] * out[24, k]
+        for k in range(k0, k1):  # loss_back_pressure_w, W, Section 5.3
+            out[36, k] = (c.p_b0 + c.r_b * q_m[k - k0]) * q_m[k - k0]
+        for k in range(k0, k1):  # power_return_w, W, Eqs 9, 17
+            out[37, k] = (c.p_return - c.p_atm) * (q_m[k - k0] - out[12, k] - out[13, k])
+        if c.t_c != 0.0:
+            for k in range(k0, k1):  # loss_friction_w, W, Eqs 25-26
+                out[38, k] = rotor.friction_torque(states[Y_OMEGA, k], c.c_v, c.t_c, c.omega_c, c.c_w)[0] * states[Y_OMEGA, k]
+        else:
+            for k in range(k0, k1):  # loss_friction_w, W, Eqs 25-26
+                out[38, k] = rotor.friction_torque(states[Y_OMEGA, k], c.c_v, 0.0, c.omega_c, c.c_w)[0] * states[Y_OMEGA, k]

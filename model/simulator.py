@@ -119,13 +119,16 @@ class Simulator:
         xs = np.concatenate(([x0], np.asarray(displacement_m, dtype=float)))
         vs = np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float)))
         accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
-        states = np.empty((N_STATES, n + 1))  # channel-major: each state's samples contiguous
-        states[:, 0] = self.y
-        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
         first = 0 if include_present else 1
+        # channel-major, each state's samples contiguous, and the block's samples alone (a
+        # contiguous array for derive_block, whose loops vectorise over contiguous rows)
+        states = np.empty((N_STATES, n + 1 - first))
+        if include_present:
+            states[:, 0] = self.y
+        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
+                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1 - first:], self.stats)
         derived = np.empty((N_CHANNELS, n + 1 - first))
-        derive_block(states[:, first:], xs[first:], vs[first:], self._constants, derived)  # uses states up
+        derive_block(states, xs[first:], vs[first:], self._constants, derived)  # uses states up
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (xs[-1], vs[-1], accs[-1])

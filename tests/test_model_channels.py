@@ -20,10 +20,10 @@ from model.derived import (
     doc_with_table,
     kernel_source,
 )
-from model.derived_kernel import N_CHANNELS, derive, derive_block
+from model.derived_kernel import CHUNK, N_CHANNELS, derive, derive_block
 from model.rosenbrock import N_STATS, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
-from model.system import N_STATES, STATE_NOMINALS, build_constants, initial_state
+from model.system import MODE_OFFLINE, N_STATES, STATE_NOMINALS, build_constants, initial_state
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -90,9 +90,17 @@ def test_offline_setup_blanks_the_hydraulics_by_flag():
     assert sol.channels["power_reg_w"][-1] > 0.0
 
 
-def test_the_vectorised_pressures_give_each_samples_channels():
-    """A block's channels (its pressures by numpy's vectorised exp) are those of the
-    straightforward pass, one exp per pressure and sample, to round-off."""
+@pytest.mark.parametrize("conditions", [
+    {},  # the paper's model at 20 ohm
+    {"t_c": 0.05, "v_d": 0.7, "alpha": 0.01},  # the extensions' branches: Coulomb friction, rectifier, air
+    {"r_load": math.inf, "load_connected": 0.0},  # open circuit
+    {"mode": 1.0, "drive_speed": 50.0},  # offline: the hydraulics disconnected
+])
+def test_the_block_gives_each_samples_channels(conditions):
+    """A block's channels (its pressures by numpy's vectorised exp, each quantity in a
+    vectorised loop over a chunk, the constants' choices made once per chunk) are those
+    of the straightforward pass, sample by sample, to round-off, in every configuration,
+    over a block that is not a whole number of chunks."""
     t = np.arange(2001) / 2000.0
     x, v, a = Sine(1.0, 0.025).sample(t)
     c = build_constants(load_parameters(), 0.32, 20.0)
@@ -100,11 +108,15 @@ def test_the_vectorised_pressures_give_each_samples_channels():
     states[0] = initial_state(c)
     integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
               states[1:], np.zeros(N_STATS, dtype=np.int64))
+    c = c._replace(**conditions)
+    assert (c.mode == MODE_OFFLINE) == ("mode" in conditions)
     reference = np.empty((N_CHANNELS, t.size))
     derive(states, x, v, c, reference)
     block = np.empty((N_CHANNELS, t.size))
     derive_block(np.ascontiguousarray(states.T), x, v, c, block)
+    assert t.size % CHUNK != 0
     for name, expected, got in zip(DERIVED_NAMES, reference, block):
-        scale = max(np.abs(expected).max(), 1e-300)
-        assert np.abs(got - expected).max() <= 1e-12 * scale, name
-    assert block[DERIVED_NAMES.index("p_cap_pa")].max() > 1e6  # the run is not at rest
+        assert np.array_equal(np.isnan(got), np.isnan(expected)), name
+        scale = max(np.nanmax(np.abs(expected), initial=0.0), 1e-300)
+        assert np.nanmax(np.abs(got - expected), initial=0.0) <= 1e-12 * scale, name
+    assert states[:, 0].max() > math.log(1e6)  # the run is not at rest
