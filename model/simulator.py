@@ -109,21 +109,29 @@ class Simulator:
     def advance(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
                 acceleration_m_s2: np.ndarray) -> Block:
         """Integrate over len(displacement_m) samples; input k is at time_s + (k+1) dt."""
-        return self.run(displacement_m, velocity_m_s, acceleration_m_s2, include_present=False)
-
-    def run(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray, acceleration_m_s2: np.ndarray,
-            include_present: bool) -> Block:
-        """advance(); with include_present, the block also starts with the present sample."""
-        n = len(displacement_m)
         x0, v0, a0 = self._last_input
-        xs = np.concatenate(([x0], np.asarray(displacement_m, dtype=float)))
-        vs = np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float)))
-        accs = np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float)))
-        first = 0 if include_present else 1
+        return self._block(np.concatenate(([x0], np.asarray(displacement_m, dtype=float))),
+                           np.concatenate(([v0], np.asarray(velocity_m_s, dtype=float))),
+                           np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float))), first=1)
+
+    def run_from_present(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+                         acceleration_m_s2: np.ndarray) -> Block:
+        """advance() over the inputs after the first, the block starting with the present
+        sample: input k is at time_s + k dt, input 0 the present one (taken as given, in
+        place of the last block's or the constructor's). A whole run in one block, without
+        a copy of its excitation: the block's displacement_m and velocity_m_s are the
+        arrays given, when float64 and contiguous."""
+        return self._block(*(np.ascontiguousarray(u, dtype=float) for u in (displacement_m, velocity_m_s,
+                                                                           acceleration_m_s2)), first=0)
+
+    def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int) -> Block:
+        """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples
+        from k = first."""
+        n = len(xs) - 1
         # channel-major, each state's samples contiguous, and the block's samples alone (a
         # contiguous array for derive_block, whose loops vectorise over contiguous rows)
         states = np.empty((N_STATES, n + 1 - first))
-        if include_present:
+        if first == 0:
             states[:, 0] = self.y
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
                             self._h, self.max_step_s, STATE_NOMINALS, states.T[1 - first:], self.stats)
@@ -131,7 +139,7 @@ class Simulator:
         derive_block(states, xs[first:], vs[first:], self._constants, derived)  # uses states up
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
-        self._last_input = (xs[-1], vs[-1], accs[-1])
+        self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
         return Block(time_s, xs[first:], vs[first:], derived)
 
 

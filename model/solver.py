@@ -27,7 +27,7 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
                     initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=rtol)
     sim.set_load_ohm(experiment.load_ohm)
     sim.set_drive_speed_rad_s(experiment.drive_speed_rad_s)
-    block = sim.run(x[1:], v[1:], a[1:], include_present=True)
+    block = sim.run_from_present(x, v, a)
     conditions = {
         "kind": experiment.kind,
         "load_ohm": experiment.load_ohm,

@@ -66,7 +66,7 @@ def _simulate(params: ParameterSet, run: PreparedRun, drive: tuple[np.ndarray, .
     sim.set_load_ohm(run.load_ohm)
     if from_measured:
         _start_from_measured(sim, run)
-    return sim.run(x[1:], v[1:], a[1:], include_present=True).channels
+    return sim.run_from_present(x.copy(), v.copy(), a.copy()).channels  # channels of their own, not the run's drive
 
 
 def _start_from_measured(sim: Simulator, run: PreparedRun) -> None:
