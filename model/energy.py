@@ -107,25 +107,10 @@ def _acc_compliance(p, c):
 def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
     """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
     the integrand is smooth even as a refilling chamber's pressure falls by decades); ln P
-    by numpy's vectorised log over the window, not one log call per sample."""
+    and beta(P) by numpy's vectorised log and log1p over the window, not a call per sample."""
     p = p_gauge + c.p_atm
-    return float(_chamber_energy_kernel(p_gauge, volume, p, np.log(p), c))
-
-
-@jit
-def _chamber_energy_kernel(p_gauge, volume, p_abs, log_p_abs, c):
-    total = 0.0
-    previous = 0.0
-    log_previous = 0.0
-    for k in range(p_gauge.size):
-        p = p_abs[k]
-        integrand = p_gauge[k] * volume[k] * p / bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
-        log_p = log_p_abs[k]
-        if k > 0:
-            total += 0.5 * (integrand + previous) * (log_p - log_previous)
-        previous = integrand
-        log_previous = log_p
-    return total
+    beta = bulk_modulus.effective_array(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+    return _integral(p_gauge * volume * p / beta, np.log(p))
 
 
 def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:

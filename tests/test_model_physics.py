@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from model import Experiment, Hold, RoadProfile, Sine, simulate
+from model.components import bulk_modulus
 from model.energy import stored_energy_change
 
 
@@ -175,3 +176,14 @@ def test_stored_energy_of_a_still_rig_is_zero(params):
     c = build_constants(params, 0.32, 20.0)
     stored = stored_energy_change(rest.channels, c, params["j_t_kg_m2"], params["l_in_h"])
     assert all(abs(v) < 1e-9 for v in stored.values())
+
+
+@pytest.mark.parametrize("air_ratio", [0.0, 0.01])
+def test_the_bulk_modulus_over_an_array_is_the_per_sample_one(params, air_ratio):
+    """The energy audit's vectorised beta(P) (Eqs 43-44) is the right-hand side's, sample by
+    sample, to round-off, from a refilling chamber's vapour-like pressures to the line's."""
+    p = np.geomspace(1e2, 3e7, 5001)
+    args = (params["beta_ref_pa"], params["p_ref_pa"], air_ratio, params["p_atm_pa"], params["n_air"])
+    expected = np.array([bulk_modulus.effective(q, *args)[0] for q in p])
+    assert np.allclose(bulk_modulus.effective_array(p, *args), expected, rtol=1e-12, atol=0.0)
+    assert expected[-1] > 1e9 and expected[0] < expected[-1] * 1e-3  # the law's range is exercised

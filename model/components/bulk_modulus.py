@@ -18,6 +18,8 @@ a constant beta_ref; applying it to Boes' beta_l keeps alpha = 0 the paper's mod
 
 import math
 
+import numpy as np
+
 from model.compiled import jit
 
 _LN10 = math.log(10.0)
@@ -54,3 +56,17 @@ def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: floa
     """The model's effective bulk modulus: Boes (Eq 44) with entrained air (Eq 43)."""
     beta_l, dbeta_l = boes(p, beta_ref, p_ref)
     return with_entrained_air(beta_l, dbeta_l, p, alpha, p_atm, n)
+
+
+def effective_array(p: np.ndarray, beta_ref: float, p_ref: float, alpha: float, p_atm: float,
+                    n: float) -> np.ndarray:
+    """effective()'s beta (Pa) at every absolute pressure of the array p, by numpy's
+    vectorised log1p and power (several times faster than a compiled loop's call per
+    sample; the same to a few units in the last place): Eqs 43-44 for the energy audit's
+    sums over a window."""
+    beta_l = 0.5 * beta_ref * np.log1p(99.0 * p / p_ref) / _LN10
+    if alpha == 0.0:
+        return beta_l
+    ratio = (p_atm / p) ** (1.0 / n)
+    g = alpha * p_atm ** (1.0 / n) / (n * p ** ((n + 1.0) / n))
+    return beta_l * (1.0 + alpha * ratio) / (1.0 + g * beta_l)
