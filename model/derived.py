@@ -47,6 +47,12 @@ class Quantity:
     """Its value in the offline set-up, where the hydraulics are disconnected: NaN for a
     hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
     output: bool = True
+    array: str | None = None
+    """The same quantity over a block's rows at once, a numpy expression over the block's
+    pressure rows `p` (p[Y_LINE]: the line's pressure at every sample) and `c`, for one
+    that costs a libm call per sample (log1p, pow): numpy's vectorised functions take a
+    block in a fraction of the time. derive_block computes it so, after the compiled
+    loops; derive_sample by `expression`. No later quantity may use it."""
 
     @property
     def hydraulic(self) -> bool:
@@ -54,8 +60,8 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output)
+       offline: str | None = "math.nan", output: bool = True, array: str | None = None) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output, array)
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -129,12 +135,14 @@ QUANTITIES: tuple[Quantity, ...] = (
        "the motor's displacement flow D_m omega / (2 pi)"),
     _q("q_leak_m3_s", "m3/s", "Eqs 18-19", "q_m - q_motor_geometric_m3_s", "motor internal leakage"),
     _q("acc_liquid_m3", "m3", "Eqs 12-13", "accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)",
-       "liquid volume in the accumulator"),
+       "liquid volume in the accumulator",
+       array="accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas)"),
     _q("v_cap_m3", "m3", "Eq 4", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]",
        "cap-end chamber volume"),
     _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
        "rod-end chamber volume"),
-    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose"),
+    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose",
+       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)"),
     _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
     _power("loss_valves_w", "Eqs 8-9",
        "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"
@@ -183,7 +191,7 @@ import math
 import numpy as np
 
 from model.compiled import jit, jit_inline
-from model.components import accumulator, cylinder, generator, motor, orifice, rotor
+from model.components import accumulator, bulk_modulus, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -211,9 +219,11 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
-    place (no new buffer, whose fresh pages would cost more than the exp)."""
+    place (no new buffer, whose fresh pages would cost more than the exp). The channels
+    with an array form (Quantity.array: a libm call per sample) by numpy after the loops."""
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
     _derive_block(states, xs, vs, c, out)
+{arrays}
 
 
 @jit
@@ -239,7 +249,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
 def kernel_source() -> str:
     """The source of model/derived_kernel.py, from the table."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
-    lines = [_KERNEL_HEAD.format(n=len(CHANNELS))]
+    lines = [_KERNEL_HEAD.format(n=len(CHANNELS), arrays=_arrays_source())]
 
     def emit(q: Quantity) -> None:
         tag = ", ".join(part for part in (q.unit, q.equation) if part)
@@ -339,6 +349,28 @@ def _reads_constants_only(test: ast.expr) -> bool:
         node.id == "c" for node in nodes if isinstance(node, ast.Name))
 
 
+def _arrays_source() -> str:
+    """derive_block's lines after the compiled loops: the channels with an array form (the
+    hydraulic ones in the coupled set-up alone: offline, the loops gave their value)."""
+    row = {q.name: i for i, q in enumerate(CHANNELS)}
+    arrays = [q for q in QUANTITIES if q.array is not None]
+    for q in arrays:
+        later = QUANTITIES[QUANTITIES.index(q) + 1:]
+        if not q.output or any(q.name in {n.id for n in ast.walk(ast.parse(u.expression)) if isinstance(n, ast.Name)}
+                               for u in later):
+            raise ValueError(f"{q.name}: a quantity with an array form must be a channel no later one uses")
+    if not arrays:
+        return ""
+    lines = ["    p = states[:N_PRESSURES]"]
+    for hydraulic, head, indent in ((False, [], "    "),
+                                    (True, ["    if c.mode != MODE_OFFLINE:"], "        ")):
+        chosen = [q for q in arrays if q.hydraulic == hydraulic]
+        if chosen:
+            lines += head + [f"{indent}out[{row[q.name]}] = {q.array}  # {q.name}, {q.unit}, {q.equation}"
+                             for q in chosen]
+    return "\n".join(lines)
+
+
 def _block_source() -> list[str]:
     """_derive_block: the table's quantities in its order, each in one loop per chunk."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
@@ -356,6 +388,8 @@ def _block_source() -> list[str]:
     ]
 
     def emit(q: Quantity, indent: str) -> None:
+        if q.array is not None:
+            return
         expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
         if not q.output and _inlined(q):
             inlined[q.name] = ast.parse(f"({expression})", mode="eval").body

@@ -16,6 +16,8 @@ volume V_agd (Table 2: 1 % of V_c). The port is an orifice (Eq 15):
     Q_acc = C_q A_acc sgn(P_m - P) sqrt(2 |P_m - P| / rho)   (regularised)
 """
 
+import numpy as np
+
 from model.compiled import jit
 from model.components.check_valve import _smoothstep
 
@@ -67,3 +69,9 @@ def liquid_volume(p: float, v_c: float, p_pc: float, k: float) -> float:
     if p <= p_pc:
         return 0.0
     return v_c * (1.0 - (p_pc / p) ** (1.0 / k))
+
+
+def liquid_volume_array(p: np.ndarray, v_c: float, p_pc: float, k: float) -> np.ndarray:
+    """liquid_volume() at every absolute pressure of the array p, by numpy's vectorised
+    power (a block at once, for the derived channels). Eq 12-13."""
+    return np.where(p <= p_pc, 0.0, v_c * (1.0 - (p_pc / p) ** (1.0 / k)))
