@@ -5,45 +5,48 @@ several taken in turns (round by round, so that the shared machine's load falls 
 alike), each of:
 
 - ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes
-  (sampling the excitation, the states at 10 kHz, every derived channel from them: the
-  block's pressures by one vectorised exp, then the 39 channels in one compiled loop into
-  a fresh (39, n) buffer, 31 MB; then the summary and the energy audit);
+  (sampling the excitation, the states at 10 kHz, every derived channel from them by
+  derive_block into a fresh (39, n) buffer, 31 MB; then the summary and the energy audit);
 - ours, integration alone: the same integrator asked for the states only;
 - the peer: a compiled Rosenbrock integrator written the way a peer project would write
   one, on the same compiled model (the same right-hand side, analytic Jacobian, ROS2
-  tableau, tolerance and Hermite output, so both take the same steps): each stage solved
-  with `numpy.linalg.solve` (LAPACK, factorising per solve), the states stored at 10 kHz
-  and the derived channels computed from them in a second compiled pass, then the same
-  summary;
+  tableau, tolerance and Hermite output, so both take the same steps): it samples the
+  excitation (as ours does, inside the timing: both sides pay it), solves each stage
+  with `numpy.linalg.solve` (LAPACK, factorising per solve), stores the states at 10 kHz
+  row by row, and computes the derived channels from them in a second compiled pass (the
+  states transposed to one row per state, a copy it pays, then derive_block, as ours),
+  then the same summary;
 - the peer, integration alone;
-- the excitation's sampling, which ours pays inside simulate() and the peer is given
-  (sampled once, before the timing);
+- the excitation's sampling alone;
 - the parts of the work after the integration: the peer's channel pass alone (stored
   states to a fresh (39, n) buffer) and the summary alone (of one of our runs);
 - the reference: the same model as plain Python (numba's decorator replaced by the
   identity) integrated by scipy.integrate.solve_ivp (Radau, rtol 1e-8, analytic
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
 
-What the peer shares with ours, exactly: the model's compiled right-hand side and
-Jacobian (model.system.evaluate; at the second stage the rates alone, as ours asks for
-them, since the stage needs no Jacobian), the excitation's samples and their linear
-interpolation (model.rosenbrock._input), the Hermite output (model.rosenbrock._hermite),
-the per-sample channel code (model.derived_kernel.derive_sample, through derive: one exp per
-pressure and sample, where ours takes the block's pressures by one vectorised exp; the
-same channels to 1e-12 of each one's scale, tests/test_model_channels.py), and
-Solution.summary (the same compiled means, peaks and energy audit, over the same
-channels). Its own are the integrator loop (LAPACK solves, numpy temporaries per step),
-the stored states and the second pass.
+What the peer shares with ours, exactly: the excitation's sampling (Sine.sample), the
+model's compiled right-hand side and Jacobian (model.system.evaluate; at the second
+stage the rates alone, as ours asks for them, since the stage needs no Jacobian), the
+excitation's linear interpolation (model.rosenbrock._input), the Hermite output
+(model.rosenbrock._hermite), the channel code (model.derived_kernel.derive_block: the
+pressures by one vectorised exp, each quantity in a vectorised loop over chunks of
+samples, the bulk modulus and the accumulator's volume by numpy's vectorised log1p and
+power; the same channels to 1e-12 of each one's scale as derive, the per-sample pass,
+tests/test_model_channels.py), and Solution.summary (the same compiled means, peaks and
+energy audit, over the same channels). Its own are the integrator loop (LAPACK solves,
+numpy temporaries per step), the row-major stored states, their transposed copy and the
+second pass.
 
 Prints the throughput of each (simulated seconds per wall second) and the ratios:
 ours / peer (issue 14's target: >= 2), ours / our integration alone (what the channels
 and the summary cost), the peer's integration / ours (issue 14 measured a compiled
 Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44), ours /
 reference, and the power's difference from the reference (target within 0.1 %). Then
-where the ratio's floor is: the work after the integration (the channels, the 31 MB
-they fill, the summary) is the same code on both sides but for the pressures' exp, and
-the line "ratio 2 needs" gives the most ours may spend on it for a ratio of 2, to set
-beside the channel pass and the summary.
+where the ratio's floor is: the work after the integration (the excitation, the
+channels, the 31 MB they fill, the summary) is the same code on both sides, so the
+ratio cannot exceed (peer's integration + that work) / (our integration + that work),
+printed as "ratio's ceiling", and the line "ratio 2 needs" gives the most ours may spend
+after its integration for a ratio of 2, to set beside that work.
 
 Run: .venv/bin/python bench/simulate.py
 """
@@ -305,9 +308,12 @@ def main() -> None:
     print(f"ratio peer / our integration alone:     {t_states / t_peer_states:5.2f}   (issue 14's peer: 176/400 = 0.44)")
     print(f"ratio ours / reference:                 {t_ref / t_ours:5.0f}")
     after_ours, after_peer = t_ours - t_states, t_peer - t_peer_states
+    shared = t_excitation + t_channels + t_summary
     print(f"after the integration: ours {after_ours * 1e3:.1f} ms, peer {after_peer * 1e3:.1f} ms; of it the same code on"
-          f" both sides: the channel pass {t_channels * 1e3:.1f} ms (the peer's, into fresh memory),"
-          f" the summary {t_summary * 1e3:.1f} ms; ours also samples the excitation, {t_excitation * 1e3:.1f} ms")
+          f" both sides: the excitation {t_excitation * 1e3:.1f} ms, the channel pass {t_channels * 1e3:.1f} ms"
+          f" (the peer's, into fresh memory), the summary {t_summary * 1e3:.1f} ms: {shared * 1e3:.1f} ms")
+    print(f"ratio's ceiling, that shared work alone after each integration: "
+          f"{(t_peer_states + shared) / (t_states + shared):5.2f}")
     print(f"ratio 2 needs ours after the integration <= peer / 2 - our integration = {(t_peer / 2 - t_states) * 1e3:.1f} ms")
     p_ours, p_peer = _power(sol), _power(peer_sol)
     print(f"mean regenerated power: ours {p_ours:.3f} W, peer {p_peer:.3f} W, reference {p_ref:.3f} W,"

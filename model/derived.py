@@ -49,7 +49,8 @@ class Quantity:
     output: bool = True
     array: str | None = None
     """The same quantity over a block's rows at once, a numpy expression over the block's
-    pressure rows `p` (p[Y_LINE]: the line's pressure at every sample) and `c`, for one
+    pressure rows `p` (p[Y_LINE]: the line's pressure at every sample) and `c` that fills
+    `row`, the channel's row of the output, for one
     that costs a libm call per sample (log1p, pow): numpy's vectorised functions take a
     block in a fraction of the time. derive_block computes it so, after the compiled
     loops; derive_sample by `expression`. No later quantity may use it."""
@@ -136,13 +137,13 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("q_leak_m3_s", "m3/s", "Eqs 18-19", "q_m - q_motor_geometric_m3_s", "motor internal leakage"),
     _q("acc_liquid_m3", "m3", "Eqs 12-13", "accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)",
        "liquid volume in the accumulator",
-       array="accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas)"),
+       array="accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)"),
     _q("v_cap_m3", "m3", "Eq 4", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]",
        "cap-end chamber volume"),
     _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
        "rod-end chamber volume"),
     _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose",
-       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)"),
+       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row)"),
     _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
     _power("loss_valves_w", "Eqs 8-9",
        "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"
@@ -366,8 +367,8 @@ def _arrays_source() -> str:
                                     (True, ["    if c.mode != MODE_OFFLINE:"], "        ")):
         chosen = [q for q in arrays if q.hydraulic == hydraulic]
         if chosen:
-            lines += head + [f"{indent}out[{row[q.name]}] = {q.array}  # {q.name}, {q.unit}, {q.equation}"
-                             for q in chosen]
+            lines += head + [line for q in chosen for line in (
+                f"{indent}row = out[{row[q.name]}]  # {q.name}, {q.unit}, {q.equation}", f"{indent}{q.array}")]
     return "\n".join(lines)
 
 

@@ -71,7 +71,14 @@ def liquid_volume(p: float, v_c: float, p_pc: float, k: float) -> float:
     return v_c * (1.0 - (p_pc / p) ** (1.0 / k))
 
 
-def liquid_volume_array(p: np.ndarray, v_c: float, p_pc: float, k: float) -> np.ndarray:
-    """liquid_volume() at every absolute pressure of the array p, by numpy's vectorised
-    power (a block at once, for the derived channels). Eq 12-13."""
-    return np.where(p <= p_pc, 0.0, v_c * (1.0 - (p_pc / p) ** (1.0 / k)))
+def liquid_volume_array(p: np.ndarray, v_c: float, p_pc: float, k: float,
+                        out: np.ndarray | None = None) -> np.ndarray:
+    """liquid_volume() at every absolute pressure of the array p, into out (a new array if
+    None), by numpy's vectorised power, in place (a block at once, for the derived
+    channels). Eq 12-13."""
+    v = np.divide(p_pc, p, out=out)
+    np.power(v, 1.0 / k, out=v)
+    np.subtract(1.0, v, out=v)
+    np.multiply(v_c, v, out=v)
+    v[p <= p_pc] = 0.0
+    return v

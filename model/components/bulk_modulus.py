@@ -59,14 +59,22 @@ def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: floa
 
 
 def effective_array(p: np.ndarray, beta_ref: float, p_ref: float, alpha: float, p_atm: float,
-                    n: float) -> np.ndarray:
-    """effective()'s beta (Pa) at every absolute pressure of the array p, by numpy's
-    vectorised log1p and power (several times faster than a compiled loop's call per
-    sample; the same to a few units in the last place): Eqs 43-44 for the energy audit's
-    sums over a window."""
-    beta_l = 0.5 * beta_ref * np.log1p(99.0 * p / p_ref) / _LN10
+                    n: float, out: np.ndarray | None = None) -> np.ndarray:
+    """effective()'s beta (Pa) at every absolute pressure of the array p, into out (a new
+    array if None), by numpy's vectorised log1p and power (several times faster than a
+    compiled loop's call per sample; the same to a few units in the last place), in
+    place in out, without temporaries (whose fresh pages would cost more): Eqs 43-44 for
+    the derived channel and the energy audit's sums over a window."""
+    beta = np.multiply(99.0, p, out=out)
+    np.divide(beta, p_ref, out=beta)
+    np.log1p(beta, out=beta)
+    np.multiply(0.5 * beta_ref, beta, out=beta)
+    np.divide(beta, _LN10, out=beta)
     if alpha == 0.0:
-        return beta_l
+        return beta
     ratio = (p_atm / p) ** (1.0 / n)
     g = alpha * p_atm ** (1.0 / n) / (n * p ** ((n + 1.0) / n))
-    return beta_l * (1.0 + alpha * ratio) / (1.0 + g * beta_l)
+    den = 1.0 + g * beta
+    beta *= 1.0 + alpha * ratio
+    beta /= den
+    return beta
