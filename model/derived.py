@@ -278,7 +278,7 @@ loads and stores into gathers and scatters."""
 
 class _Columns(ast.NodeTransformer):
     """An expression over one sample's names made one over the block's columns at sample
-    k0 + i: a state y[Y_.] or pressure p[Y_.] from its row of states (the pressures
+    k: a state y[Y_.] or pressure p[Y_.] from its row of states (the pressures
     there after derive_block's exp), x and v from xs and vs, a channel from its row of
     out, an intermediate from its chunk-long scratch row, or inlined (see _inlined)."""
 
@@ -286,12 +286,12 @@ class _Columns(ast.NodeTransformer):
         self.columns = columns
         self.inlined = inlined
 
-    def visit_Subscript(self, node: ast.Subscript) -> ast.expr:
+    def visit_Subscript(self, node: ast.Subscript) -> ast.AST:
         if isinstance(node.value, ast.Name) and node.value.id in ("y", "p"):
             return ast.parse(f"states[{ast.unparse(node.slice)}, {_SAMPLE}]", mode="eval").body
         return self.generic_visit(node)
 
-    def visit_Name(self, node: ast.Name) -> ast.expr:
+    def visit_Name(self, node: ast.Name) -> ast.AST:
         if node.id in self.inlined:
             return self.inlined[node.id]
         if node.id in self.columns:
@@ -302,7 +302,8 @@ class _Columns(ast.NodeTransformer):
 def _inlined(q: Quantity) -> bool:
     """An intermediate not kept in a row of its own but written into each use: a state or
     pressure (one load), or a tuple its uses index (a row holds one number)."""
-    if ast.parse(q.expression, mode="eval").body.__class__ is ast.Subscript and q.expression[:2] in ("y[", "p["):
+    body = ast.parse(q.expression, mode="eval").body
+    if isinstance(body, ast.Subscript) and isinstance(body.value, ast.Name) and body.value.id in ("y", "p"):
         return True
     uses = [node for later in QUANTITIES for node in ast.walk(ast.parse(later.expression, mode="eval"))
             if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == q.name]

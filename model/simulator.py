@@ -121,8 +121,9 @@ class Simulator:
         place of the last block's or the constructor's). A whole run in one block, without
         a copy of its excitation: the block's displacement_m and velocity_m_s are the
         arrays given, when float64 and contiguous."""
-        return self._block(*(np.ascontiguousarray(u, dtype=float) for u in (displacement_m, velocity_m_s,
-                                                                           acceleration_m_s2)), first=0)
+        return self._block(np.ascontiguousarray(displacement_m, dtype=float),
+                           np.ascontiguousarray(velocity_m_s, dtype=float),
+                           np.ascontiguousarray(acceleration_m_s2, dtype=float), first=0)
 
     def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int) -> Block:
         """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples
