@@ -31,8 +31,7 @@ DEFAULT_MAX_STEP_S = 2e-3
 
 class Block:
     """Consecutive output samples: time and every channel (measured names + internals),
-    derived from the states in one compiled loop after the integration
-    (model/derived_kernel.py's derive_block)."""
+    derived from the states after the integration (model/derived_kernel.py's derive_block)."""
 
     def __init__(self, time_s: np.ndarray, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
                  derived: np.ndarray) -> None:
@@ -127,21 +126,20 @@ class Simulator:
 
     def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int) -> Block:
         """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples
-        from k = first."""
+        from k = first. The states and channels are computed from the present sample on
+        either way (one array layout for the compiled code, whose loops vectorise over
+        contiguous rows), and the block left out the present one's when first is 1."""
         n = len(xs) - 1
-        # channel-major, each state's samples contiguous, and the block's samples alone (a
-        # contiguous array for derive_block, whose loops vectorise over contiguous rows)
-        states = np.empty((N_STATES, n + 1 - first))
-        if first == 0:
-            states[:, 0] = self.y
+        states = np.empty((N_STATES, n + 1))  # channel-major: each state's samples contiguous
+        states[:, 0] = self.y
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1 - first:], self.stats)
-        derived = np.empty((N_CHANNELS, n + 1 - first))
-        derive_block(states, xs[first:], vs[first:], self._constants, derived)  # uses states up
+                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
+        derived = np.empty((N_CHANNELS, n + 1))
+        derive_block(states, xs, vs, self._constants, derived)  # uses states up
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
-        return Block(time_s, xs[first:], vs[first:], derived)
+        return Block(time_s, xs[first:], vs[first:], derived[:, first:])
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]
