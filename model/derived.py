@@ -21,7 +21,10 @@ component modules (model/components/), the right-hand side's own component calls
 model/system.py, so that a channel and the right-hand side evaluate the same law) and the quantities above it in the table. Intermediate
 quantities (`output=False`) are computed but not output. A `hydraulic` quantity needs the
 hydraulic circuit: in the offline set-up (the generator alone at an imposed speed) it is
-not computed, and its channel is NaN (0 for a power or a loss: nothing flows).
+not computed, and its channel is NaN (0 for a power or a loss: nothing flows). A
+conditional expression whose test reads the constants alone (`... if c.t_c != 0.0 else
+...`) is decided once per chunk of samples, not per sample: an extension that is off
+costs nothing when its off value is written so.
 
 Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
 """
@@ -48,12 +51,12 @@ class Quantity:
     hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
     output: bool = True
     array: str | None = None
-    """The same quantity over a block's rows at once, a numpy expression over the block's
-    pressure rows `p` (p[Y_LINE]: the line's pressure at every sample) and `c` that fills
-    `row`, the channel's row of the output, for one
-    that costs a libm call per sample (log1p, pow): numpy's vectorised functions take a
-    block in a fraction of the time. derive_block computes it so, after the compiled
-    loops; derive_sample by `expression`. No later quantity may use it."""
+    """The same quantity over a block at once, for one that costs a libm call per sample
+    (log1p, pow), which numpy's vectorised functions take in a fraction of the time: a
+    numpy expression over the block's pressure rows `p` (p[Y_LINE]: the line's pressure
+    at every sample) and `c` that fills `row`, the channel's row of the output.
+    derive_block computes it so, after the compiled loops; derive_sample by `expression`.
+    No later quantity may use it."""
 
     @property
     def hydraulic(self) -> bool:
