@@ -44,8 +44,9 @@ Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44),
 reference, and the power's difference from the reference (target within 0.1 %). Then
 where the ratio's floor is: the work after the integration (the excitation, the
 channels, the 31 MB they fill, the summary) is the same code on both sides, so the
-ratio cannot exceed (peer's integration + that work) / (our integration + that work),
-printed as "ratio's ceiling", and the line "ratio 2 needs" gives the most ours may spend
+ratio is bounded by about (peer's integration + that work) / (our integration + that
+work), printed as "ratio's ceiling" (each part timed alone, in turns with the rest, so
+with colder caches than inside a run: a little above what a run spends), and the line "ratio 2 needs" gives the most ours may spend
 after its integration for a ratio of 2, to set beside that work.
 
 Run: .venv/bin/python bench/simulate.py
