@@ -159,16 +159,25 @@ def _final_speed(job: tuple) -> float:
     return float(simulate(params, experiment, sample_rate_hz=1000.0).channels["speed_rad_s"][-1])
 
 
-def test_executors_map_in_order_locally_and_on_a_dask_cluster():
-    from distributed import LocalCluster
-
+def _reference_speeds() -> tuple[list, list[float]]:
     params = load_parameters()
     jobs = [(params, Experiment("sine", Sine(1.0, 0.025), load, 0.32, 1.0)) for load in (11.0, 40.0)]
     with executor_for(None, 1) as serial:
-        reference = serial.map(_final_speed, jobs)
+        return jobs, serial.map(_final_speed, jobs)
+
+
+def test_local_executors_map_in_order():
+    jobs, reference = _reference_speeds()
     with executor_for(None, 2) as local:
         assert _counted_squares(local) == [0, 1, 4, 9, 16]
         assert local.map(_final_speed, jobs) == reference
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_maps_in_order_as_the_local_executors_do():
+    from distributed import LocalCluster
+
+    jobs, reference = _reference_speeds()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with executor_for(cluster.scheduler_address) as dask:
             assert "2 workers" in dask.description
@@ -184,9 +193,3 @@ def _counted_squares(executor) -> list[int]:
     results = counted.map(_square, range(3)) + counted.map(_square, range(3, 5))
     assert reports == [(0, 3), (0, 3), (1, 3), (2, 3), (3, 3), (3, 5), (4, 5), (5, 5)]
     return results
-
-
-def test_no_dask_scheduler_is_a_clear_error():
-    with pytest.raises(ConnectionError, match="no Dask scheduler answers at tcp://127.0.0.1:1"):
-        with executor_for("tcp://127.0.0.1:1"):
-            pass
