@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import product
 
 from model.parameters import ParameterSet
 
@@ -221,15 +222,48 @@ OPEN_VALUES: dict[str, tuple[float, float]] = {
     "valve_leak_m3_s_pa": (0.0, 1.0e-12),
     "precharge_band_pa": (0.05e5, 1.0e5),
     "precharge_band_below": (0.0, 0.5),
+    "hose_loss_on_delivery": (0.0, 1.0),
+    "node_includes_accumulator_liquid": (0.0, 1.0),
 }
 """Values the paper leaves open (docs/model.md, Rig variants) that the hydraulic runs
-determine and no mechanism names: shaft inertia, refill-valve preload, closed-valve
-leakage, the accumulator's switch-on width and position (the share of the band below the
-pre-charge); re-fitted within these bounds (SI). The tank pressure is an open value too,
-but it is a mechanism of its own (``return_pressure``). The node-volume and hose-loss
-switches come with the parameter set the diagnosis is given (their effect on the
-hydraulic runs is about the noise, docs/diagnosis.md); C_gen acts on the offline set-up
-only."""
+determine and no mechanism names, re-fitted by the diagnosis within these bounds (SI), on
+the training runs, in the reference and in every candidate alike: shaft inertia,
+refill-valve preload, closed-valve leakage, the accumulator's switch-on width and position
+(the share of the band below the pre-charge), and the two readings the printed equations
+leave open, each fitted as a share in [0, 1]:
+
+- ``hose_loss_on_delivery``: the share of the hose loss R_p of Eq 23 driven by the
+  chambers' delivery Q_cout + Q_rout (1, as printed) rather than by the motor's flow Q_m
+  (0, the nominal reading);
+- ``node_includes_accumulator_liquid``: the share of the accumulator's liquid volume V_f
+  counted in the motor node's volume V_T of Eq 16 (1, as printed; 0, the hose alone).
+
+A rig has one reading or the other, but model/system.py is linear in both (R_p (1 - s) Q_m
++ s R_p (Q_cout + Q_rout); V_l + s V_f), so a share is a smooth parameter a least-squares
+fit can move, where a switch taken from the parameter set left the reference 1-2x the
+noise off on a rig with the other reading, for a candidate to absorb (docs/diagnosis.md).
+The tank pressure is an open value too, but it is a mechanism of its own
+(``return_pressure``); C_gen acts on the offline set-up only and is not fitted here."""
+OPEN_READINGS: dict[str, tuple[float, ...]] = {
+    "hose_loss_on_delivery": (0.0, 1.0),
+    "node_includes_accumulator_liquid": (0.0, 1.0),
+    "precharge_band_below": (0.0, 0.5),
+    "precharge_band_pa": (0.2e5, 0.5e5),
+}
+"""The readings a rig builder chooses between (docs/model.md, Rig variants: hose loss on
+Q_m or on the delivery, node volume with or without the accumulator's liquid, switch-on
+one-sided or centred, narrow or wide). Each combination is a valley of the training cost
+that a fit started in another does not leave (on a null rig with the hose loss on delivery
+and a centred 0.46 bar switch-on, a fit from the nominal readings stopped at 3.2x the
+truth's cost, 1.9x the noise; from the rig's readings, at the truth's). The reference's
+calibration tries every corner (model/diagnosis/selection.py)."""
+
+
+def reading_corners() -> tuple[dict[str, float], ...]:
+    """Every combination of ``OPEN_READINGS``."""
+    return tuple(dict(zip(OPEN_READINGS, values)) for values in product(*OPEN_READINGS.values()))
+
+
 CALIBRATED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
 """What the reference model of every comparison re-fits on the training runs, and every
 candidate again with its own parameters."""

@@ -17,7 +17,8 @@ the files.
 - a null variant passes when no library cause is claimed;
 - the windage passes when it is reported as ``unknown`` on the rotor balance.
 
-Run ``python tests/diagnose_cases.py SEEDS`` for the table (docs/diagnosis.md has one).
+Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]``
+for the table (docs/diagnosis.md has one).
 """
 
 from __future__ import annotations
@@ -91,14 +92,18 @@ def null_units_tests(js: dict) -> tuple[int, int]:
     return sum(c["p_units"] < ALPHA_UNITS / len(cands) for c in cands), len(cands)
 
 
-def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None) -> str:
-    """The found/missed table over these seeds, as markdown (each diagnosis's JSON kept in
-    json_dir, if given)."""
+CASES = (*LISTED, NONE, WINDAGE)
+
+
+def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
+          cases: tuple[str, ...] = CASES) -> str:
+    """The found/missed table of these cases over these seeds, as markdown (each
+    diagnosis's JSON kept in json_dir, if given)."""
     rows = []
     units_hits = units_total = 0
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
-            for case in (*LISTED, NONE, WINDAGE):
+            for case in cases:
                 js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes)
                 if json_dir:
                     json_dir.mkdir(parents=True, exist_ok=True)
@@ -132,4 +137,7 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     causes = int(args.pop(args.index("--max-causes") + 1)) if "--max-causes" in args else 2
     dump = Path(args.pop(args.index("--json-dir") + 1)) if "--json-dir" in args else None
-    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump))
+    chosen = tuple(args.pop(args.index("--cases") + 1).split(",")) if "--cases" in args else CASES
+    if set(chosen) - set(CASES):
+        sys.exit(f"--cases: unknown {sorted(set(chosen) - set(CASES))}; cases: {', '.join(CASES)}")
+    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen))

@@ -34,6 +34,7 @@ from model.diagnosis.metrics import channel_metrics
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.selection import (
     DEFAULT_MAX_CAUSES,
+    REFERENCE_FITS,
     Round,
     SelectionInputs,
     forward_selection,
@@ -197,7 +198,7 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     known at the start, each later round's when the round before accepts a cause."""
     split = split or split_runs(runs, settings.train_fraction, settings.hold_out)
     if progress is not None:
-        executor = Counted(executor, progress, expected=1 + len(settings.mechanisms))
+        executor = Counted(executor, progress, expected=REFERENCE_FITS + len(settings.mechanisms))
     by_id = {r.run_id: r for r in runs}
     prepared = {r.run_id: prepare(r, settings.rate_hz) for r in runs}
     train_measured = tuple(by_id[r] for r in split.train)

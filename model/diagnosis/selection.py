@@ -1,10 +1,12 @@
 """Ranking candidates and forward selection of causes.
 
-The reference of round 1 is the nominal model with every calibrated nominal parameter
-(model/mechanisms.py's ``CALIBRATED``: C_v, k_T, k_V, R_in, eta_v) re-fitted on the
-training runs. Round 1 fits every mechanism of the library alone on the training runs (in
-parallel, through an executor), each with the nominal parameters it could alias re-fitted
-too and the others held at the reference's values, and compares each with the nominal model on the held-out runs
+The reference of round 1 is the nominal model with every calibrated value
+(model/mechanisms.py's ``CALIBRATED``: C_v, k_T, k_V, R_in, eta_v and the open values)
+re-fitted on the training runs, from the nominal values and from the corners of the open
+readings that cost least (``calibrated_reference``), then polished from the best
+candidate's (``polished``). Round 1 fits every mechanism of the library alone on the
+training runs (in parallel, through an executor), with every calibrated value re-fitted
+again from the reference's, and compares each with the reference on the held-out runs
 (model/diagnosis/significance.py). Candidates are ranked by how much they cut the
 weighted held-out error. The first in rank that is significant (beats the noise,
 Bonferroni over the round's candidates, and is relevant) and not contradicted by its
@@ -30,10 +32,22 @@ from model.diagnosis.fitting import FitOutcome, FitTask, fit
 from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
-from model.mechanisms import CALIBRATED, MECHANISM_BY_ID, NO_EXTENSION, REFILL, Extension, confounded_with
+from model.mechanisms import (
+    CALIBRATED,
+    MECHANISM_BY_ID,
+    NO_EXTENSION,
+    REFILL,
+    Extension,
+    confounded_with,
+    reading_corners,
+)
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
+REFERENCE_CORNERS = 2
+"""Corners of the open readings the reference is fitted from besides the nominal values."""
+REFERENCE_FITS = 1 + len(reading_corners()) + REFERENCE_CORNERS
+"""Model fits and evaluations the reference of round 1 takes (counted by the progress bar)."""
 
 
 @dataclass(frozen=True)
@@ -74,8 +88,7 @@ class SelectionInputs:
 def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round], FitOutcome]:
     """The reference (calibrated nominal) model, every round of the selection, and the
     final model (the accepted mechanisms with every calibrated parameter re-fitted)."""
-    baseline, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
-                                           CALIBRATED)])
+    baseline = calibrated_reference(inputs, executor)
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     baseline = polished(inputs, baseline, first, executor)
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
@@ -90,6 +103,24 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
         outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
         reference = polished(inputs, reference, outcomes, executor)
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
+
+
+def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutcome:
+    """The nominal model with every calibrated value re-fitted on the training runs: from the
+    nominal values, then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS`` that
+    cost least with its other values (each corner evaluated, not fitted: 16 evaluations cost
+    less than one fit); the lowest training cost wins. A fit does not leave the valley of the
+    readings it starts in (model/mechanisms.py's ``OPEN_READINGS``), and a candidate starts
+    from the reference, so a reference left in the wrong one hands every candidate an error
+    it can absorb."""
+    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
+                                        CALIBRATED)])
+    corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
+    costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c) for c in corners])
+    ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
+    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, CALIBRATED)
+                                for _, c in ranked])
+    return min([first, *refits], key=lambda o: o.training_cost)
 
 
 def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[FitOutcome],
