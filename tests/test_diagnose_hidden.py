@@ -40,6 +40,9 @@ FEW = ("shaft_misalignment", "motor_back_pressure", "return_pressure")
 partner, and a decoy acting on the same balance."""
 ONE = 1
 """Causes the default tests let forward selection combine."""
+NULL_NOISE_MULTIPLE = 1.5
+"""A null variant's calibrated model is within this many times the noise (every open value
+it draws is calibrated; measured 1.2-1.4x on seeds 1, 2, 3, 6, 11, 12, 13)."""
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +84,7 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
     js = diagnosed_case(tmp_path, NONE, SEED, executor, mechanisms=FEW, max_causes=ONE)
     assert outcome(js, NONE)["passed"], js["findings"]
     error = js["model_error"]["nominal"]
-    assert error["noise_multiple"] < 3.0, js["summary"]  # calibrated in full, the variant is down to the noise
+    assert error["noise_multiple"] < NULL_NOISE_MULTIPLE, js["summary"]  # calibrated in full: down to the noise
     assert set(error["channels"]) >= {"p_acc_pa", "speed_rad_s", "voltage_v"}
     assert js["summary"].startswith(f"The calibrated nominal model is {error['noise_multiple']:.1f}x the measurement "
                                     "noise off")
@@ -126,6 +129,7 @@ def test_the_paired_test_rarely_passes_a_candidate_on_null_variants(tmp_path, ex
     for seed in NULL_SEEDS:
         js = diagnosed_case(tmp_path, NONE, seed, executor)
         assert outcome(js, NONE)["passed"], js["findings"]
+        assert js["model_error"]["nominal"]["noise_multiple"] < NULL_NOISE_MULTIPLE, (seed, js["summary"])
         h, t = null_units_tests(js)
         hits, total = hits + h, total + t
     assert hits <= 0.1 * total, (hits, total)
