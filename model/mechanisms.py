@@ -50,6 +50,11 @@ class MechanismParameter:
     starts: tuple[float, ...] = ()
     """Other starting values a fit tries (the best by training cost wins), for a parameter
     whose cost has more than one valley (a switch such as cavitation or the pre-charge)."""
+    carries: tuple[str, ...] = ()
+    """Calibrated values a start moves by as much as it moves this parameter (same unit), so
+    the start stays in the valley where they trade places: the tank pressure P_r carries the
+    refill valves' preload, so the refilling chamber's level P_r - p_cv stays where the
+    reference put it and only the motor's pressure drop moves."""
 
 
 @dataclass(frozen=True)
@@ -186,7 +191,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={"rotor": ("sign(omega)", "1")},
         parameters=(
             MechanismParameter("return_gauge_pa", "tank (return) pressure P_r, gauge", 0.0, 5.0e5, 1.0e5, 0.5e5,
-                               starts=(0.05e5, 0.4e5, 2.0e5)),
+                               starts=(0.05e5, 0.4e5, 2.0e5), carries=("p_cv_refill_pa",)),
         ),
         aliases=("c_v_nm_s_rad", "eta_v_nominal", "p_cv_refill_pa"),
     ),
@@ -222,28 +227,32 @@ OPEN_VALUES: dict[str, tuple[float, float]] = {
     "valve_leak_m3_s_pa": (0.0, 1.0e-12),
     "precharge_band_pa": (0.05e5, 1.0e5),
     "precharge_band_below": (0.0, 0.5),
-    "hose_loss_on_delivery": (0.0, 1.0),
-    "node_includes_accumulator_liquid": (0.0, 1.0),
 }
 """Values the paper leaves open (docs/model.md, Rig variants) that the hydraulic runs
 determine and no mechanism names, re-fitted by the diagnosis within these bounds (SI), on
 the training runs, in the reference and in every candidate alike: shaft inertia,
 refill-valve preload, closed-valve leakage, the accumulator's switch-on width and position
-(the share of the band below the pre-charge), and the two readings the printed equations
-leave open, each fitted as a share in [0, 1]:
-
-- ``hose_loss_on_delivery``: the share of the hose loss R_p of Eq 23 driven by the
-  chambers' delivery Q_cout + Q_rout (1, as printed) rather than by the motor's flow Q_m
-  (0, the nominal reading);
-- ``node_includes_accumulator_liquid``: the share of the accumulator's liquid volume V_f
-  counted in the motor node's volume V_T of Eq 16 (1, as printed; 0, the hose alone).
-
-A rig has one reading or the other, but model/system.py is linear in both (R_p (1 - s) Q_m
-+ s R_p (Q_cout + Q_rout); V_l + s V_f), so a share is a smooth parameter a least-squares
-fit can move, where a switch taken from the parameter set left the reference 1-2x the
-noise off on a rig with the other reading, for a candidate to absorb (docs/diagnosis.md).
-The tank pressure is an open value too, but it is a mechanism of its own
-(``return_pressure``); C_gen acts on the offline set-up only and is not fitted here."""
+(the share of the band below the pre-charge). The tank pressure is an open value too, but
+it is a mechanism of its own (``return_pressure``); C_gen acts on the offline set-up only
+and is not fitted here."""
+BUILD_READINGS: tuple[str, ...] = ("hose_loss_on_delivery", "node_includes_accumulator_liquid")
+"""The two readings of the printed equations a rig is built to, each 0 or 1 in a rig:
+``hose_loss_on_delivery`` (Eq 23's hose loss R_p driven by the chambers' delivery
+Q_cout + Q_rout, 1 as printed, or by the motor's flow Q_m, 0, the nominal reading) and
+``node_includes_accumulator_liquid`` (the accumulator's liquid V_f counted in the motor
+node's volume V_T of Eq 16, 1 as printed, or the hose alone, 0). The parameter set takes
+a share in [0, 1] (model/system.py is linear in both), but the diagnosis chooses between the
+readings rather than fitting a share: fitted as a share, the node volume took 0.65 and the
+hose loss 0.81 on a rig with an unlisted windage (readings 0 and 1), a continuous knob
+that absorbed part of the windage and hid its omega|omega| from the rotor balance. The
+reference chooses them (model/diagnosis/selection.py's ``calibrated_reference``, from the
+corners of ``OPEN_READINGS``); every later fit holds the reference's."""
+REFITTED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
+"""What every fit of the diagnosis re-fits on the training runs: the reference model of
+every comparison, and every candidate again with its own parameters."""
+CALIBRATED = REFITTED + BUILD_READINGS
+"""What the diagnosis's calibration sets: the re-fitted values and the build readings the
+reference chose."""
 OPEN_READINGS: dict[str, tuple[float, ...]] = {
     "hose_loss_on_delivery": (0.0, 1.0),
     "node_includes_accumulator_liquid": (0.0, 1.0),
@@ -255,8 +264,9 @@ Q_m or on the delivery, node volume with or without the accumulator's liquid, sw
 one-sided or centred, narrow or wide). Each combination is a valley of the training cost
 that a fit started in another does not leave (on a null rig with the hose loss on delivery
 and a centred 0.46 bar switch-on, a fit from the nominal readings stopped at 3.2x the
-truth's cost, 1.9x the noise; from the rig's readings, at the truth's). The reference's
-calibration tries every corner (model/diagnosis/selection.py)."""
+truth's cost, 1.9x the noise; from the rig's readings, at the truth's). The reference
+starts from the corners that cost least (model/diagnosis/selection.py); the build readings
+stay where the corner puts them, the switch-on is fitted from there."""
 
 
 def reading_corners() -> tuple[dict[str, float], ...]:
@@ -264,11 +274,7 @@ def reading_corners() -> tuple[dict[str, float], ...]:
     return tuple(dict(zip(OPEN_READINGS, values)) for values in product(*OPEN_READINGS.values()))
 
 
-CALIBRATED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
-"""What the reference model of every comparison re-fits on the training runs, and every
-candidate again with its own parameters."""
-
-def calibration_parameters(nominal: ParameterSet, names: Sequence[str] = CALIBRATED) -> tuple[MechanismParameter, ...]:
+def calibration_parameters(nominal: ParameterSet, names: Sequence[str] = REFITTED) -> tuple[MechanismParameter, ...]:
     """The calibrated parameters as fitted quantities: a paper parameter within its
     ``CALIBRATION_SPANS`` of its nominal value, an open value within ``OPEN_VALUES``' bounds,
     both inside the parameter set's own bounds."""
@@ -304,6 +310,19 @@ CONFOUNDED: tuple[Confounding, ...] = (
         separating_measurement=("a pressure transducer at the motor outlet; or runs at one speed with "
                                 "different motor pressures (loads), where back pressure changes the "
                                 "leakage and a friction torque does not"),
+    ),
+    Confounding(
+        members=("return_pressure", "motor_back_pressure"),
+        reason=("a tank pressure and a constant motor back pressure of the same size give the motor the same "
+                "outlet pressure (p_out = P_r + p0), so the same pressure drop and torque; the tank pressure "
+                "also sets the refilling chamber's level, P_r less the refill valves' preload, but the preload "
+                "is an open value the calibration fits, so a higher tank with a higher preload and a back "
+                "pressure with the nominal tank predict nearly the same runs (a 1.61 bar tank on a 0.52 bar "
+                "preload: the tank candidate cut 43 % of the held-out error, a 0.60 bar back pressure 49 %)"),
+        separating_measurement=("a pressure transducer on the tank or the return line (or at the motor "
+                                "outlet); or the refill valves' cracking pressure measured on the bench, "
+                                "which fixes the preload so the refilling chamber's level gives the tank "
+                                "pressure"),
     ),
 )
 

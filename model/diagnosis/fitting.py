@@ -115,7 +115,8 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
 
 def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> OptimizeResult:
     """The least-squares fit from the given values (else the initial ones), and from each of
-    the other ``starts`` of a parameter not given (one parameter moved at a time), each run
+    the other ``starts`` of a parameter not given (one parameter moved at a time, with the
+    calibrated values it ``carries``), each run
     for ``SCREEN_EVALUATIONS``; the best is carried on to convergence. A start is fitted, not
     only evaluated: a cause a calibrated value has absorbed (a rectifier drop in k_V and
     R_in) costs more at its true value until the calibrated values move back with it."""
@@ -127,11 +128,16 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
     base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
+    index = {p.name: i for i, p in enumerate(free)}
     starts = [base]
     for i, p in enumerate(free):
         for value in (() if p.name in given else p.starts):
             u = base.copy()
             u[i] = _inside(value, p) / p.scale
+            for name in p.carries:  # moved along the valley where they trade places
+                if name in index:
+                    j = index[name]
+                    u[j] = _inside(base[j] * free[j].scale + value - base[i] * p.scale, free[j]) / free[j].scale
             starts.append(u)
     if len(starts) == 1:
         return run(base, MAX_EVALUATIONS)

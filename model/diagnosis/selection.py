@@ -1,9 +1,9 @@
 """Ranking candidates and forward selection of causes.
 
-The reference of round 1 is the nominal model with every calibrated value
-(model/mechanisms.py's ``CALIBRATED``: C_v, k_T, k_V, R_in, eta_v and the open values)
-re-fitted on the training runs, from the nominal values and from the corners of the open
-readings that cost least (``calibrated_reference``), then polished from the best
+The reference of round 1 is the nominal model calibrated on the training runs
+(model/mechanisms.py's ``CALIBRATED``: C_v, k_T, k_V, R_in, eta_v and the open values
+re-fitted, the build readings chosen), from the nominal values and from the corners of the
+open readings that cost least (``calibrated_reference``), then polished from the best
 candidate's (``polished``). Round 1 fits every mechanism of the library alone on the
 training runs (in parallel, through an executor), with every calibrated value re-fitted
 again from the reference's, and compares each with the reference on the held-out runs
@@ -33,10 +33,11 @@ from model.diagnosis.runs import MeasuredRun
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
 from model.mechanisms import (
+    BUILD_READINGS,
     CALIBRATED,
     MECHANISM_BY_ID,
-    NO_EXTENSION,
     REFILL,
+    REFITTED,
     Extension,
     confounded_with,
     reading_corners,
@@ -106,19 +107,20 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
 
 
 def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutcome:
-    """The nominal model with every calibrated value re-fitted on the training runs: from the
-    nominal values, then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS`` that
-    cost least with its other values (each corner evaluated, not fitted: 16 evaluations cost
-    less than one fit); the lowest training cost wins. A fit does not leave the valley of the
-    readings it starts in (model/mechanisms.py's ``OPEN_READINGS``), and a candidate starts
-    from the reference, so a reference left in the wrong one hands every candidate an error
-    it can absorb."""
-    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, NO_EXTENSION,
-                                        CALIBRATED)])
+    """The nominal model calibrated on the training runs: ``REFITTED`` fitted with the nominal
+    set's build readings, then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS``
+    that cost least with that fit's other values (each corner evaluated, not fitted: 16
+    evaluations cost less than one fit), each fit holding its corner's build readings; the
+    lowest training cost wins. A fit does not leave the valley of the readings it starts in
+    (model/mechanisms.py's ``OPEN_READINGS``), and every candidate starts from the reference
+    and holds its build readings, so a reference left in the wrong valley hands every
+    candidate an error it can absorb."""
+    given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
+    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
     costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c) for c in corners])
     ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
-    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, CALIBRATED)
+    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED)
                                 for _, c in ranked])
     return min([first, *refits], key=lambda o: o.training_cost)
 
@@ -138,7 +140,7 @@ def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     start = Extension(mechanisms, {k: v for k, v in best.extension.values.items() if k in CALIBRATED or k in own})
     refit, = executor.map(fit, [FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start,
-                                        CALIBRATED)])
+                                        REFITTED)])
     return refit if refit.training_cost < reference.training_cost else reference
 
 
@@ -146,7 +148,7 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
     """The accepted model with every calibrated nominal parameter re-fitted jointly with its
     mechanisms: the next round's reference, with the freedom its candidates will have."""
     task = FitTask(accepted.extension.mechanisms, inputs.nominal, inputs.train, inputs.every_run, accepted.extension,
-                   CALIBRATED)
+                   REFITTED)
     outcome, = executor.map(fit, [task])
     return outcome
 
@@ -156,7 +158,7 @@ def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcom
     reference's calibration may have absorbed the cause into any of them (a back pressure
     into k_T and J_t as well as C_v), so the candidate has the reference's freedom and its
     own on top."""
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, CALIBRATED)
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, REFITTED)
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
