@@ -12,8 +12,9 @@ the files.
 
 - a mechanism is *found* when it is named first, or is a declared alternative of the
   first finding (confounded), and the final model at least halves the held-out NRMSE of
-  the channel the hidden effect affects most (the calibrated nominal model's channel
-  furthest above its noise);
+  the channel the hidden effect affects most (``affected_channel``: the rig simulated with
+  and without it on the held-out conditions, the largest difference against the noise;
+  the judge knows the truth, the diagnosis does not);
 - a null variant passes when no library cause is claimed;
 - the windage passes when it is reported as ``unknown`` on the rotor balance.
 
@@ -35,7 +36,7 @@ from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
 from model.diagnosis import Settings, diagnose  # noqa: E402
 from model.executor import Executor, executor_for  # noqa: E402
-from tests.diagnose_rig import record_direct, record_through_can, rig_truth  # noqa: E402
+from tests.diagnose_rig import affected_channel, record_direct, record_through_can, rig_truth  # noqa: E402
 
 LISTED = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "entrained_air", "accumulator_precharge",
           "motor_leakage", "return_pressure")
@@ -59,11 +60,15 @@ def diagnosed_case(root: Path, case: str, seed: int, executor: Executor, through
     return diagnose(runs, load_parameters(), executor, settings).to_json()
 
 
-def outcome(js: dict, case: str) -> dict:
+def outcome(js: dict, case: str, seed: int) -> dict:
     """How the diagnosis did on this case (see the module's docstring)."""
     findings = js["findings"]
     named = [f["cause"] for f in findings if f["cause"] != "unknown"]
     worst = js["model_error"]["nominal"]["worst_channel"]
+    if case in LISTED:
+        split = js["split"]
+        worst = affected_channel(seed, case, {split["condition"]: split["held_out_levels"]},
+                                 list(js["model_error"]["nominal"]["channels"]))
     before = js["model_error"]["nominal"]["channels"][worst]["nrmse"]
     after = js["model_error"]["final"]["channels"][worst]["nrmse"]
     row = {"case": case, "named": named, "unknown": [f"{f['balance']}:{f['term']}" for f in findings
@@ -108,7 +113,7 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
                 if json_dir:
                     json_dir.mkdir(parents=True, exist_ok=True)
                     (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
-                row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
+                row = {**outcome(js, case, seed), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:
                     hits, total = null_units_tests(js)
                     units_hits, units_total = units_hits + hits, units_total + total

@@ -170,3 +170,24 @@ def measure(name: str, t: np.ndarray, values: np.ndarray, rng: np.random.Generat
     delayed = np.interp(t - skew_s, t, values) if skew_s else values
     noisy = delayed + rng.normal(0.0, NOISE_FRACTION * (ch.high - ch.low), t.size)
     return counts_to_physical(ch, physical_to_counts(noisy[:, None], [ch])[:, 0])
+
+
+def affected_channel(seed: int, case: str, held_out: dict[str, list[float]], channels: list[str]) -> str:
+    """The channel the case's hidden effect moves most against its noise on the held-out
+    conditions (``held_out``: condition -> levels, the diagnosis's split): the rig simulated
+    with and without the effect, RMS of the difference over the noise, RMS over the runs.
+    The judge's knowledge (it needs the truth), never the diagnosis's."""
+    truth, hidden = rig_truth(seed, case)
+    without = {k: v for k, v in truth.items() if k not in hidden}
+    nominal = load_parameters()
+    rigs = nominal.with_values(truth, origin="hidden"), nominal.with_values(without, origin="hidden")
+    noise = noise_std()
+    score = dict.fromkeys(channels, 0.0)
+    runs = [(load, acc) for acc in ACCUMULATORS_L for load in LOADS_OHM
+            if load in held_out.get("load_ohm", [load]) and acc in held_out.get("accumulator_l", [acc])]
+    for load, acc in runs:
+        exp = Experiment("sine", Sine(1.0, 0.025), load, acc, RECORD_S)
+        a, b = (simulate(rig, exp, 1000.0, rtol=RIG_RTOL).channels for rig in rigs)
+        for c in channels:
+            score[c] += float(np.mean((a[c] - b[c]) ** 2)) / noise[c] ** 2 / len(runs)
+    return max(score, key=lambda c: score[c])

@@ -54,7 +54,7 @@ def executor():
 def assert_named(js: dict, mechanism: str, hidden: dict[str, float]) -> None:
     """Named first (or a declared alternative of the first), nothing else claimed, the
     affected channel's held-out NRMSE at least halved, the leading magnitude recovered."""
-    row = outcome(js, mechanism)
+    row = outcome(js, mechanism, SEED)
     assert js["significant"], js["summary"]
     first = js["findings"][0]
     assert {f["cause"] for f in js["findings"]} <= {first["cause"], *first["alternatives"]}, js["findings"]
@@ -82,7 +82,7 @@ def test_an_open_tank_is_named_return_pressure_on_a_variant(tmp_path, executor):
 
 def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tmp_path, executor):
     js = diagnosed_case(tmp_path, NONE, SEED, executor, mechanisms=FEW, max_causes=ONE)
-    assert outcome(js, NONE)["passed"], js["findings"]
+    assert outcome(js, NONE, SEED)["passed"], js["findings"]
     error = js["model_error"]["nominal"]
     assert error["noise_multiple"] < NULL_NOISE_MULTIPLE, js["summary"]  # calibrated in full: down to the noise
     assert set(error["channels"]) >= {"p_acc_pa", "speed_rad_s", "voltage_v"}
@@ -96,7 +96,7 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
 def test_an_effect_the_library_does_not_have_is_unknown_on_the_rotor_balance(tmp_path, executor):
     _, hidden = case_truth(WINDAGE, SEED)
     js = diagnosed_case(tmp_path, WINDAGE, SEED, executor, mechanisms=FEW, max_causes=ONE)
-    assert outcome(js, WINDAGE)["passed"], (js["findings"], js["summary"])
+    assert outcome(js, WINDAGE, SEED)["passed"], (js["findings"], js["summary"])
     unknown = next(f for f in js["findings"] if f["cause"] == "unknown")
     assert unknown["term"] == "omega*|omega|"
     assert unknown["parameters"]["coefficient"] == pytest.approx(hidden["quadratic_drag_nm_s2_rad2"], rel=0.15)
@@ -117,7 +117,8 @@ def test_every_listed_mechanism_on_a_variant_with_the_whole_library(tmp_path, ex
 def test_found_missed_over_seeds(tmp_path, executor, case, seed):
     """The table of docs/diagnosis.md, one cell per test (python tests/diagnose_cases.py prints it)."""
     js = diagnosed_case(tmp_path, case, seed, executor)
-    assert outcome(js, case)["passed"], (outcome(js, case), js["summary"])
+    row = outcome(js, case, seed)
+    assert row["passed"], (row, js["summary"])
 
 
 NULL_SEEDS = (11, 12, 13, 14, 15, 16)
@@ -128,7 +129,7 @@ def test_the_paired_test_rarely_passes_a_candidate_on_null_variants(tmp_path, ex
     hits = total = 0
     for seed in NULL_SEEDS:
         js = diagnosed_case(tmp_path, NONE, seed, executor)
-        assert outcome(js, NONE)["passed"], js["findings"]
+        assert outcome(js, NONE, seed)["passed"], js["findings"]
         assert js["model_error"]["nominal"]["noise_multiple"] < NULL_NOISE_MULTIPLE, (seed, js["summary"])
         h, t = null_units_tests(js)
         hits, total = hits + h, total + t
