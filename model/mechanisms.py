@@ -243,9 +243,8 @@ Q_cout + Q_rout, 1 as printed, or by the motor's flow Q_m, 0, the nominal readin
 node's volume V_T of Eq 16, 1 as printed, or the hose alone, 0). The parameter set takes
 a share in [0, 1] (model/system.py is linear in both), but the diagnosis chooses between the
 readings rather than fitting a share: fitted as a share, the node volume took 0.65 and the
-hose loss 0.81 on a rig with an unlisted windage (readings 0 and 1), a continuous knob
-that absorbed part of the windage and hid its omega|omega| from the rotor balance. The
-reference chooses them (model/diagnosis/selection.py's ``calibrated_reference``, from the
+hose loss 0.81 on a rig with an unlisted windage (readings 0 and 1), a continuous knob that
+goes wherever the model is short, to no value a rig can have. The reference chooses them (model/diagnosis/selection.py's ``calibrated_reference``, from the
 corners of ``OPEN_READINGS``); every later fit holds the reference's."""
 REFITTED = PAPER_CALIBRATED + tuple(OPEN_VALUES)
 """What every fit of the diagnosis re-fits on the training runs: the reference model of
