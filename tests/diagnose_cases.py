@@ -11,8 +11,9 @@ the files.
 ``outcome`` judges a diagnosis the way issue 11 asks:
 
 - a mechanism is *found* when it is named first, or is a declared alternative of the
-  first finding (confounded), and the final model at least halves the held-out NRMSE of
-  the channel the hidden effect affects most (``affected_channel``: the rig simulated with
+  first finding (confounded), and the final model removes at least half of the held-out
+  error above the noise (``above_noise``: sqrt(NRMSE^2 - noise^2), the part a model can
+  remove) of the channel the hidden effect affects most (``affected_channel``: the rig simulated with
   and without it on the held-out conditions, the largest difference against the noise;
   the judge knows the truth, the diagnosis does not);
 - a null variant passes when no library cause is claimed;
@@ -25,6 +26,7 @@ for the table (docs/diagnosis.md has one).
 from __future__ import annotations
 
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -71,9 +73,11 @@ def outcome(js: dict, case: str, seed: int) -> dict:
                                  list(js["model_error"]["nominal"]["channels"]))
     before = js["model_error"]["nominal"]["channels"][worst]["nrmse"]
     after = js["model_error"]["final"]["channels"][worst]["nrmse"]
+    noise = js["model_error"]["nominal"]["channels"][worst]["noise_nrmse"]
     row = {"case": case, "named": named, "unknown": [f"{f['balance']}:{f['term']}" for f in findings
                                                      if f["cause"] == "unknown"],
-           "channel": worst, "nrmse_before": before, "nrmse_after": after,
+           "channel": worst, "nrmse_before": before, "nrmse_after": after, "noise_nrmse": noise,
+           "removed": 1.0 - above_noise(after, noise) / above_noise(before, noise) if before > noise else 0.0,
            "noise_multiple_before": js["model_error"]["nominal"]["noise_multiple"],
            "noise_multiple_after": js["model_error"]["final"]["noise_multiple"]}
     if case == NONE:
@@ -85,8 +89,14 @@ def outcome(js: dict, case: str, seed: int) -> dict:
         row["first"] = first["cause"] if first else None
         row["confounded"] = bool(first and first["cause"] != case and case in first["alternatives"])
         row["passed"] = bool(first and (first["cause"] == case or case in first["alternatives"])
-                             and after <= 0.5 * before)
+                             and row["removed"] >= 0.5)
     return row
+
+
+def above_noise(nrmse: float, noise_nrmse: float) -> float:
+    """The part of a held-out NRMSE a model can remove: what is left above the measurement
+    noise (which no model predicts), sqrt(NRMSE^2 - noise^2)."""
+    return math.sqrt(max(nrmse * nrmse - noise_nrmse * noise_nrmse, 0.0))
 
 
 def null_units_tests(js: dict) -> tuple[int, int]:
@@ -119,7 +129,8 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
                     units_hits, units_total = units_hits + hits, units_total + total
                 rows.append(row)
                 print(_line(row), flush=True)
-    return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after | x noise before -> after |",
+    return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after (noise, excess removed) "
+                      "| x noise before -> after |",
                       "|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
                      + ["", f"null variants: {units_hits} of {units_total} round-1 candidates passed the paired "
                             "t-test alone"])
@@ -134,7 +145,8 @@ def _line(row: dict) -> str:
     named = ", ".join(row["named"] + row["unknown"]) or "-"
     hidden = ", ".join(f"{k} = {v:.3g}" for k, v in row.get("hidden", {}).items()) or "-"
     return (f"| {row['case']} | {row['seed']} | {hidden} | {verdict} | {named} | {row['channel']} | "
-            f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} | "
+            f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} (noise {row['noise_nrmse']:.4f}, "
+            f"{row['removed']:.0%} of the excess removed) | "
             f"{row['noise_multiple_before']:.1f} -> {row['noise_multiple_after']:.1f} |")
 
 
