@@ -142,7 +142,7 @@ def _line(row: dict) -> str:
         verdict = "nothing claimed" if row["passed"] else "false claim"
     elif row.get("confounded") and row["passed"]:
         verdict = "found (confounded)"
-    named = ", ".join(row["named"] + row["unknown"]) or "-"
+    named = (", ".join(row["named"] + row["unknown"]) or "-").replace("|", "\\|")  # a markdown cell
     hidden = ", ".join(f"{k} = {v:.3g}" for k, v in row.get("hidden", {}).items()) or "-"
     return (f"| {row['case']} | {row['seed']} | {hidden} | {verdict} | {named} | {row['channel']} | "
             f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} (noise {row['noise_nrmse']:.4f}, "
