@@ -11,18 +11,22 @@ the files.
 ``outcome`` judges a diagnosis the way issue 11 asks:
 
 - a mechanism is *found* when it is named first, or is a declared alternative of the
-  first finding (confounded), and the final model at least halves the held-out NRMSE of
-  the channel the hidden effect affects most (the calibrated nominal model's channel
-  furthest above its noise);
+  first finding (confounded), and the final model removes at least half of the held-out
+  error above the noise (``above_noise``: sqrt(NRMSE^2 - noise^2), the part a model can
+  remove) of the channel the hidden effect affects most (``affected_channel``: the rig simulated with
+  and without it on the held-out conditions, the largest difference against the noise;
+  the judge knows the truth, the diagnosis does not);
 - a null variant passes when no library cause is claimed;
 - the windage passes when it is reported as ``unknown`` on the rotor balance.
 
-Run ``python tests/diagnose_cases.py SEEDS`` for the table (docs/diagnosis.md has one).
+Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]``
+for the table (docs/diagnosis.md has one).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -34,7 +38,7 @@ from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
 from model.diagnosis import Settings, diagnose  # noqa: E402
 from model.executor import Executor, executor_for  # noqa: E402
-from tests.diagnose_rig import record_direct, record_through_can, rig_truth  # noqa: E402
+from tests.diagnose_rig import affected_channel, record_direct, record_through_can, rig_truth  # noqa: E402
 
 LISTED = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "entrained_air", "accumulator_precharge",
           "motor_leakage", "return_pressure")
@@ -58,16 +62,22 @@ def diagnosed_case(root: Path, case: str, seed: int, executor: Executor, through
     return diagnose(runs, load_parameters(), executor, settings).to_json()
 
 
-def outcome(js: dict, case: str) -> dict:
+def outcome(js: dict, case: str, seed: int) -> dict:
     """How the diagnosis did on this case (see the module's docstring)."""
     findings = js["findings"]
     named = [f["cause"] for f in findings if f["cause"] != "unknown"]
     worst = js["model_error"]["nominal"]["worst_channel"]
+    if case in LISTED:
+        split = js["split"]
+        worst = affected_channel(seed, case, {split["condition"]: split["held_out_levels"]},
+                                 list(js["model_error"]["nominal"]["channels"]))
     before = js["model_error"]["nominal"]["channels"][worst]["nrmse"]
     after = js["model_error"]["final"]["channels"][worst]["nrmse"]
+    noise = js["model_error"]["nominal"]["channels"][worst]["noise_nrmse"]
     row = {"case": case, "named": named, "unknown": [f"{f['balance']}:{f['term']}" for f in findings
                                                      if f["cause"] == "unknown"],
-           "channel": worst, "nrmse_before": before, "nrmse_after": after,
+           "channel": worst, "nrmse_before": before, "nrmse_after": after, "noise_nrmse": noise,
+           "removed": 1.0 - above_noise(after, noise) / above_noise(before, noise) if before > noise else 0.0,
            "noise_multiple_before": js["model_error"]["nominal"]["noise_multiple"],
            "noise_multiple_after": js["model_error"]["final"]["noise_multiple"]}
     if case == NONE:
@@ -79,8 +89,14 @@ def outcome(js: dict, case: str) -> dict:
         row["first"] = first["cause"] if first else None
         row["confounded"] = bool(first and first["cause"] != case and case in first["alternatives"])
         row["passed"] = bool(first and (first["cause"] == case or case in first["alternatives"])
-                             and after <= 0.5 * before)
+                             and row["removed"] >= 0.5)
     return row
+
+
+def above_noise(nrmse: float, noise_nrmse: float) -> float:
+    """The part of a held-out NRMSE a model can remove: what is left above the measurement
+    noise (which no model predicts), sqrt(NRMSE^2 - noise^2)."""
+    return math.sqrt(max(nrmse * nrmse - noise_nrmse * noise_nrmse, 0.0))
 
 
 def null_units_tests(js: dict) -> tuple[int, int]:
@@ -91,25 +107,30 @@ def null_units_tests(js: dict) -> tuple[int, int]:
     return sum(c["p_units"] < ALPHA_UNITS / len(cands) for c in cands), len(cands)
 
 
-def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None) -> str:
-    """The found/missed table over these seeds, as markdown (each diagnosis's JSON kept in
-    json_dir, if given)."""
+CASES = (*LISTED, NONE, WINDAGE)
+
+
+def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
+          cases: tuple[str, ...] = CASES) -> str:
+    """The found/missed table of these cases over these seeds, as markdown (each
+    diagnosis's JSON kept in json_dir, if given)."""
     rows = []
     units_hits = units_total = 0
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
-            for case in (*LISTED, NONE, WINDAGE):
+            for case in cases:
                 js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes)
                 if json_dir:
                     json_dir.mkdir(parents=True, exist_ok=True)
                     (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
-                row = {**outcome(js, case), "seed": seed, "hidden": case_truth(case, seed)[1]}
+                row = {**outcome(js, case, seed), "seed": seed, "hidden": case_truth(case, seed)[1]}
                 if case == NONE:
                     hits, total = null_units_tests(js)
                     units_hits, units_total = units_hits + hits, units_total + total
                 rows.append(row)
                 print(_line(row), flush=True)
-    return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after | x noise before -> after |",
+    return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after (noise, excess removed) "
+                      "| x noise before -> after |",
                       "|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
                      + ["", f"null variants: {units_hits} of {units_total} round-1 candidates passed the paired "
                             "t-test alone"])
@@ -121,10 +142,11 @@ def _line(row: dict) -> str:
         verdict = "nothing claimed" if row["passed"] else "false claim"
     elif row.get("confounded") and row["passed"]:
         verdict = "found (confounded)"
-    named = ", ".join(row["named"] + row["unknown"]) or "-"
+    named = (", ".join(row["named"] + row["unknown"]) or "-").replace("|", "\\|")  # a markdown cell
     hidden = ", ".join(f"{k} = {v:.3g}" for k, v in row.get("hidden", {}).items()) or "-"
     return (f"| {row['case']} | {row['seed']} | {hidden} | {verdict} | {named} | {row['channel']} | "
-            f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} | "
+            f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} (noise {row['noise_nrmse']:.4f}, "
+            f"{row['removed']:.0%} of the excess removed) | "
             f"{row['noise_multiple_before']:.1f} -> {row['noise_multiple_after']:.1f} |")
 
 
@@ -132,4 +154,7 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     causes = int(args.pop(args.index("--max-causes") + 1)) if "--max-causes" in args else 2
     dump = Path(args.pop(args.index("--json-dir") + 1)) if "--json-dir" in args else None
-    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump))
+    chosen = tuple(args.pop(args.index("--cases") + 1).split(",")) if "--cases" in args else CASES
+    if set(chosen) - set(CASES):
+        sys.exit(f"--cases: unknown {sorted(set(chosen) - set(CASES))}; cases: {', '.join(CASES)}")
+    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen))
