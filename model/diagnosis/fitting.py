@@ -4,7 +4,7 @@ An extension's parameters (model/mechanisms.py), together with the nominal param
 could alias (``FitTask.calibrated``: re-calibrated, not taken as given), are fitted by scipy.optimize.least_squares
 (trust-region reflective, within the mechanism's bounds, finite-difference Jacobian) on
 the training runs; every evaluation simulates each training run driven by its measured
-displacement (model/diagnosis/prediction.py) and compares every recorded channel. The
+displacement (model/comparison/prediction.py) and compares every recorded channel. The
 residual of channel c in run r is weighted by 1 / (sqrt(N) range), so the cost is the
 sum over runs and channels of NRMSE^2: every channel counts alike, whatever its unit.
 

@@ -4,14 +4,14 @@ beyond model discrepancy?
 Two tests, both one-sided, both on the held-out runs; a candidate must pass both.
 
 **Against measurement noise.** Measured y = s + n with white noise n of standard deviation
-sigma (model/diagnosis/noise.py). Model A predicts a, model B predicts b = a + delta. The
+sigma (model/comparison/noise.py). Model A predicts a, model B predicts b = a + delta. The
 drop in the sum of squared errors,
 
     D = sum (y - a)^2 - sum (y - b)^2 = 2 (s - a).delta - |delta|^2 + 2 n.delta,
 
 has noise part 2 n.delta ~ N(0, 4 sigma^2 |delta|^2). If B were no better than A on the
 true signal, D / (2 sigma |delta|) would be standard normal. Summed over held-out runs and
-channels with the NRMSE weights w = 1/(N range^2) (model/diagnosis/comparison.py),
+channels with the NRMSE weights w = 1/(N range^2) (model/comparison/grid.py),
 z = sum w D / sqrt(sum w^2 4 sigma^2 |delta|^2).
 
 **Against model discrepancy.** When neither model is the rig, the error is dominated by
