@@ -28,7 +28,7 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/regen demo
 
 test: $(VENV)/.installed tools
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q --durations=15
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
