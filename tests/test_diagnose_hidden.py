@@ -9,7 +9,7 @@ must at least halve the held-out NRMSE of the channel it affects most; a variant
 nothing hidden claims no library cause and its calibrated model is near the noise; the
 unlisted windage term is ``unknown`` on the rotor balance.
 
-Default tests are kept short: a Coulomb torque through the CAN path and a null variant,
+Default tests are kept short: a Coulomb torque recorded straight from the model and a null variant,
 each with a reduced candidate list (the hidden mechanism, its confounded partner and a
 decoy) and one cause at most. The open tank, the windage, the full library on every
 mechanism, two causes at once, a sensor skew, the found/missed table over seeds and the
@@ -65,6 +65,13 @@ def assert_named(js: dict, mechanism: str, hidden: dict[str, float]) -> None:
     assert js["summary"].startswith("The calibrated nominal model is ")
 
 
+def test_shaft_misalignment_on_a_variant(tmp_path, executor):
+    _, hidden = case_truth("shaft_misalignment", SEED)
+    js = diagnosed_case(tmp_path, "shaft_misalignment", SEED, executor, mechanisms=FEW, max_causes=ONE)
+    assert_named(js, "shaft_misalignment", hidden)
+
+
+@pytest.mark.slow
 def test_shaft_misalignment_on_a_variant_through_the_can_path(tmp_path, executor):
     _, hidden = case_truth("shaft_misalignment", SEED)
     js = diagnosed_case(tmp_path, "shaft_misalignment", SEED, executor, through_can=True, mechanisms=FEW,

@@ -224,6 +224,7 @@ def diagnosis_html(archive, tmp_path_factory) -> Path:  # noqa: F811
 
 
 @needs_chromium
+@pytest.mark.slow  # its diagnosis (the reference calibrated in full) takes about 15 s
 def test_diagnosis_html_in_a_browser_has_unique_ids_labelled_headers_and_the_report_shading(diagnosis_html, tmp_path):
     page = browser_page(diagnosis_html, tmp_path / "profile", tmp_path / "diagnosis.png")
     assert page.ids and len(page.ids) == len(set(page.ids)), sorted(page.ids)
