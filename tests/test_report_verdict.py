@@ -31,7 +31,7 @@ from tests.test_report import archive, true_params_file  # noqa: F401  (fixtures
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="chromium absent: `make test` installs it (as root)")
-BAR = re.compile(r"(?P<stage>[A-Za-z][\w ()]+?)\s+━+\s+(?P<done>\d+)/(?P<total>\d+) elapsed \S+ remaining \S+")
+BAR = re.compile(r"(?P<stage>[A-Za-z][\w ()]+?)\s+━+\s+(?P<done>\d+)/(?P<total>\d+)\s+elapsed \S+ remaining \S+")
 
 
 def bars(stderr: str) -> dict[str, tuple[int, int]]:
