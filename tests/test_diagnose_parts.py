@@ -129,6 +129,32 @@ def test_sparse_regression_finds_the_one_term_and_nothing_in_noise():
     assert sparse_fit("rotor", [_balance("rotor", noise, terms)]).selected == ()
 
 
+def test_rotor_regression_corrects_its_own_terms_instead_of_rebuilding_its_residual():
+    """A rotor residual computed from noisy signals with the nominal k_T, C_v, J_t, of a rig
+    with a windage drag, a 2 % k_T error and a 2 % torque-per-pressure error (C_v already
+    holding part of the windage, as a calibration leaves it). Free coefficients rebuild the
+    residual (i at -k_T, J_t at -J_t, q_motor at D_m eta_m / (2 pi k_lk)); bounded ones
+    leave the windage to explain it."""
+    rng = np.random.default_rng(5)
+    s = np.linspace(0, 40, 1600)
+    omega = 100 + 30 * np.sin(s) + 10 * np.sin(2.7 * s)
+    current = 0.036 * omega * (1 + 0.5 * np.sin(0.37 * s)) + 0.3 * np.sin(1.9 * s)  # several loads
+    domega = np.gradient(omega, s[1] - s[0])
+    k_t, c_v, j_t, per_pa, per_rad, k_lk = 0.92, 0.025, 0.025, 1.3e-6, 1.3e-6, 5.8e-12
+    torque = 1.02 * k_t * current + 0.02 * omega + 2.5e-5 * omega ** 2 + j_t * domega
+    dp, omega_m, current_m, domega_m = [x + rng.normal(0, 0.01 * np.std(x), x.size)
+                                        for x in (torque / (0.98 * per_pa), omega, current, domega)]
+    residual = per_pa * dp - k_t * current_m - c_v * omega_m - j_t * domega_m
+    terms = {"sign(omega)": np.tanh(omega_m), "1": np.ones_like(s), "omega": omega_m, "omega*|omega|": omega_m ** 2,
+             "omega^2": omega_m ** 2, "q_motor": per_rad * omega_m + k_lk * dp, "i": current_m, "domega/dt": domega_m}
+    data = BalanceData("r", "rotor", residual, {t.name: terms.get(t.name, np.zeros_like(s)) for t in TERMS["rotor"]},
+                       float(np.std(per_pa * dp)), {"i": k_t, "omega": c_v, "domega/dt": j_t})
+    coef = {t.name: t.coefficient for t in sparse_fit("rotor", [data]).selected}
+    assert coef["omega*|omega|"] == pytest.approx(2.5e-5, rel=0.1)
+    assert 0 < coef["i"] < 0.05 * k_t  # a correction of k_T, the right way
+    assert all(abs(coef.get(n, 0.0)) <= 0.5 * v * (1 + 1e-9) for n, v in data.calibration_scale.items())
+
+
 def test_every_mechanism_is_a_set_of_known_parameters_within_the_schema():
     params = load_parameters()
     assert {m.id for m in MECHANISMS} >= {"motor_back_pressure", "shaft_misalignment", "rectifier_drop",

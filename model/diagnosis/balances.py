@@ -19,6 +19,19 @@ selected); what is left is what the model's equations do not account for:
                 + g (P_r - P_ch) (its closed inlet valve leaking back), and of the outlet
                 valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
 
+The candidate terms (``TERMS``) include the balance's own terms, those it is built from
+(``Term.calibrates``: i, omega and domega/dt in the rotor are k_T, C_v and J_t): the
+regression may only correct their nominal coefficients, by a bounded amount
+(model/diagnosis/sparse.py), so that it cannot rebuild the residual out of the terms it was
+computed from. The rotor's motor torque dp is not a candidate: every part of the rotor
+balance is a term with one coefficient over all runs, and a balance scaled by any factor
+is the same balance, so free coefficients on all of them fit the residual exactly by
+cancelling the nominal balance (coefficients -k_T, -C_v, -J_t, D_m eta_m / 2 pi: the
+measurement noise, and any missing term, explained by "every parameter is zero"). Holding
+D_m eta_m / 2 pi fixes that scale; a torque-scale error shows as the same relative
+correction of k_T, C_v and J_t. (The circuit's R_in + R_L changes with the load, the motor
+node's compliance with the pressure: neither can be rebuilt by one coefficient per term.)
+
 The accumulator's port drop (Eq 15, ~0.01 bar at rated flow) is neglected, so its gas
 side is taken at the line pressure. Where the line pressure is within ``PRECHARGE_GUARD_PA``
 of the pre-charge, the motor-node balance is left out (and ``GUARD_S`` either side, the
@@ -38,8 +51,9 @@ derivatives' noise without biasing the balance.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import signal
@@ -76,14 +90,16 @@ class Term:
     name: str
     unit: str
     calibrates: str = ""
-    """The nominal parameter this term's coefficient would correct, if it is one."""
+    """The nominal parameter this term's coefficient would correct, if it is one: a term the
+    balance is built from (its own calibration term), whose coefficient in the regression is
+    a bounded correction of that parameter (model/diagnosis/sparse.py)."""
 
 
 TERMS: dict[str, tuple[Term, ...]] = {
     "rotor": (
         Term("sign(omega)", "1"), Term("1", "1"), Term("omega", "rad/s", "c_v_nm_s_rad"),
         Term("omega*|omega|", "rad2/s2"), Term("omega^2", "rad2/s2"), Term("q_motor", "m3/s"),
-        Term("dp", "Pa", "eta_m"), Term("i", "A", "k_t"), Term("sign(i)", "1"),
+        Term("i", "A", "k_t"), Term("sign(i)", "1"),
         Term("domega/dt", "rad/s2", "j_t_kg_m2"),
     ),
     "generator_circuit": (
@@ -109,6 +125,10 @@ class BalanceData:
     terms: dict[str, np.ndarray]
     flux_rms: float
     """RMS of the balance's main flux (motor torque, EMF, motor flow): its scale."""
+    calibration_scale: Mapping[str, float] = field(default_factory=dict)
+    """Each calibration term's nominal coefficient in this residual, in absolute value (the
+    parameter it corrects, in the coefficient's unit: k_T for i in the rotor balance): the
+    size its correction is bounded by."""
 
 
 def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, float] | None = None) -> list[BalanceData]:
@@ -124,8 +144,21 @@ def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, f
         residual, terms, flux, valid = _BUILDERS[balance](s, c)
         use = s.decimated_mask(valid)
         out.append(BalanceData(run.run_id, balance, s.band(residual)[use],
-                               {name: s.band(v)[use] for name, v in terms.items()}, float(np.sqrt(np.mean(flux ** 2)))))
+                               {name: s.band(v)[use] for name, v in terms.items()}, float(np.sqrt(np.mean(flux ** 2))),
+                               calibration_scales(balance, c)))
     return out
+
+
+def calibration_scales(balance: str, c: Constants) -> dict[str, float]:
+    """|nominal coefficient| of each of the balance's calibration terms (``Term.calibrates``)
+    in its residual as built under the constants c."""
+    per_rad = c.d_m / (2.0 * math.pi)
+    scales = {
+        "rotor": {"i": c.k_t, "omega": c.c_v, "domega/dt": c.j_t},  # Eqs 25-26
+        "generator_circuit": {"i": c.r_in, "omega": c.k_v, "di/dt": c.l_in},  # Eq 29
+        "motor_node": {"dp": c.k_lk, "omega": per_rad},  # Eq 17
+    }[balance]
+    return {name: abs(float(v)) for name, v in scales.items()}
 
 
 class _Signals:
@@ -179,7 +212,7 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
     residual = np.asarray(t_m - c.k_t * current - t_rf - c.j_t * domega, dtype=float)
     terms: dict[str, np.ndarray] = {
         "sign(omega)": np.tanh(omega / c.omega_c), "1": np.ones_like(omega), "omega": omega,
-        "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m, "dp": dp,
+        "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m,
         "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
     }
     return residual, terms, np.asarray(t_m, dtype=float), np.ones(omega.size, bool)

@@ -15,9 +15,18 @@ one full fit:
    compliances and close to about 2 % on a simulated rig;
 3. backward: drop any selected term that no longer passes both tests, the weakest first.
 
+A calibration term (``Term.calibrates``: one the balance is built from, such as k_T I in
+the rotor) enters only as a correction of its nominal coefficient, at most
+``MAX_CALIBRATION_CORRECTION`` of it (bounded least squares, in the full model too): its
+coefficient near minus its nominal value would not correct the parameter but remove it,
+and a set of such terms rebuilds the residual they were computed from, noise and any
+missing term included (balances.py keeps the rotor's torque scale out of the terms for
+the same reason). With the bounds, a missing term such as omega |omega| must explain the
+residual on its own merits.
+
 The F statistic measures a term's drop in the sum of squares against the noise, taken
-from the full model (every term at once: whatever structure the terms can absorb is
-absorbed there, so its residual is the noise), and counts independent samples, not
+from the full model (every term at once, calibration terms within their bounds: whatever
+structure the terms can absorb is absorbed there, so its residual is the noise), and counts independent samples, not
 samples: N_eff = N (1 - rho) / (1 + rho) with rho the full residual's lag-one
 autocorrelation within each run, at most ``MAX_NOISE_RHO`` (what the band filter leaves of
 white noise at twice its cut-off; a residual more correlated than that is left-over
@@ -32,6 +41,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import lsq_linear
 
 from model.diagnosis.balances import TERMS, BalanceData
 
@@ -40,6 +50,9 @@ F_MIN = 25.0
 """A t statistic of 5: far beyond what noise gives among a dozen terms."""
 MIN_CONTRIBUTION = {"rotor": 0.002, "generator_circuit": 0.002, "motor_node": 0.01}
 MAX_NOISE_RHO = 0.5
+MAX_CALIBRATION_CORRECTION = 0.5
+"""A calibration term's coefficient is at most this fraction of its nominal value
+(``BalanceData.calibration_scale``): a correction of the parameter, not its removal."""
 Z95 = 1.959964
 
 
@@ -66,18 +79,19 @@ class SparseFit:
 
 def sparse_fit(balance: str, data: Sequence[BalanceData]) -> SparseFit:
     """The sparse model of one balance's residual over some runs."""
-    y, columns, blocks = _stack(balance, data)
+    problem = _stack(balance, data)
+    y, columns = problem.y, problem.columns
     flux = float(np.mean([d.flux_rms for d in data]))
     kept, aliases = _merge_aliases(columns)
-    noise = _Noise.of_full_model(y, columns, kept, blocks, MIN_CONTRIBUTION[balance] * flux)
+    noise = _Noise.of_full_model(problem, kept, MIN_CONTRIBUTION[balance] * flux)
     active: list[str] = []
-    while (added := _best_addition(y, columns, kept, active, noise)) is not None:
+    while (added := _best_addition(problem, kept, active, noise)) is not None:
         active.append(added)
-        while (weakest := _weakest(y, columns, active, noise)) is not None:
+        while (weakest := _weakest(problem, active, noise)) is not None:
             active.remove(weakest)
         if added not in active:
             break
-    coef = _coefficients(y, columns, active)
+    coef = problem.coefficients(active)
     cov = noise.per_sample * np.linalg.pinv(_design(columns, active).T @ _design(columns, active)) if active else None
     fitted = _design(columns, active) @ coef if active else np.zeros_like(y)
     selected = tuple(
@@ -99,14 +113,45 @@ def term_prediction(fit: SparseFit, data: Sequence[BalanceData]) -> tuple[np.nda
     return y, pred
 
 
-def _stack(balance: str, data: Sequence[BalanceData]) -> tuple[np.ndarray, dict[str, np.ndarray], list[int]]:
+def _stack(balance: str, data: Sequence[BalanceData]) -> _Problem:
     y = np.concatenate([d.residual for d in data])
     columns = {}
     for term in TERMS[balance]:
         col = np.concatenate([d.terms[term.name] for d in data])
         if np.any(col != 0):
             columns[term.name] = col
-    return y, columns, [d.residual.size for d in data]
+    bounds = {term.name: MAX_CALIBRATION_CORRECTION * float(np.mean([d.calibration_scale[term.name] for d in data]))
+              for term in TERMS[balance]
+              if term.calibrates and term.name in columns and all(term.name in d.calibration_scale for d in data)}
+    return _Problem(y, columns, bounds, [d.residual.size for d in data])
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A balance's stacked residual, its candidate terms, and the bound on each calibration
+    term's coefficient."""
+
+    y: np.ndarray
+    columns: dict[str, np.ndarray]
+    bounds: dict[str, float]
+    blocks: list[int]
+    """Samples of each run, in order."""
+
+    def coefficients(self, names: Sequence[str]) -> np.ndarray:
+        """Least squares, each calibration term's coefficient within its bound."""
+        if not names:
+            return np.zeros(0)
+        a = _design(self.columns, names)
+        if not any(n in self.bounds for n in names):
+            return np.linalg.lstsq(a, self.y, rcond=None)[0]
+        scale = np.sqrt(np.mean(a * a, axis=0))
+        scale[scale == 0] = 1.0
+        limit = np.array([self.bounds.get(n, np.inf) for n in names]) * scale
+        return lsq_linear(a / scale, self.y, bounds=(-limit, limit), method="bvls").x / scale
+
+    def sse(self, names: Sequence[str]) -> float:
+        e = self.y - _design(self.columns, names) @ self.coefficients(names) if names else self.y
+        return float(e @ e)
 
 
 def _merge_aliases(columns: dict[str, np.ndarray]) -> tuple[list[str], dict[str, list[str]]]:
@@ -129,17 +174,6 @@ def _design(columns: dict[str, np.ndarray], names: Sequence[str]) -> np.ndarray:
     return np.column_stack([columns[n] for n in names])
 
 
-def _coefficients(y: np.ndarray, columns: dict[str, np.ndarray], names: Sequence[str]) -> np.ndarray:
-    if not names:
-        return np.zeros(0)
-    return np.linalg.lstsq(_design(columns, names), y, rcond=None)[0]
-
-
-def _sse(y: np.ndarray, columns: dict[str, np.ndarray], names: Sequence[str]) -> float:
-    e = y - _design(columns, names) @ _coefficients(y, columns, names) if names else y
-    return float(e @ e)
-
-
 @dataclass(frozen=True)
 class _Noise:
     """The noise a term's drop in the sum of squares is measured against."""
@@ -151,36 +185,36 @@ class _Noise:
     """Smallest RMS of coefficient x term worth a term, in the balance's unit."""
 
     @classmethod
-    def of_full_model(cls, y, columns, kept, blocks, min_contribution: float) -> _Noise:
-        e = y - _design(columns, kept) @ _coefficients(y, columns, kept) if kept else y
-        return cls(float(e @ e) / max(_effective_samples(e, blocks) - len(kept), 1.0), min_contribution)
+    def of_full_model(cls, problem: _Problem, kept: list[str], min_contribution: float) -> _Noise:
+        e = problem.y - _design(problem.columns, kept) @ problem.coefficients(kept) if kept else problem.y
+        return cls(float(e @ e) / max(_effective_samples(e, problem.blocks) - len(kept), 1.0), min_contribution)
 
     def f_statistic(self, drop: float) -> float:
         return drop / self.per_sample if self.per_sample > 0 else math.inf
 
 
-def _passes(y, columns, with_term: list[str], term: str, noise: _Noise) -> float | None:
+def _passes(problem: _Problem, with_term: list[str], term: str, noise: _Noise) -> float | None:
     """The term's partial F statistic in the model with_term, or None if it fails a test."""
     without = [n for n in with_term if n != term]
-    f = noise.f_statistic(_sse(y, columns, without) - _sse(y, columns, with_term))
-    b = _coefficients(y, columns, with_term)[with_term.index(term)]
-    if f < F_MIN or _contribution(b, columns[term], 1.0) < noise.min_contribution:
+    f = noise.f_statistic(problem.sse(without) - problem.sse(with_term))
+    b = problem.coefficients(with_term)[with_term.index(term)]
+    if f < F_MIN or _contribution(b, problem.columns[term], 1.0) < noise.min_contribution:
         return None
     return f
 
 
-def _best_addition(y, columns, kept, active, noise) -> str | None:
+def _best_addition(problem: _Problem, kept: list[str], active: list[str], noise: _Noise) -> str | None:
     candidates = [n for n in kept if n not in active]
     if not candidates:
         return None
-    best = min(candidates, key=lambda n: _sse(y, columns, [*active, n]))
-    return best if _passes(y, columns, [*active, best], best, noise) is not None else None
+    best = min(candidates, key=lambda n: problem.sse([*active, n]))
+    return best if _passes(problem, [*active, best], best, noise) is not None else None
 
 
-def _weakest(y, columns, active, noise) -> str | None:
+def _weakest(problem: _Problem, active: list[str], noise: _Noise) -> str | None:
     """The selected term that fails its tests with the lowest F, if any does."""
-    failing = [(noise.f_statistic(_sse(y, columns, [n for n in active if n != name]) - _sse(y, columns, active)), name)
-               for name in active if _passes(y, columns, list(active), name, noise) is None]
+    failing = [(noise.f_statistic(problem.sse([n for n in active if n != name]) - problem.sse(active)), name)
+               for name in active if _passes(problem, list(active), name, noise) is None]
     return min(failing)[1] if failing else None
 
 
