@@ -51,7 +51,6 @@ derivatives' noise without biasing the balance.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -151,14 +150,14 @@ def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, f
 
 def calibration_scales(balance: str, c: Constants) -> dict[str, float]:
     """|nominal coefficient| of each of the balance's calibration terms (``Term.calibrates``)
-    in its residual as built under the constants c."""
-    per_rad = c.d_m / (2.0 * math.pi)
-    scales = {
-        "rotor": {"i": c.k_t, "omega": c.c_v, "domega/dt": c.j_t},  # Eqs 25-26
-        "generator_circuit": {"i": c.r_in, "omega": c.k_v, "di/dt": c.l_in},  # Eq 29
-        "motor_node": {"dp": c.k_lk, "omega": per_rad},  # Eq 17
-    }[balance]
-    return {name: abs(float(v)) for name, v in scales.items()}
+    in its residual as built under the constants c: the rotor's only. The rotor's residual
+    lies in the span of its terms, so free coefficients rebuild it; the circuit's R_in + R_L
+    changes with the load and the node's compliance with the pressure, so neither can be
+    rebuilt, and their calibration terms stay free to take up what those balances do not
+    close (the motor node's 2 % of the motor flow)."""
+    if balance != "rotor":
+        return {}
+    return {"i": abs(c.k_t), "omega": abs(c.c_v), "domega/dt": abs(c.j_t)}  # Eqs 25-26
 
 
 class _Signals:
