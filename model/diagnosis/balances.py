@@ -20,17 +20,18 @@ selected); what is left is what the model's equations do not account for:
                 valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
 
 The candidate terms (``TERMS``) include the balance's own terms, those it is built from
-(``Term.calibrates``: i, omega and domega/dt in the rotor are k_T, C_v and J_t): the
-regression may only correct their nominal coefficients, by a bounded amount
-(model/diagnosis/sparse.py), so that it cannot rebuild the residual out of the terms it was
-computed from. The rotor's motor torque dp is not a candidate: every part of the rotor
+(``Term.calibrates``: i, omega and domega/dt in the rotor are k_T, C_v and J_t). In the
+rotor the regression may only correct their nominal coefficients, by a bounded amount
+(``calibration_scales``, model/diagnosis/sparse.py), so that it cannot rebuild the
+residual out of the terms it was computed from. The rotor's motor torque dp is not a candidate: every part of the rotor
 balance is a term with one coefficient over all runs, and a balance scaled by any factor
 is the same balance, so free coefficients on all of them fit the residual exactly by
 cancelling the nominal balance (coefficients -k_T, -C_v, -J_t, D_m eta_m / 2 pi: the
 measurement noise, and any missing term, explained by "every parameter is zero"). Holding
 D_m eta_m / 2 pi fixes that scale; a torque-scale error shows as the same relative
-correction of k_T, C_v and J_t. (The circuit's R_in + R_L changes with the load, the motor
-node's compliance with the pressure: neither can be rebuilt by one coefficient per term.)
+correction of k_T, C_v and J_t. The circuit's R_in + R_L changes with the load, the motor
+node's compliance with the pressure: neither can be rebuilt by one coefficient per term,
+and their calibration terms stay free.
 
 The accumulator's port drop (Eq 15, ~0.01 bar at rated flow) is neglected, so its gas
 side is taken at the line pressure. Where the line pressure is within ``PRECHARGE_GUARD_PA``
@@ -91,7 +92,7 @@ class Term:
     calibrates: str = ""
     """The nominal parameter this term's coefficient would correct, if it is one: a term the
     balance is built from (its own calibration term), whose coefficient in the regression is
-    a bounded correction of that parameter (model/diagnosis/sparse.py)."""
+    a correction of that parameter (bounded in the rotor: model/diagnosis/sparse.py)."""
 
 
 TERMS: dict[str, tuple[Term, ...]] = {
@@ -125,9 +126,9 @@ class BalanceData:
     flux_rms: float
     """RMS of the balance's main flux (motor torque, EMF, motor flow): its scale."""
     calibration_scale: Mapping[str, float] = field(default_factory=dict)
-    """Each calibration term's nominal coefficient in this residual, in absolute value (the
-    parameter it corrects, in the coefficient's unit: k_T for i in the rotor balance): the
-    size its correction is bounded by."""
+    """Each bounded calibration term's nominal coefficient in this residual, in absolute
+    value (the parameter it corrects, in the coefficient's unit: k_T for i in the rotor
+    balance): the size its correction is bounded by. Empty: no bounds."""
 
 
 def balance_data(run: MeasuredRun, params: ParameterSet, skews_s: Mapping[str, float] | None = None) -> list[BalanceData]:

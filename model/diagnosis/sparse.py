@@ -15,9 +15,10 @@ one full fit:
    compliances and close to about 2 % on a simulated rig;
 3. backward: drop any selected term that no longer passes both tests, the weakest first.
 
-A calibration term (``Term.calibrates``: one the balance is built from, such as k_T I in
-the rotor) enters only as a correction of its nominal coefficient, at most
-``MAX_CALIBRATION_CORRECTION`` of it (bounded least squares, in the full model too): its
+A calibration term with a nominal coefficient (``BalanceData.calibration_scale``: one the
+rotor balance is built from, such as k_T I) enters only as a correction of that
+coefficient, at most ``MAX_CALIBRATION_CORRECTION`` of it (bounded least squares, in the
+full model too): its
 coefficient near minus its nominal value would not correct the parameter but remove it,
 and a set of such terms rebuilds the residual they were computed from, noise and any
 missing term included (balances.py keeps the rotor's torque scale out of the terms for
