@@ -166,8 +166,9 @@ def test_demo_runs_every_step_and_says_where_the_results_are(tmp_path, regen):
     out = tmp_path / "demo"
     proc = regen("demo", "--out", str(out), timeout=900)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "regen demo: where the results are" in proc.stdout
-    assert "diagnosis.html" in "".join(proc.stdout.split()).replace("│", "")  # folded paths, joined again
+    title = "regen demo: where the results are"
+    table = "".join(proc.stdout.rpartition(title)[2].split()).replace("│", "")  # folded paths, joined again
+    assert title in proc.stdout and f"{out}/diagnosis/diagnosis.html" in table and f"{out}/plan.json" in table
     for result in ("plan.json", "status.json", "identified.toml", "etav.json", "report/report.html", "diagnosis.json"):
         assert (out / result).exists(), result
     assert json.loads((out / "diagnosis.json").read_text())["significant"] is False  # the simulated rig is the model
