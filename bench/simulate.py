@@ -55,6 +55,7 @@ Run: .venv/bin/python bench/simulate.py
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import sys
 import time
@@ -284,7 +285,8 @@ def main() -> None:
             np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)),
         "excitation": lambda: EXCITATION.sample(t),
         "channels": channel_pass(params),
-        "summary": simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S), FS_HZ).summary,
+        "summary": dataclasses.replace(simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S), FS_HZ),
+                                       window_sums=None).summary,  # the peer's: from the stored channels
     })
     t_ours, (sol, _) = timed["ours"]
     t_states, _ = timed["states"]

@@ -187,13 +187,16 @@ rows stay in the cache), and each quantity in one loop of its own over the chunk
 the compiler vectorises (SIMD: several samples per instruction, the branches as selects);
 a quantity's inputs are the rows above it in the chunk. derive_sample() computes one
 sample's channels in the table's order; derive() runs it over row-major states, the
-straightforward pass the block's channels are tested against.
+straightforward pass the block's channels are tested against. Given a WindowSums,
+derive_block adds each chunk's samples to the summary's sums right after computing the
+chunk, while its rows are in the cache (model/window_sums.py).
 """
 
 import math
 
 import numpy as np
 
+from model import window_sums
 from model.compiled import jit, jit_inline
 from model.components import accumulator, bulk_modulus, cylinder, generator, motor, orifice, rotor
 from model.system import (
@@ -219,14 +222,18 @@ CHUNK = 1024
 """Samples per chunk of derive_block: its rows, 39 x 8 kB, stay in the L2 cache."""
 
 
-def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
+def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray,
+                 sums: window_sums.WindowSums | None = None) -> None:
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
     place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops."""
+    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
+    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
+    summary's sums over its window in the same pass."""
+    log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
-    _derive_block(states, xs, vs, c, out)
+    _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
 {arrays}
 
 
@@ -384,8 +391,9 @@ def _block_source() -> list[str]:
     scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q)]
     lines = [
         "@jit",
-        "def _derive_block(states, xs, vs, c, out) -> None:",
-        '    """derive_block\'s loops, the pressures already in states."""',
+        "def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sums) -> None:",
+        '    """derive_block\'s loops, the pressures already in states; each chunk added to the',
+        '    sums over the samples from window_start on (window_sums.accumulate) once computed."""',
         *(f"    {name} = np.empty(CHUNK)" for name in scratch),
         "    for start in range(0, states.shape[1], CHUNK):",
         "        k0 = np.uint64(start)",
@@ -410,11 +418,14 @@ def _block_source() -> list[str]:
     lines.append("        if c.mode == MODE_OFFLINE:  # the hydraulics are disconnected")
     lines.append("            for k in range(k0, k1):")
     lines += [f"                out[{row[q.name]}, {_SAMPLE}] = {q.offline}" for q in CHANNELS if q.hydraulic]
-    lines.append("            continue")
+    lines += ["    " + _ACCUMULATE, "            continue"]
     for q in QUANTITIES:
         if q.hydraulic:
             emit(q, "        ")
-    return lines
+    return [*lines, _ACCUMULATE]
+
+
+_ACCUMULATE = "        window_sums.accumulate(out, states, vs, c, k0, k1, window_start, time_s, log_p, beta, sums)"
 
 
 def doc_table() -> str:

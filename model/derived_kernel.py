@@ -7,13 +7,16 @@ rows stay in the cache), and each quantity in one loop of its own over the chunk
 the compiler vectorises (SIMD: several samples per instruction, the branches as selects);
 a quantity's inputs are the rows above it in the chunk. derive_sample() computes one
 sample's channels in the table's order; derive() runs it over row-major states, the
-straightforward pass the block's channels are tested against.
+straightforward pass the block's channels are tested against. Given a WindowSums,
+derive_block adds each chunk's samples to the summary's sums right after computing the
+chunk, while its rows are in the cache (model/window_sums.py).
 """
 
 import math
 
 import numpy as np
 
+from model import window_sums
 from model.compiled import jit, jit_inline
 from model.components import accumulator, bulk_modulus, cylinder, generator, motor, orifice, rotor
 from model.system import (
@@ -39,14 +42,18 @@ CHUNK = 1024
 """Samples per chunk of derive_block: its rows, 39 x 8 kB, stay in the L2 cache."""
 
 
-def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray) -> None:
+def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constants, out: np.ndarray,
+                 sums: window_sums.WindowSums | None = None) -> None:
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
     place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops."""
+    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
+    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
+    summary's sums over its window in the same pass."""
+    log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
-    _derive_block(states, xs, vs, c, out)
+    _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
     p = states[:N_PRESSURES]
     if c.mode != MODE_OFFLINE:
         row = out[26]  # acc_liquid_m3, m3, Eqs 12-13
@@ -196,8 +203,9 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
 
 
 @jit
-def _derive_block(states, xs, vs, c, out) -> None:
-    """derive_block's loops, the pressures already in states."""
+def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sums) -> None:
+    """derive_block's loops, the pressures already in states; each chunk added to the
+    sums over the samples from window_start on (window_sums.accumulate) once computed."""
     delivery_drop = np.empty(CHUNK)
     q_m = np.empty(CHUNK)
     dp_m = np.empty(CHUNK)
@@ -280,6 +288,7 @@ def _derive_block(states, xs, vs, c, out) -> None:
                 out[36, k] = 0.0
                 out[37, k] = 0.0
                 out[38, k] = 0.0
+            window_sums.accumulate(out, states, vs, c, k0, k1, window_start, time_s, log_p, beta, sums)
             continue
         for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
             out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
@@ -347,3 +356,4 @@ def _derive_block(states, xs, vs, c, out) -> None:
         else:
             for k in range(k0, k1):  # loss_friction_w, W, Eqs 25-26
                 out[38, k] = rotor.friction_torque(states[Y_OMEGA, k], c.c_v, 0.0, c.omega_c, c.c_w)[0] * states[Y_OMEGA, k]
+        window_sums.accumulate(out, states, vs, c, k0, k1, window_start, time_s, log_p, beta, sums)

@@ -113,29 +113,43 @@ def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> fl
     return _integral(p_gauge * volume * p / beta, np.log(p))
 
 
-def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict[str, float]:
-    """Change of each stored energy (J) between the first and last sample of ch."""
+def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float,
+                         chambers_j: float | None = None) -> dict[str, float]:
+    """Change of each stored energy (J) between the first and last sample of ch; the
+    chambers' summed over ch's samples unless given (model/window_sums.py takes it
+    with the channels), the others from the two end samples."""
     w, i = ch["speed_rad_s"], ch["current_a"]
     out = {
         "kinetic_j": 0.5 * j_t * (w[-1] ** 2 - w[0] ** 2),
         "magnetic_j": 0.5 * l_in * (i[-1] ** 2 - i[0] ** 2),
     }
-    p_gas = ch["p_gas_pa"] + c.p_atm
+    p_gas = ch["p_gas_pa"][[0, -1]] + c.p_atm
     out["accumulator_j"] = _potential(p_gas[0], p_gas[-1], lambda p: _acc_compliance(p, c), c)
-    p_line = ch["p_acc_pa"] + c.p_atm
+    p_line = ch["p_acc_pa"][[0, -1]] + c.p_atm
     out["hose_j"] = _potential(p_line[0], p_line[-1], lambda p: c.v_line / _beta(p, c), c)
-    out["chambers_j"] = (_chamber_energy(ch["p_cap_pa"], ch["v_cap_m3"], c)
-                         + _chamber_energy(ch["p_rod_pa"], ch["v_rod_m3"], c))
+    if chambers_j is None:
+        chambers_j = (_chamber_energy(ch["p_cap_pa"], ch["v_cap_m3"], c)
+                      + _chamber_energy(ch["p_rod_pa"], ch["v_rod_m3"], c))
+    out["chambers_j"] = chambers_j
     return out
+
+
+AUDITED = ("power_in_w", "power_reg_w", *LOSS_CHANNELS)
+"""The channels the audit integrates."""
 
 
 def audit(time_s: np.ndarray, ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float) -> dict:
     """The energy balance over the samples given (use whole cycles). Energies in J."""
-    works = integrals({name: ch[name] for name in ("power_in_w", "power_reg_w", *LOSS_CHANNELS)}, time_s)
-    w_in = works.pop("power_in_w")
-    w_reg = works.pop("power_reg_w")
-    losses = {name.removesuffix("_w") + "_j": w for name, w in works.items()}
-    stored = stored_energy_change(ch, c, j_t, l_in)
+    works = integrals({name: ch[name] for name in AUDITED}, time_s)
+    return balance(works, stored_energy_change(ch, c, j_t, l_in))
+
+
+def balance(works: dict[str, float], stored: dict[str, float]) -> dict:
+    """The energy balance from the integrals of the AUDITED channels (works, J; others
+    ignored) and the change of each stored energy."""
+    w_in = works["power_in_w"]
+    w_reg = works["power_reg_w"]
+    losses = {name.removesuffix("_w") + "_j": works[name] for name in LOSS_CHANNELS}
     residual = w_in - w_reg - sum(losses.values()) - sum(stored.values())
     return {
         "input_j": w_in,

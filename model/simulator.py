@@ -24,6 +24,7 @@ from model.system import (
     build_constants,
     initial_state,
 )
+from model.window_sums import WindowSums
 
 DEFAULT_RTOL = 1e-4
 DEFAULT_MAX_STEP_S = 2e-3
@@ -114,17 +115,19 @@ class Simulator:
                            np.concatenate(([a0], np.asarray(acceleration_m_s2, dtype=float))), first=1)
 
     def run_from_present(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
-                         acceleration_m_s2: np.ndarray) -> Block:
+                         acceleration_m_s2: np.ndarray, sums: WindowSums | None = None) -> Block:
         """advance() over the inputs after the first, the block starting with the present
         sample: input k is at time_s + k dt, input 0 the present one (taken as given, in
         place of the last block's or the constructor's). A whole run in one block, without
         a copy of its excitation: the block's displacement_m and velocity_m_s are the
-        arrays given, when float64 and contiguous."""
+        arrays given, when float64 and contiguous. sums, if given, receives the summary's
+        sums over its window of the block's samples, taken with the channels."""
         return self._block(np.ascontiguousarray(displacement_m, dtype=float),
                            np.ascontiguousarray(velocity_m_s, dtype=float),
-                           np.ascontiguousarray(acceleration_m_s2, dtype=float), first=0)
+                           np.ascontiguousarray(acceleration_m_s2, dtype=float), first=0, sums=sums)
 
-    def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int) -> Block:
+    def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int,
+               sums: WindowSums | None = None) -> Block:
         """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples
         from k = first. The states and channels are computed from the present sample on
         either way (one array layout for the compiled code, whose loops vectorise over
@@ -135,7 +138,7 @@ class Simulator:
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
                             self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
         derived = np.empty((N_CHANNELS, n + 1))
-        derive_block(states, xs, vs, self._constants, derived)  # uses states up
+        derive_block(states, xs, vs, self._constants, derived, sums)  # uses states up
         time_s = self.time_s + self.dt * np.arange(first, n + 1)
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))

@@ -12,7 +12,8 @@ import numpy as np
 from model.experiment import Experiment
 from model.parameters import ParameterSet
 from model.simulator import DEFAULT_RTOL, Simulator
-from model.solution import Solution
+from model.solution import Solution, summary_window
+from model.window_sums import WindowSums
 
 DEFAULT_SAMPLE_RATE_HZ = 10_000.0
 
@@ -27,7 +28,8 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
                     initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=rtol)
     sim.set_load_ohm(experiment.load_ohm)
     sim.set_drive_speed_rad_s(experiment.drive_speed_rad_s)
-    block = sim.run_from_present(x, v, a)
+    sums = WindowSums(t, summary_window(t, experiment.period_s).start)  # the summary's, taken with the channels
+    block = sim.run_from_present(x, v, a, sums)
     conditions = {
         "kind": experiment.kind,
         "load_ohm": experiment.load_ohm,
@@ -40,7 +42,7 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
                      (int(s) for s in sim.stats)))
     return Solution(time_s=t, channels=block.channels, conditions=conditions, constants=sim.constants,
                     j_t=params["j_t_kg_m2"], l_in=params["l_in_h"], period_s=experiment.period_s,
-                    stats=stats)
+                    stats=stats, window_sums=sums)
 
 
 def _excitation_conditions(experiment: Experiment) -> dict:

@@ -3,6 +3,7 @@ and each output row holds the quantity its name says."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -23,7 +24,9 @@ from model.derived import (
 from model.derived_kernel import CHUNK, N_CHANNELS, derive, derive_block
 from model.rosenbrock import N_STATS, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
+from model.solution import Solution
 from model.system import MODE_OFFLINE, N_STATES, STATE_NOMINALS, build_constants, initial_state
+from model.window_sums import WindowSums
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -120,3 +123,78 @@ def test_the_block_gives_each_samples_channels(conditions):
         scale = max(np.nanmax(np.abs(expected), initial=0.0), 1e-300)
         assert np.nanmax(np.abs(got - expected), initial=0.0) <= 1e-12 * scale, name
     assert states[:, 0].max() > math.log(1e6)  # the run is not at rest
+
+
+def _leaves(summary: dict, prefix: str = "") -> dict[str, float]:
+    out = {}
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            out |= _leaves(value, f"{prefix}{key}.")
+        elif isinstance(value, list):
+            out |= {f"{prefix}{key}[{i}]": float(v) for i, v in enumerate(value)}
+        else:
+            out[prefix + key] = float(value)
+    return out
+
+
+def assert_same_summary(got: dict, expected: dict) -> None:
+    """Equal to round-off: each value to 1e-12 of its own size, the audit's residual
+    (a difference of works some 1e4 times its size) to 1e-12 of the input work; NaN
+    where the other is."""
+    got, expected = _leaves(got), _leaves(expected)
+    assert got.keys() == expected.keys()
+    input_j = abs(expected["energy_audit.input_j"])
+    for name, value in expected.items():
+        if math.isnan(value):
+            assert math.isnan(got[name]), name
+            continue
+        scale = input_j if "residual" in name or "balance_error" in name else abs(value)
+        if name.endswith("balance_error"):
+            scale = 1.0
+        assert abs(got[name] - value) <= 1e-12 * scale + 1e-300, (name, got[name], value)
+
+
+@pytest.mark.parametrize("conditions", [
+    {},
+    {"t_c": 0.05, "v_d": 0.7, "alpha": 0.01},
+    {"r_load": math.inf, "load_connected": 0.0},
+    {"mode": 1.0, "drive_speed": 50.0},
+])
+def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
+    """The summary's sums, taken chunk by chunk in the channel pass (model/window_sums.py),
+    give the summary that the stored channels give (Solution.summary without them: the
+    per-channel integrals, peaks and energy audit), to round-off, in every configuration;
+    the window starting inside a chunk and the block ending inside one."""
+    fs_hz = 2000.0
+    t = np.arange(6001) / fs_hz
+    x, v, a = Sine(1.0, 0.025).sample(t)
+    params = load_parameters()
+    c = build_constants(params, 0.32, 20.0)
+    states = np.empty((N_STATES, t.size))
+    states[:, 0] = initial_state(c)
+    integrate(initial_state(c), 0.0, 1.0 / fs_hz, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+              states.T[1:], np.zeros(N_STATS, dtype=np.int64))
+    c = c._replace(**conditions)
+
+    def solution(sums: WindowSums | None) -> Solution:
+        derived = np.empty((N_CHANNELS, t.size))
+        derive_block(states.copy(), x, v, c, derived, sums)
+        channels = {**dict(zip(DERIVED_NAMES, derived)), "displacement_m": x, "velocity_m_s": v}
+        return Solution(time_s=t, channels=channels, conditions={}, constants=c, j_t=params["j_t_kg_m2"],
+                        l_in=params["l_in_h"], period_s=1.0, window_sums=sums)
+
+    start = solution(None).window().start
+    assert start % CHUNK != 0 and t.size % CHUNK != 0
+    fused = solution(WindowSums(t, start))
+    from_channels = solution(None)
+    assert fused.window_sums is not None and fused.window_sums.start == fused.window().start  # summary() takes them
+    assert_same_summary(fused.summary(), from_channels.summary())
+    assert_same_summary(fused.summary(cycles=2), from_channels.summary(cycles=2))  # another window: from the channels
+    assert fused.summary()["peak_speed_rad_s"] > 1.0  # the run is not at rest
+
+
+def test_simulate_takes_the_summary_with_the_channels(coupled):
+    """simulate() takes its summary's sums with the channels, over the window summary()
+    reports."""
+    assert coupled.window_sums is not None and coupled.window_sums.start == coupled.window().start
+    assert_same_summary(coupled.summary(), dataclasses.replace(coupled, window_sums=None).summary())
