@@ -7,6 +7,8 @@ trajectory), and can switch the load or the drive between blocks.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from model.derived import DERIVED_NAMES
@@ -34,16 +36,24 @@ class Block:
     """Consecutive output samples: time and every channel (measured names + internals),
     derived from the states after the integration (model/derived_kernel.py's derive_block)."""
 
-    def __init__(self, time_s: np.ndarray, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+    def __init__(self, time0_s: float, dt: float, first: int, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
                  derived: np.ndarray) -> None:
-        self.time_s = time_s
+        self._time0_s = time0_s
+        self._dt = dt
+        self._first = first
         self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
         """Every derived channel (model/derived.py), displacement_m and velocity_m_s."""
         self.channels["displacement_m"] = displacement_m
         self.channels["velocity_m_s"] = velocity_m_s
 
+    @cached_property
+    def time_s(self) -> np.ndarray:
+        """The samples' times, time0_s + k dt for k = first.. (computed when first asked
+        for: simulate() has its own time axis)."""
+        return self._time0_s + self._dt * np.arange(self._first, self._first + len(self))
+
     def __len__(self) -> int:
-        return self.time_s.size
+        return self.channels["displacement_m"].size
 
 
 class Simulator:
@@ -139,10 +149,10 @@ class Simulator:
                             self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
         derived = np.empty((N_CHANNELS, n + 1))
         derive_block(states, xs, vs, self._constants, derived, sums)  # uses states up
-        time_s = self.time_s + self.dt * np.arange(first, n + 1)
+        block = Block(self.time_s, self.dt, first, xs[first:], vs[first:], derived[:, first:])
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
-        return Block(time_s, xs[first:], vs[first:], derived[:, first:])
+        return block
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]
