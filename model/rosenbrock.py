@@ -166,11 +166,14 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
 @jit
 def _hermite(y0, f0, y1, f1, t, h, t_out, out, row) -> None:
     """Cubic Hermite interpolation of the step [t, t+h] at t_out, into out[row] (indexed,
-    not a view of the row: no reference counting per output sample)."""
+    not a view of the row: no reference counting per output sample). The squares as
+    products, not ** 2 (a libm pow call per sample, half the output's cost), and the
+    states' count the compile-time constant, so that the loop unrolls."""
     s = (t_out - t) / h
-    h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
-    h10 = s * (1.0 - s) ** 2
+    r = 1.0 - s
+    h00 = (1.0 + 2.0 * s) * (r * r)
+    h10 = s * (r * r)
     h01 = s * s * (3.0 - 2.0 * s)
     h11 = s * s * (s - 1.0)
-    for i in range(out.shape[1]):
+    for i in range(N_STATES):
         out[row, i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
