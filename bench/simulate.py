@@ -6,7 +6,9 @@ alike), each of:
 
 - ours: `simulate()` and `Solution.summary()`, all that `regen simulate` computes
   (sampling the excitation, the states at 10 kHz, every derived channel from them by
-  derive_block into a fresh (39, n) buffer, 31 MB; then the summary and the energy audit);
+  derive_block into a fresh (39, n) buffer, 31 MB, the summary's sums over its window
+  taken in the same pass, chunk by chunk while the chunk's channels are in the cache
+  (model/window_sums.py); then the summary and the energy audit from those sums);
 - ours, integration alone: the same integrator asked for the states only;
 - the peer: a compiled Rosenbrock integrator written the way a peer project would write
   one, on the same compiled model (the same right-hand side, analytic Jacobian, ROS2
@@ -14,12 +16,13 @@ alike), each of:
   excitation (as ours does, inside the timing: both sides pay it), solves each stage
   with `numpy.linalg.solve` (LAPACK, factorising per solve), stores the states at 10 kHz
   row by row, and computes the derived channels from them in a second compiled pass (the
-  states transposed to one row per state, a copy it pays, then derive_block, as ours),
-  then the same summary;
+  states transposed to one row per state, a copy it pays, then derive_block, as ours,
+  without the sums), then the summary in a third pass, from the stored channels;
 - the peer, integration alone;
 - the excitation's sampling alone;
 - the parts of the work after the integration: the peer's channel pass alone (stored
-  states to a fresh (39, n) buffer) and the summary alone (of one of our runs);
+  states to a fresh (39, n) buffer), the peer's summary alone (from the stored channels
+  of one of our runs) and ours alone (from the sums taken with its channels);
 - the reference: the same model as plain Python (numba's decorator replaced by the
   identity) integrated by scipy.integrate.solve_ivp (Radau, rtol 1e-8, analytic
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
@@ -32,22 +35,29 @@ excitation's linear interpolation (model.rosenbrock._input), the Hermite output
 pressures by one vectorised exp, each quantity in a vectorised loop over chunks of
 samples, the bulk modulus and the accumulator's volume by numpy's vectorised log1p and
 power; the same channels to 1e-12 of each one's scale as derive, the per-sample pass,
-tests/test_model_channels.py), and Solution.summary (the same compiled means, peaks and
-energy audit, over the same channels). Its own are the integrator loop (LAPACK solves,
-numpy temporaries per step), the row-major stored states, their transposed copy and the
-second pass.
+tests/test_model_channels.py), and Solution.summary's formulas (the means, efficiencies
+and peaks from the window's integrals and extremes, the energy balance from the works
+and stored energies). Its own are the integrator loop (LAPACK solves, numpy temporaries
+per step), the row-major stored states, their transposed copy, the second pass, and the
+summary's integrals, extremes and chamber energy taken in a third pass over the stored
+channels (Solution.summary without window sums: energy.integrals, numpy's max and min,
+energy.audit; the same summary to round-off, tests/test_model_channels.py), as a project
+that computes its channels and then summarises them does. Ours takes them in the
+channel pass instead, which the peer's channel pass (derive_block without sums) skips.
 
 Prints the throughput of each (simulated seconds per wall second) and the ratios:
 ours / peer (issue 14's target: >= 2), ours / our integration alone (what the channels
 and the summary cost), the peer's integration / ours (issue 14 measured a compiled
 Rosenbrock peer at 176x real time against 400x for our integration alone: 0.44), ours /
 reference, and the power's difference from the reference (target within 0.1 %). Then
-where the ratio's floor is: the work after the integration (the excitation, the
-channels, the 31 MB they fill, the summary) is the same code on both sides, so the
-ratio is bounded by about (peer's integration + that work) / (our integration + that
-work), printed as "ratio's ceiling" (each part timed alone, in turns with the rest, so
-with colder caches than inside a run: a little above what a run spends), and the line "ratio 2 needs" gives the most ours may spend
-after its integration for a ratio of 2, to set beside that work.
+where the time after the integration goes: the excitation and the channel pass are the
+same code on both sides; the peer then summarises from the stored channels, ours from
+its sums (each part timed alone, in turns with the rest, so with colder caches than
+inside a run: a little above what a run spends); "ratio's ceiling" is the ratio were
+ours' sums in the channel pass free, (peer's integration + that shared work + the peer's
+summary) / (our integration + that shared work + our summary from the sums), and the
+line "ratio 2 needs" gives the most ours may spend after its integration for a ratio of
+2, to set beside that work.
 
 Run: .venv/bin/python bench/simulate.py
 """
@@ -276,6 +286,7 @@ def main() -> None:
     c = build_constants(params, 0.32, 20.0)
     x, v, a = _samples(params)[1:4]
     t = _samples(params)[0]
+    ours_sol = simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S), FS_HZ)
     timed = best_of_interleaved({
         "ours": ours(params),
         "states": ours_states_only(params),
@@ -285,8 +296,8 @@ def main() -> None:
             np.empty((int(DURATION_S * FS_HZ), N_STATES)), np.zeros(N_STATS, dtype=np.int64)),
         "excitation": lambda: EXCITATION.sample(t),
         "channels": channel_pass(params),
-        "summary": dataclasses.replace(simulate(params, Experiment("sine", EXCITATION, 20.0, 0.32, DURATION_S), FS_HZ),
-                                       window_sums=None).summary,  # the peer's: from the stored channels
+        "summary": dataclasses.replace(ours_sol, window_sums=None).summary,  # the peer's: from the stored channels
+        "summary_sums": ours_sol.summary,  # ours: from the sums taken with the channels
     })
     t_ours, (sol, _) = timed["ours"]
     t_states, _ = timed["states"]
@@ -295,6 +306,7 @@ def main() -> None:
     t_excitation, _ = timed["excitation"]
     t_channels, _ = timed["channels"]
     t_summary, _ = timed["summary"]
+    t_summary_sums, _ = timed["summary_sums"]
     t_ref, p_ref = reference(params)
     rt = lambda seconds: DURATION_S / seconds  # noqa: E731
     print(f"{DURATION_S:g} s simulated at 1 Hz / 25 mm / 20 ohm / 0.32 L, 10 kHz output, best of {REPEATS}, in turns:")
@@ -302,7 +314,7 @@ def main() -> None:
           f"   ({sol.stats['rhs_evaluations']} RHS, {sol.stats['jacobian_evaluations']} Jacobian evaluations,"
           f" {sol.stats['steps']} steps)")
     print(f"  ours, integration alone:              {t_states * 1e3:7.1f} ms  {rt(t_states):6.0f} x real time")
-    print(f"  peer (compiled ROS2, LAPACK solves, channels after, same summary): {t_peer * 1e3:7.1f} ms"
+    print(f"  peer (compiled ROS2, LAPACK solves, channels after, summary after): {t_peer * 1e3:7.1f} ms"
           f"  {rt(t_peer):6.0f} x real time   ({peer_stats[2]} steps)")
     print(f"  peer, integration alone:              {t_peer_states * 1e3:7.1f} ms  {rt(t_peer_states):6.0f} x real time")
     print(f"  reference (solve_ivp Radau rtol 1e-8, pure Python, states only): {t_ref:.2f} s")
@@ -311,12 +323,13 @@ def main() -> None:
     print(f"ratio peer / our integration alone:     {t_states / t_peer_states:5.2f}   (issue 14's peer: 176/400 = 0.44)")
     print(f"ratio ours / reference:                 {t_ref / t_ours:5.0f}")
     after_ours, after_peer = t_ours - t_states, t_peer - t_peer_states
-    shared = t_excitation + t_channels + t_summary
+    shared = t_excitation + t_channels
     print(f"after the integration: ours {after_ours * 1e3:.1f} ms, peer {after_peer * 1e3:.1f} ms; of it the same code on"
           f" both sides: the excitation {t_excitation * 1e3:.1f} ms, the channel pass {t_channels * 1e3:.1f} ms"
-          f" (the peer's, into fresh memory), the summary {t_summary * 1e3:.1f} ms: {shared * 1e3:.1f} ms")
-    print(f"ratio's ceiling, that shared work alone after each integration: "
-          f"{(t_peer_states + shared) / (t_states + shared):5.2f}")
+          f" (the peer's, into fresh memory): {shared * 1e3:.1f} ms; then the summary from the stored channels"
+          f" (the peer's) {t_summary * 1e3:.1f} ms, from the sums taken with them (ours) {t_summary_sums * 1e3:.1f} ms")
+    print(f"ratio's ceiling, ours' sums in the channel pass free: "
+          f"{(t_peer_states + shared + t_summary) / (t_states + shared + t_summary_sums):5.2f}")
     print(f"ratio 2 needs ours after the integration <= peer / 2 - our integration = {(t_peer / 2 - t_states) * 1e3:.1f} ms")
     p_ours, p_peer = _power(sol), _power(peer_sol)
     print(f"mean regenerated power: ours {p_ours:.3f} W, peer {p_peer:.3f} W, reference {p_ref:.3f} W,"
