@@ -30,15 +30,18 @@ alike), each of:
 What the peer shares with ours, exactly: the excitation's sampling (Sine.sample), the
 model's compiled right-hand side and Jacobian (model.system.evaluate; at the second
 stage the rates alone, as ours asks for them, since the stage needs no Jacobian), the
-excitation's linear interpolation (model.rosenbrock._input), the Hermite output
-(model.rosenbrock._hermite), the channel code (model.derived_kernel.derive_block: the
+excitation's linear interpolation (model.rosenbrock._input), the Hermite output's
+formula (its weights and order of operations, so that both give the same states bit for
+bit), the channel code (model.derived_kernel.derive_block: the
 pressures by one vectorised exp, each quantity in a vectorised loop over chunks of
 samples, the bulk modulus and the accumulator's volume by numpy's vectorised log1p and
 power; the same channels to 1e-12 of each one's scale as derive, the per-sample pass,
 tests/test_model_channels.py), and Solution.summary's formulas (the means, efficiencies
 and peaks from the window's integrals and extremes, the energy balance from the works
 and stored energies). Its own are the integrator loop (LAPACK solves, numpy temporaries
-per step), the row-major stored states, their transposed copy, the second pass, and the
+per step), the dense output sample by sample into row-major stored states (ours: a
+step's samples at once, state by state into channel-major states,
+model.rosenbrock._dense_output), their transposed copy, the second pass, and the
 summary's integrals, extremes and chamber energy taken in a third pass over the stored
 channels (Solution.summary without window sums: energy.integrals, numpy's max and min,
 energy.audit; the same summary to round-off, tests/test_model_channels.py), as a project
@@ -79,7 +82,7 @@ from model import Experiment, Sine, load_parameters, simulate
 from model.compiled import jit
 from model.derived import DERIVED_NAMES
 from model.derived_kernel import N_CHANNELS, derive, derive_block
-from model.rosenbrock import GAMMA, N_STATS, _hermite, _input, integrate
+from model.rosenbrock import GAMMA, N_STATS, _input, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
 from model.solution import Solution
 from model.system import N_STATES, STATE_NOMINALS, build_constants, evaluate, initial_state
@@ -124,7 +127,7 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
             stats[0] += 1
             stats[2] += 1
             while next_out < n_out and (next_out + 1) * dt <= t + h + 1e-9 * dt:
-                _hermite(y, f, y_new, f_new, t, h, (next_out + 1) * dt, out_y, next_out)
+                peer_hermite(y, f, y_new, f_new, t, h, (next_out + 1) * dt, out_y, next_out)
                 next_out += 1
             t += h
             y[:] = y_new
@@ -135,6 +138,21 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
             stats[3] += 1
         h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
     return h
+
+
+@jit
+def peer_hermite(y0, f0, y1, f1, t, h, t_out, out, row) -> None:
+    """The peer's dense output, sample by sample into its row-major states: the cubic
+    Hermite interpolation of the step [t, t+h] at t_out into out[row], the same formula,
+    weights and order of operations as ours (model.rosenbrock._dense_output)."""
+    s = (t_out - t) / h
+    r = 1.0 - s
+    h00 = (1.0 + 2.0 * s) * (r * r)
+    h10 = s * (r * r) * h
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0) * h
+    for i in range(N_STATES):
+        out[row, i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i]
 
 
 def best_of_interleaved(runs: dict[str, Callable[[], object]]) -> dict[str, tuple[float, object]]:
@@ -173,7 +191,8 @@ def ours_states_only(params):
 
     def run():
         y = initial_state(c)
-        states = np.empty((t.size - 1, N_STATES))
+        states = np.empty((N_STATES, t.size))
+        states[:, 0] = y
         stats = np.zeros(N_STATS, dtype=np.int64)
         integrate(y, 0.0, 1.0 / FS_HZ, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
                   states, stats)

@@ -88,12 +88,13 @@ def _input(t, t0, dt, xs, vs, accs):
 
 
 @jit
-def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats):
+def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
     """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
 
-    xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out_y[k] receives the state
-    at t0 + (k+1) dt. Returns the step size to continue with. stats counts right-hand-side and Jacobian evaluations, steps and
-    rejected steps.
+    xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out, (N_STATES, n + 1) and
+    channel-major, receives the state at t0 + k dt in out[:, k], k = 1..n (column 0 is
+    the caller's). Returns the step size to continue with. stats counts right-hand-side
+    and Jacobian evaluations, steps and rejected steps.
     """
     n_out = len(xs) - 1
     t_end = t0 + n_out * dt
@@ -106,6 +107,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
     f1 = np.empty(N_STATES)
     m = np.empty((N_STATES, N_STATES))
     piv = np.empty(N_STATES, dtype=np.int64)
+    weights = np.empty((4, 0))
     k1 = np.empty(N_STATES)
     k2 = np.empty(N_STATES)
     y1 = np.empty(N_STATES)
@@ -149,9 +151,12 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
             stats[1] += 1
             stats[2] += 1
             t_step_end = t + h
+            first = next_out
             while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
-                _hermite(y, f, y_new, f_new, t, h, t0 + (next_out + 1) * dt, out_y, next_out)
                 next_out += 1
+            if next_out - first > weights.shape[1]:
+                weights = np.empty((4, next_out - first))
+            _dense_output(y, f, y_new, f_new, t, h, t0, dt, first, next_out - first, weights, out)
             t = t_step_end
             y[:] = y_new
             f, f_new = f_new, f  # the accepted step's evaluation becomes the present one
@@ -164,16 +169,21 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stats
 
 
 @jit
-def _hermite(y0, f0, y1, f1, t, h, t_out, out, row) -> None:
-    """Cubic Hermite interpolation of the step [t, t+h] at t_out, into out[row] (indexed,
-    not a view of the row: no reference counting per output sample). The squares as
-    products, not ** 2 (a libm pow call per sample, half the output's cost), and the
-    states' count the compile-time constant, so that the loop unrolls."""
-    s = (t_out - t) / h
-    r = 1.0 - s
-    h00 = (1.0 + 2.0 * s) * (r * r)
-    h10 = s * (r * r)
-    h01 = s * s * (3.0 - 2.0 * s)
-    h11 = s * s * (s - 1.0)
+def _dense_output(y0, f0, y1, f1, t, h, t0, dt, first, count, weights, out) -> None:
+    """Cubic Hermite interpolation of the step [t, t+h] at the output times t0 + k dt,
+    k = first+1 .. first+count, into out[:, k]: the four weights of each sample first
+    (into weights, at least count wide), then each state's samples, contiguous in the
+    channel-major out, in one loop the compiler vectorises. The squares as products,
+    not ** 2 (a libm pow call per sample)."""
+    for j in range(count):
+        s = (t0 + (first + j + 1) * dt - t) / h
+        r = 1.0 - s
+        weights[0, j] = (1.0 + 2.0 * s) * (r * r)
+        weights[1, j] = s * (r * r) * h
+        weights[2, j] = s * s * (3.0 - 2.0 * s)
+        weights[3, j] = s * s * (s - 1.0) * h
     for i in range(N_STATES):
-        out[row, i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+        at0, slope0, at1, slope1 = y0[i], f0[i], y1[i], f1[i]
+        for j in range(count):
+            out[i, first + 1 + j] = (weights[0, j] * at0 + weights[1, j] * slope0 + weights[2, j] * at1
+                                     + weights[3, j] * slope1)

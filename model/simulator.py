@@ -146,7 +146,7 @@ class Simulator:
         states = np.empty((N_STATES, n + 1))  # channel-major: each state's samples contiguous
         states[:, 0] = self.y
         self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol,
-                            self._h, self.max_step_s, STATE_NOMINALS, states.T[1:], self.stats)
+                            self._h, self.max_step_s, STATE_NOMINALS, states, self.stats)
         derived = np.empty((N_CHANNELS, n + 1))
         derive_block(states, xs, vs, self._constants, derived, sums)  # uses states up
         block = Block(self.time_s, self.dt, first, xs[first:], vs[first:], derived[:, first:])

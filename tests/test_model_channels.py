@@ -107,16 +107,17 @@ def test_the_block_gives_each_samples_channels(conditions):
     t = np.arange(2001) / 2000.0
     x, v, a = Sine(1.0, 0.025).sample(t)
     c = build_constants(load_parameters(), 0.32, 20.0)
-    states = np.empty((t.size, N_STATES))
-    states[0] = initial_state(c)
+    channel_major = np.empty((N_STATES, t.size))
+    channel_major[:, 0] = initial_state(c)
     integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-              states[1:], np.zeros(N_STATS, dtype=np.int64))
+              channel_major, np.zeros(N_STATS, dtype=np.int64))
+    states = np.ascontiguousarray(channel_major.T)  # row-major, for derive
     c = c._replace(**conditions)
     assert (c.mode == MODE_OFFLINE) == ("mode" in conditions)
     reference = np.empty((N_CHANNELS, t.size))
     derive(states, x, v, c, reference)
     block = np.empty((N_CHANNELS, t.size))
-    derive_block(np.ascontiguousarray(states.T), x, v, c, block)
+    derive_block(channel_major, x, v, c, block)  # uses it up
     assert t.size % CHUNK != 0
     for name, expected, got in zip(DERIVED_NAMES, reference, block):
         assert np.array_equal(np.isnan(got), np.isnan(expected)), name
@@ -173,7 +174,7 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
     states = np.empty((N_STATES, t.size))
     states[:, 0] = initial_state(c)
     integrate(initial_state(c), 0.0, 1.0 / fs_hz, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-              states.T[1:], np.zeros(N_STATS, dtype=np.int64))
+              states, np.zeros(N_STATS, dtype=np.int64))
     c = c._replace(**conditions)
 
     def solution(sums: WindowSums | None) -> Solution:
