@@ -53,14 +53,16 @@ def _lu_factor(m, piv) -> None:
                 m[p, j] = tmp
         inv = 1.0 / m[k, k]
         for i in range(k + 1, n):
-            m[i, k] *= inv
-            for j in range(k + 1, n):
-                m[i, j] -= m[i, k] * m[k, j]
+            if m[i, k] != 0.0:  # the Jacobian is sparse: a zero's row update would change nothing
+                m[i, k] *= inv
+                for j in range(k + 1, n):
+                    m[i, j] -= m[i, k] * m[k, j]
 
 
 @jit
 def _lu_solve(m, piv, b) -> None:
-    """Solve with _lu_factor's m and piv, b in place."""
+    """Solve with _lu_factor's m and piv, b in place; a zero of m skipped (the same
+    result: subtracting 0 * b[j] changes nothing)."""
     n = N_STATES
     for k in range(n):
         p = piv[k]
@@ -70,10 +72,12 @@ def _lu_solve(m, piv, b) -> None:
             b[p] = tmp
     for i in range(n):
         for j in range(i):
-            b[i] -= m[i, j] * b[j]
+            if m[i, j] != 0.0:
+                b[i] -= m[i, j] * b[j]
     for i in range(n - 1, -1, -1):
         for j in range(i + 1, n):
-            b[i] -= m[i, j] * b[j]
+            if m[i, j] != 0.0:
+                b[i] -= m[i, j] * b[j]
         b[i] /= m[i, i]
 
 
