@@ -44,8 +44,9 @@ class Solution:
     period_s: float | None = None
     stats: dict = field(default_factory=dict)
     window_sums: WindowSums | None = field(default=None, repr=False)
-    """The summary's sums over summary_window(), taken with the channels (simulate());
-    None: summary() computes them from the channels."""
+    """The summary's sums over summary_window(), taken with the channels (simulate():
+    they hold for the channels as computed, not for channels altered since); None:
+    summary() computes them from the channels."""
 
     @property
     def sample_rate_hz(self) -> float:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from daq.channels import CHANNEL_NAMES
-from model import Experiment, Hold, Sine, load_parameters, simulate
+from model import Experiment, Hold, RoadProfile, Sine, load_parameters, simulate
 from model.components import motor
 from model.derived import (
     CHANNELS,
@@ -196,6 +196,9 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
 
 def test_simulate_takes_the_summary_with_the_channels(coupled):
     """simulate() takes its summary's sums with the channels, over the window summary()
-    reports."""
-    assert coupled.window_sums is not None and coupled.window_sums.start == coupled.window().start
-    assert_same_summary(coupled.summary(), dataclasses.replace(coupled, window_sums=None).summary())
+    reports: the last whole cycles of a periodic run, the second half of a road run."""
+    road = simulate(load_parameters(), Experiment("road", RoadProfile("C", 20.0, 0), 20.0, 0.32, 1.0), 2000.0)
+    for sol in (coupled, road):
+        assert sol.window_sums is not None and sol.window_sums.start == sol.window().start
+        assert_same_summary(sol.summary(), dataclasses.replace(sol, window_sums=None).summary())
+    assert road.window().start == road.time_s.size // 2
