@@ -16,14 +16,15 @@ SUMMARY_CYCLES = 5
 
 def summary_window(time_s: np.ndarray, period_s: float | None, cycles: int = SUMMARY_CYCLES) -> slice:
     """The samples of time_s a summary covers: its last whole cycles (all cycles after
-    the first half of the run if fewer); for a non-periodic run, its second half."""
+    the first half of the run if fewer, the whole run if shorter than a cycle); for a
+    non-periodic run, its second half."""
     n = time_s.size
     if not period_s:
         return slice(n // 2, n)
     per = period_s * _sample_rate_hz(time_s)
     whole = int(math.floor((n - 1) / per + 1e-9))
     use = max(1, min(cycles, whole // 2 if whole >= 2 else whole))
-    return slice(n - 1 - int(round(use * per)), n)
+    return slice(max(0, n - 1 - int(round(use * per))), n)
 
 
 def _sample_rate_hz(time_s: np.ndarray) -> float:

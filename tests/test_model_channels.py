@@ -196,9 +196,13 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
 
 def test_simulate_takes_the_summary_with_the_channels(coupled):
     """simulate() takes its summary's sums with the channels, over the window summary()
-    reports: the last whole cycles of a periodic run, the second half of a road run."""
-    road = simulate(load_parameters(), Experiment("road", RoadProfile("C", 20.0, 0), 20.0, 0.32, 1.0), 2000.0)
-    for sol in (coupled, road):
+    reports: the last whole cycles of a periodic run, the whole of one shorter than a
+    cycle, the second half of a road run."""
+    params = load_parameters()
+    road = simulate(params, Experiment("road", RoadProfile("C", 20.0, 0), 20.0, 0.32, 1.0), 2000.0)
+    short = simulate(params, Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 0.3), 2000.0)
+    assert short.window() == slice(0, short.time_s.size)
+    for sol in (coupled, road, short):
         assert sol.window_sums is not None and sol.window_sums.start == sol.window().start
         assert_same_summary(sol.summary(), dataclasses.replace(sol, window_sums=None).summary())
     assert road.window().start == road.time_s.size // 2
