@@ -62,6 +62,8 @@ class WindowSums:
 
     def __init__(self, time_s: np.ndarray, start: int) -> None:
         self.time_s = np.ascontiguousarray(time_s, dtype=float)
+        if not 0 <= start < self.time_s.size:
+            raise ValueError(f"the window's start {start} is not a sample of the {self.time_s.size} given")
         self.start = start
         self.values = np.zeros(N_VALUES)
         self.values[_MAX_AT:_MIN_AT] = -np.inf
@@ -84,6 +86,8 @@ class WindowSums:
     def kernel_arguments(self, log_pressures: np.ndarray, states: np.ndarray, c: Constants) -> tuple:
         """What _derive_block takes for the sums, the pressures in states: the window's
         start, the time axis, the chambers' ln P and beta(P) over the window, the values."""
+        if states.shape[1] != self.time_s.size:
+            raise ValueError(f"a block of {states.shape[1]} samples, sums over {self.time_s.size}")
         moduli = np.empty_like(log_pressures)
         for row, state in zip(moduli, _CHAMBER_STATES):
             bulk_modulus.effective_array(states[state, self.start:], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,
