@@ -10,10 +10,11 @@ right after computing that chunk's channels, while they are in the cache: one pa
 the channels instead of two. The same sums as the per-channel computation to within the
 order of their floating-point additions (tests/test_model_channels.py).
 
-Each integral is the trapezoid rule on the run's time axis (energy.integral's), over
-the intervals whose right end is in the window: those ending in a chunk are summed there,
-the interval from the chunk's first sample back to the previous chunk's last included
-(its samples were just computed, still in the cache). The chambers' energy integrates
+Each integral is the trapezoid rule on the run's time axis (energy.integral's), its
+terms regrouped by sample: each sample's value times its weight, the time from the
+sample before it to the sample after (one side alone at the window's ends), so that a
+chunk's sum needs its own samples alone and one product per sample and row (the weights
+shared by the rows). The chambers' energy integrates
 p V P / beta(P) over ln P (energy._chamber_energy), ln P being the log-pressure state
 itself and beta(P) taken by numpy's vectorised log1p over the window before the pass
 (bulk_modulus.effective_array): a libm call per sample in the compiled pass would cost
