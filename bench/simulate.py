@@ -28,8 +28,9 @@ alike), each of:
   Jacobian), for the accuracy of the mean regenerated power over the last 5 s.
 
 What the peer shares with ours, exactly: the excitation's sampling (Sine.sample), the
-model's compiled right-hand side and Jacobian (model.system.evaluate; at the second
-stage the rates alone, as ours asks for them, since the stage needs no Jacobian), the
+model's compiled right-hand side and Jacobian (model.system.evaluate, the same code:
+ours has numba inline it into its step loop, the peer calls it; at the second stage the
+rates alone, as ours asks for them, since the stage needs no Jacobian), the
 excitation's linear interpolation (model.rosenbrock._input), the Hermite output's
 formula (its weights and order of operations, so that both give the same states bit for
 bit), the channel code (model.derived_kernel.derive_block: the

@@ -24,8 +24,13 @@ import math
 
 import numpy as np
 
-from model.compiled import jit
+from model.compiled import jit, jit_inline
 from model.system import N_STATES, evaluate
+
+_evaluate_inlined = jit_inline(evaluate.py_func)
+"""model.system.evaluate, inlined by numba into the step loop (its body part of the
+loop's: the ~50 constants and the arrays not handed over as arguments twice a step;
+about 6 % of the integration, the same results bit for bit)."""
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
@@ -138,7 +143,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
         for i in range(N_STATES):
             y1[i] = y[i] + h * k1[i]
         x, v, a = _input(t + h, t0, dt, xs, vs, accs)
-        evaluate(y1, x, v, a, c, f1, None, None)  # the stage needs the rates alone
+        _evaluate_inlined(y1, x, v, a, c, f1, None, None)  # the stage needs the rates alone
         stats[0] += 1
         for i in range(N_STATES):
             k2[i] = f1[i] - 2.0 * k1[i] - GAMMA * h * ft[i]
@@ -150,7 +155,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
             err += e * e
         err = math.sqrt(err / N_STATES)
         if err <= 1.0 or h <= 1e-12:
-            evaluate(y_new, x, v, a, c, f_new, jac_new, ft_new)
+            _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new)
             stats[0] += 1
             stats[1] += 1
             stats[2] += 1
