@@ -27,10 +27,12 @@ import numpy as np
 from model.compiled import jit, jit_inline
 from model.system import N_STATES, evaluate
 
-_evaluate_inlined = jit_inline(evaluate.py_func)
+_evaluate_inlined = jit_inline(getattr(evaluate, "py_func", evaluate))
 """model.system.evaluate, inlined by numba into the step loop (its body part of the
 loop's: the ~50 constants and the arrays not handed over as arguments twice a step;
-about 6 % of the integration, the same results bit for bit)."""
+about 6 % of the integration, the same results bit for bit). Its Python function, or
+evaluate itself where numba's decorator is the identity (bench/simulate.py's plain-Python
+reference)."""
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
