@@ -22,7 +22,8 @@ def simulate(params: ParameterSet, experiment: Experiment, sample_rate_hz: float
              rtol: float = DEFAULT_RTOL) -> Solution:
     """Integrate one experiment from rest; output sampled at sample_rate_hz (10 kHz)."""
     n = int(round(experiment.duration_s * sample_rate_hz)) + 1
-    t = np.arange(n) / sample_rate_hz
+    t = np.arange(n, dtype=float)
+    t /= sample_rate_hz  # np.arange(n) / sample_rate_hz, without its integer array (a third of the time)
     x, v, a = experiment.excitation.sample(t)
     sim = Simulator(params, experiment.accumulator_l, sample_rate_hz, initial_displacement_m=float(x[0]),
                     initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=rtol)
