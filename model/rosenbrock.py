@@ -108,6 +108,8 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
     and Jacobian evaluations, steps and rejected steps.
     """
     n_out = len(xs) - 1
+    if out.shape[0] != N_STATES or out.shape[1] != n_out + 1:
+        raise ValueError("integrate: out must be (N_STATES, len(xs)), channel-major")
     t_end = t0 + n_out * dt
     f = np.empty(N_STATES)
     ft = np.empty(N_STATES)
