@@ -26,7 +26,7 @@ from model.rosenbrock import N_STATS, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
 from model.solution import Solution
 from model.system import MODE_OFFLINE, N_STATES, STATE_NOMINALS, build_constants, initial_state
-from model.window_sums import WindowSums
+from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -192,6 +192,14 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
     assert_same_summary(fused.summary(), from_channels.summary())
     assert_same_summary(fused.summary(cycles=2), from_channels.summary(cycles=2))  # another window: from the channels
     assert fused.summary()["peak_speed_rad_s"] > 1.0  # the run is not at rest
+
+
+def test_the_summary_sums_read_no_channel_computed_after_the_loops():
+    """The sums are taken chunk by chunk in derive_block's loops: a channel with an array
+    form (Quantity.array) is computed after them, so the sums cannot read it."""
+    read = {*INTEGRATED, *MAXIMA, *MINIMA, *(name for p, v, _ in CHAMBERS for name in (p, v))}
+    assert read <= set(DERIVED_NAMES)
+    assert not read & {q.name for q in QUANTITIES if q.array is not None}
 
 
 def test_simulate_takes_the_summary_with_the_channels(coupled):
