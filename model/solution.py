@@ -95,7 +95,7 @@ class Solution:
         ch = {k: v[sl] for k, v in self.channels.items()}
         works = sums.integrals()
         maxima, minima = sums.maxima(), sums.minima()
-        out = _from_integrals(works, maxima, minima, float(self.time_s[-1] - self.time_s[sl.start]))
+        out = _from_integrals(works, maxima, minima, self.time_s[-1] - self.time_s[sl.start])
         stored = energy.stored_energy_change(ch, self.constants, self.j_t, self.l_in, sums.chambers_j())
         out["energy_audit"] = energy.balance(works, stored)
         return out
@@ -109,12 +109,13 @@ class Solution:
         works = energy.integrals({**{name: ch[name] for name in MEANS}, SWEPT: swept}, t)
         maxima = {name: float(ch[name].max()) for name in MAXIMA}
         minima = {name: float(ch[name].min()) for name in MINIMA}
-        return _from_integrals(works, maxima, minima, float(t[-1] - t[0]))
+        return _from_integrals(works, maxima, minima, t[-1] - t[0])
 
 
 def _from_integrals(works: dict[str, float], maxima: dict[str, float], minima: dict[str, float], duration_s: float) -> dict:
     """The summary's means and peaks from the integrals of the MEANS channels and SWEPT
-    over a window of duration_s and the MAXIMA's maxima and the MINIMA's minima there."""
+    over a window of duration_s (numpy's: a window of one sample gives NaN means, not an
+    error) and the MAXIMA's maxima and the MINIMA's minima there."""
     means = {name: float(works[name] / duration_s) for name in (*MEANS, SWEPT)}
     mean = means.__getitem__
     p_in, p_reg, p_capt = mean("power_in_w"), mean("power_reg_w"), mean("power_captured_w")
