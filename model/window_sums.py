@@ -16,7 +16,9 @@ sample before it to the sample after (one side alone at the window's ends), so t
 chunk's sum needs its own samples alone and one product per sample and row (the weights
 shared by the rows). The chambers' energy integrates
 p V P / beta(P) over ln P (energy._chamber_energy), ln P being the log-pressure state
-itself and beta(P) taken by numpy's vectorised log1p over the window before the pass
+itself (exact where a refilling chamber's pressure falls far below atmospheric, there
+the per-channel ln(p_gauge + p_atm) loses it: NaN once the sum rounds to 0, as on a
+class C road at 10 kHz) and beta(P) taken by numpy's vectorised log1p over the window before the pass
 (bulk_modulus.effective_array): a libm call per sample in the compiled pass would cost
 more than the re-read it saves.
 """
