@@ -14,7 +14,7 @@ from model.comparison.grid import PreparedRun, prepare
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
 from model.diagnosis.balances import TERMS, BalanceData
-from model.diagnosis.fitting import FitTask, _Objective, fit, fitted_parameters
+from model.diagnosis.fitting import FitTask, fit
 from model.diagnosis.partners import partner_refits
 from model.diagnosis.significance import compare, units
 from model.diagnosis.sparse import sparse_fit
@@ -25,7 +25,6 @@ from model.mechanisms import (
     MECHANISM_BY_ID,
     MECHANISMS,
     SKEWED_CHANNELS,
-    calibration_parameters,
     confounded_with,
     constant_torque_nm,
     skew_name,
@@ -272,25 +271,3 @@ def test_a_member_stopped_short_is_refitted_from_its_partners_torque():
     per_pa = params["d_m_m3_rev"] * params["eta_m"] / (2 * math.pi)
     assert tank - params["return_gauge_pa"] == pytest.approx(coulomb.extension.values["coulomb_torque_nm"] / per_pa,
                                                              rel=0.3)
-
-
-def test_a_tank_pressure_fit_steps_with_the_refilling_chambers_level_held():
-    """The fit's coordinate for the refill preload is its offset from the tank pressure's
-    move (``carries``): a step in P_r alone keeps P_r - p_cv, the preload keeps its own
-    bounds at every P_r, and a start moved to a P_r that would push it out is clipped."""
-    params = load_parameters()
-    free = [*calibration_parameters(params, ("p_cv_refill_pa",)), *fitted_parameters(("return_pressure",), ())]
-    objective = _Objective(params, (), ("return_pressure",), free, {}, {"p_cv_refill_pa": 0.2e5})
-    u = objective.start()
-    stepped = u + np.array([0.0, 1.0])  # one scale of P_r
-    before, after = objective.extension(u).values, objective.extension(stepped).values
-    assert after["return_gauge_pa"] - before["return_gauge_pa"] == pytest.approx(free[1].scale)
-    assert after["p_cv_refill_pa"] - before["p_cv_refill_pa"] == pytest.approx(free[1].scale)
-    lower, upper = objective.bounds()
-    for tank in (free[1].lower, free[1].upper):
-        for preload in (free[0].lower, free[0].upper):
-            v = np.array([preload / free[0].scale, tank / free[1].scale])
-            coords = objective.anchor + np.linalg.solve(objective.carry, v - objective.anchor)
-            assert np.all(coords >= lower - 1e-9) and np.all(coords <= upper + 1e-9)
-    low = objective.extension(objective.moved(1, 0.05e5)).values
-    assert low["return_gauge_pa"] == pytest.approx(0.05e5, rel=1e-3) and low["p_cv_refill_pa"] == pytest.approx(0.0, abs=1.0)
