@@ -85,12 +85,11 @@ def fit(task: FitTask) -> FitOutcome:
     """Fit the task's extension and predict every requested run with it."""
     free = [*calibration_parameters(task.nominal, task.calibrated), *fitted_parameters(task.mechanisms, task.train)]
     fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
-    model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed, task.start.values)
+    model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed)
     if free:
         res = _multi_start_fit(model, free, task.start.values)
         extension = model.extension(res.x)
-        ci95 = _intervals(model.physical(res.x), np.linalg.solve(model.carry.T, res.jac.T).T, res.fun, free,
-                          model.block_sizes)
+        ci95 = _intervals(res.x, res.jac, res.fun, free, model.block_sizes)
         cost, evaluations, message = float(np.sum(res.fun ** 2)), int(res.nfev), str(res.message)
     else:
         extension = Extension(task.mechanisms, fixed)
@@ -117,20 +116,29 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
 def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> OptimizeResult:
     """The least-squares fit from the given values (else the initial ones), and from each of
     the other ``starts`` of a parameter not given (one parameter moved at a time, with the
-    calibrated values it ``carries``: the objective's coordinates carry them), each run
+    calibrated values it ``carries``), each run
     for ``SCREEN_EVALUATIONS``; the best is carried on to convergence. A start is fitted, not
     only evaluated: a cause a calibrated value has absorbed (a rectifier drop in k_V and
     R_in) costs more at its true value until the calibrated values move back with it."""
-    lower, upper = model.bounds()
+    lower = np.array([p.lower / p.scale for p in free])
+    upper = np.array([p.upper / p.scale for p in free])
 
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
         return least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
-    base = model.start()
+    base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
+    index = {p.name: i for i, p in enumerate(free)}
     starts = [base]
     for i, p in enumerate(free):
-        starts += [model.moved(i, value) for value in (() if p.name in given else p.starts)]
+        for value in (() if p.name in given else p.starts):
+            u = base.copy()
+            u[i] = _inside(value, p) / p.scale
+            for name in p.carries:  # moved along the valley where they trade places
+                if name in index:
+                    j = index[name]
+                    u[j] = _inside(base[j] * free[j].scale + value - base[i] * p.scale, free[j]) / free[j].scale
+            starts.append(u)
     if len(starts) == 1:
         return run(base, MAX_EVALUATIONS)
     screened = [run(u, SCREEN_EVALUATIONS) for u in starts]
@@ -151,45 +159,13 @@ class _Objective:
     """Weighted residuals of the training runs for an extension's parameter vector."""
 
     def __init__(self, nominal: ParameterSet, runs: tuple[PreparedRun, ...], mechanisms: tuple[str, ...],
-                 free: list[MechanismParameter], fixed: dict[str, float], given: Mapping[str, float]):
+                 free: list[MechanismParameter], fixed: dict[str, float]):
         self.nominal, self.runs, self.mechanisms, self.free, self.fixed = nominal, runs, mechanisms, free, fixed
         self._cache: dict[tuple, list[dict[str, np.ndarray]]] = {}
         self.block_sizes = [run.index.size for run in runs for _ in run.channels]
-        self.anchor = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
-        self.carry = _carry_matrix(free)
-
-    def start(self) -> np.ndarray:
-        """The coordinates of the given values (else the initial ones)."""
-        return self.anchor.copy()
-
-    def moved(self, i: int, value: float) -> np.ndarray:
-        """The start with parameter i moved to value and the values it carries with it,
-        each held inside its bounds."""
-        u = self.start()
-        u[i] = _inside(value, self.free[i]) / self.free[i].scale
-        x = np.array([_inside(v * p.scale, p) / p.scale for p, v in zip(self.free, self.physical(u))])
-        return self.anchor + np.linalg.solve(self.carry, x - self.anchor)
-
-    def physical(self, u: np.ndarray) -> np.ndarray:
-        """The scaled values (value / scale) at coordinates u: a carried value is its
-        coordinate plus the move of the parameter carrying it from the start (Eq 8's
-        refill level P_r - p_cv is a coordinate when the tank pressure is fitted: the
-        refilling chamber fixes it tightly, the rotor torque P_r loosely, and a
-        finite-difference step of P_r alone would move the level far out of its valley)."""
-        return self.anchor + self.carry @ (u - self.anchor)
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Coordinate bounds: each parameter's own, a carried one widened by the carrying
-        parameter's span (its value is held within its own bounds by ``extension``)."""
-        lower = np.array([p.lower / p.scale for p in self.free])
-        upper = np.array([p.upper / p.scale for p in self.free])
-        reach = self.carry - np.eye(len(self.free))  # scale ratios, >= 0
-        return lower - reach @ (upper - self.anchor), upper + reach @ (self.anchor - lower)
 
     def extension(self, u: np.ndarray) -> Extension:
-        x = self.physical(np.asarray(u, dtype=float))
-        values = {p.name: float(min(max(v * p.scale, p.lower), p.upper)) for p, v in zip(self.free, x)}
-        return Extension(self.mechanisms, {**self.fixed, **values})
+        return Extension(self.mechanisms, {**self.fixed, **{p.name: float(x * p.scale) for p, x in zip(self.free, u)}})
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         ext = self.extension(u)
@@ -210,18 +186,6 @@ class _Objective:
             self._cache.clear()
             self._cache[key] = [_compared(predict(params, run), run) for run in self.runs]
         return self._cache[key]
-
-
-def _carry_matrix(free: list[MechanismParameter]) -> np.ndarray:
-    """physical - anchor = C (u - anchor): the identity, plus for each free value a free
-    parameter ``carries`` the ratio of their scales (the same move in SI)."""
-    index = {p.name: i for i, p in enumerate(free)}
-    carry = np.eye(len(free))
-    for i, p in enumerate(free):
-        for name in p.carries:
-            if name in index:
-                carry[index[name], i] = p.scale / free[index[name]].scale
-    return carry
 
 
 def _compared(grid: dict[str, np.ndarray], run: PreparedRun) -> dict[str, np.ndarray]:
