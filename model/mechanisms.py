@@ -20,7 +20,6 @@ one of them lists the others as alternatives, never picking one silently.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import product
@@ -342,61 +341,6 @@ def confounded_with(mechanism_id: str) -> tuple[Confounding, ...]:
         grown = {m for c in CONFOUNDED if linked & set(c.members) for m in c.members}
         found, linked = grown != linked, grown
     return tuple(c for c in CONFOUNDED if linked & set(c.members))
-
-
-CONSTANT_TORQUE: dict[str, str] = {
-    "shaft_misalignment": "coulomb_torque_nm",
-    "motor_back_pressure": "back_pressure_pa",
-    "return_pressure": "return_gauge_pa",
-}
-"""The parameter by which each mechanism of the constant-rotor-torque set sets that torque:
-T_c (Eq 26), the outlet pressure above the tank p0 and the tank pressure P_r (both through
-Eq 24's pressure drop, D_m eta_m / 2 pi per Pa; P_r from its nominal value). A fit of one
-gives a start for the others (model/diagnosis/partners.py)."""
-
-
-def constant_torque_nm(mechanism_id: str, values: Mapping[str, float], nominal: ParameterSet) -> float:
-    """The constant rotor torque (N m) a fitted mechanism of ``CONSTANT_TORQUE`` adds."""
-    name = CONSTANT_TORQUE[mechanism_id]
-    value = values.get(name, float(nominal[name]))
-    if name == "coulomb_torque_nm":
-        return value
-    return _torque_per_pa(nominal) * (value - float(nominal[name]))
-
-
-def swapped_constant_torque(source: str, target: str, values: Mapping[str, float],
-                            nominal: ParameterSet) -> dict[str, float]:
-    """``values`` (a fit with ``source``) with the source's parameters replaced by the
-    target's, set to add the same constant rotor torque (the target's other parameters at
-    their initial values), each within its bounds. The calibrated values a torque parameter
-    ``carries`` move with it: back by as much as the source's moves back to its nominal
-    value, on by as much as the target's moves from its own (the tank pressure carries the
-    refill preload, so the refilling chamber's level P_r - p_cv stays where the fit put it)."""
-    torque = constant_torque_nm(source, values, nominal)
-    out = {k: v for k, v in values.items() if k not in {p.name for p in MECHANISM_BY_ID[source].parameters}}
-    old = _torque_parameter(source)
-    _carry(out, old, float(nominal[old.name]) - values.get(old.name, float(nominal[old.name])))
-    new = _torque_parameter(target)
-    own = {p.name: p.initial for p in MECHANISM_BY_ID[target].parameters}
-    value = torque if new.name == "coulomb_torque_nm" else float(nominal[new.name]) + torque / _torque_per_pa(nominal)
-    own[new.name] = min(max(value, new.lower), new.upper)
-    _carry(out, new, own[new.name] - float(nominal[new.name]))
-    return {**out, **own}
-
-
-def _torque_parameter(mechanism_id: str) -> MechanismParameter:
-    return next(p for p in MECHANISM_BY_ID[mechanism_id].parameters if p.name == CONSTANT_TORQUE[mechanism_id])
-
-
-def _carry(values: dict[str, float], parameter: MechanismParameter, moved: float) -> None:
-    for name in parameter.carries:
-        if name in values:
-            values[name] += moved
-
-
-def _torque_per_pa(nominal: ParameterSet) -> float:
-    """D_m eta_m / 2 pi (N m/Pa), Eq 24."""
-    return float(nominal["d_m_m3_rev"]) * float(nominal["eta_m"]) / (2.0 * math.pi)
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,10 @@ import numpy as np
 import pytest
 
 from model import Experiment, Sine, load_parameters, simulate
-from model.comparison.grid import PreparedRun, prepare
+from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
 from model.diagnosis.balances import TERMS, BalanceData
-from model.diagnosis.fitting import FitTask, fit
-from model.diagnosis.partners import partner_refits
 from model.diagnosis.significance import compare, units
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs
@@ -26,11 +24,8 @@ from model.mechanisms import (
     MECHANISMS,
     SKEWED_CHANNELS,
     confounded_with,
-    constant_torque_nm,
     skew_name,
-    swapped_constant_torque,
 )
-from model.parameters import ParameterSet
 
 
 def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:
@@ -234,40 +229,3 @@ def test_the_constant_rotor_torque_set_is_confounded_transitively():
     assert linked == {"shaft_misalignment", "motor_back_pressure", "return_pressure"}
     assert {m for c in confounded_with("return_pressure") for m in c.members} == linked
     assert confounded_with("rectifier_drop") == ()
-
-
-def test_a_constant_torque_moves_between_the_members_the_tank_carrying_the_preload():
-    params = load_parameters()
-    per_pa = params["d_m_m3_rev"] * params["eta_m"] / (2 * math.pi)
-    fitted = {"back_pressure_pa": 0.6e5, "back_pressure_pa_s_m3": 2e9, "p_cv_refill_pa": 0.1e5, "k_t": 0.93}
-    tank = swapped_constant_torque("motor_back_pressure", "return_pressure", fitted, params)
-    assert tank == pytest.approx({"return_gauge_pa": params["return_gauge_pa"] + 0.6e5,
-                                  "p_cv_refill_pa": 0.7e5, "k_t": 0.93})
-    coulomb = swapped_constant_torque("return_pressure", "shaft_misalignment", tank, params)
-    assert coulomb == pytest.approx({"coulomb_torque_nm": per_pa * 0.6e5, "p_cv_refill_pa": 0.1e5, "k_t": 0.93})
-    assert constant_torque_nm("shaft_misalignment", coulomb, params) == pytest.approx(
-        constant_torque_nm("return_pressure", tank, params))
-
-
-def _recorded(truth: ParameterSet, load_ohm: float) -> PreparedRun:
-    sol = simulate(truth, Experiment("sine", Sine(1.0, 0.025), load_ohm, 0.16, 1.2), sample_rate_hz=1000.0)
-    run = MeasuredRun(f"r{load_ohm:g}", "sine", sol.time_s, dict(sol.channels), 1000.0, load_ohm, 0.16, 1.0, 0.025)
-    return prepare(run)
-
-
-def test_a_member_stopped_short_is_refitted_from_its_partners_torque():
-    """A tank-pressure fit left at the nominal 1 bar on a rig with a Coulomb torque is
-    re-fitted from the Coulomb fit: the same torque as a tank pressure, which costs less."""
-    params = load_parameters()
-    runs = tuple(_recorded(params.with_values({"coulomb_torque_nm": 0.07}, "rig"), load) for load in (11.0, 40.0))
-    tasks = [FitTask((m,), params, runs, ()) for m in ("shaft_misalignment", "return_pressure")]
-    coulomb = fit(tasks[0])
-    stopped = fit(FitTask((), params, runs, ()))  # the tank where the nominal set has it
-    with executor_for(None, 1) as serial:
-        refitted = partner_refits(tasks, [coulomb, stopped], serial)
-    assert refitted[0] is coulomb
-    tank = refitted[1].extension.values["return_gauge_pa"]
-    assert refitted[1].training_cost < stopped.training_cost
-    per_pa = params["d_m_m3_rev"] * params["eta_m"] / (2 * math.pi)
-    assert tank - params["return_gauge_pa"] == pytest.approx(coulomb.extension.values["coulomb_torque_nm"] / per_pa,
-                                                             rel=0.3)

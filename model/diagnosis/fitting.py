@@ -9,8 +9,10 @@ residual of channel c in run r is weighted by 1 / (sqrt(N) range), so the cost i
 sum over runs and channels of NRMSE^2: every channel counts alike, whatever its unit.
 
 The optimiser works on value / scale (each parameter's typical magnitude), so one
-relative finite-difference step suits them all; the step is large enough (5 % of the
-scale) that the adaptive integrator's step-size pattern does not show in the Jacobian.
+finite-difference step suits them all; the step is large enough (5 % of the scale, or of
+the value where that is larger) that the adaptive integrator's step-size pattern does not
+show in the Jacobian (``_Objective.jacobian``: scipy's own ``diff_step`` is relative to the
+value, which gave a parameter near 0 a step inside the integrator's error).
 The 95 % intervals come from the Gauss-Newton covariance s^2 (J^T J)^-1, inflated by the
 residuals' autocorrelation (N / N_eff with N_eff = N (1 - rho) / (1 + rho), rho the
 lag-one autocorrelation): a residual dominated by slowly varying model error holds fewer
@@ -124,7 +126,7 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
     upper = np.array([p.upper / p.scale for p in free])
 
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
-        return least_squares(model.residuals, u0, bounds=(lower, upper), diff_step=DIFF_STEP,
+        return least_squares(model.residuals, u0, jac=lambda u: model.jacobian(u, upper), bounds=(lower, upper),
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
     base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
@@ -166,6 +168,23 @@ class _Objective:
 
     def extension(self, u: np.ndarray) -> Extension:
         return Extension(self.mechanisms, {**self.fixed, **{p.name: float(x * p.scale) for p, x in zip(self.free, u)}})
+
+    def jacobian(self, u: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """Forward differences, each parameter stepped by ``DIFF_STEP`` times the larger of
+        its scale and its value (back from its upper bound). scipy's ``diff_step`` is
+        relative to the value alone: a parameter at or near 0 (a refill preload the
+        reference put at its bound, a torque started at 0) got a step of a few pascal or
+        less, inside the integrator's error, and a Jacobian column of noise."""
+        f0 = self.residuals(u)
+        columns = []
+        for i in range(u.size):
+            step = DIFF_STEP * max(1.0, abs(float(u[i])))
+            if u[i] + step > upper[i]:
+                step = -step
+            moved = np.array(u, dtype=float)
+            moved[i] += step
+            columns.append((self.residuals(moved) - f0) / step)
+        return np.column_stack(columns)
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         ext = self.extension(u)

@@ -7,8 +7,7 @@ open readings that cost least (``calibrated_reference``), then polished from the
 candidate's (``polished``). Round 1 fits every mechanism of the library alone on the
 training runs (in parallel, through an executor), with every calibrated value re-fitted
 again from the reference's, and compares each with the reference on the held-out runs
-(model/diagnosis/significance.py); the members of the constant-rotor-torque set are re-fitted
-from the best partner's fit (model/diagnosis/partners.py). Candidates are ranked by how much they cut the
+(model/diagnosis/significance.py). Candidates are ranked by how much they cut the
 weighted held-out error. The first in rank that is significant (beats the noise,
 Bonferroni over the round's candidates, and is relevant) and not contradicted by its
 balance (model/diagnosis/evidence.py: its balance, with it fitted, keeps a term no
@@ -31,7 +30,6 @@ from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
 from model.diagnosis.fitting import FitOutcome, FitTask, fit
-from model.diagnosis.partners import partner_refits
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
 from model.mechanisms import (
@@ -92,8 +90,7 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
     """The reference (calibrated nominal) model, every round of the selection, and the
     final model (the accepted mechanisms with every calibrated parameter re-fitted)."""
     baseline = calibrated_reference(inputs, executor)
-    tasks = [_task(inputs, (m,), baseline) for m in inputs.mechanisms]
-    first = partner_refits(tasks, executor.map(fit, tasks), executor)
+    first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     baseline = polished(inputs, baseline, first, executor)
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
     while True:
@@ -104,8 +101,7 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
         pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
         if not pool or len(rounds) >= inputs.max_causes:
             return baseline, rounds, reference
-        tasks = [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool]
-        outcomes = partner_refits(tasks, executor.map(fit, tasks), executor)
+        outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
         reference = polished(inputs, reference, outcomes, executor)
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
 
