@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from model import Experiment, Sine, load_parameters, simulate
-from model.comparison.grid import PreparedRun
+from model.comparison.grid import PreparedRun, prepare
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
 from model.diagnosis.balances import TERMS, BalanceData
+from model.diagnosis.fitting import FitTask, fit
 from model.diagnosis.significance import compare, units
 from model.diagnosis.sparse import sparse_fit
 from model.diagnosis.split import SplitError, split_runs
@@ -23,9 +24,11 @@ from model.mechanisms import (
     MECHANISM_BY_ID,
     MECHANISMS,
     SKEWED_CHANNELS,
+    Extension,
     confounded_with,
     skew_name,
 )
+from model.parameters import ParameterSet
 
 
 def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:
@@ -229,3 +232,22 @@ def test_the_constant_rotor_torque_set_is_confounded_transitively():
     assert linked == {"shaft_misalignment", "motor_back_pressure", "return_pressure"}
     assert {m for c in confounded_with("return_pressure") for m in c.members} == linked
     assert confounded_with("rectifier_drop") == ()
+
+
+def _recorded(truth: ParameterSet, load_ohm: float) -> PreparedRun:
+    experiment = Experiment("sine", Sine(1.0, 0.025), load_ohm, 0.16, 1.2)
+    sol = simulate(truth, experiment, sample_rate_hz=1000.0)
+    run = MeasuredRun(f"r{load_ohm:g}", "sine", sol.time_s, dict(sol.channels), 1000.0, load_ohm, 0.16, 1.0, 0.025)
+    return prepare(run)
+
+
+def test_a_fit_moves_a_value_off_its_bound_at_zero():
+    """A refill preload the reference left at its bound 0 is fitted back to the rig's:
+    each finite-difference step is 5 % of the scale (scipy's diff_step, relative to the
+    value, stepped a preload at 0 by less than a pascal, inside the integrator's error)."""
+    params = load_parameters()
+    rig = params.with_values({"p_cv_refill_pa": 0.5e5, "return_gauge_pa": 0.6e5}, "rig")
+    runs = tuple(_recorded(rig, load) for load in (11.0, 40.0))
+    start = Extension((), {"p_cv_refill_pa": 0.0, "return_gauge_pa": 0.6e5})
+    fitted = fit(FitTask((), params, runs, (), start, ("c_v_nm_s_rad", "p_cv_refill_pa")))
+    assert fitted.extension.values["p_cv_refill_pa"] == pytest.approx(0.5e5, rel=0.1)
