@@ -316,8 +316,7 @@ CONFOUNDED: tuple[Confounding, ...] = (
                 "outlet pressure (p_out = P_r + p0), so the same pressure drop and torque; the tank pressure "
                 "also sets the refilling chamber's level, P_r less the refill valves' preload, but the preload "
                 "is an open value the calibration fits, so a higher tank with a higher preload and a back "
-                "pressure with the nominal tank predict nearly the same runs (a 1.61 bar tank on a 0.52 bar "
-                "preload: the tank candidate cut 43 % of the held-out error, a 0.60 bar back pressure 49 %)"),
+                "pressure with the nominal tank predict nearly the same runs"),
         separating_measurement=("a pressure transducer on the tank or the return line (or at the motor "
                                 "outlet); or the refill valves' cracking pressure measured on the bench, "
                                 "which fixes the preload so the refilling chamber's level gives the tank "

@@ -92,11 +92,13 @@ def _evidence(cand: Candidate, rnd: Round, first_round: Round, nominal_fits: Map
         parts.append(_refill_sentence(held_out, rnd.reference.predictions, cand.outcome.predictions))
     else:
         parts.append(_balance_sentence(m, nominal_fits))
-    for conf in confounded:
-        others = [x for x in first_round.candidates if x.added in conf.members and x.added != m.id]
-        for other in others:
-            parts.append(f"{other.added}, which the rig's sensors cannot tell from it, cut the error by "
-                         f"{other.comparison.relative_gain:.0%} alone: {conf.reason}")
+    linked = {x for conf in confounded for x in conf.members} - {m.id}
+    for other in (x for x in first_round.candidates if x.added in linked):
+        pair = [conf.reason for conf in confounded if {m.id, other.added} <= set(conf.members)]
+        reasons = pair or [f"through {', '.join(sorted(linked - {other.added}))}: " +
+                           " and ".join(conf.reason for conf in confounded)]
+        parts.append(f"{other.added}, which the rig's sensors cannot tell from it, cut the error by "
+                     f"{other.comparison.relative_gain:.0%} alone: {'; '.join(reasons)}")
     return "; ".join(parts) + "."
 
 
