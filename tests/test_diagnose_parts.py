@@ -1,6 +1,6 @@
 """The diagnosis's parts on small, known inputs: split, noise, significance, sparse
-regression, the mechanism library, and the executor (local processes and a real Dask
-LocalCluster with process workers)."""
+regression, the mechanism library and its confounded sets, a fit's finite-difference step,
+and the executor (local processes and a real Dask LocalCluster with process workers)."""
 
 from __future__ import annotations
 
