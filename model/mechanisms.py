@@ -331,10 +331,10 @@ def confounded_with(mechanism_id: str) -> tuple[Confounding, ...]:
     sensors cannot see (the back pressure and the Coulomb torque in the leakage law, the
     back pressure and the tank pressure in the refill valves' open preload); so does a chain
     of them. The Coulomb torque and the tank pressure both put a constant into the rotor
-    balance (Eq 26's friction, Eq 24's T_m = D_m eta_m (P_m - P_r) / 2 pi with the motor
-    turning one way under the rectifier) and differ through the leakage (Eq 19) and the
-    refilling chamber's level (Eqs 8-9), neither of which the sensors fix while the preload
-    is open."""
+    balance (Eq 26's friction; Eq 24's T_m, which the model takes across P_m - P_r - p0,
+    with the motor turning one way under the rectifier) and differ through the leakage
+    (Eqs 17-19) and the refilling chamber's level (Eqs 8-9), neither of which the sensors
+    fix while the preload is open."""
     linked, found = {mechanism_id}, True
     while found:
         grown = {m for c in CONFOUNDED if linked & set(c.members) for m in c.members}
