@@ -316,8 +316,7 @@ CONFOUNDED: tuple[Confounding, ...] = (
                 "outlet pressure (p_out = P_r + p0), so the same pressure drop and torque; the tank pressure "
                 "also sets the refilling chamber's level, P_r less the refill valves' preload, but the preload "
                 "is an open value the calibration fits, so a higher tank with a higher preload and a back "
-                "pressure with the nominal tank predict nearly the same runs (a 1.61 bar tank on a 0.52 bar "
-                "preload: the tank candidate cut 43 % of the held-out error, a 0.60 bar back pressure 49 %)"),
+                "pressure with the nominal tank predict nearly the same runs"),
         separating_measurement=("a pressure transducer on the tank or the return line (or at the motor "
                                 "outlet); or the refill valves' cracking pressure measured on the bench, "
                                 "which fixes the preload so the refilling chamber's level gives the tank "
@@ -327,8 +326,20 @@ CONFOUNDED: tuple[Confounding, ...] = (
 
 
 def confounded_with(mechanism_id: str) -> tuple[Confounding, ...]:
-    """The declared confoundings a mechanism belongs to."""
-    return tuple(c for c in CONFOUNDED if mechanism_id in c.members)
+    """The declared confoundings a mechanism is linked to, directly or through a shared
+    member: confounding is transitive. Each declared pair differs only in what the rig's
+    sensors cannot see (the back pressure and the Coulomb torque in the leakage law, the
+    back pressure and the tank pressure in the refill valves' open preload); so does a chain
+    of them. The Coulomb torque and the tank pressure both put a constant into the rotor
+    balance (Eq 26's friction; Eq 24's T_m, which the model takes across P_m - P_r - p0,
+    with the motor turning one way under the rectifier) and differ through the leakage
+    (Eqs 17-19) and the refilling chamber's level (Eqs 8-9), neither of which the sensors
+    fix while the preload is open."""
+    linked, found = {mechanism_id}, True
+    while found:
+        grown = {m for c in CONFOUNDED if linked & set(c.members) for m in c.members}
+        found, linked = grown != linked, grown
+    return tuple(c for c in CONFOUNDED if linked & set(c.members))
 
 
 @dataclass(frozen=True)
