@@ -17,7 +17,10 @@ Local workers are started with the "spawn" method: a worker forked from a proces
 runs threads (a Dask client, h5py's) can inherit a held lock and hang. Like Dask's
 workers, each runs its linear algebra on one thread (``SINGLE_THREAD_ENV`` while the pool is
 open, which the workers inherit): N processes each spawning N BLAS threads on N cores run
-slower than one process.
+slower than one process. `SerialExecutor` limits its linear algebra to one thread too
+(threadpoolctl), so that the executor does not change the results: a fit's round-off, and
+so the valley it ends in, depends on how many threads its least-squares steps ran on (a
+tank-pressure fit once ended at 1.14 bar on one thread and at 1.59 bar on several).
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Protocol, TypeVar
+
+from threadpoolctl import threadpool_limits
 
 from model.progress import Progress
 
@@ -49,16 +54,18 @@ class Executor(Protocol):
 
 
 class SerialExecutor:
-    """Everything in this process, one after the other (for one worker, and debugging)."""
+    """Everything in this process, one after the other (for one worker, and debugging), its
+    linear algebra on one thread as in every worker."""
 
     description = "this process"
 
     def map(self, fn: Callable[[T], R], items: Iterable[T], done: Done | None = None) -> list[R]:
         results = []
-        for item in items:
-            results.append(fn(item))
-            if done is not None:
-                done()
+        with threadpool_limits(limits=1):
+            for item in items:
+                results.append(fn(item))
+                if done is not None:
+                    done()
         return results
 
     def close(self) -> None:

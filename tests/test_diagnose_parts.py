@@ -201,6 +201,24 @@ def test_local_executors_map_in_order():
     with executor_for(None, 2) as local:
         assert _counted_squares(local) == [0, 1, 4, 9, 16]
         assert local.map(_final_speed, jobs) == reference
+        assert local.map(_blas_threads, range(2)) == [1, 1]
+
+
+def _blas_threads(_: object) -> int:
+    from threadpoolctl import threadpool_info
+
+    return max((pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"), default=1)
+
+
+def test_the_serial_executor_runs_its_linear_algebra_on_one_thread_as_the_workers_do():
+    """A fit's round-off depends on the BLAS threads its steps ran on, and with it the
+    valley the fit ends in: the executor must not change the results."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=2, user_api="blas"), executor_for(None, 1) as serial:
+        assert _blas_threads(None) == 2
+        assert serial.map(_blas_threads, range(2)) == [1, 1]
+        assert _blas_threads(None) == 2
 
 
 @pytest.mark.slow
