@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -129,7 +130,19 @@ def _coefficient_unit(balance: str, term: str) -> str:
     return top if unit == "1" else f"{top}/({unit})"
 
 
-def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceData]) -> float:
+@dataclass(frozen=True)
+class HeldOutShare:
+    """What a balance term explains on the held-out runs beyond the fit's other terms: the
+    drop in the residual's sum of squares when it joins them, as a share of the residual's
+    own sum of squares (``of_residual``, the criterion: it can exceed 1 where the others,
+    without it, overshoot, as ω beside ω|ω|) and of what the others leave (``of_left``,
+    at most 1: what the report quotes)."""
+
+    of_residual: float
+    of_left: float
+
+
+def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceData]) -> HeldOutShare:
     """Share of the held-out balance residual's sum of squares this term (with the
     training coefficients) explains beyond the fit's other terms: the drop in the
     residual's sum of squares when it is added to them. With the others present, a term
@@ -137,13 +150,14 @@ def held_out_share(term: SelectedTerm, fit: SparseFit, held: Sequence[BalanceDat
     credited with what it explains, not blamed for the cancelled part."""
     data = [d for d in held if d.balance == fit.balance]
     if not data:
-        return math.nan
+        return HeldOutShare(math.nan, math.nan)
     others = SparseFit(fit.balance, tuple(t for t in fit.selected if t is not term), fit.residual_rms, fit.flux_rms,
                        fit.explained)
     y, with_it = term_prediction(fit, data)
     _, without = term_prediction(others, data)
-    total = float(y @ y)
-    return float((y - without) @ (y - without) - (y - with_it) @ (y - with_it)) / total if total > 0 else 0.0
+    left_without, left_with = float((y - without) @ (y - without)), float((y - with_it) @ (y - with_it))
+    drop, total = left_without - left_with, float(y @ y)
+    return HeldOutShare(drop / total if total > 0 else 0.0, drop / left_without if left_without > 0 else 0.0)
 
 
 def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceData]) -> list[dict]:
@@ -152,7 +166,7 @@ def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[Balance
     for balance, fit in final_fits.items():
         for t in generic_terms(fit):
             share = held_out_share(t, fit, held)
-            if not share >= MIN_HELD_OUT_SHARE:
+            if not share.of_residual >= MIN_HELD_OUT_SHARE:
                 continue
             unit = _coefficient_unit(balance, t.name)
             aliases = f" (equivalently {', '.join(t.aliases)})" if t.aliases else ""
@@ -163,7 +177,8 @@ def unknown_findings(final_fits: Mapping[str, SparseFit], held: Sequence[Balance
                 "evidence": (f"the {balance} balance of the final model, computed from the measured signals of the "
                              f"training runs, keeps a term {t.name}{aliases} with coefficient {t.coefficient:.4g} "
                              f"{unit} ({t.contribution:.2%} of the balance's flux); with that coefficient it "
-                             f"explains {share:.0%} of the balance's residual on the held-out runs. No mechanism "
+                             f"removes {share.of_left:.0%} of what the fit's other terms leave of the balance's residual "
+                             "on the held-out runs. No mechanism "
                              "in the library produces such a term, so the model cannot simulate it yet."),
             })
     return out
@@ -176,7 +191,7 @@ def leftover_terms(final_fits: Mapping[str, SparseFit], held: Sequence[BalanceDa
     for balance, fit in final_fits.items():
         for t in fit.selected:
             kind = selected_kind(balance, t)
-            if kind == "generic" or held_out_share(t, fit, held) < MIN_HELD_OUT_SHARE:
+            if kind == "generic" or held_out_share(t, fit, held).of_residual < MIN_HELD_OUT_SHARE:
                 continue
             owners = [o for n in (t.name, *t.aliases) for o in signature_owners(balance, n)]
             if kind == SIGNATURE and set(owners) & set(accepted):
