@@ -6,6 +6,8 @@ $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	@echo "compiling the model once (numba, cached on disk: model/compiled.py), about 25 s"
+	$(VENV)/bin/regen simulate --duration-s 0.1 > /dev/null
 	touch $@
 
 # What the interoperability tests read run files and reports with (tests/test_interop_*.py):
