@@ -311,13 +311,26 @@ class _Columns(ast.NodeTransformer):
 
 def _inlined(q: Quantity) -> bool:
     """An intermediate not kept in a row of its own but written into each use: a state or
-    pressure (one load), or a tuple its uses index (a row holds one number)."""
+    pressure (one load)."""
     body = ast.parse(q.expression, mode="eval").body
-    if isinstance(body, ast.Subscript) and isinstance(body.value, ast.Name) and body.value.id in ("y", "p"):
-        return True
-    uses = [node for later in QUANTITIES for node in ast.walk(ast.parse(later.expression, mode="eval"))
-            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == q.name]
-    return bool(uses)
+    return isinstance(body, ast.Subscript) and isinstance(body.value, ast.Name) and body.value.id in ("y", "p")
+
+
+def _elements_of_tuples() -> dict[str, list[tuple[int, Quantity]]]:
+    """Each intermediate that is a tuple (_motor's (Q_m, ..., dp, ...)) and the quantities
+    that are its elements (q_m = motor_state[0]), the only way the table may use a tuple:
+    derive_block computes the tuple once per sample, in one loop that fills its elements'
+    rows (a use's own call would compute it once per use)."""
+    names = {q.name for q in QUANTITIES}
+    elements: dict[str, list[tuple[int, Quantity]]] = {}
+    for q in QUANTITIES:
+        body = ast.parse(q.expression, mode="eval").body
+        for node in ast.walk(body):
+            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id in names:
+                if node is not body or not isinstance(node.slice, ast.Constant):
+                    raise ValueError(f"{q.name}: a tuple's element must be a quantity of its own, name[constant]")
+                elements.setdefault(node.value.id, []).append((node.slice.value, q))
+    return elements
 
 
 def _loops(target: str, expression: str, tag: str, indent: str) -> list[str]:
@@ -388,7 +401,9 @@ def _block_source() -> list[str]:
     row = {q.name: i for i, q in enumerate(CHANNELS)}
     columns = {"x": f"xs[{_SAMPLE}]", "v": f"vs[{_SAMPLE}]"}
     inlined: dict[str, ast.expr] = {}
-    scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q)]
+    elements = _elements_of_tuples()
+    element_quantities = [e for pairs in elements.values() for _, e in pairs]
+    scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q) and q.name not in elements]
     lines = [
         "@jit",
         "def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sums) -> None:",
@@ -400,17 +415,24 @@ def _block_source() -> list[str]:
         "        k1 = np.uint64(min(start + CHUNK, states.shape[1]))",
     ]
 
+    def target(q: Quantity) -> str:
+        return f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
+
     def emit(q: Quantity, indent: str) -> None:
-        if q.array is not None:
-            return
+        if q.array is not None or q in element_quantities:
+            return  # an element: its tuple's loop filled its row
         expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
         if not q.output and _inlined(q):
             inlined[q.name] = ast.parse(f"({expression})", mode="eval").body
             return
-        target = f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
         tag = ", ".join(part for part in (q.unit, q.equation) if part)
-        lines.extend(_loops(target, expression, f"{q.name}, {tag}", indent))
-        columns[q.name] = target
+        if q.name in elements:
+            lines.extend([f"{indent}for k in range(k0, k1):  # {q.name}, {tag}", f"{indent}    {q.name} = {expression}",
+                          *(f"{indent}    {target(e)} = {q.name}[{i}]" for i, e in elements[q.name])])
+            columns.update({e.name: target(e) for _, e in elements[q.name]})
+            return
+        lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
+        columns[q.name] = target(q)
 
     for q in QUANTITIES:
         if not q.hydraulic:

@@ -300,10 +300,10 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
         for k in range(k0, k1):  # delivery_drop, Pa, Eq 23
             delivery_drop[k - k0] = _hose_drop_on_delivery(out[10, k], out[11, k], c)
-        for k in range(k0, k1):  # q_m, m3/s, Eqs 17-23
-            q_m[k - k0] = _motor(states[Y_LINE, k] - delivery_drop[k - k0], states[Y_OMEGA, k], c)[0]
-        for k in range(k0, k1):  # dp_m, Pa, Eqs 20-23
-            dp_m[k - k0] = _motor(states[Y_LINE, k] - delivery_drop[k - k0], states[Y_OMEGA, k], c)[3]
+        for k in range(k0, k1):  # motor_state, Eqs 17-23
+            motor_state = _motor(states[Y_LINE, k] - delivery_drop[k - k0], states[Y_OMEGA, k], c)
+            q_m[k - k0] = motor_state[0]
+            dp_m[k - k0] = motor_state[3]
         for k in range(k0, k1):  # hose_drop, Pa, Eqs 20-23
             hose_drop[k - k0] = delivery_drop[k - k0] + c.r_p * (1.0 - c.hose_delivery) * q_m[k - k0]
         for k in range(k0, k1):  # p_cap_pa, Pa, Eq 10
