@@ -151,12 +151,18 @@ def accumulate(out, states, vs, c, k0, k1, start, time_s, log_p, beta, values) -
 @jit_sums
 def _weights(axis, first, end, start):
     """The trapezoid rule's weight of each sample first..end-1 of axis (time or ln P)
-    over the window start..: axis[k+1] - axis[k-1], one side alone at the window's ends."""
+    over the window start..: axis[k+1] - axis[k-1], one side alone at the window's ends
+    (those two samples apart, so that the loop over the others loads contiguous samples
+    and vectorises: a clamped index in it would not)."""
     one = np.uint64(1)
     last = np.uint64(axis.size - 1)
     weight = np.empty(end - first)
-    for k in range(first, end):
-        weight[k - first] = axis[min(k + one, last)] - axis[max(k, start + one) - one]
+    for k in range(max(first, start + one), min(end, last)):
+        weight[k - first] = axis[k + one] - axis[k - one]
+    if first == start:
+        weight[0] = axis[min(start + one, last)] - axis[start]
+    if end > last:
+        weight[last - first] = axis[last] - axis[max(last, start + one) - one]
     return weight
 
 
