@@ -327,9 +327,10 @@ def _elements_of_tuples() -> dict[str, list[tuple[int, Quantity]]]:
         body = ast.parse(q.expression, mode="eval").body
         for node in ast.walk(body):
             if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id in names:
-                if node is not body or not isinstance(node.slice, ast.Constant):
-                    raise ValueError(f"{q.name}: a tuple's element must be a quantity of its own, name[constant]")
-                elements.setdefault(node.value.id, []).append((node.slice.value, q))
+                index = node.slice.value if isinstance(node.slice, ast.Constant) else None
+                if node is not body or not isinstance(index, int):
+                    raise ValueError(f"{q.name}: a tuple's element must be a quantity of its own, name[integer]")
+                elements.setdefault(node.value.id, []).append((index, q))
     return elements
 
 

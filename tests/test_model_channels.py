@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from daq.channels import CHANNEL_NAMES
-from model import Experiment, Hold, RoadProfile, Sine, load_parameters, simulate
+from model import Experiment, Hold, RoadProfile, Sine, derived, load_parameters, simulate
 from model.components import motor
 from model.derived import (
     CHANNELS,
@@ -26,7 +26,7 @@ from model.rosenbrock import N_STATS, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
 from model.solution import Solution
 from model.system import MODE_OFFLINE, N_STATES, STATE_NOMINALS, build_constants, initial_state
-from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums
+from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums, _weights
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -41,6 +41,24 @@ def test_docs_channel_table_is_current():
     assert doc_with_table(doc) == doc, "model/derived.py changed: run `regen channels`"
     for name in DERIVED_NAMES:
         assert f"| `{name}` |" in doc
+
+
+def test_the_block_computes_a_tuple_once_per_sample():
+    """The motor's state, a tuple whose elements are Q_m and the motor's drop, in one call
+    per sample of the block's loops (not one per element), filling both elements' rows."""
+    block = kernel_source().split("def _derive_block")[1]
+    assert block.count("_motor(") == 1
+    assert {i: q.name for i, q in derived._elements_of_tuples()["motor_state"]} == {0: "q_m", 3: "dp_m"}
+    assert "q_m[k - k0] = motor_state[0]" in block and "dp_m[k - k0] = motor_state[3]" in block
+
+
+def test_a_tuple_may_be_used_only_by_its_element_quantities(monkeypatch):
+    """A tuple's element inside a larger expression would be left without a row: refused."""
+    q_m = next(q for q in QUANTITIES if q.name == "q_m")
+    monkeypatch.setattr(derived, "QUANTITIES", (*QUANTITIES, dataclasses.replace(q_m, name="twice_q_m",
+                                                                                expression="2.0 * motor_state[0]")))
+    with pytest.raises(ValueError, match="twice_q_m: a tuple's element must be a quantity of its own"):
+        derived._elements_of_tuples()
 
 
 def test_names_are_unique_and_carry_their_unit():
@@ -192,6 +210,21 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
     assert_same_summary(fused.summary(), from_channels.summary())
     assert_same_summary(fused.summary(cycles=2), from_channels.summary(cycles=2))  # another window: from the channels
     assert fused.summary()["peak_speed_rad_s"] > 1.0  # the run is not at rest
+
+
+def test_the_sums_weights_are_the_trapezoid_rules_at_every_window_and_chunk():
+    """Each sample's weight, the interval before it plus the one after, one side alone at
+    the window's first sample and the axis's last, for every window, chunk and axis of up
+    to 6 samples (uneven spacing, drawn at random, seeded)."""
+    u = np.uint64
+    for size in range(1, 7):
+        axis = np.cumsum(np.random.default_rng(size).uniform(0.5, 1.5, size))
+        last = size - 1
+        for start in range(size):
+            for first in range(start, size):
+                for end in range(first + 1, size + 1):
+                    expected = [axis[min(k + 1, last)] - axis[max(k, start + 1) - 1] for k in range(first, end)]
+                    assert list(_weights(axis, u(first), u(end), u(start))) == expected, (size, start, first, end)
 
 
 def test_the_summary_sums_read_no_channel_computed_after_the_loops():
