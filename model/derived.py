@@ -57,6 +57,12 @@ class Quantity:
     at every sample) and `c` that fills `row`, the channel's row of the output.
     derive_block computes it so, after the compiled loops; derive_sample by `expression`.
     No later quantity may use it."""
+    shut: tuple[str, str] | None = None
+    """A valve's (opens, value): where the test `opens` (the one its law branches on) is
+    false at every sample of a chunk, derive_block writes the quantity as `value` there,
+    the law's shut branch, the same arithmetic (the vectorised loop would compute the open
+    branch's divisions and square roots for every sample, to select the shut one); a
+    chunk with a sample open takes `expression`. derive_sample takes `expression`."""
 
     @property
     def hydraulic(self) -> bool:
@@ -64,8 +70,16 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True, array: str | None = None) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output, array)
+       offline: str | None = "math.nan", output: bool = True, array: str | None = None,
+       shut: tuple[str, str] | None = None) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output, array, shut)
+
+
+def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, description: str) -> Quantity:
+    """A check valve's flow (m3/s) across dp: check_valve.check_valve_flow, whose shut
+    branch (dp - preload <= 0, or NaN) is the leak g_leak dp alone."""
+    return _q(name, "m3/s", equation, f"{valve}({dp}, c)[0]", description,
+              shut=(f"{dp} - {preload} > 0.0", f"c.g_leak * ({dp})"))
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -109,10 +123,12 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("p_line", "Pa", "Eq 16", "p[Y_LINE]", "motor node (hose), absolute (state)", output=False),
     _q("p_acc", "Pa", "Eqs 12-14", "p[Y_ACC]", "accumulator liquid (= gas), absolute (state)",
        output=False),
-    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
-    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
-    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_cap, c)[0]", "cap-end inlet (refill) check valve"),
-    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_rod, c)[0]", "rod-end inlet (refill) check valve"),
+    _check_valve("q_cap_out_m3_s", "Eq 8", "p_cap - p_line", "_valve", "c.p_cv", "cap-end outlet check valve"),
+    _check_valve("q_rod_out_m3_s", "Eq 8", "p_rod - p_line", "_valve", "c.p_cv", "rod-end outlet check valve"),
+    _check_valve("q_cap_in_m3_s", "Eq 9", "c.p_return - p_cap", "_refill_valve", "c.p_cv_in",
+                 "cap-end inlet (refill) check valve"),
+    _check_valve("q_rod_in_m3_s", "Eq 9", "c.p_return - p_rod", "_refill_valve", "c.p_cv_in",
+                 "rod-end inlet (refill) check valve"),
     _q("delivery_drop", "Pa", "Eq 23", "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)",
        "hose loss driven by the chambers' delivery (0 in the nominal reading)", output=False),
     _q("motor_state", "", "Eqs 17-23", "_motor(p_line - delivery_drop, omega, c)",
@@ -432,7 +448,15 @@ def _block_source() -> list[str]:
                           *(f"{indent}    {target(e)} = {q.name}[{i}]" for i, e in elements[q.name])])
             columns.update({e.name: target(e) for _, e in elements[q.name]})
             return
-        lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
+        if q.shut is None:
+            lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
+        else:
+            opens, shut = (ast.unparse(_Columns(columns, inlined).visit(ast.parse(part, mode="eval")).body)
+                           for part in q.shut)
+            lines.extend([f"{indent}n_open = 0", f"{indent}for k in range(k0, k1):  # {q.name}: samples open",
+                          f"{indent}    n_open += {opens}", f"{indent}if n_open == 0:",
+                          *_loops(target(q), shut, f"{q.name}, shut, {tag}", indent + "    "), f"{indent}else:",
+                          *_loops(target(q), expression, f"{q.name}, {tag}", indent + "    ")])
         columns[q.name] = target(q)
 
     for q in QUANTITIES:

@@ -290,14 +290,42 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
                 out[38, k] = 0.0
             window_sums.accumulate(out, states, vs, c, k0, k1, window_start, time_s, log_p, beta, sums)
             continue
-        for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
-            out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
-        for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
-            out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
-        for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
-            out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
-        for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
-            out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
+        n_open = 0
+        for k in range(k0, k1):  # q_cap_out_m3_s: samples open
+            n_open += states[Y_CAP, k] - states[Y_LINE, k] - c.p_cv > 0.0
+        if n_open == 0:
+            for k in range(k0, k1):  # q_cap_out_m3_s, shut, m3/s, Eq 8
+                out[10, k] = c.g_leak * (states[Y_CAP, k] - states[Y_LINE, k])
+        else:
+            for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+                out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
+        n_open = 0
+        for k in range(k0, k1):  # q_rod_out_m3_s: samples open
+            n_open += states[Y_ROD, k] - states[Y_LINE, k] - c.p_cv > 0.0
+        if n_open == 0:
+            for k in range(k0, k1):  # q_rod_out_m3_s, shut, m3/s, Eq 8
+                out[11, k] = c.g_leak * (states[Y_ROD, k] - states[Y_LINE, k])
+        else:
+            for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+                out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
+        n_open = 0
+        for k in range(k0, k1):  # q_cap_in_m3_s: samples open
+            n_open += c.p_return - states[Y_CAP, k] - c.p_cv_in > 0.0
+        if n_open == 0:
+            for k in range(k0, k1):  # q_cap_in_m3_s, shut, m3/s, Eq 9
+                out[12, k] = c.g_leak * (c.p_return - states[Y_CAP, k])
+        else:
+            for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+                out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
+        n_open = 0
+        for k in range(k0, k1):  # q_rod_in_m3_s: samples open
+            n_open += c.p_return - states[Y_ROD, k] - c.p_cv_in > 0.0
+        if n_open == 0:
+            for k in range(k0, k1):  # q_rod_in_m3_s, shut, m3/s, Eq 9
+                out[13, k] = c.g_leak * (c.p_return - states[Y_ROD, k])
+        else:
+            for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+                out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
         for k in range(k0, k1):  # delivery_drop, Pa, Eq 23
             delivery_drop[k - k0] = _hose_drop_on_delivery(out[10, k], out[11, k], c)
         for k in range(k0, k1):  # motor_state, Eqs 17-23

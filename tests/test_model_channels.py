@@ -25,7 +25,18 @@ from model.derived_kernel import CHUNK, N_CHANNELS, derive, derive_block
 from model.rosenbrock import N_STATS, integrate
 from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
 from model.solution import Solution
-from model.system import MODE_OFFLINE, N_STATES, STATE_NOMINALS, build_constants, initial_state
+from model.system import (
+    MODE_OFFLINE,
+    N_STATES,
+    STATE_NOMINALS,
+    Y_CAP,
+    Y_LINE,
+    Y_ROD,
+    _refill_valve,
+    _valve,
+    build_constants,
+    initial_state,
+)
 from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums, _weights
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
@@ -59,6 +70,31 @@ def test_a_tuple_may_be_used_only_by_its_element_quantities(monkeypatch):
                                                                                 expression="2.0 * motor_state[0]")))
     with pytest.raises(ValueError, match="twice_q_m: a tuple's element must be a quantity of its own"):
         derived._elements_of_tuples()
+
+
+def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
+    """Over a run whose chunks include valves shut throughout and valves open at some
+    sample (each valve both), the block's flows are the valve law's at each sample's
+    pressures (the block's own, numpy's exp), bit for bit."""
+    t = np.arange(12_001) / 10_000.0
+    x, v, a = Sine(1.0, 0.025).sample(t)
+    c = build_constants(load_parameters(), 0.32, 20.0)
+    states = np.empty((N_STATES, t.size))
+    states[:, 0] = initial_state(c)
+    integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
+              states, np.zeros(N_STATS, dtype=np.int64))
+    pressures = {name: np.exp(states[row]) for name, row in (("p_cap", Y_CAP), ("p_rod", Y_ROD), ("p_line", Y_LINE))}
+    block = np.empty((N_CHANNELS, t.size))
+    derive_block(states, x, v, c, block)
+    valves = [q for q in CHANNELS if q.shut is not None]
+    assert len(valves) == 4
+    for q in valves:
+        opens = eval(q.shut[0], {"c": c, **pressures})  # the test over every sample, by numpy
+        chunks_open = [bool(opens[start:start + CHUNK].any()) for start in range(0, t.size, CHUNK)]
+        assert any(chunks_open) and not all(chunks_open), q.name
+        law = eval(f"lambda c, p_cap, p_rod, p_line: {q.expression}", {"_valve": _valve, "_refill_valve": _refill_valve})
+        expected = [law(c, *sample) for sample in zip(pressures["p_cap"], pressures["p_rod"], pressures["p_line"])]
+        assert np.array_equal(block[DERIVED_NAMES.index(q.name)], expected), q.name
 
 
 def test_names_are_unique_and_carry_their_unit():
