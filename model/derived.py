@@ -24,7 +24,9 @@ hydraulic circuit: in the offline set-up (the generator alone at an imposed spee
 not computed, and its channel is NaN (0 for a power or a loss: nothing flows). A
 conditional expression whose test reads the constants alone (`... if c.t_c != 0.0 else
 ...`) is decided once per chunk of samples, not per sample: an extension that is off
-costs nothing when its off value is written so.
+costs nothing when its off value is written so. A check valve's flow is written with its
+law's shut branch beside it (`Quantity.shut`), which a chunk whose samples are all shut
+takes in place of the law.
 
 Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
 """

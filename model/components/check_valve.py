@@ -25,7 +25,9 @@ def _smoothstep(u: float) -> tuple[float, float]:
 
 @jit
 def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float) -> tuple[float, float]:
-    """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9."""
+    """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9. Shut
+    (dp - p_cv > 0 false) the flow is g_leak dp alone, which the derived channels' table
+    also states (model/derived.py, _check_valve: a chunk of samples all shut takes it)."""
     x = dp - p_cv
     q = g_leak * dp
     dq = g_leak
