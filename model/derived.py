@@ -24,7 +24,9 @@ hydraulic circuit: in the offline set-up (the generator alone at an imposed spee
 not computed, and its channel is NaN (0 for a power or a loss: nothing flows). A
 conditional expression whose test reads the constants alone (`... if c.t_c != 0.0 else
 ...`) is decided once per chunk of samples, not per sample: an extension that is off
-costs nothing when its off value is written so.
+costs nothing when its off value is written so. A check valve's flow is written with its
+law's shut branch beside it (`Quantity.shut`), which a chunk whose samples are all shut
+takes in place of the law.
 
 Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
 """
@@ -57,6 +59,12 @@ class Quantity:
     at every sample) and `c` that fills `row`, the channel's row of the output.
     derive_block computes it so, after the compiled loops; derive_sample by `expression`.
     No later quantity may use it."""
+    shut: tuple[str, str] | None = None
+    """A valve's (opens, value): where the test `opens` (the one its law branches on) is
+    false at every sample of a chunk, derive_block writes the quantity as `value` there,
+    the law's shut branch, the same arithmetic (the vectorised loop would compute the open
+    branch's divisions and square roots for every sample, to select the shut one); a
+    chunk with a sample open takes `expression`. derive_sample takes `expression`."""
 
     @property
     def hydraulic(self) -> bool:
@@ -64,8 +72,16 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True, array: str | None = None) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output, array)
+       offline: str | None = "math.nan", output: bool = True, array: str | None = None,
+       shut: tuple[str, str] | None = None) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output, array, shut)
+
+
+def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, description: str) -> Quantity:
+    """A check valve's flow (m3/s) across dp: check_valve.check_valve_flow, whose shut
+    branch (dp - preload <= 0, or NaN) is the leak g_leak dp alone."""
+    return _q(name, "m3/s", equation, f"{valve}({dp}, c)[0]", description,
+              shut=(f"{dp} - {preload} > 0.0", f"c.g_leak * ({dp})"))
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -109,10 +125,12 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("p_line", "Pa", "Eq 16", "p[Y_LINE]", "motor node (hose), absolute (state)", output=False),
     _q("p_acc", "Pa", "Eqs 12-14", "p[Y_ACC]", "accumulator liquid (= gas), absolute (state)",
        output=False),
-    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
-    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
-    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_cap, c)[0]", "cap-end inlet (refill) check valve"),
-    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_rod, c)[0]", "rod-end inlet (refill) check valve"),
+    _check_valve("q_cap_out_m3_s", "Eq 8", "p_cap - p_line", "_valve", "c.p_cv", "cap-end outlet check valve"),
+    _check_valve("q_rod_out_m3_s", "Eq 8", "p_rod - p_line", "_valve", "c.p_cv", "rod-end outlet check valve"),
+    _check_valve("q_cap_in_m3_s", "Eq 9", "c.p_return - p_cap", "_refill_valve", "c.p_cv_in",
+                 "cap-end inlet (refill) check valve"),
+    _check_valve("q_rod_in_m3_s", "Eq 9", "c.p_return - p_rod", "_refill_valve", "c.p_cv_in",
+                 "rod-end inlet (refill) check valve"),
     _q("delivery_drop", "Pa", "Eq 23", "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)",
        "hose loss driven by the chambers' delivery (0 in the nominal reading)", output=False),
     _q("motor_state", "", "Eqs 17-23", "_motor(p_line - delivery_drop, omega, c)",
@@ -311,13 +329,27 @@ class _Columns(ast.NodeTransformer):
 
 def _inlined(q: Quantity) -> bool:
     """An intermediate not kept in a row of its own but written into each use: a state or
-    pressure (one load), or a tuple its uses index (a row holds one number)."""
+    pressure (one load)."""
     body = ast.parse(q.expression, mode="eval").body
-    if isinstance(body, ast.Subscript) and isinstance(body.value, ast.Name) and body.value.id in ("y", "p"):
-        return True
-    uses = [node for later in QUANTITIES for node in ast.walk(ast.parse(later.expression, mode="eval"))
-            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == q.name]
-    return bool(uses)
+    return isinstance(body, ast.Subscript) and isinstance(body.value, ast.Name) and body.value.id in ("y", "p")
+
+
+def _elements_of_tuples() -> dict[str, list[tuple[int, Quantity]]]:
+    """Each intermediate that is a tuple (_motor's (Q_m, ..., dp, ...)) and the quantities
+    that are its elements (q_m = motor_state[0]), the only way the table may use a tuple:
+    derive_block computes the tuple once per sample, in one loop that fills its elements'
+    rows (a use's own call would compute it once per use)."""
+    names = {q.name for q in QUANTITIES}
+    elements: dict[str, list[tuple[int, Quantity]]] = {}
+    for q in QUANTITIES:
+        body = ast.parse(q.expression, mode="eval").body
+        for node in ast.walk(body):
+            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id in names:
+                index = node.slice.value if isinstance(node.slice, ast.Constant) else None
+                if node is not body or not isinstance(index, int):
+                    raise ValueError(f"{q.name}: a tuple's element must be a quantity of its own, name[integer]")
+                elements.setdefault(node.value.id, []).append((index, q))
+    return elements
 
 
 def _loops(target: str, expression: str, tag: str, indent: str) -> list[str]:
@@ -388,7 +420,9 @@ def _block_source() -> list[str]:
     row = {q.name: i for i, q in enumerate(CHANNELS)}
     columns = {"x": f"xs[{_SAMPLE}]", "v": f"vs[{_SAMPLE}]"}
     inlined: dict[str, ast.expr] = {}
-    scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q)]
+    elements = _elements_of_tuples()
+    element_quantities = [e for pairs in elements.values() for _, e in pairs]
+    scratch = [q.name for q in QUANTITIES if not q.output and not _inlined(q) and q.name not in elements]
     lines = [
         "@jit",
         "def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sums) -> None:",
@@ -400,17 +434,32 @@ def _block_source() -> list[str]:
         "        k1 = np.uint64(min(start + CHUNK, states.shape[1]))",
     ]
 
+    def target(q: Quantity) -> str:
+        return f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
+
     def emit(q: Quantity, indent: str) -> None:
-        if q.array is not None:
-            return
+        if q.array is not None or q in element_quantities:
+            return  # an element: its tuple's loop filled its row
         expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
         if not q.output and _inlined(q):
             inlined[q.name] = ast.parse(f"({expression})", mode="eval").body
             return
-        target = f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
         tag = ", ".join(part for part in (q.unit, q.equation) if part)
-        lines.extend(_loops(target, expression, f"{q.name}, {tag}", indent))
-        columns[q.name] = target
+        if q.name in elements:
+            lines.extend([f"{indent}for k in range(k0, k1):  # {q.name}, {tag}", f"{indent}    {q.name} = {expression}",
+                          *(f"{indent}    {target(e)} = {q.name}[{i}]" for i, e in elements[q.name])])
+            columns.update({e.name: target(e) for _, e in elements[q.name]})
+            return
+        if q.shut is None:
+            lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
+        else:
+            opens, shut = (ast.unparse(_Columns(columns, inlined).visit(ast.parse(part, mode="eval")).body)
+                           for part in q.shut)
+            lines.extend([f"{indent}n_open = 0", f"{indent}for k in range(k0, k1):  # {q.name}: samples open",
+                          f"{indent}    n_open += {opens}", f"{indent}if n_open == 0:",
+                          *_loops(target(q), shut, f"{q.name}, shut, {tag}", indent + "    "), f"{indent}else:",
+                          *_loops(target(q), expression, f"{q.name}, {tag}", indent + "    ")])
+        columns[q.name] = target(q)
 
     for q in QUANTITIES:
         if not q.hydraulic:
