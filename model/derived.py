@@ -81,7 +81,7 @@ def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, de
     """A check valve's flow (m3/s) across dp: check_valve.check_valve_flow, whose shut
     branch (dp - preload <= 0, or NaN) is the leak g_leak dp alone."""
     return _q(name, "m3/s", equation, f"{valve}({dp}, c)[0]", description,
-              shut=(f"{dp} - {preload} > 0.0", f"c.g_leak * ({dp})"))
+              shut=(f"check_valve.is_open({dp}, {preload})", f"check_valve.shut_flow({dp}, c.g_leak)"))
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -216,7 +216,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, bulk_modulus, cylinder, generator, motor, orifice, rotor
+from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,

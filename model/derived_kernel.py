@@ -18,7 +18,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, bulk_modulus, cylinder, generator, motor, orifice, rotor
+from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -292,37 +292,37 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             continue
         n_open = 0
         for k in range(k0, k1):  # q_cap_out_m3_s: samples open
-            n_open += states[Y_CAP, k] - states[Y_LINE, k] - c.p_cv > 0.0
+            n_open += check_valve.is_open(states[Y_CAP, k] - states[Y_LINE, k], c.p_cv)
         if n_open == 0:
             for k in range(k0, k1):  # q_cap_out_m3_s, shut, m3/s, Eq 8
-                out[10, k] = c.g_leak * (states[Y_CAP, k] - states[Y_LINE, k])
+                out[10, k] = check_valve.shut_flow(states[Y_CAP, k] - states[Y_LINE, k], c.g_leak)
         else:
             for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
                 out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_out_m3_s: samples open
-            n_open += states[Y_ROD, k] - states[Y_LINE, k] - c.p_cv > 0.0
+            n_open += check_valve.is_open(states[Y_ROD, k] - states[Y_LINE, k], c.p_cv)
         if n_open == 0:
             for k in range(k0, k1):  # q_rod_out_m3_s, shut, m3/s, Eq 8
-                out[11, k] = c.g_leak * (states[Y_ROD, k] - states[Y_LINE, k])
+                out[11, k] = check_valve.shut_flow(states[Y_ROD, k] - states[Y_LINE, k], c.g_leak)
         else:
             for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
                 out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
         n_open = 0
         for k in range(k0, k1):  # q_cap_in_m3_s: samples open
-            n_open += c.p_return - states[Y_CAP, k] - c.p_cv_in > 0.0
+            n_open += check_valve.is_open(c.p_return - states[Y_CAP, k], c.p_cv_in)
         if n_open == 0:
             for k in range(k0, k1):  # q_cap_in_m3_s, shut, m3/s, Eq 9
-                out[12, k] = c.g_leak * (c.p_return - states[Y_CAP, k])
+                out[12, k] = check_valve.shut_flow(c.p_return - states[Y_CAP, k], c.g_leak)
         else:
             for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
                 out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_in_m3_s: samples open
-            n_open += c.p_return - states[Y_ROD, k] - c.p_cv_in > 0.0
+            n_open += check_valve.is_open(c.p_return - states[Y_ROD, k], c.p_cv_in)
         if n_open == 0:
             for k in range(k0, k1):  # q_rod_in_m3_s, shut, m3/s, Eq 9
-                out[13, k] = c.g_leak * (c.p_return - states[Y_ROD, k])
+                out[13, k] = check_valve.shut_flow(c.p_return - states[Y_ROD, k], c.g_leak)
         else:
             for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
                 out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from daq.channels import CHANNEL_NAMES
 from model import Experiment, Hold, RoadProfile, Sine, derived, load_parameters, simulate
-from model.components import motor
+from model.components import check_valve, motor
 from model.derived import (
     CHANNELS,
     DERIVED_NAMES,
@@ -89,7 +90,8 @@ def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
     valves = [q for q in CHANNELS if q.shut is not None]
     assert len(valves) == 4
     for q in valves:
-        opens = eval(q.shut[0], {"c": c, **pressures})  # the test over every sample, by numpy
+        # the test over every sample, by numpy (the valve's own functions, uncompiled)
+        opens = eval(q.shut[0], {"c": c, "check_valve": SimpleNamespace(is_open=check_valve.is_open.py_func), **pressures})
         chunks_open = [bool(opens[start:start + CHUNK].any()) for start in range(0, t.size, CHUNK)]
         assert any(chunks_open) and not all(chunks_open), q.name
         law = eval(f"lambda c, p_cap, p_rod, p_line: {q.expression}", {"_valve": _valve, "_refill_valve": _refill_valve})

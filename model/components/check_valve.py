@@ -10,8 +10,20 @@ closed valve leaks laminarly with conductance g_leak in both directions, as Sims
 leakage area does.
 """
 
-from model.compiled import jit
+from model.compiled import jit, jit_inline
 from model.components.orifice import regularised_root
+
+
+@jit_inline
+def is_open(dp: float, p_cv: float) -> bool:
+    """Past its preload (Eqs 8-9: dp > P_cv); False for NaN."""
+    return dp - p_cv > 0.0
+
+
+@jit_inline
+def shut_flow(dp: float, g_leak: float) -> float:
+    """A valve's laminar leak (m3/s), all that flows while it is shut."""
+    return g_leak * dp
 
 
 @jit
@@ -26,12 +38,12 @@ def _smoothstep(u: float) -> tuple[float, float]:
 @jit
 def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float) -> tuple[float, float]:
     """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9. Shut
-    (dp - p_cv > 0 false) the flow is g_leak dp alone, which the derived channels' table
-    also states (model/derived.py, _check_valve: a chunk of samples all shut takes it)."""
+    (not ``is_open``) the flow is ``shut_flow`` alone, which the derived channels' table
+    calls for a chunk of samples all shut (model/derived.py, _check_valve)."""
     x = dp - p_cv
-    q = g_leak * dp
+    q = shut_flow(dp, g_leak)
     dq = g_leak
-    if x > 0.0:
+    if is_open(dp, p_cv):
         s, ds = _smoothstep(x / p_t)
         r, dr = regularised_root(x, p_t)
         q += gain * s * r
