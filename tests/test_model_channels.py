@@ -73,17 +73,24 @@ def test_a_tuple_may_be_used_only_by_its_element_quantities(monkeypatch):
         derived._elements_of_tuples()
 
 
-def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
-    """Over a run whose chunks include valves shut throughout and valves open at some
-    sample (each valve both), the block's flows are the valve law's at each sample's
-    pressures (the block's own, numpy's exp), bit for bit."""
-    t = np.arange(12_001) / 10_000.0
+def _integrated(t: np.ndarray) -> tuple:
+    """The paper's rig under a 1 Hz, 25 mm sine (20 ohm, 0.32 L) at the times t: its
+    constants, the excitation (x, v, a) and the states, one row per state."""
     x, v, a = Sine(1.0, 0.025).sample(t)
     c = build_constants(load_parameters(), 0.32, 20.0)
     states = np.empty((N_STATES, t.size))
     states[:, 0] = initial_state(c)
     integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
               states, np.zeros(N_STATS, dtype=np.int64))
+    return c, (x, v, a), states
+
+
+def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
+    """Over a run whose chunks include valves shut throughout and valves open at some
+    sample (each valve both), the block's flows are the valve law's at each sample's
+    pressures (the block's own, numpy's exp), bit for bit."""
+    t = np.arange(12_001) / 10_000.0
+    c, (x, v, a), states = _integrated(t)
     pressures = {name: np.exp(states[row]) for name, row in (("p_cap", Y_CAP), ("p_rod", Y_ROD), ("p_line", Y_LINE))}
     block = np.empty((N_CHANNELS, t.size))
     derive_block(states, x, v, c, block)
@@ -161,12 +168,7 @@ def test_the_block_gives_each_samples_channels(conditions):
     of the straightforward pass, sample by sample, to round-off, in every configuration,
     over a block that is not a whole number of chunks."""
     t = np.arange(2001) / 2000.0
-    x, v, a = Sine(1.0, 0.025).sample(t)
-    c = build_constants(load_parameters(), 0.32, 20.0)
-    channel_major = np.empty((N_STATES, t.size))
-    channel_major[:, 0] = initial_state(c)
-    integrate(initial_state(c), 0.0, t[1], x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-              channel_major, np.zeros(N_STATS, dtype=np.int64))
+    c, (x, v, a), channel_major = _integrated(t)
     states = np.ascontiguousarray(channel_major.T)  # row-major, for derive
     c = c._replace(**conditions)
     assert (c.mode == MODE_OFFLINE) == ("mode" in conditions)
@@ -224,13 +226,8 @@ def test_the_summary_taken_with_the_channels_is_the_one_from_them(conditions):
     the window starting inside a chunk and the block ending inside one."""
     fs_hz = 2000.0
     t = np.arange(6001) / fs_hz
-    x, v, a = Sine(1.0, 0.025).sample(t)
     params = load_parameters()
-    c = build_constants(params, 0.32, 20.0)
-    states = np.empty((N_STATES, t.size))
-    states[:, 0] = initial_state(c)
-    integrate(initial_state(c), 0.0, 1.0 / fs_hz, x, v, a, c, DEFAULT_RTOL, 1e-6, DEFAULT_MAX_STEP_S, STATE_NOMINALS,
-              states, np.zeros(N_STATS, dtype=np.int64))
+    c, (x, v, a), states = _integrated(t)
     c = c._replace(**conditions)
 
     def solution(sums: WindowSums | None) -> Solution:
