@@ -16,6 +16,22 @@ applied to the autonomous system with time as an extra state (so df/dt enters ex
     (I - gamma h J) k1 = f(t, y) + gamma h f_t
     (I - gamma h J) k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
     y_new = y + 3/2 h k1 + 1/2 h k2,       error = 1/2 h (k1 + k2)
+
+Forward sensitivities S = dy/dp (integrate's dc_dp, s, s_out; model/sensitivity.py) follow
+the steps the states take, as the same method applied to S' = J S + f_p with the step's
+own matrix and LU: ROS2 is a W-method, of order two whatever matrix stands in for the
+Jacobian (Verwer et al. 1999, section 2), so the augmented system's block-diagonal matrix
+(the state Jacobian J for every column of S; the time derivative of J S + f_p left out)
+keeps it second order and costs no factorisation of its own:
+
+    (I - gamma h J) K1 = J S + f_p
+    (I - gamma h J) K2 = J(y + h k1) (S + h K1) + f_p(y + h k1) - 2 K1
+    S_new = S + 3/2 h K1 + 1/2 h K2
+
+f_p = (df/dc) (dc/dp): evaluate()'s slopes of the rates in the constants of SENSITIVE
+(model/system.py) times dc_dp, the constants' slopes in the parameters. The steps' error
+control looks at the states alone, so the states are the same as without sensitivities, bit
+for bit; S at the output times is the cubic Hermite interpolant with the slopes J S + f_p.
 """
 
 from __future__ import annotations
@@ -25,7 +41,7 @@ import math
 import numpy as np
 
 from model.compiled import jit, jit_inline
-from model.system import N_STATES, evaluate
+from model.system import N_SENSITIVE, N_STATES, evaluate
 
 _evaluate_inlined = jit_inline(getattr(evaluate, "py_func", evaluate))
 """model.system.evaluate, inlined by numba into the step loop (its body part of the
@@ -99,13 +115,68 @@ def _input(t, t0, dt, xs, vs, accs):
 
 
 @jit
-def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
+def _rates_times_slopes(a, b, out) -> None:
+    """out = a^T b: (N_SENSITIVE, N_STATES)^T times (N_SENSITIVE, P), the rates' slopes
+    in the parameters; a zero of a skipped (most constants act on one or two states)."""
+    out[:, :] = 0.0
+    for j in range(N_SENSITIVE):
+        for i in range(N_STATES):
+            if a[j, i] != 0.0:
+                for k in range(b.shape[1]):
+                    out[i, k] += a[j, i] * b[j, k]
+
+
+@jit
+def _jacobian_times(jac, s, plus, out) -> None:
+    """out = jac s + plus, (N_STATES, P); a zero of jac skipped."""
+    for i in range(N_STATES):
+        for k in range(s.shape[1]):
+            out[i, k] = plus[i, k]
+        for j in range(N_STATES):
+            if jac[i, j] != 0.0:
+                for k in range(s.shape[1]):
+                    out[i, k] += jac[i, j] * s[j, k]
+
+
+@jit
+def _lu_solve_columns(m, piv, b) -> None:
+    """_lu_solve for every column of b (N_STATES, P) at once, in place."""
+    n = N_STATES
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            for col in range(b.shape[1]):
+                tmp = b[k, col]
+                b[k, col] = b[p, col]
+                b[p, col] = tmp
+    for i in range(n):
+        for j in range(i):
+            if m[i, j] != 0.0:
+                for col in range(b.shape[1]):
+                    b[i, col] -= m[i, j] * b[j, col]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            if m[i, j] != 0.0:
+                for col in range(b.shape[1]):
+                    b[i, col] -= m[i, j] * b[j, col]
+        inv = 1.0 / m[i, i]
+        for col in range(b.shape[1]):
+            b[i, col] *= inv
+
+
+@jit
+def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, dc_dp=None, s=None, s_out=None):
     """Advance y in place from t0 over len(xs)-1 sample intervals of dt.
 
     xs, vs, accs hold the excitation at t0 + k dt, k = 0..n; out, (N_STATES, n + 1) and
     channel-major, receives the state at t0 + k dt in out[:, k], k = 1..n (column 0 is
     the caller's). Returns the step size to continue with. stats counts right-hand-side
     and Jacobian evaluations, steps and rejected steps.
+
+    With dc_dp (N_SENSITIVE, P), s (N_STATES, P) and s_out (P, N_STATES, n + 1), the
+    sensitivities dy/dp of P parameters too (the module's docstring): s, the present ones,
+    advanced in place, and s_out[k, :, j] those of parameter k at t0 + j dt, j = 1..n.
+    Without them numba compiles the loop with the sensitivities' code removed.
     """
     n_out = len(xs) - 1
     if out.shape[0] != N_STATES or out.shape[1] != n_out + 1:
@@ -126,9 +197,27 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
     y1 = np.empty(N_STATES)
     y_new = np.empty(N_STATES)
 
+    n_par = 0 if dc_dp is None else dc_dp.shape[1]
+    fc = np.empty((N_SENSITIVE, N_STATES))
+    jac1 = np.empty((N_STATES, N_STATES))
+    fp = np.empty((N_STATES, n_par))
+    f_stage = np.empty(N_STATES)
+    fp1 = np.empty((N_STATES, n_par))
+    r1 = np.empty((N_STATES, n_par))  # J S + f_p at the step's start: K1's right-hand side, S's slope
+    big_k1 = np.empty((N_STATES, n_par))
+    s1 = np.empty((N_STATES, n_par))
+    big_k2 = np.empty((N_STATES, n_par))
+    s_new = np.empty((N_STATES, n_par))
+    r_new = np.empty((N_STATES, n_par))
+
     t = t0
     x, v, a = _input(t, t0, dt, xs, vs, accs)
-    evaluate(y, x, v, a, c, f, jac, ft)
+    if s is None:
+        evaluate(y, x, v, a, c, f, jac, ft)
+    else:
+        evaluate(y, x, v, a, c, f, jac, ft, fc)
+        _rates_times_slopes(fc, dc_dp, fp)
+        _jacobian_times(jac, s, fp, r1)
     stats[0] += 1
     stats[1] += 1
     next_out = 0
@@ -159,7 +248,13 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
             err += e * e
         err = math.sqrt(err / N_STATES)
         if err <= 1.0 or h <= 1e-12:
-            _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new)
+            if s is None:
+                _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new)
+            else:
+                _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new, fc)
+                _rates_times_slopes(fc, dc_dp, fp)  # f_p at the step's end (no longer needed at its start)
+                _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, jac1, fc, dc_dp, h, fp, jac_new,
+                                  f_stage, fp1, big_k1, s1, big_k2, s_new, r_new)
             stats[0] += 1
             stats[1] += 1
             stats[2] += 1
@@ -170,6 +265,10 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
             if next_out - first > weights.shape[1]:
                 weights = np.empty((4, next_out - first))
             _dense_output(y, f, y_new, f_new, t, h, t0, dt, first, next_out - first, weights, out)
+            if s is not None:
+                _dense_sensitivities(s, r1, s_new, r_new, first, next_out - first, weights, s_out)
+                s[:, :] = s_new
+                r1, r_new = r_new, r1
             t = t_step_end
             y[:] = y_new
             f, f_new = f_new, f  # the accepted step's evaluation becomes the present one
@@ -179,6 +278,43 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats):
             stats[3] += 1
         h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
     return h
+
+
+@jit
+def _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, jac1, fc, dc_dp, h, fp_new, jac_new,
+                      f_stage, fp1, big_k1, s1, big_k2, s_new, r_new) -> None:
+    """The accepted step's sensitivities (the module's docstring): S_new from S and r1 =
+    J S + f_p at the step's start, with the step's LU (m, piv) and its stage y1 (at time
+    t + h: x, v, a); r_new = J S_new + f_p at the end (fp_new, jac_new given), the next
+    step's r1 and S's slope there."""
+    big_k1[:, :] = r1
+    _lu_solve_columns(m, piv, big_k1)
+    for i in range(N_STATES):
+        for k in range(s.shape[1]):
+            s1[i, k] = s[i, k] + h * big_k1[i, k]
+    _evaluate_inlined(y1, x, v, a, c, f_stage, jac1, None, fc)
+    _rates_times_slopes(fc, dc_dp, fp1)
+    for i in range(N_STATES):
+        for k in range(s.shape[1]):
+            fp1[i, k] -= 2.0 * big_k1[i, k]
+    _jacobian_times(jac1, s1, fp1, big_k2)
+    _lu_solve_columns(m, piv, big_k2)
+    for i in range(N_STATES):
+        for k in range(s.shape[1]):
+            s_new[i, k] = s[i, k] + 1.5 * h * big_k1[i, k] + 0.5 * h * big_k2[i, k]
+    _jacobian_times(jac_new, s_new, fp_new, r_new)
+
+
+@jit
+def _dense_sensitivities(s0, r0, s1, r1, first, count, weights, s_out) -> None:
+    """_dense_output's Hermite interpolation (its weights, already computed) for every
+    parameter's sensitivities: s_out[k, i, first + 1 + j]."""
+    for k in range(s0.shape[1]):
+        for i in range(N_STATES):
+            at0, slope0, at1, slope1 = s0[i, k], r0[i, k], s1[i, k], r1[i, k]
+            for j in range(count):
+                s_out[k, i, first + 1 + j] = (weights[0, j] * at0 + weights[1, j] * slope0
+                                              + weights[2, j] * at1 + weights[3, j] * slope1)
 
 
 @jit

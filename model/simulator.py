@@ -136,6 +136,27 @@ class Simulator:
                            np.ascontiguousarray(velocity_m_s, dtype=float),
                            np.ascontiguousarray(acceleration_m_s2, dtype=float), first=0, sums=sums)
 
+    def run_with_sensitivities(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+                               acceleration_m_s2: np.ndarray, dc_dp: np.ndarray,
+                               s0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """run_from_present's integration with the forward sensitivities of P parameters
+        (model/rosenbrock.py): dc_dp (N_SENSITIVE, P), the constants' slopes in them
+        (model/sensitivity.py), and s0 (N_STATES, P), the present state's. Returns the
+        states (N_STATES, n) and their slopes (P, N_STATES, n) at every sample, the present
+        one first; the channels are the caller's to derive (model/sensitivity.py)."""
+        xs, vs, accs = (np.ascontiguousarray(a, dtype=float) for a in (displacement_m, velocity_m_s, acceleration_m_s2))
+        n = len(xs) - 1
+        states = np.empty((N_STATES, n + 1))
+        states[:, 0] = self.y
+        s = np.array(s0, dtype=float)
+        slopes = np.empty((s.shape[1], N_STATES, n + 1))
+        slopes[:, :, 0] = s.T
+        self._h = integrate(self.y, self.time_s, self.dt, xs, vs, accs, self._constants, self.rtol, self._h,
+                            self.max_step_s, STATE_NOMINALS, states, self.stats, np.ascontiguousarray(dc_dp), s, slopes)
+        self.time_s = float(self.time_s + n * self.dt)
+        self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
+        return states, slopes
+
     def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int,
                sums: WindowSums | None = None) -> Block:
         """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples

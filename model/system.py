@@ -51,6 +51,16 @@ MODE_OFFLINE = 1
 """The generator alone at an imposed speed (the paper's Fig 7 set-up); hydraulics idle."""
 
 
+SENSITIVE = ("k_t", "k_v", "r_in", "k_lk", "k_w", "c_v", "t_c", "c_w", "j_t", "p_cv_in", "g_leak", "band",
+             "band_below", "p_b0", "r_b", "v_d", "alpha", "p_pc", "p_return")
+"""The constants whose rates' partial derivatives evaluate() writes into fc (the rows of
+fc, in this order): every one a calibrated or mechanism parameter moves (model/mechanisms.py;
+model/sensitivity.py maps parameters onto them)."""
+N_SENSITIVE = len(SENSITIVE)
+(S_KT, S_KV, S_RIN, S_KLK, S_KW, S_CV, S_TC, S_CW, S_JT, S_PCV_IN, S_GLEAK, S_BAND, S_BAND_BELOW, S_PB0, S_RB,
+ S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(N_SENSITIVE)
+
+
 class Constants(NamedTuple):
     """Every number the compiled right-hand side needs, derived once per run."""
 
@@ -193,15 +203,63 @@ def _node_volume(p_acc: float, c) -> tuple[float, float]:
 
 
 @jit
-def evaluate(y, x, v, a, c, f, jac, ft) -> None:
+def _air_slope(p: float, c) -> float:
+    return bulk_modulus.air_ratio_slope(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+
+
+@jit
+def _chamber_slopes(fc, row: int, r: float, dr_dq: float, beta: float, p: float, dp_out: float, dp_in: float,
+                    dq_in: float, c) -> None:
+    """fc's entries of a cylinder chamber (Eqs 8-11): its delivery valve's leak (across
+    dp_out), its refill valve's leak, preload and tank pressure (across dp_in, slope dq_in),
+    and the air ratio through beta."""
+    fc[S_GLEAK, row] = dr_dq * (dp_in - dp_out)
+    fc[S_PCV_IN, row] = dr_dq * check_valve.preload_slope(dq_in, c.g_leak)
+    fc[S_PRETURN, row] = dr_dq * dq_in
+    fc[S_ALPHA, row] = r / beta * _air_slope(p, c)
+
+
+@jit
+def _line_and_rotor_slopes(fc, r: float, dr_dq: float, beta: float, p_line: float, p_acc: float, v_node: float,
+                           dp_co: float, dp_ro: float, omega: float, q_m: float, dqm_dp: float,
+                           dp_m: float, ddp_dp: float, c) -> None:
+    """fc's entries of the motor node (Eq 16) and of the motor's torque on the rotor (Eq
+    24, the rest of the rotor's in evaluate): the valves' leak into the node (and, where
+    Eq 23's hose loss is on the delivery, through the motor's inlet pressure), the motor's
+    leakage and outlet laws (Eqs 17-19), the air ratio and the pre-charge through the node
+    volume."""
+    r_hose = c.r_p * (1.0 - c.hose_delivery)
+    dq_dk, ddp_dk, dq_dr, ddp_dr = motor.motor_flow_slopes(omega, c.k_lk, c.k_w, r_hose, c.r_b, q_m, dp_m)
+    k_tm = motor.torque_per_pressure(c.d_m, c.eta_m) / c.j_t
+    leak = dp_co + dp_ro  # d(Q_cout + Q_rout)/d(g_leak)
+    inlet = -c.hose_delivery * c.r_p * leak  # d(p_in)/d(g_leak)
+    fc[S_GLEAK, Y_LINE] = dr_dq * (leak - dqm_dp * inlet)
+    fc[S_GLEAK, Y_OMEGA] = k_tm * ddp_dp * inlet
+    for row, dq, ddp in ((S_KLK, dq_dk, ddp_dk), (S_KW, omega * dq_dk, omega * ddp_dk), (S_RB, dq_dr, ddp_dr),
+                         (S_PB0, -dqm_dp, -ddp_dp), (S_PRETURN, -dqm_dp, -ddp_dp)):
+        fc[row, Y_LINE] += -dr_dq * dq
+        fc[row, Y_OMEGA] += k_tm * ddp
+    fc[S_ALPHA, Y_LINE] = r / beta * _air_slope(p_line, c)
+    if c.node_acc != 0.0:
+        dv = c.node_acc * accumulator.liquid_volume_precharge_slope(p_acc, c.v_c, c.p_pc, c.k_gas)
+        fc[S_PPC, Y_LINE] = -r / v_node * dv
+
+
+@jit
+def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
     """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31). With jac
     and ft None, the rates alone: numba compiles that case with the derivatives' code
-    removed (about 0.65 of the time; a Rosenbrock stage needs only the rates)."""
+    removed (about 0.65 of the time; a Rosenbrock stage needs only the rates). With fc
+    (N_SENSITIVE, N_STATES), also fc[j, i] = df_i / dc_j for the constants c_j of
+    SENSITIVE, at fixed y: each law's parameter slopes beside its state slopes, for the
+    forward sensitivities (model/sensitivity.py)."""
     f[:] = 0.0
     if jac is not None:
         jac[:, :] = 0.0
     if ft is not None:
         ft[:] = 0.0
+    if fc is not None:
+        fc[:, :] = 0.0
     omega = y[Y_OMEGA]
     current = y[Y_CURRENT]
     if c.load_connected > 0.0:
@@ -211,6 +269,11 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
         if jac is not None:
             jac[Y_CURRENT, Y_OMEGA] = di_dw
             jac[Y_CURRENT, Y_CURRENT] = di_di
+        if fc is not None:
+            d_kv, d_r, d_vd = generator.current_rate_slopes(omega, current, c.l_in, c.i_d)
+            fc[S_KV, Y_CURRENT] = d_kv
+            fc[S_RIN, Y_CURRENT] = d_r
+            fc[S_VD, Y_CURRENT] = d_vd
     if c.mode == MODE_OFFLINE:
         return
     p_cap = math.exp(y[Y_CAP])
@@ -241,6 +304,8 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
         jac[Y_CAP, Y_LINE] = dr_dq * dq_co * p_line
     if ft is not None:
         ft[Y_CAP] = dr_dq * c.a_cap * a + r * c.a_cap * v / v_cap
+    if fc is not None:
+        _chamber_slopes(fc, Y_CAP, r, dr_dq, beta, p_cap, p_cap - p_line, c.p_return - p_cap, dq_ci, c)
 
     # rod-end chamber (Eq 11)
     beta, dbeta = _beta(p_rod, c)
@@ -251,6 +316,8 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
         jac[Y_ROD, Y_LINE] = dr_dq * dq_ro * p_line
     if ft is not None:
         ft[Y_ROD] = -dr_dq * c.a_rod * a - r * c.a_rod * v / v_rod
+    if fc is not None:
+        _chamber_slopes(fc, Y_ROD, r, dr_dq, beta, p_rod, p_rod - p_line, c.p_return - p_rod, dq_ri, c)
 
     # motor node / hose (Eq 16)
     beta, dbeta = _beta(p_line, c)
@@ -263,6 +330,9 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
         jac[Y_LINE, Y_ROD] = dr_dq * (dq_ro - dqm_dp * de_rod) * p_rod
         jac[Y_LINE, Y_ACC] = dr_dq * dq_a * p_acc - r / v_node * dv_node * p_acc
         jac[Y_LINE, Y_OMEGA] = -dr_dq * dqm_dw
+    if fc is not None:
+        _line_and_rotor_slopes(fc, r, dr_dq, beta, p_line, p_acc, v_node, p_cap - p_line, p_rod - p_line,
+                               omega, q_m, dqm_dp, dp_m, ddp_dp, c)
 
     # accumulator (Eqs 12-15)
     beta, dbeta = _beta(p_acc, c)
@@ -272,12 +342,26 @@ def evaluate(y, x, v, a, c, f, jac, ft) -> None:
     if jac is not None:
         jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
         jac[Y_ACC, Y_LINE] = dr_dq * dq_a * p_line
+    if fc is not None:
+        d_ppc, d_band, d_below = accumulator.compliance_slopes(p_acc, c.v_c, c.p_pc, c.k_gas, c.band, c.band_below)
+        scale = -r / cmp
+        fc[S_PPC, Y_ACC] = scale * d_ppc
+        fc[S_BAND, Y_ACC] = scale * d_band
+        fc[S_BAND_BELOW, Y_ACC] = scale * d_below
+        fc[S_ALPHA, Y_ACC] = scale * (-c.v_dead / (beta * beta)) * _air_slope(p_acc, c)
 
     # rotor (Eqs 24-26)
     t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
     k_tm = motor.torque_per_pressure(c.d_m, c.eta_m)
     f[Y_OMEGA] = rotor.angular_acceleration(motor.motor_torque(dp_m, c.d_m, c.eta_m),
                                             generator.load_torque(current, c.k_t), t_f, c.j_t)
+    if fc is not None:
+        d_cv, d_tc, d_cw = rotor.friction_slopes(omega, c.omega_c)
+        fc[S_CV, Y_OMEGA] = -d_cv / c.j_t
+        fc[S_TC, Y_OMEGA] = -d_tc / c.j_t
+        fc[S_CW, Y_OMEGA] = -d_cw / c.j_t
+        fc[S_KT, Y_OMEGA] = -current / c.j_t
+        fc[S_JT, Y_OMEGA] = -f[Y_OMEGA] / c.j_t
     if jac is not None:
         jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * de_line * p_line / c.j_t
         jac[Y_OMEGA, Y_CAP] = k_tm * ddp_dp * de_cap * p_cap / c.j_t

@@ -13,15 +13,17 @@ lead-in if it has one: of start.PHASES, the one nearer the measured speed over t
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
+from model import sensitivity
 from model.comparison.grid import PreparedRun
 from model.comparison.start import PHASES, Start
 from model.comparison.window import comparison_window
 from model.parameters import ParameterSet
 from model.simulator import Simulator
-from model.system import Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD
+from model.system import N_STATES, Y_ACC, Y_CAP, Y_CURRENT, Y_LINE, Y_OMEGA, Y_ROD
 
 RTOL = 1e-5
 """Integrator tolerance for predictions: ten times tighter than simulate()'s default, so
@@ -39,6 +41,46 @@ def predict(params: ParameterSet, run: PreparedRun) -> dict[str, np.ndarray]:
     if run.start is Start.SETTLED:
         return _settled(params, run)
     return _simulate(params, run, run.drive, from_measured=True)
+
+
+def predict_with_sensitivities(params: ParameterSet, run: PreparedRun, names: Sequence[str],
+                               scales: Sequence[float]) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
+    """predict()'s compared channels on the run's grid from the measured start, and their
+    slopes in the parameters names ({name: {channel: slope}}), from one integration with
+    the forward sensitivities (model/sensitivity.py; scales: each parameter's typical
+    magnitude, for its difference steps). Raises sensitivity.NotDifferentiable for a
+    parameter without analytic slopes."""
+    if run.start is not Start.MEASURED:
+        raise ValueError(f"{run.run_id}: sensitivities are taken from the measured start only")
+    moves = sensitivity.perturbed(params, names, scales, run.accumulator_l, run.load_ohm)
+    dc_dp = sensitivity.constant_slopes(moves)
+    x, v, a = run.drive
+    sim = _measured_start(params, run)
+    states, slopes = sim.run_with_sensitivities(x, v, a, dc_dp, _start_slopes(params, run, moves, sim.y))
+    return sensitivity.channel_sensitivities(states, slopes, x, v, sim.constants, moves, run.channels)
+
+
+def _measured_start(params: ParameterSet, run: PreparedRun) -> Simulator:
+    x, v, a = run.drive
+    sim = Simulator(params, run.accumulator_l, run.rate_hz, initial_displacement_m=float(x[0]),
+                    initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=RTOL)
+    sim.set_load_ohm(run.load_ohm)
+    _start_from_measured(sim, run)
+    return sim
+
+
+def _start_slopes(params: ParameterSet, run: PreparedRun, moves: Sequence[sensitivity.Perturbed],
+                  y0: np.ndarray) -> np.ndarray:
+    """d(start state)/d(parameter), (N_STATES, P): zero where every state is measured; where
+    one is not, the rest state's slope (its return pressure), by a difference of the start."""
+    s0 = np.zeros((N_STATES, len(moves)))
+    measured = {channel for _, channel in PRESSURE_STATES} | {"speed_rad_s"}
+    if measured <= set(run.initial) and ("current_a" in run.initial or run.load_ohm is None):
+        return s0
+    for k, m in enumerate(moves):
+        offset = m.up if m.up != 0.0 else m.down
+        s0[:, k] = (_measured_start(sensitivity.moved(params, m.name, offset), run).y - y0) / offset
+    return s0
 
 
 def _settled(params: ParameterSet, run: PreparedRun) -> dict[str, np.ndarray]:

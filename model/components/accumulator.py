@@ -48,6 +48,25 @@ def compliance(
 
 
 @jit
+def compliance_slopes(p: float, v_c: float, p_pc: float, k: float, band: float,
+                      band_below: float) -> tuple[float, float, float]:
+    """d C / d P_pc, d C / d band and d C / d band_below (m3/Pa per Pa, per Pa, per 1) of
+    ``compliance``: the parameter sensitivities of the switch-on (model/sensitivity.py)."""
+    u = (p - p_pc) / band + band_below
+    w, dw = _smoothstep(u)
+    cg = gas_compliance(p, v_c, p_pc, k)[0]
+    return -dw / band * cg + w * cg / (k * p_pc), -dw * (p - p_pc) / (band * band) * cg, dw * cg
+
+
+@jit
+def liquid_volume_precharge_slope(p: float, v_c: float, p_pc: float, k: float) -> float:
+    """d V_f / d P_pc (m3/Pa) of ``liquid_volume_and_slope``, 0 below the pre-charge."""
+    if p <= p_pc:
+        return 0.0
+    return -v_c * (p_pc / p) ** (1.0 / k) / (k * p_pc)
+
+
+@jit
 def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[float, float, float]:
     """d(ln P)/dt = Q_acc / (P C(P)), its partial d/d(ln P) at fixed Q_acc, and d/dQ_acc."""
     h = 1.0 / (p * c)

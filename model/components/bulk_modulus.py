@@ -52,6 +52,18 @@ def with_entrained_air(
 
 
 @jit
+def air_ratio_slope(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> float:
+    """d(beta)/d(alpha) (Pa) of Eq 43 on Boes' beta_l (Eq 44) at absolute pressure p: the
+    air ratio's parameter sensitivity (model/sensitivity.py), also at alpha = 0."""
+    beta_l = boes(p, beta_ref, p_ref)[0]
+    ratio = (p_atm / p) ** (1.0 / n)
+    g = p_atm ** (1.0 / n) / (n * p ** ((n + 1.0) / n))
+    num = 1.0 + alpha * ratio
+    den = 1.0 + alpha * g * beta_l
+    return beta_l * (ratio * den - num * g * beta_l) / (den * den)
+
+
+@jit
 def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> tuple[float, float]:
     """The model's effective bulk modulus: Boes (Eq 44) with entrained air (Eq 43)."""
     beta_l, dbeta_l = boes(p, beta_ref, p_ref)

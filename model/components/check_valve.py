@@ -50,3 +50,10 @@ def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: fl
         dq += gain * (ds / p_t * r + s * dr)
     return q, dq
 
+
+
+@jit_inline
+def preload_slope(dq: float, g_leak: float) -> float:
+    """d(flow)/d(P_cv) (m3/(s Pa)) from ``check_valve_flow``'s d(flow)/d(dp): the open
+    part depends on dp - P_cv alone, the leak on dp alone."""
+    return g_leak - dq

@@ -42,6 +42,13 @@ def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in:
 
 
 @jit
+def current_rate_slopes(omega: float, current: float, l_in: float, i_d: float) -> tuple[float, float, float]:
+    """d(dI/dt) / d k_V, / d R (R_in + R_L) and / d V_d of ``current_rate``: the
+    parameter sensitivities of Eq 29 (model/sensitivity.py), the drop's also at V_d = 0."""
+    return omega / l_in, -current / l_in, -math.tanh(current / i_d) / l_in
+
+
+@jit
 def load_torque(current: float, k_t: float) -> float:
     """Electromagnetic torque on the shaft (N m). Eq 27."""
     return k_t * current

@@ -61,6 +61,22 @@ def motor_flow(
 
 
 @jit
+def motor_flow_slopes(
+    omega: float, k_lk: float, k_w: float, r_p: float, r_b: float, q: float, dp: float,
+) -> tuple[float, float, float, float]:
+    """d Q_m / d K_eff, d dp / d K_eff, d Q_m / d R and d dp / d R of ``motor_flow`` (R
+    the resistance in series, r_p + r_b), from its Q_m and dp: the parameter sensitivities
+    of the leakage and back-pressure laws (model/sensitivity.py). The leakage terms K_lk and
+    k_w enter through K_eff = K_lk + k_w omega."""
+    k_eff = k_lk + k_w * omega
+    r_total = r_p + r_b
+    den = 1.0 + k_eff * r_total
+    dq_dk = dp / den
+    dq_dr = -q * k_eff / den
+    return dq_dk, -r_total * dq_dk, dq_dr, -q - r_total * dq_dr
+
+
+@jit
 def geometric_flow(omega: float, d_m: float) -> float:
     """Flow the motor's displacement sweeps (m3/s) at shaft speed omega (rad/s), D_m the
     displacement per revolution (m3/rev). Eq 17 without its leakage."""

@@ -22,6 +22,13 @@ def friction_torque(omega: float, c_v: float, t_c: float, omega_c: float, c_w: f
 
 
 @jit
+def friction_slopes(omega: float, omega_c: float) -> tuple[float, float, float]:
+    """d T_rf / d C_v, / d T_c and / d c_w of ``friction_torque``: the parameter
+    sensitivities of Eq 26 and its extensions (model/sensitivity.py), also at T_c = 0."""
+    return omega, math.tanh(omega / omega_c), omega * abs(omega)
+
+
+@jit
 def angular_acceleration(t_motor: float, t_load: float, t_friction: float, j_t: float) -> float:
     """domega/dt (rad/s2). Eq 26."""
     return (t_motor - t_load - t_friction) / j_t

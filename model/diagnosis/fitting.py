@@ -2,17 +2,23 @@
 
 An extension's parameters (model/mechanisms.py), together with the nominal parameters it
 could alias (``FitTask.calibrated``: re-calibrated, not taken as given), are fitted by scipy.optimize.least_squares
-(trust-region reflective, within the mechanism's bounds, finite-difference Jacobian) on
-the training runs; every evaluation simulates each training run driven by its measured
+(trust-region reflective, within the mechanism's bounds) on the training runs; every evaluation simulates each training run driven by its measured
 displacement (model/comparison/prediction.py) and compares every recorded channel. The
 residual of channel c in run r is weighted by 1 / (sqrt(N) range), so the cost is the
 sum over runs and channels of NRMSE^2: every channel counts alike, whatever its unit.
 
-The optimiser works on value / scale (each parameter's typical magnitude), so one
-finite-difference step suits them all; the step is large enough (5 % of the scale, or of
-the value where that is larger) that the adaptive integrator's step-size pattern does not
-show in the Jacobian (``_Objective.jacobian``: scipy's own ``diff_step`` is relative to the
-value, which gave a parameter near 0 a step inside the integrator's error).
+The optimiser works on value / scale (each parameter's typical magnitude). The Jacobian
+(``_Objective.jacobian``) is exact: each training run is integrated once with the forward
+sensitivities of every model parameter (model/sensitivity.py, ``Jacobian.SENSITIVITIES``),
+for about the cost of three or four simulations whatever the number of parameters, where
+finite differences cost one simulation per parameter; a sensor skew's column is the
+prediction's slope in time, a difference of the interpolation with no simulation in it. A
+parameter without analytic slopes (sensitivity.NotDifferentiable), and every parameter
+under ``Jacobian.DIFFERENCES`` (kept to measure against: bench/diagnose.py), takes forward
+differences of whole simulations, stepped by 5 % of the larger of its scale and value (large
+enough that the adaptive integrator's step-size pattern does not show in the column:
+scipy's own ``diff_step`` is relative to the value, which gave a parameter near 0 a step
+inside the integrator's error).
 The 95 % intervals come from the Gauss-Newton covariance s^2 (J^T J)^-1, inflated by the
 residuals' autocorrelation (N / N_eff with N_eff = N (1 - rho) / (1 + rho), rho the
 lag-one autocorrelation): a residual dominated by slowly varying model error holds fewer
@@ -28,6 +34,7 @@ candidate fits in other processes or on a Dask cluster.
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -36,7 +43,7 @@ import numpy as np
 from scipy.optimize import OptimizeResult, least_squares
 
 from model.comparison.grid import PreparedRun, at_samples
-from model.comparison.prediction import predict
+from model.comparison.prediction import predict, predict_with_sensitivities
 from model.mechanisms import (
     MECHANISM_BY_ID,
     Extension,
@@ -45,6 +52,7 @@ from model.mechanisms import (
     skew_name,
 )
 from model.parameters import ParameterSet
+from model.sensitivity import NotDifferentiable, constant_slopes, perturbed
 
 DIFF_STEP = 0.05
 TOLERANCE = 1e-4
@@ -56,6 +64,18 @@ SCREEN_EVALUATIONS = 6
 FAILED_RESIDUAL = 10.0
 """Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
 Z95 = 1.959964
+SKEW_STEP_S = 1e-5
+"""A sensor skew's difference step (s): a hundredth of the 1 kHz grid's interval, on the
+linear interpolation between grid samples."""
+
+
+class Jacobian(enum.Enum):
+    """How a fit takes the Jacobian of its residuals."""
+
+    SENSITIVITIES = "sensitivities"
+    """Forward sensitivities, one integration per run (model/sensitivity.py)."""
+    DIFFERENCES = "differences"
+    """Forward differences, one simulation per run and parameter (the method before them)."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +89,7 @@ class FitTask:
     predict_runs: tuple[PreparedRun, ...]
     start: Extension = field(default_factory=Extension)
     calibrated: tuple[str, ...] = ()
+    jacobian: Jacobian = Jacobian.SENSITIVITIES
 
 
 @dataclass(frozen=True)
@@ -87,7 +108,7 @@ def fit(task: FitTask) -> FitOutcome:
     """Fit the task's extension and predict every requested run with it."""
     free = [*calibration_parameters(task.nominal, task.calibrated), *fitted_parameters(task.mechanisms, task.train)]
     fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
-    model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed)
+    model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed, task.jacobian)
     if free:
         res = _multi_start_fit(model, free, task.start.values)
         extension = model.extension(res.x)
@@ -158,33 +179,69 @@ def _inside(value: float, p: MechanismParameter) -> float:
 
 
 class _Objective:
-    """Weighted residuals of the training runs for an extension's parameter vector."""
+    """Weighted residuals of the training runs for an extension's parameter vector, and
+    their Jacobian."""
 
     def __init__(self, nominal: ParameterSet, runs: tuple[PreparedRun, ...], mechanisms: tuple[str, ...],
-                 free: list[MechanismParameter], fixed: dict[str, float]):
+                 free: list[MechanismParameter], fixed: dict[str, float], jacobian: Jacobian = Jacobian.SENSITIVITIES):
         self.nominal, self.runs, self.mechanisms, self.free, self.fixed = nominal, runs, mechanisms, free, fixed
         self._cache: dict[tuple, list[dict[str, np.ndarray]]] = {}
         self.block_sizes = [run.index.size for run in runs for _ in run.channels]
+        model_parameters = [i for i, p in enumerate(free) if not p.name.startswith("skew_")]
+        self._exact = _with_sensitivities(nominal, [free[i] for i in model_parameters], runs) \
+            if jacobian is Jacobian.SENSITIVITIES else {}
+        self._differenced = [i for i in model_parameters if free[i].name not in self._exact]
 
     def extension(self, u: np.ndarray) -> Extension:
         return Extension(self.mechanisms, {**self.fixed, **{p.name: float(x * p.scale) for p, x in zip(self.free, u)}})
 
     def jacobian(self, u: np.ndarray, upper: np.ndarray) -> np.ndarray:
-        """Forward differences, each parameter stepped by ``DIFF_STEP`` times the larger of
+        """The residuals' Jacobian in u: the model parameters' columns from the forward
+        sensitivities, the skews' from the prediction's slope in time, the rest by
+        differences (``_differenced``)."""
+        ext = self.extension(u)
+        skews = ext.skews_s()
+        columns = np.zeros((sum(self.block_sizes), u.size))
+        grids, slopes = self._with_slopes(ext.model_overrides())
+        for i, p in enumerate(self.free):
+            if p.name in self._exact:
+                columns[:, i] = -p.scale * self._weighted(skews, slopes[p.name])
+            elif p.name.startswith("skew_"):
+                columns[:, i] = -p.scale * self._skew_column(grids, skews, p.name)
+        if self._differenced:
+            f0 = self.residuals(u)
+            for i in self._differenced:
+                columns[:, i] = self._difference_column(u, i, upper, f0)
+        return np.nan_to_num(columns, nan=0.0, posinf=0.0, neginf=0.0)
+
+    def _difference_column(self, u: np.ndarray, i: int, upper: np.ndarray, f0: np.ndarray) -> np.ndarray:
+        """A forward difference, the parameter stepped by ``DIFF_STEP`` times the larger of
         its scale and its value (back from its upper bound). scipy's ``diff_step`` is
         relative to the value alone: a parameter at or near 0 (a refill preload the
         reference put at its bound, a torque started at 0) got a step of a few pascal or
         less, inside the integrator's error, and a Jacobian column of noise."""
-        f0 = self.residuals(u)
-        columns = []
-        for i in range(u.size):
-            step = DIFF_STEP * max(1.0, abs(float(u[i])))
-            if u[i] + step > upper[i]:
-                step = -step
-            moved = np.array(u, dtype=float)
-            moved[i] += step
-            columns.append((self.residuals(moved) - f0) / step)
-        return np.column_stack(columns)
+        step = DIFF_STEP * max(1.0, abs(float(u[i])))
+        if u[i] + step > upper[i]:
+            step = -step
+        moved = np.array(u, dtype=float)
+        moved[i] += step
+        return (self.residuals(moved) - f0) / step
+
+    def _skew_column(self, grids: list[dict[str, np.ndarray]], skews: dict[str, float], name: str) -> np.ndarray:
+        """d(prediction)/d(skew) of the one channel the skew delays, by a central difference
+        of the interpolation (``SKEW_STEP_S``); zero elsewhere."""
+        up = {c: t + SKEW_STEP_S if skew_name(c) == name else t for c, t in skews.items()}
+        down = {c: t - SKEW_STEP_S if skew_name(c) == name else t for c, t in skews.items()}
+        return (self._weighted(up, grids) - self._weighted(down, grids)) / (2.0 * SKEW_STEP_S)
+
+    def _weighted(self, skews: Mapping[str, float], values: list[dict[str, np.ndarray]]) -> np.ndarray:
+        """Grid values (one dict per run) at the compared samples, delayed by the skews and
+        weighted as the residuals are, stacked in the residuals' order."""
+        blocks = []
+        for run, grid in zip(self.runs, values):
+            at = at_samples(run, grid, skews)
+            blocks += [at[c] * math.sqrt(run.weight(c)) for c in run.channels]
+        return np.concatenate(blocks)
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         ext = self.extension(u)
@@ -205,6 +262,36 @@ class _Objective:
             self._cache.clear()
             self._cache[key] = [_compared(predict(params, run), run) for run in self.runs]
         return self._cache[key]
+
+    def _with_slopes(self, overrides: dict[str, float],
+                     ) -> tuple[list[dict[str, np.ndarray]], dict[str, list[dict[str, np.ndarray]]]]:
+        """Every run's compared channels and, per run, {parameter: {channel: slope}} for the
+        parameters with sensitivities (the channels kept for ``_simulated``: the same
+        integration, bit for bit)."""
+        params = self.nominal.with_values(overrides, origin="diagnosis")
+        names = list(self._exact)
+        scales = [self._exact[n] for n in names]
+        both = [predict_with_sensitivities(params, run, names, scales) for run in self.runs]
+        grids = [grid for grid, _ in both]
+        self._cache.clear()
+        self._cache[tuple(sorted(overrides.items()))] = grids
+        by_name = {n: [slopes[n] for _, slopes in both] for n in names}
+        return grids, by_name
+
+
+def _with_sensitivities(nominal: ParameterSet, free: list[MechanismParameter],
+                        runs: tuple[PreparedRun, ...]) -> dict[str, float]:
+    """{name: scale} of the free model parameters with analytic slopes in every run's
+    conditions (the others raise NotDifferentiable and are differenced)."""
+    out = {}
+    for p in free:
+        try:
+            for run in runs:
+                constant_slopes(perturbed(nominal, [p.name], [p.scale], run.accumulator_l, run.load_ohm))
+        except NotDifferentiable:
+            continue
+        out[p.name] = p.scale
+    return out
 
 
 def _compared(grid: dict[str, np.ndarray], run: PreparedRun) -> dict[str, np.ndarray]:
