@@ -18,20 +18,25 @@ applied to the autonomous system with time as an extra state (so df/dt enters ex
     y_new = y + 3/2 h k1 + 1/2 h k2,       error = 1/2 h (k1 + k2)
 
 Forward sensitivities S = dy/dp (integrate's dc_dp, s, s_out; model/sensitivity.py) follow
-the steps the states take, as the same method applied to S' = J S + f_p with the step's
-own matrix and LU: ROS2 is a W-method, of order two whatever matrix stands in for the
-Jacobian (Verwer et al. 1999, section 2), so the augmented system's block-diagonal matrix
-(the state Jacobian J for every column of S; the time derivative of J S + f_p left out)
-keeps it second order and costs no factorisation of its own:
+the steps the states take, by the same method applied to S' = J(y(t)) S + f_p(y(t)), each
+stage with the matrix of its own point:
 
-    (I - gamma h J) K1 = J S + f_p
-    (I - gamma h J) K2 = J(y + h k1) (S + h K1) + f_p(y + h k1) - 2 K1
+    (I - gamma h J(y)) K1 = J(y) S + f_p(y)
+    (I - gamma h J(y1)) K2 = J(y1) (S + h K1) + f_p(y1) - 2 K1,      y1 = y + h k1
     S_new = S + 3/2 h K1 + 1/2 h K2
 
-f_p = (df/dc) (dc/dp): evaluate()'s slopes of the rates in the constants of SENSITIVE
-(model/system.py) times dc_dp, the constants' slopes in the parameters. The steps' error
-control looks at the states alone, so the states are the same as without sensitivities, bit
-for bit; S at the output times is the cubic Hermite interpolant with the slopes J S + f_p.
+For a constant J this is ROS2 itself; J(y1) - J(y) = O(h) keeps the local error O(h^3)
+(ROS2 is of order two with any matrix in place of the Jacobian: Verwer et al. 1999), and
+the stage's own matrix keeps the stage stable where J changes by orders of magnitude
+within a step (a valve opening, a chamber refilling near vacuum): with the step's matrix
+there, h J(y1) S grew without bound on such steps, which the states' error control does
+not see. The second 6x6 LU costs about a tenth of a microsecond. f_p = (df/dc) (dc/dp):
+evaluate()'s slopes of the rates in the constants of SENSITIVE (model/system.py) times
+dc_dp, the constants' slopes in the parameters. The error control looks at the states
+alone, so the states are those of a run without sensitivities, bit for bit; S at the
+output times is the cubic Hermite interpolant with the slopes J S + f_p. Measured against
+central differences of whole simulations at a tolerance of 1e-9 (tests/test_sensitivity.py),
+S converges with the tolerance: relative errors of 3e-3 at the fits' 1e-5, 4e-6 at 1e-9.
 """
 
 from __future__ import annotations
@@ -199,16 +204,13 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
 
     n_par = 0 if dc_dp is None else dc_dp.shape[1]
     fc = np.empty((N_SENSITIVE, N_STATES))
-    jac1 = np.empty((N_STATES, N_STATES))
     fp = np.empty((N_STATES, n_par))
-    f_stage = np.empty(N_STATES)
-    fp1 = np.empty((N_STATES, n_par))
     r1 = np.empty((N_STATES, n_par))  # J S + f_p at the step's start: K1's right-hand side, S's slope
-    big_k1 = np.empty((N_STATES, n_par))
-    s1 = np.empty((N_STATES, n_par))
-    big_k2 = np.empty((N_STATES, n_par))
-    s_new = np.empty((N_STATES, n_par))
     r_new = np.empty((N_STATES, n_par))
+    s_new = np.empty((N_STATES, n_par))
+    work = (dc_dp, fc, np.empty(N_STATES), np.empty((N_STATES, N_STATES)), np.empty((N_STATES, N_STATES)),
+            np.empty(N_STATES, dtype=np.int64), np.empty((N_STATES, n_par)), np.empty((N_STATES, n_par)),
+            np.empty((N_STATES, n_par)), np.empty((N_STATES, n_par)), s_new, r_new)
 
     t = t0
     x, v, a = _input(t, t0, dt, xs, vs, accs)
@@ -225,11 +227,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
         h = min(h, h_max, t_end - t)
         if t_end - t - h < 1e-12 * dt:
             h = t_end - t
-        for i in range(N_STATES):
-            for j in range(N_STATES):
-                m[i, j] = -GAMMA * h * jac[i, j]
-            m[i, i] += 1.0
-        _lu_factor(m, piv)
+        _factor_step_matrix(jac, h, m, piv)
         for i in range(N_STATES):
             k1[i] = f[i] + GAMMA * h * ft[i]
         _lu_solve(m, piv, k1)
@@ -253,8 +251,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
             else:
                 _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new, fc)
                 _rates_times_slopes(fc, dc_dp, fp)  # f_p at the step's end (no longer needed at its start)
-                _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, jac1, fc, dc_dp, h, fp, jac_new,
-                                  f_stage, fp1, big_k1, s1, big_k2, s_new, r_new)
+                _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, h, fp, jac_new, work)
             stats[0] += 1
             stats[1] += 1
             stats[2] += 1
@@ -268,7 +265,7 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
             if s is not None:
                 _dense_sensitivities(s, r1, s_new, r_new, first, next_out - first, weights, s_out)
                 s[:, :] = s_new
-                r1, r_new = r_new, r1
+                r1[:, :] = r_new
             t = t_step_end
             y[:] = y_new
             f, f_new = f_new, f  # the accepted step's evaluation becomes the present one
@@ -281,12 +278,12 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
 
 
 @jit
-def _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, jac1, fc, dc_dp, h, fp_new, jac_new,
-                      f_stage, fp1, big_k1, s1, big_k2, s_new, r_new) -> None:
+def _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, h, fp_new, jac_new, work) -> None:
     """The accepted step's sensitivities (the module's docstring): S_new from S and r1 =
-    J S + f_p at the step's start, with the step's LU (m, piv) and its stage y1 (at time
-    t + h: x, v, a); r_new = J S_new + f_p at the end (fp_new, jac_new given), the next
-    step's r1 and S's slope there."""
+    J S + f_p at the step's start, with the step's LU (m, piv) for the first stage and
+    the stage's own for the second (y1, at time t + h: x, v, a); r_new = J S_new + f_p at
+    the end (fp_new, jac_new given), the next step's r1 and S's slope there."""
+    dc_dp, fc, f_stage, jac1, m1, piv1, fp1, big_k1, s1, big_k2, s_new, r_new = work
     big_k1[:, :] = r1
     _lu_solve_columns(m, piv, big_k1)
     for i in range(N_STATES):
@@ -298,11 +295,22 @@ def _sensitivity_step(s, r1, m, piv, y1, x, v, a, c, jac1, fc, dc_dp, h, fp_new,
         for k in range(s.shape[1]):
             fp1[i, k] -= 2.0 * big_k1[i, k]
     _jacobian_times(jac1, s1, fp1, big_k2)
-    _lu_solve_columns(m, piv, big_k2)
+    _factor_step_matrix(jac1, h, m1, piv1)
+    _lu_solve_columns(m1, piv1, big_k2)
     for i in range(N_STATES):
         for k in range(s.shape[1]):
             s_new[i, k] = s[i, k] + 1.5 * h * big_k1[i, k] + 0.5 * h * big_k2[i, k]
     _jacobian_times(jac_new, s_new, fp_new, r_new)
+
+
+@jit
+def _factor_step_matrix(jac, h, m, piv) -> None:
+    """m = I - gamma h jac, LU-factored in place (with piv)."""
+    for i in range(N_STATES):
+        for j in range(N_STATES):
+            m[i, j] = -GAMMA * h * jac[i, j]
+        m[i, i] += 1.0
+    _lu_factor(m, piv)
 
 
 @jit

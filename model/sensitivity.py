@@ -113,10 +113,11 @@ def channel_sensitivities(states: np.ndarray, state_slopes: np.ndarray, xs: np.n
     difference's error is the step's, ~1e-6 relative, with no integrator in it)."""
     base = derived_channels(states, xs, vs, c, channels)
     slopes: dict[str, dict[str, np.ndarray]] = {}
-    for k, m in enumerate(moves):
-        offset, constants = (m.up, m.high) if m.up != 0.0 else (m.down, m.low)
-        moved_channels = derived_channels(states + offset * state_slopes[k], xs, vs, constants, channels)
-        slopes[m.name] = {name: (moved_channels[name] - base[name]) / offset for name in channels}
+    with np.errstate(all="ignore"):  # a diverged simulation's samples: the fit gives them no slope
+        for k, m in enumerate(moves):
+            offset, constants = (m.up, m.high) if m.up != 0.0 else (m.down, m.low)
+            moved_channels = derived_channels(states + offset * state_slopes[k], xs, vs, constants, channels)
+            slopes[m.name] = {name: (moved_channels[name] - base[name]) / offset for name in channels}
     return base, slopes
 
 

@@ -144,24 +144,36 @@ def record_through_can(root: Path, hidden: dict[str, float] | None = None, seed:
 
 
 def record_direct(root: Path, hidden: dict[str, float] | None = None, skew_s: dict[str, float] | None = None,
-                  seed: int = 0, duration_s: float = RECORD_S, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L) -> Path:
-    """One run per load x accumulator from rest at the rig's tolerance, straight into run
-    files; returns root."""
+                  seed: int = 0, duration_s: float = RECORD_S, loads_ohm=LOADS_OHM, accumulators_l=ACCUMULATORS_L,
+                  frequencies_hz=(1.0,), open_circuit_amplitudes_m=(), sample_rate_hz: float = SAMPLE_RATE_HZ) -> Path:
+    """One sine run of 25 mm per frequency x load x accumulator, and one open-circuit run
+    at 1 Hz per amplitude (on the smallest accumulator), from rest at the rig's tolerance,
+    straight into run files; returns root."""
     nominal = load_parameters()
     truth = nominal.with_values(hidden or {}, origin="hidden")
     rng = np.random.default_rng(seed)
     root.mkdir(parents=True, exist_ok=True)
-    for acc in accumulators_l:
-        for load in loads_ohm:
-            exp = Experiment("sine", Sine(1.0, 0.025), load, acc, duration_s)
-            sol = simulate(truth, exp, SAMPLE_RATE_HZ, rtol=RIG_RTOL)
-            channels = {c: measure(c, sol.time_s, sol.channels[c], rng, (skew_s or {}).get(c, 0.0)) for c in RECORDED}
-            run_id = f"r{int(load)}_{int(round(acc * 100)):03d}"
-            write_run(root / f"{run_id}.h5", sol.time_s, channels, run_conditions(sol.conditions), kind="sine",
-                      sample_rate_hz=SAMPLE_RATE_HZ, run_id=run_id, campaign_id="hidden",
-                      channel_info=[ChannelInfo.nominal(c) for c in RECORDED],
-                      parameters_toml=nominal.to_toml("nominal parameters (the rig's truth is hidden)"))
+    runs = [(f, 0.025, load, acc) for f in frequencies_hz for acc in accumulators_l for load in loads_ohm]
+    runs += [(1.0, amplitude, None, min(accumulators_l)) for amplitude in open_circuit_amplitudes_m]
+    for frequency, amplitude, load, acc in runs:
+        kind = "sine" if load is not None else "open_circuit"
+        exp = Experiment(kind, Sine(frequency, amplitude), load, acc, duration_s)
+        sol = simulate(truth, exp, sample_rate_hz, rtol=RIG_RTOL)
+        recorded = [c for c in RECORDED if load is not None or c != "current_a"]
+        channels = {c: measure(c, sol.time_s, sol.channels[c], rng, (skew_s or {}).get(c, 0.0)) for c in recorded}
+        run_id = _run_id(frequency, amplitude, load, acc, len(frequencies_hz) > 1)
+        write_run(root / f"{run_id}.h5", sol.time_s, channels, run_conditions(sol.conditions), kind=kind,
+                  sample_rate_hz=sample_rate_hz, run_id=run_id, campaign_id="hidden",
+                  channel_info=[ChannelInfo.nominal(c) for c in recorded],
+                  parameters_toml=nominal.to_toml("nominal parameters (the rig's truth is hidden)"))
     return root
+
+
+def _run_id(frequency: float, amplitude: float, load: float | None, acc: float, by_frequency: bool) -> str:
+    if load is None:
+        return f"oc{int(round(amplitude * 1000)):02d}"
+    run_id = f"r{int(load)}_{int(round(acc * 100)):03d}"
+    return f"{run_id}_{int(round(frequency * 100)):03d}" if by_frequency else run_id
 
 
 def measure(name: str, t: np.ndarray, values: np.ndarray, rng: np.random.Generator, skew_s: float) -> np.ndarray:

@@ -87,8 +87,9 @@ def test_the_channels_slopes_are_the_central_differences_of_whole_simulations(mo
     scale (small enough for the response's curvature, large enough for the integrator's
     error), as the relative L2 error over the compared samples of each channel that moves.
     The sensitivities are integrated at 1e-7: they are not error-controlled (the states'
-    steps are), so they converge with the tolerance (on this rig, which cavitates, the
-    worst channel's error is 4e-2 at the fits' 1e-5, 8e-4 at 1e-7, 5e-6 at 1e-9)."""
+    steps are), so they converge with the tolerance (on this rig, which cavitates, J_t's
+    and the switch-on band's errors on p_cap are 2-3e-3 at the fits' 1e-5, 3e-4 at 1e-7,
+    4e-6 at 1e-9)."""
     run = prepare(_measured_run())
     params = load_parameters().with_values(EXERCISED)
     free = every_fitted_parameter()

@@ -208,11 +208,12 @@ class _Objective:
                 columns[:, i] = -p.scale * self._weighted(skews, slopes[p.name])
             elif p.name.startswith("skew_"):
                 columns[:, i] = -p.scale * self._skew_column(grids, skews, p.name)
-        if self._differenced:
-            f0 = self.residuals(u)
-            for i in self._differenced:
-                columns[:, i] = self._difference_column(u, i, upper, f0)
-        return np.nan_to_num(columns, nan=0.0, posinf=0.0, neginf=0.0)
+        f0 = self.residuals(u)
+        for i in self._differenced:
+            columns[:, i] = self._difference_column(u, i, upper, f0)
+        columns[np.abs(f0) >= FAILED_RESIDUAL] = 0.0  # a failed simulation's samples: no slope
+        columns[~np.all(np.isfinite(columns), axis=1)] = 0.0
+        return columns
 
     def _difference_column(self, u: np.ndarray, i: int, upper: np.ndarray, f0: np.ndarray) -> np.ndarray:
         """A forward difference, the parameter stepped by ``DIFF_STEP`` times the larger of
