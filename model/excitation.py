@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model.compiled import jit
+from model.compiled import jit, jit_sums
 from model.differentiate import DEFAULT_CUTOFF_HZ, smooth_derivatives
 
 
@@ -121,17 +121,64 @@ class RoadProfile:
         return 2.0 * math.pi * n * self.speed_m_s, amp, phase
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x = sum_j A_j cos(w_j t + phi_j), v = dx/dt, a = dv/dt, by _sample_harmonics."""
         w, amp, phase = self._harmonics()
-        x = np.zeros_like(t, dtype=float)
-        v = np.zeros_like(x)
-        a = np.zeros_like(x)
-        for wi, ai, pi in zip(w, amp, phase):
-            arg = wi * t + pi
-            c, s = np.cos(arg), np.sin(arg)
-            x += ai * c
-            v -= ai * wi * s
-            a -= ai * wi * wi * c
+        t = np.asarray(t, dtype=float)
+        x, v, a = np.empty(t.shape), np.empty(t.shape), np.empty(t.shape)
+        _sample_harmonics(np.ascontiguousarray(t).reshape(-1), w, amp, phase, x.reshape(-1), v.reshape(-1),
+                          a.reshape(-1))
         return x, v, a
+
+
+ROTATED_SAMPLES = 512
+"""Samples per run of the phasor recurrence: each run starts from phasors taken exactly
+(a cosine and a sine per harmonic), so its round-off grows over this many rotations at
+most (about 1e-13 of the amplitude) and never accumulates along the run."""
+
+
+@jit_sums
+def _sample_harmonics(t, w, amp, phase, x, v, a) -> None:
+    """sum_j A_j cos(w_j t + phi_j) and its two derivatives at each t, in runs of
+    ROTATED_SAMPLES: each harmonic's phasor exp(i(w_j t + phi_j)) is taken exactly at a
+    run's first sample, then rotated by exp(i w_j h) from sample to sample, h the run's
+    step (one complex product per harmonic and sample in place of a cosine and a sine,
+    and the products vectorise across harmonics). A run whose times are not a uniform
+    grid to within their own round-off (or a time step of 1e-9 h) takes every phasor
+    exactly at every sample: the direct sum, the same values."""
+    zr, zi = np.empty(w.size), np.empty(w.size)
+    cr, ci = np.empty(w.size), np.empty(w.size)
+    amp_w, amp_w2 = amp * w, amp * w * w
+    for first in range(0, t.size, ROTATED_SAMPLES):
+        end = min(first + ROTATED_SAMPLES, t.size)
+        h = (t[end - 1] - t[first]) / max(end - 1 - first, 1)
+        uniform = _is_uniform(t, first, end, h)
+        for j in range(w.size):
+            cr[j], ci[j] = math.cos(w[j] * h), math.sin(w[j] * h)
+        for k in range(first, end):
+            if k == first or not uniform:
+                for j in range(w.size):
+                    arg = w[j] * t[k] + phase[j]
+                    zr[j], zi[j] = math.cos(arg), math.sin(arg)
+            else:
+                for j in range(w.size):
+                    zr[j], zi[j] = zr[j] * cr[j] - zi[j] * ci[j], zr[j] * ci[j] + zi[j] * cr[j]
+            sx = sv = sa = 0.0
+            for j in range(w.size):
+                sx += amp[j] * zr[j]
+                sv -= amp_w[j] * zi[j]
+                sa -= amp_w2[j] * zr[j]
+            x[k], v[k], a[k] = sx, sv, sa
+
+
+@jit_sums
+def _is_uniform(t, first, end, h):
+    """Whether t[first:end] is first + (k - first) h to within 16 ulps of its times or
+    1e-9 h, whichever is larger."""
+    tolerance = max(1e-9 * abs(h), 16.0 * np.finfo(np.float64).eps * max(abs(t[first]), abs(t[end - 1])))
+    for k in range(first, end):
+        if abs(t[k] - (t[first] + (k - first) * h)) > tolerance:
+            return False
+    return True
 
 
 @dataclass(frozen=True)
