@@ -18,13 +18,35 @@ def summary_window(time_s: np.ndarray, period_s: float | None, cycles: int = SUM
     """The samples of time_s a summary covers: its last whole cycles (all cycles after
     the first half of the run if fewer, the whole run if shorter than a cycle); for a
     non-periodic run, its second half."""
-    n = time_s.size
+    return window_of(time_s.size, _sample_rate_hz(time_s), period_s, cycles)
+
+
+def window_of(n: int, sample_rate_hz: float, period_s: float | None, cycles: int = SUMMARY_CYCLES) -> slice:
+    """summary_window() of a run of n samples at sample_rate_hz (a run streamed block by
+    block has no time axis to give: model/streaming.py)."""
     if not period_s:
         return slice(n // 2, n)
-    per = period_s * _sample_rate_hz(time_s)
+    per = period_s * sample_rate_hz
     whole = int(math.floor((n - 1) / per + 1e-9))
     use = max(1, min(cycles, whole // 2 if whole >= 2 else whole))
     return slice(max(0, n - 1 - int(round(use * per))), n)
+
+
+def cycle_slices(n: int, sample_rate_hz: float, period_s: float | None) -> list[slice]:
+    """The samples of each whole cycle of a run of n samples, its first and last
+    samples those of the cycle's ends (none for a non-periodic run)."""
+    if not period_s:
+        return []
+    per = period_s * sample_rate_hz
+    whole = int(math.floor((n - 1) / per + 1e-9))
+    return [slice(int(round(k * per)), int(round((k + 1) * per)) + 1) for k in range(whole)]
+
+
+def axis_rate_hz(n: int, sample_rate_hz: float) -> float:
+    """The sample rate Solution.sample_rate_hz reads off simulate()'s time axis of n
+    samples, (n - 1) / t[-1] with t[-1] = (n - 1) / sample_rate_hz: sample_rate_hz to
+    within its round-off, the same bits as the in-memory run's."""
+    return (n - 1) / ((n - 1) / sample_rate_hz)
 
 
 def _sample_rate_hz(time_s: np.ndarray) -> float:
@@ -59,12 +81,8 @@ class Solution:
 
     def cycles(self) -> list[dict]:
         """Per-cycle summaries of every whole cycle (periodic runs)."""
-        if not self.period_s:
-            return []
-        per = self.period_s * self.sample_rate_hz
-        whole = int(math.floor((self.time_s.size - 1) / per + 1e-9))
-        return [dict(cycle=k + 1, **self._cycle_metrics(slice(int(round(k * per)), int(round((k + 1) * per)) + 1)))
-                for k in range(whole)]
+        return [dict(cycle=k + 1, **self._cycle_metrics(sl))
+                for k, sl in enumerate(cycle_slices(self.time_s.size, self.sample_rate_hz, self.period_s))]
 
     def summary(self, cycles: int = SUMMARY_CYCLES) -> dict:
         """Means and peaks over the last whole cycles, with the energy audit: from the
@@ -93,26 +111,36 @@ class Solution:
         from the channels)."""
         sl = slice(sums.start, self.time_s.size)
         ch = {k: v[sl] for k, v in self.channels.items()}
-        works = sums.integrals()
-        maxima, minima = sums.maxima(), sums.minima()
-        out = _from_integrals(works, maxima, minima, self.time_s[-1] - self.time_s[sl.start])
-        stored = energy.stored_energy_change(ch, self.constants, self.j_t, self.l_in, sums.chambers_j())
-        out["energy_audit"] = energy.balance(works, stored)
-        return out
+        return metrics_from_sums(sums, ch, self.constants, self.j_t, self.l_in, self.time_s[-1] - self.time_s[sl.start])
 
     def _cycle_metrics(self, sl: slice) -> dict:
         """Means and peaks over the samples sl, from the channels."""
         ch = {k: v[sl] for k, v in self.channels.items()}
         t = self.time_s[sl]
-        v = ch["velocity_m_s"]
-        swept = np.where(v > 0, self.constants.a_cap * v, -self.constants.a_rod * v)
-        works = energy.integrals({**{name: ch[name] for name in MEANS}, SWEPT: swept}, t)
+        works = energy.integrals({**{name: ch[name] for name in MEANS}, SWEPT: swept_flow(ch["velocity_m_s"], self.constants)}, t)
         maxima = {name: float(ch[name].max()) for name in MAXIMA}
         minima = {name: float(ch[name].min()) for name in MINIMA}
-        return _from_integrals(works, maxima, minima, t[-1] - t[0])
+        return from_integrals(works, maxima, minima, t[-1] - t[0])
 
 
-def _from_integrals(works: dict[str, float], maxima: dict[str, float], minima: dict[str, float], duration_s: float) -> dict:
+def swept_flow(velocity_m_s: np.ndarray, c: Constants) -> np.ndarray:
+    """The flow the piston sweeps, A_cap v in compression and -A_rod v in extension (m3/s)."""
+    return np.where(velocity_m_s > 0, c.a_cap * velocity_m_s, -c.a_rod * velocity_m_s)
+
+
+def metrics_from_sums(sums: WindowSums, ends: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float,
+                      duration_s: float) -> dict:
+    """The summary of sums' window, of duration_s, from its sums, the energy audit
+    closed with the stored energies' change between the first and last samples of ends
+    (channels speed_rad_s, current_a, p_gas_pa and p_acc_pa, at least)."""
+    works = sums.integrals()
+    out = from_integrals(works, sums.maxima(), sums.minima(), duration_s)
+    stored = energy.stored_energy_change(ends, c, j_t, l_in, sums.chambers_j())
+    out["energy_audit"] = energy.balance(works, stored)
+    return out
+
+
+def from_integrals(works: dict[str, float], maxima: dict[str, float], minima: dict[str, float], duration_s: float) -> dict:
     """The summary's means and peaks from the integrals of the MEANS channels and SWEPT
     over a window of duration_s (numpy's: a window of one sample gives NaN means, not an
     error) and the MAXIMA's maxima and the MINIMA's minima there."""

@@ -61,16 +61,19 @@ N_VALUES = _MIN_AT + len(MINIMA)
 class WindowSums:
     """The summary's sums over the samples start.. of a run at time_s, zero until
     derive_block fills them (Simulator.run_from_present(..., sums=)). The integrals
-    are twice the trapezoid rule's sum, halved when read."""
+    are twice the trapezoid rule's sum, halved when read.
 
-    def __init__(self, time_s: np.ndarray, start: int) -> None:
+    values, if given, are the sums so far of the blocks before, which these add to (a
+    run streamed block by block, model/streaming.py: time_s is then one block's, starting
+    with the last sample of the block before, so that each of the trapezoid's intervals
+    lies in one block and the blocks' sums add up to the run's)."""
+
+    def __init__(self, time_s: np.ndarray, start: int, values: np.ndarray | None = None) -> None:
         self.time_s = np.ascontiguousarray(time_s, dtype=float)
         if not 0 <= start < self.time_s.size:
             raise ValueError(f"the window's start {start} is not a sample of the {self.time_s.size} given")
         self.start = start
-        self.values = np.zeros(N_VALUES)
-        self.values[_MAX_AT:_MIN_AT] = -np.inf
-        self.values[_MIN_AT:] = np.inf
+        self.values = empty_values() if values is None else values
 
     def integrals(self) -> dict[str, float]:
         """The trapezoid integral of each INTEGRATED channel and of SWEPT over the window."""
@@ -96,6 +99,14 @@ class WindowSums:
             bulk_modulus.effective_array(states[state, self.start:], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,
                                          out=row)
         return np.uint64(self.start), self.time_s, log_pressures, moduli, self.values
+
+
+def empty_values() -> np.ndarray:
+    """WindowSums.values before any sample: zero sums, peaks -inf and +inf."""
+    values = np.zeros(N_VALUES)
+    values[_MAX_AT:_MIN_AT] = -np.inf
+    values[_MIN_AT:] = np.inf
+    return values
 
 
 def chamber_log_pressures(states: np.ndarray, sums: WindowSums | None) -> np.ndarray:

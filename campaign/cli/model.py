@@ -15,6 +15,7 @@ if TYPE_CHECKING:
 
     from model import Experiment
     from model.parameters import ParameterSet
+    from model.streaming import StreamedRun
 
 KINDS = ("sine", "open_circuit", "offline_generator", "road")
 """The run kinds, spelled as in run files, campaign files and JSON."""
@@ -161,26 +162,35 @@ def simulate_command(
                                          drive_speed_rpm, duration_s, road_class, vehicle_speed_m_s, seed)
     except ValueError as exc:
         fail(str(exc))
-    from model import simulate
-
     if out is not None:
         from daq.atomic import run_file_bytes
         from daq.channels import CHANNEL_NAMES
 
         require_free_space(out.parent, run_file_bytes(duration_s * sample_rate_hz, len(CHANNEL_NAMES)))
-    solution = simulate(parameter_set, experiment, sample_rate_hz)
-    summary = solution.summary()
-    console.print(summary_table(summary, f"{experiment.kind}: {_describe(solution.conditions)}"))
+    run = _simulate_streamed(parameter_set, experiment, sample_rate_hz, out)
+    summary = run.summary
+    console.print(summary_table(summary, f"{experiment.kind}: {_describe(run.conditions)}"))
     if experiment.kind != "offline_generator":
         console.print(losses_table(summary["energy_audit"]))
     if json_out is not None:
-        write_json(json_out, {"conditions": solution.conditions, **summary,
-                              "cycles": solution.cycles(), "solver": solution.stats})
+        write_json(json_out, {"conditions": run.conditions, **summary, "cycles": run.cycles, "solver": run.stats})
     if out is not None:
-        from campaign.execution.simulated_run import write_solution
+        console.print(f"run written to {out}", markup=False)
 
-        path = write_solution(out, solution, parameter_set)
-        console.print(f"run written to {path}", markup=False)
+
+def _simulate_streamed(params: ParameterSet, experiment: Experiment, sample_rate_hz: float,
+                       out: Path | None) -> StreamedRun:
+    """The run block by block (model/streaming.py: memory bounded whatever its duration),
+    each block into the run file at out as it comes, if given."""
+    from model.solver import conditions_of
+    from model.streaming import simulate_streamed
+
+    if out is None:
+        return simulate_streamed(params, experiment, lambda channels: None, sample_rate_hz)
+    from campaign.execution.simulated_run import RunFileStream
+
+    with RunFileStream(out, params, conditions_of(experiment), sample_rate_hz) as stream:
+        return simulate_streamed(params, experiment, stream, sample_rate_hz)
 
 
 def _describe(conditions: dict) -> str:
