@@ -159,15 +159,36 @@ def _sample_harmonics(t, w, amp, phase, x, v, a) -> None:
                 for j in range(w.size):
                     arg = w[j] * t[k] + phase[j]
                     zr[j], zi[j] = math.cos(arg), math.sin(arg)
+                x[k], v[k], a[k] = _sum_harmonics(zr, zi, amp, amp_w, amp_w2)
             else:
-                for j in range(w.size):
-                    zr[j], zi[j] = zr[j] * cr[j] - zi[j] * ci[j], zr[j] * ci[j] + zi[j] * cr[j]
-            sx = sv = sa = 0.0
-            for j in range(w.size):
-                sx += amp[j] * zr[j]
-                sv -= amp_w[j] * zi[j]
-                sa -= amp_w2[j] * zr[j]
-            x[k], v[k], a[k] = sx, sv, sa
+                x[k], v[k], a[k] = _rotate_and_sum(zr, zi, cr, ci, amp, amp_w, amp_w2)
+
+
+@jit_sums
+def _sum_harmonics(zr, zi, amp, amp_w, amp_w2):
+    """sum_j A_j cos, -sum_j A_j w_j sin and -sum_j A_j w_j^2 cos of the phasors zr + i zi."""
+    sx = sv = sa = 0.0
+    for j in range(zr.size):
+        sx += amp[j] * zr[j]
+        sv -= amp_w[j] * zi[j]
+        sa -= amp_w2[j] * zr[j]
+    return sx, sv, sa
+
+
+@jit_sums
+def _rotate_and_sum(zr, zi, cr, ci, amp, amp_w, amp_w2):
+    """The phasors zr + i zi rotated by cr + i ci in place, then _sum_harmonics of them, in
+    one loop over the harmonics (their arrays read once, which the compiler vectorises)."""
+    sx = sv = sa = 0.0
+    for j in range(zr.size):
+        re, im = zr[j], zi[j]
+        re_new = re * cr[j] - im * ci[j]
+        im_new = re * ci[j] + im * cr[j]
+        zr[j], zi[j] = re_new, im_new
+        sx += amp[j] * re_new
+        sv -= amp_w[j] * im_new
+        sa -= amp_w2[j] * re_new
+    return sx, sv, sa
 
 
 @jit_sums
