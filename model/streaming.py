@@ -94,8 +94,9 @@ def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Cal
         sums = WindowSums(t, max(0, window.start - first), values) if end > window.start else None
         channels = sim.run_from_present(x, v, a, sums).channels
         cycles.add(first, t, channels, sim.constants)
-        for k in {window.start, n - 1} & set(range(first, end)):
-            ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
+        for k in (window.start, n - 1):
+            if first <= k < end:
+                ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
         consume(channels if first == 0 else {name: series[1:] for name, series in channels.items()})
         carried = (x[-1:], v[-1:], a[-1:])
         first = end - 1
