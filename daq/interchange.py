@@ -25,6 +25,7 @@ from __future__ import annotations
 import csv
 import difflib
 import fcntl
+import io
 import json
 import math
 import os
@@ -34,7 +35,7 @@ import tempfile
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeGuard, cast
@@ -291,8 +292,10 @@ class DataFormat(Protocol):
 
     def write(self, path: Path, time_s: np.ndarray, channels: Mapping[str, np.ndarray], run: RunFile) -> None: ...
 
-    def read(self, path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """time_s and contract channels; InterchangeError names the file and row or column."""
+    def read(self, path: Path, *, keep_unterminated: bool = False) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """time_s and contract channels; InterchangeError names the file and row or column.
+        keep_unterminated: keep a text file's last line that has no line end (possibly cut
+        mid-number by an interrupted copy; left out by default, `unterminated_line`)."""
 
 
 class CsvFormat:
@@ -302,16 +305,37 @@ class CsvFormat:
         frame = pd.DataFrame({"time_s": time_s, **channels})
         frame.to_csv(path, index=False, na_rep="nan")
 
-    def read(self, path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def read(self, path: Path, *, keep_unterminated: bool = False) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         header = _csv_header(path)
         if not header or header[0].strip().lower() != "time_s":
             first = header[0] if header else ""
             raise InterchangeError([f"{path}: the first column must be time_s (found {first!r}); put the time in seconds first"])
         names = channel_names(header[1:], str(path))
-        values = _csv_values(path, ["time_s", *names])
+        cut = 0 if keep_unterminated else unterminated_line(path)
+        values = _csv_values(path, ["time_s", *names], _without_last_line(path) if cut else path)
         if len(values) == 0:
-            raise InterchangeError([f"{path}: no data rows under the header"])
+            raise InterchangeError([f"{path}: no data rows under the header"
+                                    + (f" (line {cut}, {UNTERMINATED})" if cut else "")])
         return values[:, 0], {name: values[:, i + 1] for i, name in enumerate(names)}
+
+
+UNTERMINATED = "which has no line end and may be cut, is left out; --keep-unterminated-row keeps it"
+
+
+def unterminated_line(path: Path) -> int:
+    """The number of a CSV's last line if the file does not end with a line end (a copy
+    interrupted mid-row leaves such a line, its last number possibly cut short), else 0.
+    A header alone (line 1) does not count: it holds no samples."""
+    with open(path, "rb") as file:
+        file.seek(0, os.SEEK_END)
+        if file.tell() == 0:
+            return 0
+        file.seek(-1, os.SEEK_END)
+        if file.read(1) in b"\r\n":
+            return 0
+        file.seek(0)
+        line = sum(chunk.count(b"\n") for chunk in iter(lambda: file.read(1 << 20), b"")) + 1
+    return line if line > 1 else 0
 
 
 def _csv_header(path: Path) -> list[str]:
@@ -319,14 +343,22 @@ def _csv_header(path: Path) -> list[str]:
         return next(csv.reader(file), [])
 
 
-def _csv_values(path: Path, names: list[str]) -> np.ndarray:
-    """The numbers under the header; an error names the first bad cell's row and column."""
+def _without_last_line(path: Path) -> io.BytesIO:
+    data = path.read_bytes()
+    return io.BytesIO(data[: data.rfind(b"\n") + 1])
+
+
+def _csv_values(path: Path, names: list[str], source: Path | io.BytesIO) -> np.ndarray:
+    """The numbers under the header in `source` (the file at `path`, or a part of it); an
+    error names the first bad cell's row and column."""
     try:
-        frame = pd.read_csv(path, dtype=np.float64, keep_default_na=False, na_values=NAN_TEXTS, encoding="utf-8-sig")
+        frame = pd.read_csv(source, dtype=np.float64, keep_default_na=False, na_values=NAN_TEXTS, encoding="utf-8-sig")
     except pd.errors.ParserError as exc:
         raise InterchangeError([f"{path}: {exc}; give every row as many fields as the header"]) from None
     except ValueError:
-        raise InterchangeError([_first_bad_cell(path, names)]) from None
+        if isinstance(source, io.BytesIO):
+            source.seek(0)
+        raise InterchangeError([_first_bad_cell(path, names, source)]) from None
     values = frame.to_numpy()
     not_finite = np.isinf(values)
     not_finite[:, 0] |= np.isnan(values[:, 0])
@@ -336,8 +368,8 @@ def _csv_values(path: Path, names: list[str]) -> np.ndarray:
     return values
 
 
-def _first_bad_cell(path: Path, names: list[str]) -> str:
-    text = pd.read_csv(path, dtype=str, keep_default_na=False, encoding="utf-8-sig")
+def _first_bad_cell(path: Path, names: list[str], source: Path | io.BytesIO) -> str:
+    text = pd.read_csv(source, dtype=str, keep_default_na=False, encoding="utf-8-sig")
     for column, name in enumerate(names):
         cells = text.iloc[:, column]
         bad = np.flatnonzero(pd.to_numeric(cells, errors="coerce").isna() & ~cells.isin(NAN_TEXTS))
@@ -383,7 +415,7 @@ class Mf4Format:
         mdf.append(signals, comment=f"regen run {run.run_id}")
         mdf.save(path, overwrite=False)
 
-    def read(self, path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def read(self, path: Path, *, keep_unterminated: bool = False) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         from asammdf import MDF
 
         try:
@@ -415,6 +447,7 @@ class _Source:
 
     json_path: Path
     data_path: Path
+    keep_unterminated: bool = False
 
     @property
     def format(self) -> DataFormat:
@@ -442,8 +475,17 @@ def _sources(source_dir: Path) -> tuple[list[_Source], list[str]]:
     return sources, problems
 
 
+@dataclass(frozen=True)
+class Imported:
+    """What an import wrote: the run files, and one sentence per row it left out."""
+
+    paths: list[Path]
+    left_out: list[str]
+
+
 def _load(source: _Source) -> tuple[RunMeta, np.ndarray, dict[str, np.ndarray]]:
-    """A run's checked conditions and samples; InterchangeError lists what is wrong."""
+    """A run's checked conditions and samples; InterchangeError lists what is wrong. A
+    CSV's unterminated last line left out is said in the run's notes."""
     try:
         raw = json.loads(source.json_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
@@ -452,9 +494,13 @@ def _load(source: _Source) -> tuple[RunMeta, np.ndarray, dict[str, np.ndarray]]:
         raise InterchangeError([_not_utf8(source.json_path, exc)]) from None
     meta = parse_meta(raw, str(source.json_path), source.json_path.stem)
     try:
-        time_s, channels = source.format.read(source.data_path)
+        time_s, channels = source.format.read(source.data_path, keep_unterminated=source.keep_unterminated)
     except UnicodeDecodeError as exc:
         raise InterchangeError([_not_utf8(source.data_path, exc)]) from None
+    if line := _cut_line(source):
+        left_out = (f"imported without line {line} of {source.data_path.name}, which has no line end "
+                    "(a copy cut short?)")
+        meta = replace(meta, notes="; ".join(filter(None, (meta.notes, left_out))))
     if problems := implausible_samples(channels, str(source.data_path)):
         raise InterchangeError(problems)
     try:
@@ -465,20 +511,30 @@ def _load(source: _Source) -> tuple[RunMeta, np.ndarray, dict[str, np.ndarray]]:
     return meta, time_s, channels
 
 
+def _cut_line(source: _Source) -> int:
+    """The number of a CSV's last line left out for want of a line end, or 0."""
+    if source.keep_unterminated or source.format.suffix != ".csv":
+        return 0
+    return unterminated_line(source.data_path)
+
+
 def _not_utf8(path: Path, exc: UnicodeDecodeError) -> str:
     return f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8"
 
 
-def import_runs(source_dir: str | os.PathLike, archive_dir: str | os.PathLike) -> list[Path]:
+def import_runs(source_dir: str | os.PathLike, archive_dir: str | os.PathLike, *,
+                keep_unterminated: bool = False) -> Imported:
     """Convert every run of a folder into run files in an archive folder; all or none.
 
-    A run's campaign id is its JSON's campaign_id, else the archive folder's name.
-    Returns the run files written.
+    A run's campaign id is its JSON's campaign_id, else the archive folder's name. A CSV
+    whose last line has no line end (possibly cut mid-number) is imported without that
+    row, said in `Imported.left_out` and in the run's notes, unless keep_unterminated.
     """
     source_dir, archive_dir = Path(source_dir), Path(archive_dir)
     if not source_dir.is_dir():
         raise InterchangeError([f"{source_dir}: not a folder; give the folder holding NAME.csv + NAME.json runs"])
     sources, problems = _sources(source_dir)
+    sources = [replace(s, keep_unterminated=keep_unterminated) for s in sources]
     run_ids: dict[str, Path] = {}
     needed_bytes = 0.0
     for source in sources:
@@ -496,7 +552,11 @@ def import_runs(source_dir: str | os.PathLike, archive_dir: str | os.PathLike) -
     archive_dir.mkdir(parents=True, exist_ok=True)
     with _staging(archive_dir) as staging:
         staged = [_write_imported(source, staging, archive_dir.resolve().name) for source in sources]
-        return [_publish(path, archive_dir) for path in staged]
+        paths = [_publish(path, archive_dir) for path in staged]
+    left_out = [f"{source.data_path}: line {line} has no line end (a copy cut short?); its row was left out. "
+                f"Check the file, or import again with --keep-unterminated-row to keep it"
+                for source in sources if (line := _cut_line(source))]
+    return Imported(paths, left_out)
 
 
 def _collisions(run_id: str, json_path: Path, seen: dict[str, Path], archive_dir: Path) -> list[str]:

@@ -156,13 +156,20 @@ def _parse_entry(name: str, entry: object, origin: str) -> Parameter:
             raise ParameterError(f"{origin}: {name} is missing its {required!r}; add {required} = ...")
     return Parameter(
         name=name,
-        value=_as_float(entry["value"], name, origin),
+        value=_field_number(entry, "value", name, origin),
         unit=str(entry["unit"]),
         source=str(entry.get("source", "")),
         status=str(entry.get("status", "")),
-        min=None if "min" not in entry else float(entry["min"]),
-        max=None if "max" not in entry else float(entry["max"]),
+        min=None if "min" not in entry else _field_number(entry, "min", name, origin),
+        max=None if "max" not in entry else _field_number(entry, "max", name, origin),
     )
+
+
+def _field_number(entry: Mapping[str, object], field: str, name: str, origin: str) -> float:
+    """A numeric field of a parameter's table (value, min, max); ParameterError names the
+    file, the parameter and the field."""
+    fix = f"write it as a number, e.g. {field} = 0.5" + ("" if field == "value" else f", or leave {field} out")
+    return _as_float(entry[field], f"{name}'s {field}", origin, fix)
 
 
 def _known(name: str, schema: Mapping[str, Parameter], origin: str) -> Parameter:
@@ -173,13 +180,15 @@ def _known(name: str, schema: Mapping[str, Parameter], origin: str) -> Parameter
     raise ParameterError(f"{origin}: unknown parameter {name!r}; {hint}")
 
 
-def _as_float(value: object, name: str, origin: str) -> float:
+def _as_float(value: object, name: str, origin: str, fix: str = "") -> float:
+    """`value` as a float; ParameterError naming `name` and the fix (default: the --set form)."""
+    fix = fix or f"write e.g. {name}=0.5"
     if isinstance(value, bool):
-        raise ParameterError(f"{origin}: {name} must be a number, not {value!r}")
+        raise ParameterError(f"{origin}: {name} must be a number, not {value!r}; {fix}")
     try:
         return float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ParameterError(f"{origin}: {name} = {value!r} is not a number; write e.g. {name}=0.5") from None
+        raise ParameterError(f"{origin}: {name} = {value!r} is not a number; {fix}") from None
 
 
 def _toml_string(text: str) -> str:

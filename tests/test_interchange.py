@@ -116,7 +116,7 @@ def test_csv_export_is_the_interchange_form(tmp_path):
 def test_names_match_case_insensitively_and_missing_rows_are_gaps(tmp_path):
     write_source(tmp_path / "in", "bench 1", "Time_S,P_MOTOR_PA,Speed_Rad_S\n0,1,10\n0.001,nan,11\n0.004,3,12\n",
                  {**SINE_META, "run_id": "bench1", "started_utc": "2016-03-01T11:15:00+01:00", "notes": "lab B"})
-    [path] = import_runs(tmp_path / "in", tmp_path / "arch")
+    [path] = import_runs(tmp_path / "in", tmp_path / "arch").paths
     run = RunFile(path)
     assert path == tmp_path / "arch" / "bench1.h5"
     assert (run.run_id, run.campaign_id, run.started_utc, run.notes) == ("bench1", "arch", "2016-03-01T10:15:00.000000Z", "lab B")

@@ -44,6 +44,9 @@ def import_command(
                                       help="Archive folder to write the run files into (created if missing).")],
     json_out: Annotated[Path | None, typer.Option(
         "--json", metavar="FILE", help="Write the imported runs (run_id, path, samples, gaps) as JSON (- = stdout).")] = None,
+    keep_unterminated_row: Annotated[bool, typer.Option(
+        "--keep-unterminated-row", help="Keep a CSV's last row even where the file does not end with a line end "
+        "(by default that row, possibly cut mid-number by an interrupted copy, is left out and named).")] = False,
 ) -> None:
     """Convert runs recorded by other DAQ software into run files; all of them or none."""
     from daq.interchange import InterchangeError, import_runs
@@ -52,14 +55,16 @@ def import_command(
     check_output_folder(out)
     json_to_stdout(json_out)
     try:
-        paths = import_runs(source, out)
+        result = import_runs(source, out, keep_unterminated=keep_unterminated_row)
     except InterchangeError as exc:
         fail_all(exc.problems, "imported")
     except OSError as exc:
         fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "imported",
                  ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
+    for sentence in result.left_out:
+        typer.echo(f"warning: {sentence}", err=True)
     imported = []
-    for path in paths:
+    for path in result.paths:
         run = RunFile(path)
         gaps = run.gaps()
         missing = int(gaps["count"].sum())
@@ -69,7 +74,8 @@ def import_command(
         imported.append({"run_id": run.run_id, "path": str(path), "n_samples": run.n_samples,
                          "sample_rate_hz": run.sample_rate_hz, "n_gaps": len(gaps), "missing_samples": missing})
     if json_out is not None:
-        write_json(json_out, {"source": str(source), "archive": str(out), "imported": imported})
+        write_json(json_out, {"source": str(source), "archive": str(out), "imported": imported,
+                              "left_out": result.left_out})
 
 
 def export_command(

@@ -132,6 +132,7 @@ def run_command(
         fail("--yes answers manual steps for the simulated rig only; at the real rig the operator confirms each", ExitCode.BAD_INPUT)
     check_output_folder(out)
     configure_logging(log_level)
+    resume = resume and not _nothing_to_resume(out)
     folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
@@ -181,6 +182,17 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
         started = (out / "journal.jsonl").exists()
         again = f"Continue with: regen run {file} --out {out} --resume" if started else "Nothing was recorded"
         fail(f"{no_space_message(exc)}. {again}", ExitCode.NO_SPACE)
+
+
+def _nothing_to_resume(out: Path) -> bool:
+    """A --resume into a folder where nothing was recorded starts the campaign, and says so."""
+    from campaign.execution.folder import nothing_recorded
+
+    if not nothing_recorded(out):
+        return False
+    console.print(f"nothing was recorded in {out}: starting the campaign there (--resume has nothing to continue)",
+                  markup=False)
+    return True
 
 
 def _plan_runs(campaign):

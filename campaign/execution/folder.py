@@ -156,6 +156,13 @@ def _plan_shape_problem(plan: object) -> str:
     return ""
 
 
+def nothing_recorded(root: str | Path) -> bool:
+    """True where `root` is missing or an empty folder (a run refused before it wrote
+    anything, for lack of disk space say): a ``--resume`` there has nothing to continue."""
+    root = Path(root)
+    return not root.exists() or (root.is_dir() and not any(root.iterdir()))
+
+
 def check_empty(root: str | Path) -> None:
     """ArchiveError unless `root` is missing or an empty folder: a new archive goes there."""
     root = Path(root)

@@ -247,6 +247,18 @@ def _etav_no_speed(tmp: Path) -> list[str]:
     return ["etav", str(root)]
 
 
+def _resume_nothing_recorded(tmp: Path) -> list[str]:
+    """The folder a run refused for lack of disk space never made."""
+    return ["run", str(RESUME), "--out", str(tmp / "never-made"), "--resume", "--yes"]
+
+
+def _import_cut_last_line(tmp: Path) -> list[str]:
+    """A copy interrupted mid-number: the last line has no line end."""
+    source = interchange_source(tmp)
+    (source / "run1.csv").write_text("time_s,displacement_m\n0,0.001\n0.001,0.002\n0.002,0.00")
+    return ["import", str(source), "--out", str(tmp / "archive")]
+
+
 def _debug_flag(tmp: Path) -> list[str]:
     return ["--debug", "plan", str(tmp / "missing.toml")]
 
@@ -268,6 +280,8 @@ CASES = (
     Case("journal-line-missing-key", "journal", _journal_missing_key, 2, ("journal.jsonl:1", "lacks attempt")),
     Case("plan-json-truncated", "journal", _plan_truncated, 2, ("plan.json is damaged", "regen plan")),
     Case("plan-json-emptied-resume", "journal", _plan_emptied, 2, ("plan.json is damaged",)),
+    Case("resume-nothing-recorded", "journal", _resume_nothing_recorded, 0,
+         ("nothing was recorded in", "starting the campaign", "archive complete")),
     # full disk: a clear message, exit 5, before h5py can crash
     Case("import-full-disk", "disk", _import_full_disk, 5, ("no space left on the archive's disk",), default=True,
          needs="mount"),
@@ -290,6 +304,8 @@ CASES = (
     Case("params-not-utf8", "traceback", _params_file(b"\xff\xfe[k_v]\n"), 2, ("not UTF-8",)),
     Case("params-mistyped", "traceback", _params_file(b'[k_v]\nvalue = "abc"\nunit = "V*s/rad"\n'), 2,
          ("k_v", "not a number")),
+    Case("params-min-text", "traceback", _params_file(b'[k_v]\nvalue = 0.9\nunit = "V*s/rad"\nmin = "low"\n'), 2,
+         ("params.toml: k_v's min = 'low' is not a number", "leave min out")),
     Case("out-under-a-file", "traceback", _out_under_file, 2, ("is a file, not a folder",)),
     Case("out-names-a-file", "traceback", _out_existing_file, 2, ("is a file, not a folder",)),
     Case("out-read-only", "traceback", _out_read_only, 2, ("Read-only file system",), needs="mount"),
@@ -299,6 +315,8 @@ CASES = (
     Case("export-empty-archive", "silent", _export_empty, 2, ("no complete run to export", "nothing exported"),
          default=True),
     Case("etav-no-speed", "silent", _etav_no_speed, 2, ("skipped nospeed: no speed_rad_s channel",)),
+    Case("import-cut-last-line", "silent", _import_cut_last_line, 0,
+         ("warning: ", "run1.csv: line 4 has no line end", "its row was left out", "imported run1: 2 samples")),
 )
 
 
