@@ -10,9 +10,12 @@ longest stretch of consecutive, finite samples.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from campaign.analysis.usable import Unusable, damaged
 from daq.archive import Archive, DamagedRun
@@ -136,7 +139,8 @@ def identification_json(result: ArchiveIdentification) -> dict:
 
     def described(name: str, e) -> dict:
         fit = ident.method_of(name)
-        return {**e.as_dict(), "method": fit.method, "runs_used": list(fit.runs_used)}
+        return {**e.as_dict(), "ci95_model_form": list(ident.model_form.get(name, e.ci95)), "method": fit.method,
+                "runs_used": list(fit.runs_used)}
 
     return {
         "archive": result.archive,
@@ -145,6 +149,7 @@ def identification_json(result: ArchiveIdentification) -> dict:
         "c_v_speed_range_rpm": list(friction["speed_range_rpm"]),
         "evidence": {name: described(name, e) for name, e in ident.evidence.items()},
         "open": {name: v.as_dict() for name, v in ident.open.items()},
+        "model_form_readings": list(ident.readings),
         "offline": {**{name: e.as_dict() for name, e in ident.offline.estimates.items()},
                     "evidence": {name: e.as_dict() for name, e in ident.offline.evidence.items()},
                     "runs_used": list(ident.offline.runs_used)},
@@ -204,9 +209,22 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
     try:
         return reduce_run(
             run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
+            on_rail=_on_rail(run, data)[lo:hi],
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c("load_ohm"),
             frequency_hz=c("frequency_hz"), amplitude_m=c("amplitude_m"),
             accumulator_l=c("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
+
+
+def _on_rail(run: RunFile, data: dict[str, np.ndarray]) -> np.ndarray:
+    """The samples where any channel reads at or beyond its transducer's range (a rail:
+    the value is only known to lie there or beyond; daq/adc.py)."""
+    mask = np.zeros(len(next(iter(data.values()))), bool) if data else np.zeros(0, bool)
+    for name, values in data.items():
+        info = run.channel_info[name]
+        gain, offset = (1.0, 0.0) if math.isnan(info.gain) else (info.gain, info.offset)
+        low, high = sorted((offset + gain * info.range_low, offset + gain * info.range_high))
+        mask |= (values <= low) | (values >= high)
+    return mask

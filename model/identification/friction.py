@@ -59,7 +59,8 @@ def fit_viscous_friction_open_circuit(
             "speed_rad_s); add open-circuit runs at two or more excitations over a wide speed range "
             "(e.g. 0.5 Hz/20 mm and 1 Hz/25 mm)"
         )
-    parts = [balance_columns(r, r.settled, d_m_m3_rev=d_m_m3_rev, eta_m=eta_m) for r in runs]
+    parts = [balance_columns(r, r.settled_balance, d_m_m3_rev=d_m_m3_rev, eta_m=eta_m) for r in runs]
+    parts = [p for p in parts if p["speed_rad_s"].size]  # a model-form reading may leave a run no sample
     speed = [s for p in parts for s in (p["speed_rad_s"].min(), p["speed_rad_s"].max())]
     speed_range = (float(min(speed)), float(max(speed)))
     ratio = speed_range[1] / max(speed_range[0], 1e-9)

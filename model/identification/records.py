@@ -34,6 +34,8 @@ EDGE_S = 0.2
 MIN_SPEED_RAD_S = 5.0
 SETTLE_TOLERANCE = 0.005
 STEADY_BLOCK_S = 0.5
+RAIL_REACH_PERIODS = 3.0
+"""How far (in periods of the filter's cut-off) a reading on a rail moves the filtered signals."""
 DERIVATIVES = {"displacement_m": "velocity_m_s", "speed_rad_s": "speed_rate_rad_s2"}
 """Channels differentiated after filtering, and the name of their derivative."""
 
@@ -60,6 +62,19 @@ class RunRecord:
     start: Mapping[str, float] = field(default_factory=dict)
     """Each channel's first sample as recorded (unfiltered): a run recorded from rest
     shows the circuit at the tank pressure there (return_pressure.py)."""
+    unread: np.ndarray | None = field(default=None, repr=False)
+    """Mask of the samples within the filter's reach of a reading on a transducer's rail:
+    the value there is only known to lie at or beyond the rail (None: no rail reached)."""
+    balance_mask: np.ndarray | None = field(default=None, repr=False)
+    """Mask of the samples the shaft-balance fits may use (None: all): a model-form
+    reading leaves the unread ones out (model_form.py)."""
+
+    @property
+    def settled_balance(self) -> slice | np.ndarray:
+        """The settled samples the shaft-balance fits use."""
+        if self.balance_mask is None:
+            return self.settled
+        return np.flatnonzero(self.balance_mask[self.settled]) + self.settled.start
 
     @property
     def sample_rate_hz(self) -> float:
@@ -104,9 +119,10 @@ def reduce_run(
     t0_s: float = 0.0, load_ohm: float | None = None, frequency_hz: float | None = None,
     amplitude_m: float | None = None, accumulator_l: float | None = None,
     drive_speed_rad_s: float | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-    rate_hz: float = ANALYSIS_RATE_HZ,
+    rate_hz: float = ANALYSIS_RATE_HZ, on_rail: np.ndarray | None = None,
 ) -> RunRecord:
-    """Filter, differentiate and resample one uniformly sampled, gap-free run."""
+    """Filter, differentiate and resample one uniformly sampled, gap-free run; on_rail:
+    the samples (at sample_rate_hz) where a transducer read its rail."""
     if "speed_rad_s" not in channels:
         raise ValueError(f"run {run_id} has no speed_rad_s channel: every identification needs the shaft speed")
     step = max(1, int(round(sample_rate_hz / rate_hz)))
@@ -126,7 +142,16 @@ def reduce_run(
         load_ohm=load_ohm, frequency_hz=frequency_hz, amplitude_m=amplitude_m,
         accumulator_l=accumulator_l, drive_speed_rad_s=drive_speed_rad_s,
         start={name: float(values[0]) for name, values in channels.items() if len(values)},
+        unread=None if on_rail is None or not on_rail.any() else _within_reach(on_rail, sample_rate_hz, cutoff_hz)[::step],
     )
+
+
+def _within_reach(mask: np.ndarray, sample_rate_hz: float, cutoff_hz: float) -> np.ndarray:
+    """The samples within RAIL_REACH_PERIODS cut-off periods of a marked one (the filter
+    spreads a wrong reading that far)."""
+    reach = int(math.ceil(RAIL_REACH_PERIODS / cutoff_hz * sample_rate_hz))
+    counts = np.convolve(mask.astype(float), np.ones(2 * reach + 1), mode="same")
+    return counts > 0.5
 
 
 def cycle_period_s(kind: str, frequency_hz: float | None) -> float:

@@ -14,6 +14,8 @@
    with the values of steps 1-3 in the model.
 5. The offline generator's k_V, R_in, k_T, C_gen (Figs 7-8), beside the online values.
 6. eta_m, eta_cap, eta_v per loaded run (Eqs 39-42) with the identified values.
+7. The model-form intervals: steps 1-5 again under each plausible reading of what the runs
+   do not determine (model_form.py), each interval widened by the spread.
 
 Every estimate stays within its parameter's range (the parameter set's min and max).
 Terms fitted beside the paper's parameters so that a listed cause does not bias them (the
@@ -27,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from model.identification.efficiency import RunEfficiency, run_efficiencies
@@ -36,6 +38,7 @@ from model.identification.estimate import Bounds, Estimate, Fit, IdentificationE
 from model.identification.friction import fit_viscous_friction_open_circuit
 from model.identification.inertia import fit_shaft_inertia
 from model.identification.leakage import fit_leakage_etav, leakage_runs
+from model.identification.model_form import OPEN_RANGES, Reading, model_form_intervals, plausible_readings
 from model.identification.offline import fit_offline_generator
 from model.identification.records import RunRecord
 from model.identification.return_pressure import RestReadings, fit_return_pressure_refill
@@ -43,8 +46,8 @@ from model.identification.torque_constant import fit_torque_constant
 from model.parameters import ParameterSet
 from model.progress import Progress, Steps
 
-STEPS = 5
-"""The steps 1-5 above, as progress counts them (step 6 is quick)."""
+STEPS = 6
+"""The steps 1-5 and 7 above, as progress counts them (step 6 is quick)."""
 ROTOR_TOLERANCE = 1e-6
 MAX_ROTOR_ROUNDS = 50
 ONLINE = ("k_v", "k_t", "r_in_ohm", "c_v_nm_s_rad", "j_t_kg_m2", "eta_v_nominal")
@@ -82,6 +85,11 @@ class Identification:
     rotor_rounds: int
     evidence: dict[str, Estimate]
     open: dict[str, OpenValue]
+    model_form: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Per online estimate and evidence term, its 95 % interval widened by the spread over
+    the plausible readings (model_form.py); the statistical one where none is open."""
+    readings: tuple[str, ...] = ()
+    """The plausible readings re-estimated under, one sentence each."""
 
     @property
     def runs_used(self) -> list[str]:
@@ -104,19 +112,44 @@ def parameter_bounds(params: ParameterSet) -> Bounds:
 
 def identify(records: Sequence[RunRecord], params: ParameterSet, rest: RestReadings | None = None,
              progress: Progress | None = None) -> Identification:
-    """Every estimate of Section 4 from the runs; params gives the fixed parameters
-    (D_m, areas, L_in, eta_m, nominal conditions), the ranges, and the return pressure
-    where the runs do not determine it; rest: the runs' readings at rest (rest windows,
-    by run id; return_pressure.py). progress counts the steps 1-5 of the module."""
+    """Every estimate of Section 4 from the runs, with its model-form interval; params
+    gives the fixed parameters (D_m, areas, L_in, eta_m, nominal conditions), the ranges,
+    and the return pressure where the runs do not determine it; rest: the runs' readings
+    at rest (rest windows, by run id; return_pressure.py). progress counts the steps
+    1-5 and 7 of the module."""
     steps = Steps(STEPS, progress)
+    ident = identify_as_read(records, params, rest, steps=steps)
+    p_r = ident.open[RETURN]
+    bracket = None if p_r.determined else (
+        ident.online[RETURN].ci95 if RETURN in ident.online else OPEN_RANGES[RETURN])
+    readings = plausible_readings(records, bracket)
+    estimates = {**ident.online, **ident.evidence}
+
+    def re_estimate(reading: Reading) -> dict[str, Estimate]:
+        again = identify_as_read(reading.records, params, rest, return_gauge_pa=reading.return_gauge_pa)
+        return {**again.online, **again.evidence}
+
+    widened = model_form_intervals(estimates, readings, re_estimate, parameter_bounds(params))
+    steps.done()
+    return replace(ident, model_form=widened, readings=tuple(r.name for r in readings))
+
+
+def identify_as_read(records: Sequence[RunRecord], params: ParameterSet, rest: RestReadings | None = None,
+                     return_gauge_pa: float | None = None, steps: Steps | None = None) -> Identification:
+    """Steps 1-6 under one reading: the records as given, the tank pressure fitted from
+    them or, if return_gauge_pa is given, taken as that (a model-form reading)."""
+    steps = steps or Steps(STEPS, None)
     bounds = parameter_bounds(params)
     motor = {"d_m_m3_rev": params["d_m_m3_rev"], "eta_m": params["eta_m"], "bounds": bounds}
     problems: list[str] = []
     electrical = _attempt(problems, lambda: fit_electrical_grid(
         records, l_in_h=params["l_in_h"], bounds=bounds, rectifier_current_a=params["rectifier_current_a"]))
     steps.done()
-    returned: Fit | str = _return_pressure(records, params, bounds, rest)
-    p_r = returned[RETURN] if isinstance(returned, Fit) else _undetermined(params, bounds)
+    returned: Fit | str = (_return_pressure(records, params, bounds, rest) if return_gauge_pa is None
+                           else f"read as {return_gauge_pa:.6g} Pa (a model-form reading)")
+    p_r = (returned[RETURN] if isinstance(returned, Fit)
+           else _undetermined(params, bounds) if return_gauge_pa is None
+           else Estimate(return_gauge_pa, (return_gauge_pa, return_gauge_pa), "Pa"))
     steps.done()
     rotor = _attempt(problems, lambda: _rotor(records, motor, p_r))
     steps.done()

@@ -40,7 +40,8 @@ def fit_torque_constant(
             "fit_torque_constant needs loaded sine runs with p_motor_pa, speed_rad_s and current_a; "
             "add sine runs with a load (e.g. 1 Hz/25 mm at 20 ohm)"
         )
-    parts = [balance_columns(r, r.settled, d_m_m3_rev=d_m_m3_rev, eta_m=eta_m) for r in runs]
+    parts = [balance_columns(r, r.settled_balance, d_m_m3_rev=d_m_m3_rev, eta_m=eta_m) for r in runs]
+    parts = [p for p in parts if p["speed_rad_s"].size]  # a model-form reading may leave a run no sample
     known = {"c_v_nm_s_rad": c_v_nm_s_rad, "j_t_kg_m2": j_t_kg_m2, "constant_torque_nm": constant_torque_nm}
     estimates, x, torque = solve_terms(parts, ["k_t"], known, bounds or {})
     figure = {**thinned({"current_a": x[:, 0], "effective_torque_nm": torque}), "slope_nm_a": estimates["k_t"].value}
