@@ -18,6 +18,7 @@ The truth is returned to the test and written nowhere the identification reads.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -62,8 +63,10 @@ def rig_truth(seed: int, mechanisms: tuple[str, ...] = ("shaft_misalignment", "r
     return truth
 
 
-def build(folder: Path, seed: int, truth: dict[str, float]) -> Path:
-    """The archive a rig with these hidden parameters records (built once per folder)."""
+def build(folder: Path, seed: int, truth: dict[str, float], unrecorded_s: float = 0.0) -> Path:
+    """The archive a rig with these hidden parameters records (built once per folder);
+    unrecorded_s: the first seconds of each hydraulic run left out, so that no run is
+    recorded from rest and the tank pressure is not determined (model_form.py)."""
     archive = folder / "archive"
     if (folder / "complete").exists():
         return archive
@@ -77,8 +80,10 @@ def build(folder: Path, seed: int, truth: dict[str, float]) -> Path:
                                          drive_speed_rad_s=rpm * RPM)
     for run_id, experiment in experiments.items():
         solution = simulate(params, experiment, rtol=RIG_RTOL)
-        channels = {name: _measured(values, name, rng) for name, values in solution.channels.items()
+        first = 0 if experiment.kind == "offline_generator" else round(unrecorded_s * solution.sample_rate_hz)
+        channels = {name: _measured(values, name, rng)[first:] for name, values in solution.channels.items()
                     if name in CHANNEL_BY_NAME and np.all(np.isfinite(values))}
+        solution = dataclasses.replace(solution, time_s=solution.time_s[first:])
         path = write_solution(archive / f"{run_id}.h5", solution, params, run_id, channels=channels)
         with h5py.File(path, "r+") as h5:
             del h5["snapshots/parameters_toml"]

@@ -126,6 +126,8 @@ def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> 
     for name, estimate in chosen.items():
         lo, hi = estimate.ci95
         origin = f"identified from {result.archive} by regen identify ({methods[name]}), 95 % CI [{lo:.6g}, {hi:.6g}]"
+        if name in ident.model_form and ident.model_form[name] != estimate.ci95:
+            origin += ", model-form 95 % CI [{:.6g}, {:.6g}]".format(*ident.model_form[name])
         if estimate.at_bound:
             origin += f"; on its {estimate.at_bound} bound"
         params = params.with_values({name: estimate.value}, origin=origin)

@@ -135,8 +135,9 @@ def _print_estimates(result, base) -> None:
     ident = result.identification
     estimates = {**ident.online, "c_gen_nm_s_rad": ident.offline["c_gen_nm_s_rad"]}
     table = Table(title=f"identified from {result.archive} ({len(ident.runs_used)} runs)")
-    for col in ("parameter", "what", "paper", "value", "95 % interval", "unit", "default", "method", "runs"):
-        table.add_column(col, justify="right" if col in ("value", "95 % interval", "default", "runs") else "left")
+    intervals = ("95 % interval", "model-form 95 %")
+    for col in ("parameter", "what", "paper", "value", *intervals, "unit", "default", "method", "runs"):
+        table.add_column(col, justify="right" if col in ("value", *intervals, "default", "runs") else "left")
     methods = {name: ident.method_of(name) for name in ident.online}
     methods["c_gen_nm_s_rad"] = ident.offline
     for name, label, where in ROWS:
@@ -144,9 +145,12 @@ def _print_estimates(result, base) -> None:
             continue
         e = estimates[name]
         table.add_row(name, label, where, f"{e.value:.5g}" + (" (bound)" if e.at_bound else ""),
-                      f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", e.unit,
+                      f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]", _interval(ident.model_form.get(name, e.ci95), 5), e.unit,
                       f"{base[name]:.5g}", methods[name].method, str(len(methods[name].runs_used)))
     console.print(table)
+    if ident.readings:
+        console.print("model-form intervals: re-estimated under " + "; ".join(ident.readings)
+                      + " (docs/identification.md)", markup=False)
     for e in estimates.values():
         if e.at_bound:
             console.print(e.note, highlight=False)
@@ -164,17 +168,22 @@ def _print_estimates(result, base) -> None:
                   f"{ident.rotor_rounds} rounds", highlight=False)
 
 
+def _interval(interval: tuple[float, float], digits: int) -> str:
+    return f"[{interval[0]:.{digits}g}, {interval[1]:.{digits}g}]"
+
+
 def _print_evidence(ident) -> None:
     if not ident.evidence:
         return
     from rich.table import Table
 
     table = Table(title="evidence: terms fitted beside the paper's parameters, so that they stay unbiased")
-    for col in ("term", "what", "value", "95 % interval", "unit", "method"):
-        table.add_column(col, justify="right" if col in ("value", "95 % interval") else "left")
+    for col in ("term", "what", "value", "95 % interval", "model-form 95 %", "unit", "method"):
+        table.add_column(col, justify="right" if col in ("value", "95 % interval", "model-form 95 %") else "left")
     for name, e in ident.evidence.items():
         table.add_row(name, EVIDENCE.get(name, ""), f"{e.value:.4g}" + (" (bound)" if e.at_bound else ""),
-                      f"[{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]", e.unit, ident.method_of(name).method)
+                      f"[{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]", _interval(ident.model_form.get(name, e.ci95), 4), e.unit,
+                      ident.method_of(name).method)
     console.print(table)
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model.identification.model_form import OPEN_RANGES, RETURN
 from model.mechanisms import MEASUREMENT, MECHANISM_BY_ID
 
 
@@ -52,7 +53,7 @@ def _switch(name: str, why: str) -> VariantRange:
 
 
 OPEN_CHOICES: tuple[VariantRange, ...] = (
-    VariantRange("return_gauge_pa", 0.0, 3.0e5,
+    VariantRange(RETURN, *OPEN_RANGES[RETURN],
                  "tank (return) pressure P_r: Fig 1 shows an oil tank, Eqs 19 and 24 use P_m alone (an open "
                  "tank, 0 gauge); a boosted reservoir up to 3 bar. Nominal 1 bar"),
     VariantRange("p_cv_refill_pa", 0.0, 0.7e5,
