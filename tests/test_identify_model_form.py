@@ -26,8 +26,8 @@ MAX_WIDENING = 3.0
 
 
 def _identified(folder, seed: int, unrecorded_s: float):
-    ident = identify_archive(build(folder, seed, rig_truth(seed), unrecorded_s), load_parameters()).identification
-    return ident
+    return identify_archive(build(folder, seed, rig_truth(seed), unrecorded_s), load_parameters(),
+                            model_form=True).identification
 
 
 def _covers(interval: tuple[float, float], truth: float) -> bool:

@@ -101,12 +101,13 @@ def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None 
 
 
 def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
-                     ) -> ArchiveIdentification:
+                     model_form: bool = False) -> ArchiveIdentification:
     """The paper's Section 4 over an archive (with its runs' rest windows); params gives
-    the fixed parameters; stages shows the runs read, then the identification's steps."""
+    the fixed parameters; stages shows the runs read, then the identification's steps;
+    model_form: the model-form intervals too (regen identify; model_form.py)."""
     records, skipped = read_records(root, progress=stage(stages, READING))
     try:
-        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING))
+        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING), model_form)
     except IdentificationError as exc:
         left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
         raise IdentificationError(f"{exc}{left_out}") from None

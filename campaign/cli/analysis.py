@@ -62,7 +62,7 @@ def identify_command(
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
     try:
         with progress_bars() as stages:
-            result = identify_archive(archive, base, stages)
+            result = identify_archive(archive, base, stages, model_form=True)
     except IdentificationError as exc:
         fail(f"archive {archive} cannot identify every parameter:\n" + str(exc))
     identified = identified_parameters(base, result)

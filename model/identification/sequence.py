@@ -111,14 +111,17 @@ def parameter_bounds(params: ParameterSet) -> Bounds:
 
 
 def identify(records: Sequence[RunRecord], params: ParameterSet, rest: RestReadings | None = None,
-             progress: Progress | None = None) -> Identification:
-    """Every estimate of Section 4 from the runs, with its model-form interval; params
-    gives the fixed parameters (D_m, areas, L_in, eta_m, nominal conditions), the ranges,
-    and the return pressure where the runs do not determine it; rest: the runs' readings
-    at rest (rest windows, by run id; return_pressure.py). progress counts the steps
-    1-5 and 7 of the module."""
+             progress: Progress | None = None, model_form: bool = False) -> Identification:
+    """Every estimate of Section 4 from the runs, with its model-form interval if asked
+    (step 7: one more pass of steps 1-6 per reading); params gives the fixed parameters
+    (D_m, areas, L_in, eta_m, nominal conditions), the ranges, and the return pressure
+    where the runs do not determine it; rest: the runs' readings at rest (rest windows,
+    by run id; return_pressure.py). progress counts the steps 1-5 and 7 of the module."""
     steps = Steps(STEPS, progress)
     ident = identify_as_read(records, params, rest, steps=steps)
+    if not model_form:
+        steps.done()
+        return ident
     p_r = ident.open[RETURN]
     bracket = None if p_r.determined else (
         ident.online[RETURN].ci95 if RETURN in ident.online else OPEN_RANGES[RETURN])
