@@ -136,7 +136,7 @@ def test_regen_identify_draws_its_progress_on_stderr_under_json_stdout(archive, 
     proc = regen("identify", str(archive), "--out", str(tmp_path / "id.toml"), "--json", "-")
     assert proc.returncode == 0, proc.stderr
     files = len(list(archive.glob("*.h5")))
-    assert bars(proc.stderr) == {"reading runs": (files, files), "identifying (Section 4)": (5, 5)}
+    assert bars(proc.stderr) == {"reading runs": (files, files), "identifying (Section 4)": (6, 6)}  # with model form
     assert "k_v" in json.loads(proc.stdout)
 
 

@@ -46,8 +46,9 @@ from model.identification.torque_constant import fit_torque_constant
 from model.parameters import ParameterSet
 from model.progress import Progress, Steps
 
-STEPS = 6
-"""The steps 1-5 and 7 above, as progress counts them (step 6 is quick)."""
+STEPS = 5
+"""The steps 1-5 above, as progress counts them (step 6 is quick; step 7, when asked
+for, is one more)."""
 ROTOR_TOLERANCE = 1e-6
 MAX_ROTOR_ROUNDS = 50
 ONLINE = ("k_v", "k_t", "r_in_ohm", "c_v_nm_s_rad", "j_t_kg_m2", "eta_v_nominal")
@@ -116,11 +117,10 @@ def identify(records: Sequence[RunRecord], params: ParameterSet, rest: RestReadi
     (step 7: one more pass of steps 1-6 per reading); params gives the fixed parameters
     (D_m, areas, L_in, eta_m, nominal conditions), the ranges, and the return pressure
     where the runs do not determine it; rest: the runs' readings at rest (rest windows,
-    by run id; return_pressure.py). progress counts the steps 1-5 and 7 of the module."""
-    steps = Steps(STEPS, progress)
+    by run id; return_pressure.py). progress counts the steps 1-5 (and 7) of the module."""
+    steps = Steps(STEPS + int(model_form), progress)
     ident = identify_as_read(records, params, rest, steps=steps)
     if not model_form:
-        steps.done()
         return ident
     p_r = ident.open[RETURN]
     bracket = None if p_r.determined else (
@@ -141,7 +141,7 @@ def identify_as_read(records: Sequence[RunRecord], params: ParameterSet, rest: R
                      return_gauge_pa: float | None = None, steps: Steps | None = None) -> Identification:
     """Steps 1-6 under one reading: the records as given, the tank pressure fitted from
     them or, if return_gauge_pa is given, taken as that (a model-form reading)."""
-    steps = steps or Steps(STEPS, None)
+    steps = steps or Steps(STEPS, None)  # a reading's pass draws no progress
     bounds = parameter_bounds(params)
     motor = {"d_m_m3_rev": params["d_m_m3_rev"], "eta_m": params["eta_m"], "bounds": bounds}
     problems: list[str] = []
