@@ -10,9 +10,12 @@ longest stretch of consecutive, finite samples.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from campaign.analysis.usable import Unusable, damaged
 from daq.archive import Archive, DamagedRun
@@ -98,12 +101,13 @@ def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None 
 
 
 def identify_archive(root: str | os.PathLike, params: ParameterSet, stages: Stages | None = None,
-                     ) -> ArchiveIdentification:
+                     model_form: bool = False) -> ArchiveIdentification:
     """The paper's Section 4 over an archive (with its runs' rest windows); params gives
-    the fixed parameters; stages shows the runs read, then the identification's steps."""
+    the fixed parameters; stages shows the runs read, then the identification's steps;
+    model_form: the model-form intervals too (regen identify; model_form.py)."""
     records, skipped = read_records(root, progress=stage(stages, READING))
     try:
-        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING))
+        identification = identify(records, params, read_rest_readings(root), stage(stages, IDENTIFYING), model_form)
     except IdentificationError as exc:
         left_out = "".join(f"\n  skipped {s.run_id}: {s.reason}" for s in skipped)
         raise IdentificationError(f"{exc}{left_out}") from None
@@ -123,6 +127,8 @@ def identified_parameters(base: ParameterSet, result: ArchiveIdentification) -> 
     for name, estimate in chosen.items():
         lo, hi = estimate.ci95
         origin = f"identified from {result.archive} by regen identify ({methods[name]}), 95 % CI [{lo:.6g}, {hi:.6g}]"
+        if name in ident.model_form and ident.model_form[name] != estimate.ci95:
+            origin += ", model-form 95 % CI [{:.6g}, {:.6g}]".format(*ident.model_form[name])
         if estimate.at_bound:
             origin += f"; on its {estimate.at_bound} bound"
         params = params.with_values({name: estimate.value}, origin=origin)
@@ -136,7 +142,8 @@ def identification_json(result: ArchiveIdentification) -> dict:
 
     def described(name: str, e) -> dict:
         fit = ident.method_of(name)
-        return {**e.as_dict(), "method": fit.method, "runs_used": list(fit.runs_used)}
+        return {**e.as_dict(), "ci95_model_form": list(ident.model_form.get(name, e.ci95)), "method": fit.method,
+                "runs_used": list(fit.runs_used)}
 
     return {
         "archive": result.archive,
@@ -145,6 +152,7 @@ def identification_json(result: ArchiveIdentification) -> dict:
         "c_v_speed_range_rpm": list(friction["speed_range_rpm"]),
         "evidence": {name: described(name, e) for name, e in ident.evidence.items()},
         "open": {name: v.as_dict() for name, v in ident.open.items()},
+        "model_form_readings": list(ident.readings),
         "offline": {**{name: e.as_dict() for name, e in ident.offline.estimates.items()},
                     "evidence": {name: e.as_dict() for name, e in ident.offline.evidence.items()},
                     "runs_used": list(ident.offline.runs_used)},
@@ -204,9 +212,22 @@ def _reduced(run: RunFile, names: list[str]) -> RunRecord | str:
     try:
         return reduce_run(
             run.run_id, run.kind, run.sample_rate_hz, {name: values[lo:hi] for name, values in data.items()},
+            on_rail=_on_rail(run, data)[lo:hi],
             t0_s=run.t0_s + float(seq[lo]) / run.sample_rate_hz, load_ohm=c("load_ohm"),
             frequency_hz=c("frequency_hz"), amplitude_m=c("amplitude_m"),
             accumulator_l=c("accumulator_l"), drive_speed_rad_s=None if rpm is None else rpm_to_rad_s(rpm),
         )
     except ValueError as exc:  # too short for a whole cycle, or sampled too slowly for the filter
         return str(exc)
+
+
+def _on_rail(run: RunFile, data: dict[str, np.ndarray]) -> np.ndarray:
+    """The samples where any channel reads at or beyond its transducer's range (a rail:
+    the value is only known to lie there or beyond; daq/adc.py)."""
+    mask = np.zeros(len(next(iter(data.values()))), bool) if data else np.zeros(0, bool)
+    for name, values in data.items():
+        info = run.channel_info[name]
+        gain, offset = (1.0, 0.0) if math.isnan(info.gain) else (info.gain, info.offset)
+        low, high = sorted((offset + gain * info.range_low, offset + gain * info.range_high))
+        mask |= (values <= low) | (values >= high)
+    return mask
