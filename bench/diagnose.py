@@ -1,17 +1,25 @@
-"""Benchmark: `regen diagnose` on a 20-run campaign, locally and on 2 Dask workers.
+"""Benchmark: the whole-library default diagnosis of a 22-run archive, old and new Jacobians.
 
-Records a campaign of 5 loads x 4 accumulators (1 Hz / 25 mm, 3 s at 10 kHz each) through
-the real path (simulated rig -> CAN FD -> HDF5, tests/diagnose_rig.py) with a hidden
-Coulomb friction torque and rectifier drop, then times the whole diagnosis (split,
-candidate fits, forward selection, balances) three ways: in one process, with 2 local
-worker processes, and on a dask.distributed LocalCluster of 2 process workers. Prints
-the wall times and what was found, so the three can be checked to agree.
+The archive (issue 20): 18 loaded sine runs (0.5, 0.75 and 1 Hz at 25 mm; 11, 20 and
+40 ohm; 0.16 and 0.5 L) and 4 open-circuit runs (15-30 mm at 1 Hz), 4 s each at 10 kHz,
+recorded from run files (tests/diagnose_rig.py's record_direct: white noise, 14-bit
+counts) on a random rig variant (``rig_truth``: every open choice drawn, the paper's
+values scattered) with one hidden cause. The diagnosis sees the run files only.
 
-Run: .venv/bin/python bench/diagnose.py
+Timed in this one process, the same archive each time (the numba cache warmed first):
+the fits' Jacobian by finite differences (``Jacobian.DIFFERENCES``, the method before the
+sensitivities), then by the forward sensitivities, both on the local worker processes
+(--workers, default 2: the machine's 2 cores), then the sensitivities on a
+dask.distributed LocalCluster of --workers process workers. Prints each wall time, the
+ratio old / new, the phases' wall times and what each found, so the findings can be
+checked to agree.
+
+Run: .venv/bin/python bench/diagnose.py [--seed N] [--case MECHANISM] [--workers N] [--no-old] [--no-dask]
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import time
@@ -21,40 +29,80 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/diagnose_r
 
 from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
-from model.diagnosis import diagnose  # noqa: E402
+from model.diagnosis import Settings, diagnose  # noqa: E402
+from model.diagnosis.fitting import Jacobian  # noqa: E402
 from model.executor import executor_for  # noqa: E402
-from tests.diagnose_rig import record_through_can  # noqa: E402
+from tests.diagnose_rig import record_direct, rig_truth  # noqa: E402
 
-HIDDEN = {"coulomb_torque_nm": 0.25, "rectifier_drop_v": 1.5}
-LOADS_OHM = (11.0, 20.0, 30.0, 40.0, 50.0)
-ACCUMULATORS_L = (0.16, 0.32, 0.5, 0.75)
+LOADS_OHM = (11.0, 20.0, 40.0)
+ACCUMULATORS_L = (0.16, 0.5)
+FREQUENCIES_HZ = (0.5, 0.75, 1.0)
+OPEN_CIRCUIT_AMPLITUDES_M = (0.015, 0.02, 0.025, 0.03)
+DURATION_S = 4.0
+SAMPLE_RATE_HZ = 10_000.0
 
 
-def timed(runs, scheduler: str | None, workers: int | None) -> tuple[float, str, str]:
+def record(root: Path, seed: int, case: str) -> tuple[list, dict[str, float]]:
+    truth, hidden = rig_truth(seed, case)
+    archive = record_direct(root, truth, seed=seed, duration_s=DURATION_S, loads_ohm=LOADS_OHM,
+                            accumulators_l=ACCUMULATORS_L, frequencies_hz=FREQUENCIES_HZ,
+                            open_circuit_amplitudes_m=OPEN_CIRCUIT_AMPLITUDES_M, sample_rate_hz=SAMPLE_RATE_HZ)
+    runs, aside = read_archive(archive)
+    assert len(runs) == 22 and not aside, (len(runs), aside)
+    return runs, hidden
+
+
+def timed(runs: list, jacobian: Jacobian, scheduler: str | None, workers: int | None) -> dict:
     start = time.perf_counter()
     with executor_for(scheduler, workers) as executor:
         where = executor.description
-        js = diagnose(runs, load_parameters(), executor).to_json()
+        d = diagnose(runs, load_parameters(), executor, Settings(jacobian=jacobian))
+    wall = time.perf_counter() - start
+    js = d.to_json()
     found = ", ".join(f"{f['cause']} ({', '.join(f'{k}={v:.4g}' for k, v in f['parameters'].items())})"
                       for f in js["findings"]) or "nothing"
-    return time.perf_counter() - start, where, found
+    return {"wall_s": wall, "where": where, "jacobian": jacobian.value, "found": found,
+            "noise_multiple": js["model_error"]["final"]["noise_multiple"], "phases_s": js["wall_time_s"]}
+
+
+def warm_up(runs: list) -> None:
+    """Load (or compile) every numba function both Jacobians use, outside the timings."""
+    from model.comparison.grid import prepare
+    from model.comparison.prediction import predict, predict_with_sensitivities
+
+    run = prepare(runs[0])
+    params = load_parameters()
+    predict(params, run)
+    predict_with_sensitivities(params, run, ["k_t"], [params["k_t"]])
 
 
 def main() -> None:
-    from distributed import LocalCluster
-
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--case", default="shaft_misalignment", help="the hidden cause (tests/diagnose_cases.py CASES)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--no-old", action="store_true", help="skip the finite-difference run (about 10x longer)")
+    parser.add_argument("--no-dask", action="store_true")
+    args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        archive = record_through_can(Path(tmp) / "bench", HIDDEN, seed=1, loads_ohm=LOADS_OHM,
-                                     accumulators_l=ACCUMULATORS_L)
-        runs, _ = read_archive(archive)
-        print(f"recorded {len(runs)} runs through the CAN path in {time.perf_counter() - start:.1f} s; "
-              f"hidden: {HIDDEN}")
-        results = [timed(runs, None, 1), timed(runs, None, 2)]
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-            results.append(timed(runs, cluster.scheduler_address, None))
-        for seconds, where, found in results:
-            print(f"{where:>45}: {seconds:6.1f} s wall  found: {found}")
+        runs, hidden = record(Path(tmp) / "archive", args.seed, args.case)
+        print(f"recorded {len(runs)} runs in {time.perf_counter() - start:.1f} s; rig seed {args.seed}, hidden: {hidden}")
+        warm_up(runs)
+        results = [] if args.no_old else [timed(runs, Jacobian.DIFFERENCES, None, args.workers)]
+        results.append(timed(runs, Jacobian.SENSITIVITIES, None, args.workers))
+        if not args.no_dask:
+            from distributed import LocalCluster
+
+            with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as cluster:
+                results.append(timed(runs, Jacobian.SENSITIVITIES, cluster.scheduler_address, None))
+    for r in results:
+        phases = ", ".join(f"{k} {v:.0f}" for k, v in r["phases_s"].items())
+        print(f"{r['jacobian']:>13} on {r['where']:>40}: {r['wall_s']:6.1f} s wall ({phases}); "
+              f"final {r['noise_multiple']:.2f}x the noise; found: {r['found']}")
+    if not args.no_old:
+        print(f"old / new on {results[1]['where']}: {results[0]['wall_s'] / results[1]['wall_s']:.2f}x")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ parameter file, no Dask scheduler at the address), nothing written.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -64,6 +65,7 @@ def diagnose_command(
         fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+    clock = time.perf_counter()
     with progress_bars() as stages:
         runs, aside = read_archive(archive, stages("reading runs"))
         if not runs:
@@ -77,7 +79,9 @@ def diagnose_command(
             fail(str(exc) + "".join(f"\n  set aside {a.run_id}: {a.reason}" for a in aside))
         for a in aside:
             console.print(f"set aside {a.run_id}: {a.reason}", highlight=False)
+        wall_s = {"reading": time.perf_counter() - clock}
         nominal = calibrate_nominal(archive, split.train, base, identify, stages)
+        wall_s["identification"] = time.perf_counter() - clock - sum(wall_s.values())
         try:
             with executor_for(scheduler, workers) as executor:
                 fits = stages(f"fitting candidate models on {executor.description}")
@@ -86,7 +90,8 @@ def diagnose_command(
         except ConnectionError as exc:
             fail(str(exc))
     extended_path = out_params or (report / EXTENDED_NAME if report else json_out.with_suffix(".extended.toml"))
-    payload = {**diagnosis.to_json(), "nominal": {"source": nominal.source},
+    wall_s.update(diagnosis.phases_s)
+    payload = {**diagnosis.to_json(), "wall_time_s": wall_s, "nominal": {"source": nominal.source},
                "extended_parameters": str(extended_path), "executor": where,
                "set_aside": [{"run_id": a.run_id, "reason": a.reason} for a in aside]}
     _write_extended(extended_path, diagnosis, archive)
@@ -94,7 +99,9 @@ def diagnose_command(
         from campaign.report.diagnosis import write_report
 
         with progress_bars() as stages:
+            started = time.perf_counter()
             html = write_report(report, diagnosis, runs, payload, nominal.source, stages("drawing the report"))
+            wall_s["report"] = time.perf_counter() - started
         console.print(f"wrote {html}", highlight=False)
     write_json(json_out, payload)
     _print_summary(payload)

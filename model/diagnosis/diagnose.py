@@ -15,6 +15,7 @@ does not have is a finding it must justify on held-out runs.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -29,7 +30,7 @@ from model.diagnosis.findings import (
     named_finding,
     unknown_findings,
 )
-from model.diagnosis.fitting import FitOutcome
+from model.diagnosis.fitting import FitOutcome, Jacobian
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
 from model.diagnosis.selection import (
@@ -58,6 +59,8 @@ class Settings:
     rate_hz: float = DEFAULT_RATE_HZ
     max_causes: int = DEFAULT_MAX_CAUSES
     mechanisms: tuple[str, ...] = tuple(m.id for m in MECHANISMS)
+    jacobian: Jacobian = Jacobian.SENSITIVITIES
+    """How the fits take their Jacobian (fitting.py: the exact sensitivities, or differences to compare)."""
 
 
 @dataclass
@@ -72,6 +75,8 @@ class Diagnosis:
     final_fits: dict[str, SparseFit] = field(repr=False)
     findings: list[dict] = field(default_factory=list)
     unexplained: list[dict] = field(default_factory=list)
+    phases_s: dict[str, float] = field(default_factory=dict)
+    """Wall time of each phase (s): preparation, reference, round_N, recalibration_N, balances."""
 
     @property
     def train(self) -> list[PreparedRun]:
@@ -123,6 +128,7 @@ class Diagnosis:
             "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
             "skews_s": self.extension.skews_s(),
             "ranking": [_ranking_row(r) for r in self.rounds],
+            "wall_time_s": dict(self.phases_s),
         }
 
     def summary(self, errors: Mapping[str, Mapping] | None = None) -> str:
@@ -199,13 +205,17 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     split = split or split_runs(runs, settings.train_fraction, settings.hold_out)
     if progress is not None:
         executor = Counted(executor, progress, expected=REFERENCE_FITS + len(settings.mechanisms))
+    started = time.perf_counter()
     by_id = {r.run_id: r for r in runs}
     prepared = {r.run_id: prepare(r, settings.rate_hz) for r in runs}
     train_measured = tuple(by_id[r] for r in split.train)
     inputs = SelectionInputs(nominal, tuple(prepared[r] for r in split.train),
                              tuple(prepared[r] for r in split.held_out), train_measured,
-                             settings.mechanisms, settings.max_causes)
+                             settings.mechanisms, settings.max_causes, settings.jacobian)
+    phases_s = {"preparation": time.perf_counter() - started}
     baseline, rounds, final = forward_selection(inputs, executor)
+    phases_s.update(inputs.phases_s)
+    started = time.perf_counter()
     accepted = [r for r in rounds if r.accepted]
     extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
     reference = nominal.with_values(baseline.extension.calibrated(), origin="regen diagnose calibration")
@@ -216,6 +226,7 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train))
                           for r in accepted] + unknown_findings(final_fits, held_balances)
     diagnosis.unexplained = _unexplained(diagnosis, held_balances)
+    diagnosis.phases_s = {**phases_s, "balances": time.perf_counter() - started}
     return diagnosis
 
 

@@ -23,13 +23,14 @@ cause. Selection stops when a round accepts nothing or after ``max_causes``.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
-from model.diagnosis.fitting import FitOutcome, FitTask, fit
+from model.diagnosis.fitting import FitOutcome, FitTask, Jacobian, fit
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
 from model.mechanisms import (
@@ -80,6 +81,9 @@ class SelectionInputs:
     train_measured: tuple[MeasuredRun, ...]
     mechanisms: tuple[str, ...]
     max_causes: int = DEFAULT_MAX_CAUSES
+    jacobian: Jacobian = Jacobian.SENSITIVITIES
+    phases_s: dict[str, float] = field(default_factory=dict, compare=False)
+    """Wall time of each phase (s), filled in as the selection runs: reference, round_1, ..."""
 
     @property
     def every_run(self) -> tuple[PreparedRun, ...]:
@@ -89,21 +93,38 @@ class SelectionInputs:
 def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round], FitOutcome]:
     """The reference (calibrated nominal) model, every round of the selection, and the
     final model (the accepted mechanisms with every calibrated parameter re-fitted)."""
+    clock = _PhaseClock(inputs.phases_s)
     baseline = calibrated_reference(inputs, executor)
+    clock.lap("reference")
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     baseline = polished(inputs, baseline, first, executor)
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
+    clock.lap("round_1")
     while True:
         accepted = rounds[-1].accepted
         if accepted is None:
             return baseline, rounds, rounds[-1].reference
         reference = recalibrated(inputs, accepted.outcome, executor)
+        clock.lap(f"recalibration_{len(rounds)}")
         pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
         if not pool or len(rounds) >= inputs.max_causes:
             return baseline, rounds, reference
         outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
         reference = polished(inputs, reference, outcomes, executor)
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
+        clock.lap(f"round_{len(rounds)}")
+
+
+class _PhaseClock:
+    """Wall time (s) since the last lap, into phases_s under each lap's name."""
+
+    def __init__(self, phases_s: dict[str, float]):
+        self.phases_s, self._last = phases_s, time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.phases_s[name] = now - self._last
+        self._last = now
 
 
 def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutcome:
@@ -116,12 +137,12 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutc
     and holds its build readings, so a reference left in the wrong valley hands every
     candidate an error it can absorb."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
-    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED)])
+    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED, inputs.jacobian)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
-    costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c) for c in corners])
+    costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c, (), inputs.jacobian) for c in corners])
     ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
-    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED)
-                                for _, c in ranked])
+    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED,
+                                        inputs.jacobian) for _, c in ranked])
     return min([first, *refits], key=lambda o: o.training_cost)
 
 
@@ -140,7 +161,7 @@ def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     start = Extension(mechanisms, {k: v for k, v in best.extension.values.items() if k in CALIBRATED or k in own})
     refit, = executor.map(fit, [FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start,
-                                        REFITTED)])
+                                        REFITTED, inputs.jacobian)])
     return refit if refit.training_cost < reference.training_cost else reference
 
 
@@ -148,7 +169,7 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
     """The accepted model with every calibrated nominal parameter re-fitted jointly with its
     mechanisms: the next round's reference, with the freedom its candidates will have."""
     task = FitTask(accepted.extension.mechanisms, inputs.nominal, inputs.train, inputs.every_run, accepted.extension,
-                   REFITTED)
+                   REFITTED, inputs.jacobian)
     outcome, = executor.map(fit, [task])
     return outcome
 
@@ -158,7 +179,8 @@ def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcom
     reference's calibration may have absorbed the cause into any of them (a back pressure
     into k_T and J_t as well as C_v), so the candidate has the reference's freedom and its
     own on top."""
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, REFITTED)
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, REFITTED,
+                   inputs.jacobian)
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
