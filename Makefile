@@ -6,8 +6,9 @@ $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
-	@echo "compiling the model once (numba, cached on disk: model/compiled.py), about 25 s"
+	@echo "compiling the model once (numba, cached on disk: model/compiled.py, model/precompile.py), about 90 s"
 	$(VENV)/bin/regen simulate --duration-s 0.1 > /dev/null
+	$(PY) -m model.precompile
 	touch $@
 
 # What the interoperability tests read run files and reports with (tests/test_interop_*.py):

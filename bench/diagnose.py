@@ -12,7 +12,8 @@ sensitivities), then by the forward sensitivities, both on the local worker proc
 (--workers, default 2: the machine's 2 cores), then the sensitivities on a
 dask.distributed LocalCluster of --workers process workers. Prints each wall time, the
 ratio old / new, the phases' wall times and what each found, so the findings can be
-checked to agree.
+checked to agree, with the CPU time each took (of this process and its workers: the
+work's cost whatever else loads the machine).
 
 Run: .venv/bin/python bench/diagnose.py [--seed N] [--case MECHANISM] [--workers N] [--no-old] [--no-dask]
 """
@@ -20,6 +21,7 @@ Run: .venv/bin/python bench/diagnose.py [--seed N] [--case MECHANISM] [--workers
 from __future__ import annotations
 
 import argparse
+import resource
 import sys
 import tempfile
 import time
@@ -52,16 +54,23 @@ def record(root: Path, seed: int, case: str) -> tuple[list, dict[str, float]]:
     return runs, hidden
 
 
+def cpu_s() -> float:
+    """CPU time (user + system) of this process and its finished children (s): what the
+    work costs whatever else loads the machine (wall time is what the user waits)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def timed(runs: list, jacobian: Jacobian, scheduler: str | None, workers: int | None) -> dict:
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), cpu_s()
     with executor_for(scheduler, workers) as executor:
         where = executor.description
         d = diagnose(runs, load_parameters(), executor, Settings(jacobian=jacobian))
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, cpu_s() - cpu
     js = d.to_json()
     found = ", ".join(f"{f['cause']} ({', '.join(f'{k}={v:.4g}' for k, v in f['parameters'].items())})"
                       for f in js["findings"]) or "nothing"
-    return {"wall_s": wall, "where": where, "jacobian": jacobian.value, "found": found,
+    return {"wall_s": wall, "cpu_s": cpu, "where": where, "jacobian": jacobian.value, "found": found,
             "noise_multiple": js["model_error"]["final"]["noise_multiple"], "phases_s": js["wall_time_s"]}
 
 
@@ -99,10 +108,12 @@ def main() -> None:
                 results.append(timed(runs, Jacobian.SENSITIVITIES, cluster.scheduler_address, None))
     for r in results:
         phases = ", ".join(f"{k} {v:.0f}" for k, v in r["phases_s"].items())
-        print(f"{r['jacobian']:>13} on {r['where']:>40}: {r['wall_s']:6.1f} s wall ({phases}); "
+        print(f"{r['jacobian']:>13} on {r['where']:>40}: {r['wall_s']:6.1f} s wall, {r['cpu_s']:6.1f} s CPU "
+              f"({phases}); "
               f"final {r['noise_multiple']:.2f}x the noise; found: {r['found']}")
     if not args.no_old:
-        print(f"old / new on {results[1]['where']}: {results[0]['wall_s'] / results[1]['wall_s']:.2f}x")
+        print(f"old / new on {results[1]['where']}: {results[0]['wall_s'] / results[1]['wall_s']:.2f}x wall, "
+              f"{results[0]['cpu_s'] / results[1]['cpu_s']:.2f}x CPU")
 
 
 if __name__ == "__main__":

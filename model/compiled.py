@@ -46,14 +46,16 @@ def _cache_keyed_by_source(root: Path) -> None:
 
 _cache_keyed_by_source(MODEL_DIR)
 
-jit = numba.njit(cache=True, error_model="numpy")
+jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+"""Compiled code runs without Python's global interpreter lock, so that threads can
+integrate several runs at once (model/diagnosis/fitting.py: a fit's training runs)."""
 
-jit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
+jit_inline = numba.njit(cache=True, error_model="numpy", inline="always", nogil=True)
 """The same, inlined by numba into each compiled caller (its body becomes part of
 theirs): for the per-sample channel code, which a real call per sample would hand the
 run's ~50 constants every time."""
 
-jit_sums = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc"})
+jit_sums = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc"}, nogil=True)
 """The same, free to reassociate floating-point additions and nothing else (no
 assumption that values are finite): for the sums over many samples, which the compiler
 then vectorises, several partial sums added at the end (model/window_sums.py). A sum

@@ -36,8 +36,11 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from scipy.optimize import OptimizeResult, least_squares
@@ -64,6 +67,9 @@ SCREEN_EVALUATIONS = 6
 FAILED_RESIDUAL = 10.0
 """Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
 Z95 = 1.959964
+T = TypeVar("T")
+RUN_THREADS = os.cpu_count() or 1
+"""Threads a fit spreads its training runs over (``_each_run``)."""
 SKEW_STEP_S = 1e-5
 """A sensor skew's difference step (s): a hundredth of the 1 kHz grid's interval, on the
 linear interpolation between grid samples."""
@@ -261,7 +267,7 @@ class _Objective:
         if key not in self._cache:
             params = self.nominal.with_values(overrides, origin="diagnosis")
             self._cache.clear()
-            self._cache[key] = [_compared(predict(params, run), run) for run in self.runs]
+            self._cache[key] = _each_run(lambda run: _compared(predict(params, run), run), self.runs)
         return self._cache[key]
 
     def _with_slopes(self, overrides: dict[str, float],
@@ -272,12 +278,21 @@ class _Objective:
         params = self.nominal.with_values(overrides, origin="diagnosis")
         names = list(self._exact)
         scales = [self._exact[n] for n in names]
-        both = [predict_with_sensitivities(params, run, names, scales) for run in self.runs]
+        both = _each_run(lambda run: predict_with_sensitivities(params, run, names, scales), self.runs)
         grids = [grid for grid, _ in both]
         self._cache.clear()
         self._cache[tuple(sorted(overrides.items()))] = grids
         by_name = {n: [slopes[n] for _, slopes in both] for n in names}
         return grids, by_name
+
+
+def _each_run(fn: Callable[[PreparedRun], T], runs: tuple[PreparedRun, ...]) -> list[T]:
+    """fn of every run, the runs spread over a thread per core: the integrations run
+    without the interpreter's lock (model/compiled.py), so a fit alone in its process (the
+    reference's, a polish, a recalibration) uses every core, not one. Each run's result
+    depends on that run alone: the same whatever the threads."""
+    with ThreadPoolExecutor(max_workers=RUN_THREADS) as pool:
+        return list(pool.map(fn, runs))
 
 
 def _with_sensitivities(nominal: ParameterSet, free: list[MechanismParameter],
