@@ -128,7 +128,7 @@ def test_streamed_file_reads_and_round_trips_through_export(params, tmp_path):
         np.testing.assert_array_equal(run.channel(name), np.concatenate([b[name] for b in blocks]))
     assert run.frame().shape == (2001, len(run.channel_names))
     export_runs(tmp_path / "road.h5", tmp_path / "exported", "csv")
-    [path] = import_runs(tmp_path / "exported", tmp_path / "imported")
+    [path] = import_runs(tmp_path / "exported", tmp_path / "imported").paths
     back = RunFile(path)
     assert back.channel_names == run.channel_names and back.n_samples == run.n_samples
     for name in run.channel_names:
@@ -170,5 +170,5 @@ def test_cli_streams_a_road_run_into_a_file_that_exports(tmp_path):
     assert summary["window_s"] == [1.0, 2.0] and summary["cycles"] == []
     proc = run_regen("export", out, "--format", "mf4", "--out", tmp_path / "exported")
     assert proc.returncode == 0, proc.stderr
-    [path] = import_runs(tmp_path / "exported", tmp_path / "imported")
+    [path] = import_runs(tmp_path / "exported", tmp_path / "imported").paths
     np.testing.assert_array_equal(RunFile(path).channel("p_motor_pa"), run.channel("p_motor_pa"))
