@@ -269,3 +269,41 @@ def test_a_fit_moves_a_value_off_its_bound_at_zero():
     start = Extension((), {"p_cv_refill_pa": 0.0, "return_gauge_pa": 0.6e5})
     fitted = fit(FitTask((), params, runs, (), start, ("c_v_nm_s_rad", "p_cv_refill_pa")))
     assert fitted.extension.values["p_cv_refill_pa"] == pytest.approx(0.5e5, rel=0.1)
+
+
+def test_a_fit_that_ends_on_its_bound_reports_it_with_what_the_data_want():
+    """A rig whose closed valves leak more than the calibration's span allows: the fit
+    ends on the upper bound and the data press beyond it (the leak drawn at random above
+    the bound; the test's truth, not the fit's)."""
+    from model.diagnosis.bounds import bound_hits, bounds_json
+
+    params = load_parameters()
+    leak = float(np.random.default_rng(21).uniform(3e-12, 6e-12))
+    rig = params.with_values({"valve_leak_m3_s_pa": leak}, "rig")
+    runs = (_recorded(rig, 11.0),)
+    fitted = fit(FitTask((), params, runs, (), Extension(), ("valve_leak_m3_s_pa",)))
+    hits = {h.name: h for h in bound_hits(fitted)}
+    assert hits["valve_leak_m3_s_pa"].side == "upper" and hits["valve_leak_m3_s_pa"].presses
+    row, = (r for r in bounds_json(fitted, params) if r["name"] == "valve_leak_m3_s_pa")
+    assert row["data_want"] == "above the bound" and row["bound"] == 1e-12
+    assert "leak more than the model allows" in row["description"]
+
+
+def test_a_prior_holds_an_identified_value_within_its_interval_where_the_trajectory_would_move_it():
+    """A rig with a rectifier drop the fit does not have (drawn at random): fitted on the
+    trajectory alone, k_V absorbs the drop and leaves its identified interval; with
+    identification's k_V and R_in as priors it stays within it. The prior is what an
+    identification of this rig would give (its value within its interval of the rig's)."""
+    rng = np.random.default_rng(2116)
+    params = load_parameters()
+    k_v, r_in = (float(params[n]) * (1.0 + rng.uniform(-0.02, 0.02)) for n in ("k_v", "r_in_ohm"))
+    rig = params.with_values({"k_v": k_v, "r_in_ohm": r_in, "rectifier_drop_v": float(rng.uniform(1.0, 2.0))}, "rig")
+    nominal = params.with_values({"k_v": k_v, "r_in_ohm": r_in}, "identified")
+    runs = tuple(_recorded(rig, load) for load in (11.0, 40.0))
+    sigma = {"k_v": 0.002 * k_v, "r_in_ohm": 0.005 * r_in}
+    priors = {n: (float(nominal[n]) + sigma[n] * float(rng.normal(0.0, 0.5)), sigma[n]) for n in sigma}
+    alone = fit(FitTask((), nominal, runs, (), Extension(), ("k_v", "r_in_ohm")))
+    held = fit(FitTask((), nominal, runs, (), Extension(), ("k_v", "r_in_ohm"), priors=priors))
+    mean, std = priors["k_v"]
+    assert abs(alone.extension.values["k_v"] - mean) > 3 * std
+    assert abs(held.extension.values["k_v"] - mean) < 1.96 * std

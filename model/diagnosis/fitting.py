@@ -24,6 +24,14 @@ residuals' autocorrelation (N / N_eff with N_eff = N (1 - rho) / (1 + rho), rho 
 lag-one autocorrelation): a residual dominated by slowly varying model error holds fewer
 independent samples than it has samples.
 
+Values identification determined with an interval (``FitTask.priors``: mean and standard
+deviation) add one penalty row each, (value - mean) / std, after the trajectory's rows, and
+their constant rows to the Jacobian: a trajectory fit moves such a value only as far as its
+own data outweigh identification's (model/diagnosis/priors.py). ``FitOutcome.gradient`` is
+the trajectory cost's slope in each fitted value at the end, 2 J^T r of the trajectory rows
+alone (what the data want, model/diagnosis/bounds.py), and ``FitOutcome.bounds`` the bounds
+each value was fitted within.
+
 Values the task carries in ``start`` that it does not free (the reference model's
 re-calibrated nominal values) are held where the reference put them, so a candidate has
 every freedom its reference had and those of its own mechanism on top.
@@ -90,6 +98,8 @@ class FitTask:
     start: Extension = field(default_factory=Extension)
     calibrated: tuple[str, ...] = ()
     jacobian: Jacobian = Jacobian.SENSITIVITIES
+    priors: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    """name -> (mean, standard deviation) in SI: a penalty row for each one the fit frees."""
 
 
 @dataclass(frozen=True)
@@ -97,11 +107,15 @@ class FitOutcome:
     extension: Extension
     ci95: dict[str, tuple[float, float]]
     training_cost: float
-    """Sum over training runs and channels of NRMSE^2."""
+    """Sum over training runs and channels of NRMSE^2, and of the prior rows' squares."""
     evaluations: int
     message: str
     predictions: dict[str, dict[str, np.ndarray]] = field(repr=False)
     """run_id -> channel -> prediction at the compared samples (skews applied)."""
+    gradient: dict[str, float] = field(default_factory=dict)
+    """d(trajectory cost)/d(value) per fitted value at the end, SI (the prior rows left out)."""
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """name -> (lower, upper) each fitted value was fitted within, SI."""
 
 
 def fit(task: FitTask) -> FitOutcome:
@@ -109,11 +123,14 @@ def fit(task: FitTask) -> FitOutcome:
     free = [*calibration_parameters(task.nominal, task.calibrated), *fitted_parameters(task.mechanisms, task.train)]
     fixed = {k: v for k, v in task.start.values.items() if k not in {p.name for p in free}}
     model = _Objective(task.nominal, task.train, task.mechanisms, free, fixed, task.jacobian)
+    priors = _Priors(free, task.priors)
+    gradient: dict[str, float] = {}
     if free:
-        res = _multi_start_fit(model, free, task.start.values)
+        res = _multi_start_fit(model, free, task.start.values, priors)
         extension = model.extension(res.x)
         ci95 = _intervals(res.x, res.jac, res.fun, free, model.block_sizes)
         cost, evaluations, message = float(np.sum(res.fun ** 2)), int(res.nfev), str(res.message)
+        gradient = _trajectory_gradient(res, free, sum(model.block_sizes))
     else:
         extension = Extension(task.mechanisms, fixed)
         cost = float(np.sum(model.residuals(np.zeros(0)) ** 2))
@@ -121,7 +138,34 @@ def fit(task: FitTask) -> FitOutcome:
     params = task.nominal.with_values(extension.model_overrides(), origin="diagnosis")
     predictions = {run.run_id: at_samples(run, predict(params, run), extension.skews_s())
                    for run in task.predict_runs}
-    return FitOutcome(extension, ci95, cost, evaluations, message, predictions)
+    return FitOutcome(extension, ci95, cost, evaluations, message, predictions, gradient,
+                      {p.name: (p.lower, p.upper) for p in free})
+
+
+def _trajectory_gradient(res: OptimizeResult, free: list[MechanismParameter], rows: int) -> dict[str, float]:
+    """2 J^T r over the trajectory's rows, per unit of each value (SI)."""
+    slope = 2.0 * res.jac[:rows].T @ res.fun[:rows]
+    return {p.name: float(g / p.scale) for p, g in zip(free, slope)}
+
+
+class _Priors:
+    """The penalty rows (value - mean) / std of the free values with a prior, and their
+    constant Jacobian (d row / d u = scale / std)."""
+
+    def __init__(self, free: list[MechanismParameter], priors: Mapping[str, tuple[float, float]]):
+        self.index = [i for i, p in enumerate(free) if p.name in priors]
+        self.mean = np.array([priors[free[i].name][0] for i in self.index])
+        self.std = np.array([priors[free[i].name][1] for i in self.index])
+        self.scale = np.array([free[i].scale for i in self.index])
+        self.size = len(free)
+
+    def rows(self, u: np.ndarray) -> np.ndarray:
+        return (u[self.index] * self.scale - self.mean) / self.std
+
+    def jacobian(self) -> np.ndarray:
+        out = np.zeros((len(self.index), self.size))
+        out[np.arange(len(self.index)), self.index] = self.scale / self.std
+        return out
 
 
 def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]) -> list[MechanismParameter]:
@@ -136,7 +180,8 @@ def fitted_parameters(mechanisms: tuple[str, ...], runs: tuple[PreparedRun, ...]
     return free
 
 
-def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float]) -> OptimizeResult:
+def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: Mapping[str, float],
+                     priors: _Priors) -> OptimizeResult:
     """The least-squares fit from the given values (else the initial ones), and from each of
     the other ``starts`` of a parameter not given (one parameter moved at a time, with the
     calibrated values it ``carries``), each run
@@ -146,8 +191,14 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
     lower = np.array([p.lower / p.scale for p in free])
     upper = np.array([p.upper / p.scale for p in free])
 
+    def residuals(u: np.ndarray) -> np.ndarray:
+        return np.concatenate([model.residuals(u), priors.rows(u)])
+
+    def jacobian(u: np.ndarray) -> np.ndarray:
+        return np.vstack([model.jacobian(u, upper), priors.jacobian()])
+
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
-        return least_squares(model.residuals, u0, jac=lambda u: model.jacobian(u, upper), bounds=(lower, upper),
+        return least_squares(residuals, u0, jac=jacobian, bounds=(lower, upper),
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
     base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
