@@ -4,7 +4,8 @@ campaign/analysis/identification.py), so that the held-out runs stay unseen.
 
 Identification needs open-circuit, loaded and offline runs (Section 4). When the
 training share lacks them, the given parameter set is the nominal model as it is, and
-the diagnosis says so. Offline runs hold no condition a diagnosis holds out (they do not
+the diagnosis says so. What identification determined goes on as the diagnosis's priors,
+its evidence as the starts of the matching mechanisms' fits (``Nominal.identified``). Offline runs hold no condition a diagnosis holds out (they do not
 drive the hydraulics), so they always calibrate.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Collection
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from campaign.analysis.identification import (
     IDENTIFYING,
@@ -21,6 +22,7 @@ from campaign.analysis.identification import (
     read_records,
     read_rest_readings,
 )
+from model.diagnosis.priors import Identified, identified
 from model.identification import IdentificationError, identify
 from model.parameters import ParameterSet
 from model.progress import Stages, stage
@@ -33,6 +35,9 @@ class Nominal:
     params: ParameterSet
     source: str
     """How the nominal parameters were obtained, in a sentence."""
+    identified: Identified = field(default_factory=Identified)
+    """What identification determined, with intervals, and the evidence it reported: the
+    diagnosis's priors and starts (model/diagnosis/priors.py); empty where nothing was identified."""
 
 
 def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str], base: ParameterSet,
@@ -52,4 +57,5 @@ def calibrate_nominal(archive: str | os.PathLike, train_run_ids: Collection[str]
         return Nominal(base, f"the parameter set {base.name} as given: the training runs cannot be identified ({reason})")
     used = ", ".join(result.identification.runs_used)
     return Nominal(identified_parameters(base, result),
-                   f"the parameter set {base.name} re-identified by the paper's methods (Section 4) on {used}")
+                   f"the parameter set {base.name} re-identified by the paper's methods (Section 4) on {used}",
+                   identified(identification))

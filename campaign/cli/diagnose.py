@@ -8,6 +8,7 @@ parameter file, no Dask scheduler at the address), nothing written.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -78,6 +79,7 @@ def diagnose_command(
         for a in aside:
             console.print(f"set aside {a.run_id}: {a.reason}", highlight=False)
         nominal = calibrate_nominal(archive, split.train, base, identify, stages)
+        settings = replace(settings, identified=nominal.identified)
         try:
             with executor_for(scheduler, workers) as executor:
                 fits = stages(f"fitting candidate models on {executor.description}")

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from model.comparison.grid import DEFAULT_RATE_HZ, PreparedRun, prepare
 from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.balances import BalanceData, balance_data
+from model.diagnosis.bounds import bounds_json, bounds_sentence
 from model.diagnosis.discrepancy import describe, model_error
 from model.diagnosis.evidence import balance_evidence
 from model.diagnosis.findings import (
@@ -32,6 +33,7 @@ from model.diagnosis.findings import (
 from model.diagnosis.fitting import FitOutcome
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
+from model.diagnosis.priors import Identified
 from model.diagnosis.selection import (
     DEFAULT_MAX_CAUSES,
     REFERENCE_FITS,
@@ -42,7 +44,7 @@ from model.diagnosis.selection import (
 from model.diagnosis.sparse import SparseFit
 from model.diagnosis.split import DEFAULT_TRAIN_FRACTION, Split, split_runs
 from model.executor import Counted, Executor
-from model.mechanisms import MECHANISMS, Extension
+from model.mechanisms import MECHANISM_BY_ID, MECHANISMS, Extension
 from model.parameters import ParameterSet
 from model.progress import Progress
 
@@ -58,6 +60,9 @@ class Settings:
     rate_hz: float = DEFAULT_RATE_HZ
     max_causes: int = DEFAULT_MAX_CAUSES
     mechanisms: tuple[str, ...] = tuple(m.id for m in MECHANISMS)
+    identified: Identified = field(default_factory=Identified)
+    """What identification determined (priors of every fit) and the evidence it reported
+    (starts of the matching mechanisms' fits): model/diagnosis/priors.py."""
 
 
 @dataclass
@@ -72,6 +77,7 @@ class Diagnosis:
     final_fits: dict[str, SparseFit] = field(repr=False)
     findings: list[dict] = field(default_factory=list)
     unexplained: list[dict] = field(default_factory=list)
+    identified: Identified = field(default_factory=Identified)
 
     @property
     def train(self) -> list[PreparedRun]:
@@ -119,6 +125,9 @@ class Diagnosis:
             "calibration": {"nominal": {k: self.nominal[k] for k in self.baseline.extension.calibrated()},
                             "reference": self.baseline.extension.calibrated(),
                             "final": self.final.extension.calibrated()},
+            "at_bound": {"reference": bounds_json(self.baseline, self.nominal),
+                         "final": bounds_json(self.final, self.nominal)},
+            "identified": self.identified.to_json(),
             "split": self.split.to_json(),
             "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
             "skews_s": self.extension.skews_s(),
@@ -129,12 +138,11 @@ class Diagnosis:
         """How wrong the model is, where, what explains it, and what is left."""
         errors = errors or self.model_errors()
         lead = describe(errors["nominal"], "The calibrated nominal model")
-        suspects = sorted({u["nominal_parameter"] for u in self.unexplained if u.get("nominal_parameter")})
-        recalibrate = (f" The balances point at the nominal {', '.join(suspects)}: re-identify before reading more "
-                       "into the residuals." if suspects else "")
         left = [u for u in self.unexplained if u["kind"] == "channel"]
         tail = (" Left unexplained: " + "; ".join(f"{u['channel']} ({u['nrmse'] / u['noise_nrmse']:.1f}x its noise)"
                                                   for u in left) + "." if left else "")
+        tail += self._located(errors["final"]) + self._structure() + self._unconfirmed()
+        recalibrate = self._recalibrate()
         if not self.findings:
             return lead + " " + self._nothing(errors["nominal"]) + tail + recalibrate
         named = [f["cause"] for f in self.findings if f["cause"] != "unknown"]
@@ -146,6 +154,41 @@ class Diagnosis:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
         after = " " + describe(errors["final"], f"With {' and '.join(named)}, the model") if named else ""
         return lead + " Significant on held-out runs; " + "; ".join(parts) + "." + after + tail + recalibrate
+
+    def _recalibrate(self) -> str:
+        """Which nominal values the balances point at: re-identify those identification did not
+        determine; one it determined is no wrong value but a place the model's structure is short."""
+        suspects = sorted({u["nominal_parameter"] for u in self.unexplained if u.get("nominal_parameter")})
+        known = [s for s in suspects if s in self.identified.values]
+        unknown = [s for s in suspects if s not in self.identified.values]
+        out = (f" The balances point at the nominal {', '.join(unknown)}: re-identify before reading more "
+               "into the residuals." if unknown else "")
+        if known:
+            out += (f" The balances also lean on {', '.join(known)}, which identification determined (held within its "
+                    "interval here): not the value but the model's structure around it is short.")
+        return out
+
+    def _located(self, final_error: Mapping) -> str:
+        """Where the final model stays above the noise: its worst channel, condition and phase,
+        and the balance whose residual is largest against its flux on the training runs."""
+        if final_error["noise_multiple"] <= NOISE_MULTIPLE or not self.final_fits:
+            return ""
+        worst = max(self.final_fits.values(), key=lambda f: f.residual_rms / f.flux_rms if f.flux_rms > 0 else 0.0)
+        share = worst.residual_rms / worst.flux_rms if worst.flux_rms > 0 else 0.0
+        return (" " + describe(final_error, "What is left: the final model").removesuffix(".")
+                + f"; of the balances, the {worst.balance} balance's residual is the largest, {share:.2%} of its flux.")
+
+    def _structure(self) -> str:
+        """The values the final model's calibration leaves pressed against a bound."""
+        return bounds_sentence(self.final, self.nominal, "The final model's calibration")
+
+    def _unconfirmed(self) -> str:
+        """Evidence identification reported that no finding confirms."""
+        named = {p.name for f in self.findings if f["cause"] != "unknown" for p in MECHANISM_BY_ID[f["cause"]].parameters}
+        left = [n for n in self.identified.evidence if n not in named]
+        return "".join(f" Identification reported {n} = {self.identified.evidence[n].value:.4g} "
+                       f"{self.identified.evidence[n].unit} as evidence; the matching mechanism's fit started there and "
+                       "is not claimed on the held-out runs." for n in left)
 
     def _nothing(self, nominal_error: Mapping) -> str:
         best = self.rounds[0].candidates[0] if self.rounds and self.rounds[0].candidates else None
@@ -204,7 +247,8 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     train_measured = tuple(by_id[r] for r in split.train)
     inputs = SelectionInputs(nominal, tuple(prepared[r] for r in split.train),
                              tuple(prepared[r] for r in split.held_out), train_measured,
-                             settings.mechanisms, settings.max_causes)
+                             settings.mechanisms, settings.max_causes, settings.identified.priors(),
+                             {n: e.value for n, e in settings.identified.evidence.items()})
     baseline, rounds, final = forward_selection(inputs, executor)
     accepted = [r for r in rounds if r.accepted]
     extended = nominal.with_values(final.extension.model_overrides(), origin="regen diagnose")
@@ -212,8 +256,10 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     nominal_fits = balance_evidence(train_measured, reference).fits
     final_fits = balance_evidence(train_measured, extended, final.extension.skews_s()).fits
     held_balances = [d for r in split.held_out for d in balance_data(by_id[r], extended, final.extension.skews_s())]
-    diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits)
-    diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train))
+    diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits,
+                          identified=settings.identified)
+    diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train),
+                                        settings.identified)
                           for r in accepted] + unknown_findings(final_fits, held_balances)
     diagnosis.unexplained = _unexplained(diagnosis, held_balances)
     return diagnosis

@@ -19,6 +19,7 @@ import numpy as np
 
 from model.comparison.grid import PreparedRun, nrmse
 from model.diagnosis.balances import BALANCE_UNITS, TERMS, BalanceData
+from model.diagnosis.bounds import bounds_json, unit_of
 from model.diagnosis.evidence import (
     SIGNATURE,
     calibrated_parameter,
@@ -27,6 +28,7 @@ from model.diagnosis.evidence import (
     support,
 )
 from model.diagnosis.fitting import FitOutcome
+from model.diagnosis.priors import Identified
 from model.diagnosis.refill import refill_error
 from model.diagnosis.selection import Candidate, Round
 from model.diagnosis.sparse import SelectedTerm, SparseFit, term_prediction
@@ -52,8 +54,10 @@ def gain_table(runs: Sequence[PreparedRun], before: Predictions, after: Predicti
 
 
 def named_finding(rnd: Round, final: FitOutcome, first_round: Round, held_out: Sequence[PreparedRun],
-                  nominal_fits: Mapping[str, SparseFit], nominal: ParameterSet, n_train: int) -> dict:
-    """One accepted cause, in the JSON form of issue 6."""
+                  nominal_fits: Mapping[str, SparseFit], nominal: ParameterSet, n_train: int,
+                  identified: Identified = Identified()) -> dict:
+    """One accepted cause, in the JSON form of issue 6, with the values its fit left on a
+    bound (model/diagnosis/bounds.py) and whether identification saw it."""
     cand = rnd.accepted
     assert cand is not None
     m = MECHANISM_BY_ID[cand.added]
@@ -67,16 +71,14 @@ def named_finding(rnd: Round, final: FitOutcome, first_round: Round, held_out: S
         "parameters": {n: final.extension.values[n] for n in names},
         "calibration": {n: final.extension.values[n] for n in m.aliases if n in final.extension.values},
         "ci95": {n: list(final.ci95[n]) for n in names if n in final.ci95},
-        "units": {n: _unit(n, nominal) for n in names},
+        "units": {n: unit_of(n, nominal) for n in names},
         "gain": gain_table(held_out, rnd.reference.predictions, cand.outcome.predictions),
         "alternatives": alternatives,
         "separating_measurement": "; ".join(c.separating_measurement for c in confounded) or None,
-        "evidence": _evidence(cand, rnd, first_round, nominal_fits, n_train, confounded, held_out),
+        "evidence": _evidence(cand, rnd, first_round, nominal_fits, n_train, confounded, held_out)
+                    + "".join(f" {saw}." for n in names if (saw := identified.saw(n))),
+        "at_bound": bounds_json(cand.outcome, nominal),
     }
-
-
-def _unit(name: str, nominal: ParameterSet) -> str:
-    return nominal.parameters[name].unit if name in nominal else "s"
 
 
 def _evidence(cand: Candidate, rnd: Round, first_round: Round, nominal_fits: Mapping[str, SparseFit],

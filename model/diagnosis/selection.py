@@ -19,12 +19,16 @@ mechanisms and every calibrated nominal parameter re-fitted jointly), so a secon
 accepted only if it adds significantly to the first. Mechanisms declared confounded with
 an accepted one are not fitted on top of it: they are its alternatives, not a second
 cause. Selection stops when a round accepts nothing or after ``max_causes``.
+
+Every fit carries the priors of what identification determined (``SelectionInputs.priors``,
+model/diagnosis/priors.py), and a candidate whose parameter identification reported as
+evidence (``SelectionInputs.starts``: a rectifier drop, a Coulomb torque) starts there.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
@@ -80,6 +84,10 @@ class SelectionInputs:
     train_measured: tuple[MeasuredRun, ...]
     mechanisms: tuple[str, ...]
     max_causes: int = DEFAULT_MAX_CAUSES
+    priors: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    """name -> (mean, standard deviation), SI: identification's values, held by a penalty."""
+    starts: Mapping[str, float] = field(default_factory=dict)
+    """A mechanism parameter -> the value identification reported as evidence: its fit starts there."""
 
     @property
     def every_run(self) -> tuple[PreparedRun, ...]:
@@ -116,12 +124,13 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutc
     and holds its build readings, so a reference left in the wrong valley hands every
     candidate an error it can absorb."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
-    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED)])
+    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED,
+                                        priors=inputs.priors)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
     costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c) for c in corners])
     ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
-    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED)
-                                for _, c in ranked])
+    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED,
+                                        priors=inputs.priors) for _, c in ranked])
     return min([first, *refits], key=lambda o: o.training_cost)
 
 
@@ -140,7 +149,7 @@ def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     start = Extension(mechanisms, {k: v for k, v in best.extension.values.items() if k in CALIBRATED or k in own})
     refit, = executor.map(fit, [FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start,
-                                        REFITTED)])
+                                        REFITTED, priors=inputs.priors)])
     return refit if refit.training_cost < reference.training_cost else reference
 
 
@@ -148,7 +157,7 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
     """The accepted model with every calibrated nominal parameter re-fitted jointly with its
     mechanisms: the next round's reference, with the freedom its candidates will have."""
     task = FitTask(accepted.extension.mechanisms, inputs.nominal, inputs.train, inputs.every_run, accepted.extension,
-                   REFITTED)
+                   REFITTED, priors=inputs.priors)
     outcome, = executor.map(fit, [task])
     return outcome
 
@@ -157,8 +166,11 @@ def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcom
     """Fit these mechanisms with every calibrated value free again, from the reference: the
     reference's calibration may have absorbed the cause into any of them (a back pressure
     into k_T and J_t as well as C_v), so the candidate has the reference's freedom and its
-    own on top."""
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start.extension, REFITTED)
+    own on top; a parameter of theirs identification reported as evidence starts at its value."""
+    own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
+    seeded = {n: v for n, v in inputs.starts.items() if n in own and n not in start.extension.values}
+    begin = Extension(mechanisms, {**start.extension.values, **seeded})
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, begin, REFITTED, priors=inputs.priors)
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
