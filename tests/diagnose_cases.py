@@ -19,8 +19,15 @@ the files.
 - a null variant passes when no library cause is claimed;
 - the windage passes when it is reported as ``unknown`` on the rotor balance.
 
-Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]``
-for the table (docs/diagnosis.md has one).
+With ``--identify`` the campaign is recorded through the CAN path with the open-circuit and
+offline runs identification needs (``record_through_can(identifiable=True)``), the nominal
+model is identified on the training runs (campaign/analysis/calibration.py) and its values
+enter the calibration as priors, its evidence as starts (model/diagnosis/priors.py); the
+diagnosis compares the same six sine runs. ``--no-priors`` identifies but passes neither
+on (the calibration before issue 21, from the identified set).
+
+Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]
+[--identify [--no-priors]]`` for the table (docs/diagnosis.md has one).
 """
 
 from __future__ import annotations
@@ -29,20 +36,24 @@ import json
 import math
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from campaign.analysis.calibration import calibrate_nominal  # noqa: E402
 from campaign.analysis.diagnosis import read_archive  # noqa: E402
 from model import load_parameters  # noqa: E402
 from model.diagnosis import Settings, diagnose  # noqa: E402
+from model.diagnosis.split import split_runs  # noqa: E402
 from model.executor import Executor, executor_for  # noqa: E402
 from tests.diagnose_rig import affected_channel, record_direct, record_through_can, rig_truth  # noqa: E402
 
 LISTED = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "entrained_air", "accumulator_precharge",
           "motor_leakage", "return_pressure")
 NONE, WINDAGE = "none", "windage"
+ETA_V = "eta_v_nominal"
 
 
 def case_truth(case: str, seed: int) -> tuple[dict[str, float], dict[str, float]]:
@@ -51,15 +62,37 @@ def case_truth(case: str, seed: int) -> tuple[dict[str, float], dict[str, float]
 
 
 def diagnosed_case(root: Path, case: str, seed: int, executor: Executor, through_can: bool = False,
-                   mechanisms: tuple[str, ...] | None = None, max_causes: int = 2) -> dict:
+                   mechanisms: tuple[str, ...] | None = None, max_causes: int = 2, identify: bool = False,
+                   priors: bool = True) -> dict:
     """Record the case and diagnose it from its run files; the JSON."""
     truth, _ = case_truth(case, seed)
+    settings = Settings(mechanisms=mechanisms or Settings().mechanisms, max_causes=max_causes)
+    if identify:
+        archive = record_through_can(root / f"{case}-{seed}", truth, seed=seed, identifiable=True)
+        return identified_diagnosis(archive, executor, settings, priors)
     record = record_through_can if through_can else record_direct
     archive = record(root / f"{case}-{seed}", truth, seed=seed)
     runs, aside = read_archive(archive)
     assert not aside and len(runs) == 6
-    settings = Settings(mechanisms=mechanisms or Settings().mechanisms, max_causes=max_causes)
     return diagnose(runs, load_parameters(), executor, settings).to_json()
+
+
+def identified_diagnosis(archive: Path, executor: Executor, settings: Settings, priors: bool) -> dict:
+    """The six sine runs diagnosed against the set identified on their training share, the
+    open-circuit and the offline runs (identification's values and evidence passed on, if priors)."""
+    runs, _ = read_archive(archive)
+    sine = [r for r in runs if r.kind == "sine"]
+    assert len(sine) == 6
+    split = split_runs(sine, settings.train_fraction, settings.hold_out)
+    others = [r.run_id for r in runs if r.kind != "sine"]
+    nominal = calibrate_nominal(archive, [*split.train, *others], load_parameters())
+    paper = load_parameters()  # eta_v from 2 s unsettled runs fails (docs/diagnosis.md, Limits): the paper's
+    nominal = replace(nominal, params=nominal.params.with_values({ETA_V: paper[ETA_V]}, origin="the paper's"))
+    if priors:
+        settings = replace(settings, identified=nominal.identified)
+    d = diagnose(sine, nominal.params, executor, settings, split)
+    return {**d.to_json(), "nominal": {"source": nominal.source},
+            "identified_pool": nominal.identified.to_json()}
 
 
 def outcome(js: dict, case: str, seed: int) -> dict:
@@ -79,7 +112,9 @@ def outcome(js: dict, case: str, seed: int) -> dict:
            "channel": worst, "nrmse_before": before, "nrmse_after": after, "noise_nrmse": noise,
            "removed": 1.0 - above_noise(after, noise) / above_noise(before, noise) if before > noise else 0.0,
            "noise_multiple_before": js["model_error"]["nominal"]["noise_multiple"],
-           "noise_multiple_after": js["model_error"]["final"]["noise_multiple"]}
+           "noise_multiple_after": js["model_error"]["final"]["noise_multiple"],
+           "bounds": [f"{b['name']}:{b['side']}{'!' if b['data_want'] != 'inside' else ''}"
+                      for b in js.get("at_bound", {}).get("final", [])]}
     if case == NONE:
         row["passed"] = not named
     elif case == WINDAGE:
@@ -111,7 +146,7 @@ CASES = (*LISTED, NONE, WINDAGE)
 
 
 def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
-          cases: tuple[str, ...] = CASES) -> str:
+          cases: tuple[str, ...] = CASES, identify: bool = False, priors: bool = True) -> str:
     """The found/missed table of these cases over these seeds, as markdown (each
     diagnosis's JSON kept in json_dir, if given)."""
     rows = []
@@ -119,7 +154,8 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             for case in cases:
-                js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes)
+                js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify,
+                                    priors=priors)
                 if json_dir:
                     json_dir.mkdir(parents=True, exist_ok=True)
                     (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
@@ -130,8 +166,8 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
                 rows.append(row)
                 print(_line(row), flush=True)
     return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after (noise, excess removed) "
-                      "| x noise before -> after |",
-                      "|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
+                      "| x noise before -> after | final on a bound (! pressed) |",
+                      "|---|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
                      + ["", f"null variants: {units_hits} of {units_total} round-1 candidates passed the paired "
                             "t-test alone"])
 
@@ -147,7 +183,8 @@ def _line(row: dict) -> str:
     return (f"| {row['case']} | {row['seed']} | {hidden} | {verdict} | {named} | {row['channel']} | "
             f"{row['nrmse_before']:.4f} -> {row['nrmse_after']:.4f} (noise {row['noise_nrmse']:.4f}, "
             f"{row['removed']:.0%} of the excess removed) | "
-            f"{row['noise_multiple_before']:.1f} -> {row['noise_multiple_after']:.1f} |")
+            f"{row['noise_multiple_before']:.1f} -> {row['noise_multiple_after']:.1f} | "
+            f"{', '.join(row['bounds']) or '-'} |")
 
 
 if __name__ == "__main__":
@@ -157,4 +194,5 @@ if __name__ == "__main__":
     chosen = tuple(args.pop(args.index("--cases") + 1).split(",")) if "--cases" in args else CASES
     if set(chosen) - set(CASES):
         sys.exit(f"--cases: unknown {sorted(set(chosen) - set(CASES))}; cases: {', '.join(CASES)}")
-    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen))
+    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen,
+                "--identify" in args, "--no-priors" not in args))

@@ -8,7 +8,9 @@ space. What the data want there is the sign of the trajectory cost's slope in th
 (``FitOutcome.gradient``, 2 J^T r of the fit's Jacobian and residuals): a slope that would
 carry it further out means the model, as built, cannot do what the runs show through that
 value (the closed valves leak more than the model allows, or something else passes flow
-there); a slope pointing back inside means the bound does not bind.
+there); a slope pointing back inside means the bound does not bind. A bound that is one of
+the readings a rig is built to (``OPEN_READINGS``: the switch-on one-sided, at 0, or centred,
+at 0.5) is a reading chosen, not a shortfall of the model, and is said so.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from model.diagnosis.fitting import FitOutcome
+from model.mechanisms import OPEN_READINGS
 from model.parameters import ParameterSet
 
 AT_BOUND_FRACTION = 0.01
@@ -70,18 +73,26 @@ class BoundHit:
         """Whether the data want the value beyond the bound (the cost falls that way)."""
         return self.cost_gradient > 0 if self.side == "lower" else self.cost_gradient < 0
 
+    @property
+    def is_reading(self) -> bool:
+        """Whether the bound is one of the readings a rig is built to (``OPEN_READINGS``)."""
+        return self.bound in OPEN_READINGS.get(self.name, ())
+
     def sentence(self, unit: str) -> str:
         way = "below" if self.side == "lower" else "above"
+        unit = "" if unit == "1" else f" {unit}"
+        if self.is_reading:
+            return f"{self.name} ends at {self.bound:.4g}{unit}, one of the readings a rig is built to"
         if not self.presses:
-            return f"{self.name} ends at its {self.side} bound {self.bound:.4g} {unit}, but the data do not press it further"
+            return f"{self.name} ends at its {self.side} bound {self.bound:.4g}{unit}, but the data do not press it further"
         meaning = STRUCTURE.get((self.name, self.side),
                                 f"the model needs {'less' if self.side == 'lower' else 'more'} of what {self.name} "
                                 "does than its span allows, or another effect acts where it does")
-        return f"the fit wants {self.name} {way} its {self.bound:.4g} {unit} bound: {meaning}"
+        return f"the fit wants {self.name} {way} its {self.bound:.4g}{unit} bound: {meaning}"
 
     def to_json(self, unit: str) -> dict:
         return {"name": self.name, "side": self.side, "bound": self.bound, "value": self.value, "unit": unit,
-                "cost_gradient_per_unit": self.cost_gradient, "data_want": self._want(),
+                "cost_gradient_per_unit": self.cost_gradient, "data_want": self._want(), "reading": self.is_reading,
                 "description": self.sentence(unit)}
 
     def _want(self) -> str:
@@ -112,7 +123,7 @@ def bounds_json(outcome: FitOutcome, nominal: ParameterSet) -> list[dict]:
 
 def bounds_sentence(outcome: FitOutcome, nominal: ParameterSet, label: str) -> str:
     """One sentence on the values the data press against their bounds, or ""."""
-    pressed = [h for h in bound_hits(outcome) if h.presses]
+    pressed = [h for h in bound_hits(outcome) if h.presses and not h.is_reading]
     if not pressed:
         return ""
     return (f" {label} ends on {len(pressed)} bound(s) the data press against, evidence about the model's structure: "
