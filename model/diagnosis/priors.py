@@ -15,6 +15,11 @@ which the diagnosis does not fit.
 
 Identification's evidence (a rectifier drop V_d where the loads determine it, a Coulomb
 torque T_c where the open-circuit runs span the speeds) starts the matching mechanism's fit.
+Where its runs cannot determine such a term, the values it trades places with (the
+mechanism's ``aliases``: k_V and R_in beside a drop, C_v and k_T beside a Coulomb torque)
+were identified as if it were 0, with intervals that do not know it: they get no prior. On
+a rig with a 1.42 V drop and two training loads, identification put k_V at 0.841 (the rig's
+0.921) within 0.03 %, and a prior there held the drop out of the diagnosis.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from model.identification import Estimate, Identification
+from model.mechanisms import MECHANISMS
 
 Z95 = 1.959964
 PRIORED = ("k_v", "k_t", "r_in_ohm", "c_v_nm_s_rad", "j_t_kg_m2", "return_gauge_pa")
@@ -66,8 +72,10 @@ def identified(ident: Identification) -> Identified:
     """What an identification determined (``PRIORED``, the tank only where a rest window
     read it) and the evidence it reports where its runs determine it."""
     determined = {n for n, v in ident.open.items() if v.determined}
+    unsure = {a for m in MECHANISMS for p in m.parameters if p.name in EVIDENCE and p.name not in determined
+              for a in m.aliases}
     values = {n: e for n, e in ident.online.items()
-              if n in PRIORED and (n not in ident.open or n in determined) and e.half_width > 0}
+              if n in PRIORED and n not in unsure and (n not in ident.open or n in determined) and e.half_width > 0}
     evidence = {n: e for n, e in ident.evidence.items() if n in EVIDENCE and n in determined}
     methods = {n: ident.method_of(n).method for n in (*values, *evidence)}
     return Identified(values, evidence, methods)
