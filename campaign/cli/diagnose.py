@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -82,6 +83,7 @@ def diagnose_command(
         wall_s = {"reading": time.perf_counter() - clock}
         nominal = calibrate_nominal(archive, split.train, base, identify, stages)
         wall_s["identification"] = time.perf_counter() - clock - sum(wall_s.values())
+        settings = replace(settings, identified=nominal.identified)
         try:
             with executor_for(scheduler, workers) as executor:
                 fits = stages(f"fitting candidate models on {executor.description}")
