@@ -124,6 +124,7 @@ def _modes(folder: Path) -> dict[str, int]:
     return {str(p.relative_to(folder)): stat.S_IMODE(p.stat().st_mode) for p in folder.rglob("*") if p.is_file()}
 
 
+@pytest.mark.slow
 def test_files_written_honour_the_umask(archive, tmp_path, regen):
     path, _ = archive
     report = regen("report", str(path), "--out", str(tmp_path / "report"), "--params",
@@ -136,6 +137,7 @@ def test_files_written_honour_the_umask(archive, tmp_path, regen):
     assert {k: m for k, m in modes.items() if m != 0o644} == {}
 
 
+@pytest.mark.slow
 def test_one_vocabulary_for_kinds_and_amplitudes_with_the_old_spellings_accepted(regen):
     common = ("simulate", "--duration-s", "1", "--sample-rate-hz", "200", "--json", "-")
     canonical = regen(*common, "--kind", "offline_generator", "--drive-speed-rpm", "300")

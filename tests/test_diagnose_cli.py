@@ -87,7 +87,7 @@ def test_diagnose_is_the_same_on_data_through_export_and_import(tmp_path, rectif
     (["--hold-out", "load_ohm=99"], "no run has that level"),
     (["--hold-out", "load_ohm"], "NAME=VALUE"),
     (["--train-fraction", "1.5"], "train_fraction must lie in (0, 1)"),
-    (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers"),
+    pytest.param(["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answers", marks=pytest.mark.slow),
     (["--params", "missing.toml"], "no such parameter file"),
 ])
 def test_diagnose_refuses_bad_input_and_writes_nothing(tmp_path, rectifier_archive, args, fragment, regen):

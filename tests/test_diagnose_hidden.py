@@ -65,6 +65,7 @@ def assert_named(js: dict, mechanism: str, hidden: dict[str, float]) -> None:
     assert js["summary"].startswith("The calibrated nominal model is ")
 
 
+@pytest.mark.slow
 def test_shaft_misalignment_on_a_variant(tmp_path, executor):
     _, hidden = case_truth("shaft_misalignment", SEED)
     js = diagnosed_case(tmp_path, "shaft_misalignment", SEED, executor, mechanisms=FEW, max_causes=ONE)

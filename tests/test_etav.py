@@ -114,6 +114,7 @@ def test_by_accumulator_averages_the_loaded_runs_at_each_capacity():
     ]
 
 
+@pytest.mark.slow
 def test_cli_etav_after_export_and_import(blind, identified_params, tmp_path_factory, tmp_path, regen):
     archive, truth = blind
     params = load_parameters()

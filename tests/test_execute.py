@@ -71,7 +71,7 @@ def _wait_for_running(archive: Path, run_index: int, proc, timeout_s=120.0) -> N
     raise AssertionError("the run never started")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGKILL, marks=pytest.mark.slow), signal.SIGINT])
 def test_interrupted_run_resumes_with_no_run_lost_or_duplicated(tmp_path, sig, regen):
     archive = tmp_path / "quick"
     proc = subprocess.Popen([*REGEN, "run", str(SHORT), "--out", str(archive), "--yes"],

@@ -91,6 +91,7 @@ def test_the_written_parameter_set_carries_the_tank_pressure(drawn):
     assert written["coulomb_torque_nm"] == 0.0  # evidence is not put into the paper's model
 
 
+@pytest.mark.slow
 def test_an_open_tank_without_generator_drag_ends_on_the_bounds_without_a_traceback(tmp_path):
     """The issue's rig: open tank (0 gauge), no generator drag (C_gen = 0), no hidden cause."""
     seed = 2

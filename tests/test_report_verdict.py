@@ -71,6 +71,7 @@ def test_the_run_index_names_every_run_file_offline_runs_included(archive, repor
     assert {r["run_id"] for r in index if r["comparison"].startswith(("pass", "fail"))} == compared
 
 
+@pytest.mark.slow
 def test_the_verdict_follows_the_acceptance_file(archive, true_params_file, tmp_path):  # noqa: F811
     """One run, judged twice: limits above its NRMSE pass; one limit just below it fails, on that channel."""
     single = tmp_path / "archive"

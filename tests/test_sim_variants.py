@@ -136,6 +136,7 @@ def test_the_truth_in_a_campaign_is_checked_by_name(tmp_path):
     assert "random" in str(pytest.raises(CampaignError, load_campaign, good).value)
 
 
+@pytest.mark.slow
 def test_same_campaign_and_seed_record_the_same_samples_and_never_the_truth(tmp_path):
     spec = write_campaign(tmp_path, RANDOM_RIG, EVERY_KIND, settle_s=3.0, record_s=1.0)
     first, second = (run_campaign(spec, tmp_path / name).root for name in ("a", "b"))

@@ -40,6 +40,7 @@ def big_archive(tmp: Path, runs: int = 6) -> Path:
     return root
 
 
+@pytest.mark.slow
 def test_a_killed_export_leaves_nothing_that_looks_complete_and_a_rerun_works(tmp_path, regen):
     recorded = big_archive(tmp_path)
     out = tmp_path / "out"
