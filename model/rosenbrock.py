@@ -30,7 +30,7 @@ For a constant J this is ROS2 itself; J(y1) - J(y) = O(h) keeps the local error 
 the stage's own matrix keeps the stage stable where J changes by orders of magnitude
 within a step (a valve opening, a chamber refilling near vacuum): with the step's matrix
 there, h J(y1) S grew without bound on such steps, which the states' error control does
-not see. The second 6x6 LU costs about a tenth of a microsecond. f_p = (df/dc) (dc/dp):
+not see; the second 6x6 LU is small beside the stage's evaluation. f_p = (df/dc) (dc/dp):
 evaluate()'s slopes of the rates in the constants of SENSITIVE (model/system.py) times
 dc_dp, the constants' slopes in the parameters. The error control looks at the states
 alone, so the states are those of a run without sensitivities, bit for bit; S at the
@@ -318,11 +318,7 @@ def _dense_sensitivities(s0, r0, s1, r1, first, count, weights, s_out) -> None:
     """_dense_output's Hermite interpolation (its weights, already computed) for every
     parameter's sensitivities: s_out[k, i, first + 1 + j]."""
     for k in range(s0.shape[1]):
-        for i in range(N_STATES):
-            at0, slope0, at1, slope1 = s0[i, k], r0[i, k], s1[i, k], r1[i, k]
-            for j in range(count):
-                s_out[k, i, first + 1 + j] = (weights[0, j] * at0 + weights[1, j] * slope0
-                                              + weights[2, j] * at1 + weights[3, j] * slope1)
+        _hermite(s0[:, k], r0[:, k], s1[:, k], r1[:, k], first, count, weights, s_out[k])
 
 
 @jit
@@ -339,6 +335,13 @@ def _dense_output(y0, f0, y1, f1, t, h, t0, dt, first, count, weights, out) -> N
         weights[1, j] = s * (r * r) * h
         weights[2, j] = s * s * (3.0 - 2.0 * s)
         weights[3, j] = s * s * (s - 1.0) * h
+    _hermite(y0, f0, y1, f1, first, count, weights, out)
+
+
+@jit_inline
+def _hermite(y0, f0, y1, f1, first, count, weights, out) -> None:
+    """out[i, first + 1 + j]: the cubic Hermite combination of each state's values and
+    slopes at the step's ends with the weights of sample j."""
     for i in range(N_STATES):
         at0, slope0, at1, slope1 = y0[i], f0[i], y1[i], f1[i]
         for j in range(count):

@@ -4,8 +4,8 @@ The fits of the diagnosis (model/diagnosis/fitting.py) need the Jacobian of ever
 channel in every fitted parameter. By finite differences that is one simulation per
 parameter, each inside the integrator's error (rtol) at its step size; here it is the
 forward sensitivities S = dy/dp integrated along the states' own steps
-(model/rosenbrock.py: the same ROS2 step and LU, for about the cost of one more
-simulation, whatever the number of parameters), with the rates' slopes in the model's
+(model/rosenbrock.py: the same ROS2 steps; one integration with 12-18 parameters costs
+about four simulations, where differences cost one per parameter), with the rates' slopes in the model's
 constants written beside each law (model/system.py's evaluate, fc):
 
     dS/dt = J S + (df/dc) (dc/dp),     S(0) = dy0/dp
@@ -37,9 +37,10 @@ from model.parameters import ParameterError, ParameterSet
 from model.system import SENSITIVE, Constants, build_constants
 
 RELATIVE_STEP = 1e-6
-"""The central differences' step, relative to the parameter's scale (its value, or the
-typical magnitude the caller gives): the maps are smooth, so truncation (step^2) and
-round-off (1e-16 / step) both stay near 1e-10."""
+"""The differences' step, relative to the parameter's scale (its value, or the typical
+magnitude the caller gives): the maps are smooth, so the central differences of
+build_constants err by ~step^2 and the one-sided ones of the channel table by ~step, with
+round-off near 1e-16 / step."""
 
 
 class NotDifferentiable(ValueError):

@@ -55,18 +55,9 @@ def predict_with_sensitivities(params: ParameterSet, run: PreparedRun, names: Se
     moves = sensitivity.perturbed(params, names, scales, run.accumulator_l, run.load_ohm)
     dc_dp = sensitivity.constant_slopes(moves)
     x, v, a = run.drive
-    sim = _measured_start(params, run)
+    sim = _simulator(params, run, run.drive, from_measured=True)
     states, slopes = sim.run_with_sensitivities(x, v, a, dc_dp, _start_slopes(params, run, moves, sim.y))
     return sensitivity.channel_sensitivities(states, slopes, x, v, sim.constants, moves, run.channels)
-
-
-def _measured_start(params: ParameterSet, run: PreparedRun) -> Simulator:
-    x, v, a = run.drive
-    sim = Simulator(params, run.accumulator_l, run.rate_hz, initial_displacement_m=float(x[0]),
-                    initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=RTOL)
-    sim.set_load_ohm(run.load_ohm)
-    _start_from_measured(sim, run)
-    return sim
 
 
 def _start_slopes(params: ParameterSet, run: PreparedRun, moves: Sequence[sensitivity.Perturbed],
@@ -79,7 +70,7 @@ def _start_slopes(params: ParameterSet, run: PreparedRun, moves: Sequence[sensit
         return s0
     for k, m in enumerate(moves):
         offset = m.up if m.up != 0.0 else m.down
-        s0[:, k] = (_measured_start(sensitivity.moved(params, m.name, offset), run).y - y0) / offset
+        s0[:, k] = (_simulator(sensitivity.moved(params, m.name, offset), run, run.drive, True).y - y0) / offset
     return s0
 
 
@@ -103,12 +94,20 @@ def _led_in(params: ParameterSet, run: PreparedRun, samples: int) -> dict[str, n
 def _simulate(params: ParameterSet, run: PreparedRun, drive: tuple[np.ndarray, ...],
               from_measured: bool) -> dict[str, np.ndarray]:
     x, v, a = drive
+    sim = _simulator(params, run, drive, from_measured)
+    return sim.run_from_present(x.copy(), v.copy(), a.copy()).channels  # channels of their own, not the run's drive
+
+
+def _simulator(params: ParameterSet, run: PreparedRun, drive: tuple[np.ndarray, ...],
+               from_measured: bool) -> Simulator:
+    """The model at the drive's first sample, loaded as the run, at rest or in the run's measured state."""
+    x, v, a = drive
     sim = Simulator(params, run.accumulator_l, run.rate_hz, initial_displacement_m=float(x[0]),
                     initial_velocity_m_s=float(v[0]), initial_acceleration_m_s2=float(a[0]), rtol=RTOL)
     sim.set_load_ohm(run.load_ohm)
     if from_measured:
         _start_from_measured(sim, run)
-    return sim.run_from_present(x.copy(), v.copy(), a.copy()).channels  # channels of their own, not the run's drive
+    return sim
 
 
 def _start_from_measured(sim: Simulator, run: PreparedRun) -> None:
