@@ -160,6 +160,7 @@ def chromium(url: str, *args: str, profile: Path) -> subprocess.CompletedProcess
                            f"--user-data-dir={profile}", *args, url], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium absent: `make test` installs it (apt-get install chromium, as root)")
 def test_the_report_in_a_headless_browser_is_titled_by_the_campaign_with_unique_ids(archive, tmp_path, regen):
     path, _ = archive

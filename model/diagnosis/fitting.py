@@ -259,7 +259,10 @@ class _Objective:
         ext = self.extension(u)
         skews = ext.skews_s()
         columns = np.zeros((sum(self.block_sizes), u.size))
-        grids, slopes = self._with_slopes(ext.model_overrides())
+        if self._exact:
+            grids, slopes = self._with_slopes(ext.model_overrides())
+        else:  # no parameter with sensitivities: the plain simulations (cached since the residuals at u)
+            grids, slopes = self._simulated(ext.model_overrides()), {}
         for i, p in enumerate(self.free):
             if p.name in self._exact:
                 columns[:, i] = -p.scale * self._weighted(skews, slopes[p.name])
