@@ -119,7 +119,9 @@ def test_a_skews_column_is_the_predictions_slope_in_time():
     free = fitted_parameters(task.mechanisms, task.train)
     objective = _Objective(nominal, task.train, task.mechanisms, free, {}, Jacobian.SENSITIVITIES)
     u = np.array([0.3e-3 / p.scale for p in free])
-    jac = objective.jacobian(u, np.full(u.size, np.inf))
+    jac = np.empty((u.size, objective.rows))
+    objective.jacobian(u, np.full(u.size, np.inf), jac)
+    jac = jac.T
     for i in range(u.size):
         h = 1e-3 * max(abs(u[i]), 1.0) * 1e-2
         moved = u.copy()

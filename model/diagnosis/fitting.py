@@ -47,7 +47,7 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
@@ -70,8 +70,10 @@ TOLERANCE = 1e-4
 """Relative change of cost and parameters at which a fit stops: a parameter known to
 0.01 % is far better known than its confidence interval."""
 MAX_EVALUATIONS = 40
-SCREEN_EVALUATIONS = 6
-"""Evaluations each start of a multi-start fit gets before the best is carried on."""
+SCREEN_EVALUATIONS = 3
+"""Evaluations each start of a multi-start fit gets before the best is carried on: the
+start and two steps, enough for the calibrated values to move along with the start (the
+valley it is in shows), a third of a converged fit's."""
 FAILED_RESIDUAL = 10.0
 """Weighted residual put where a simulation gives no finite value (NRMSE 10)."""
 Z95 = 1.959964
@@ -164,6 +166,7 @@ class _Priors:
         self.std = np.array([priors[free[i].name][1] for i in self.index])
         self.scale = np.array([free[i].scale for i in self.index])
         self.size = len(free)
+        self.count = len(self.index)
 
     def rows(self, u: np.ndarray) -> np.ndarray:
         return (u[self.index] * self.scale - self.mean) / self.std
@@ -201,9 +204,13 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
         return np.concatenate([model.residuals(u), priors.rows(u)])
 
     def jacobian(u: np.ndarray) -> np.ndarray:
-        return np.vstack([model.jacobian(u, upper), priors.jacobian()])
+        out = np.empty((u.size, model.rows + priors.count))  # transposed: each column written contiguously
+        model.jacobian(u, upper, out[:, :model.rows])
+        out[:, model.rows:] = priors.jacobian().T
+        return out.T
 
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
+        model.start_run()
         return least_squares(residuals, u0, jac=jacobian, bounds=(lower, upper),
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
@@ -237,43 +244,63 @@ def _inside(value: float, p: MechanismParameter) -> float:
 
 class _Objective:
     """Weighted residuals of the training runs for an extension's parameter vector, and
-    their Jacobian."""
+    their Jacobian.
+
+    Where the fit has parameters with sensitivities, an evaluation integrates with them
+    (``_evaluated``) unless the one before it was rejected: least_squares asks for the
+    Jacobian at each point it accepts (one that costs less than the best so far), right
+    after the residuals there, and the integration that gave the residuals has then given
+    the Jacobian's columns too (the states are bit for bit those of a plain run). A
+    rejected point has cost the sensitivities for nothing; after a rejection the trust
+    region shrinks and the next point is likelier to be rejected too, so it is simulated
+    plainly and integrated again with the sensitivities only if accepted. Two evaluations
+    are kept: the last, and the lowest-cost one (a multi-start fit carries its best start
+    on from there).
+    """
 
     def __init__(self, nominal: ParameterSet, runs: tuple[PreparedRun, ...], mechanisms: tuple[str, ...],
                  free: list[MechanismParameter], fixed: dict[str, float], jacobian: Jacobian = Jacobian.SENSITIVITIES):
         self.nominal, self.runs, self.mechanisms, self.free, self.fixed = nominal, runs, mechanisms, free, fixed
-        self._cache: dict[tuple, list[dict[str, np.ndarray]]] = {}
+        self._last: _Evaluation | None = None
+        self._lowest: _Evaluation | None = None
+        self._rejected, self._best_in_run = False, math.inf
         self.block_sizes = [run.index.size for run in runs for _ in run.channels]
         model_parameters = [i for i, p in enumerate(free) if not p.name.startswith("skew_")]
         self._exact = _with_sensitivities(nominal, [free[i] for i in model_parameters], runs) \
             if jacobian is Jacobian.SENSITIVITIES else {}
         self._differenced = [i for i in model_parameters if free[i].name not in self._exact]
 
+    @property
+    def rows(self) -> int:
+        return sum(self.block_sizes)
+
+    def start_run(self) -> None:
+        """A new least_squares run begins: its first point is accepted whatever it costs."""
+        self._rejected, self._best_in_run = False, math.inf
+
     def extension(self, u: np.ndarray) -> Extension:
         return Extension(self.mechanisms, {**self.fixed, **{p.name: float(x * p.scale) for p, x in zip(self.free, u)}})
 
-    def jacobian(self, u: np.ndarray, upper: np.ndarray) -> np.ndarray:
-        """The residuals' Jacobian in u: the model parameters' columns from the forward
-        sensitivities, the skews' from the prediction's slope in time, the rest by
-        differences (``_differenced``)."""
+    def jacobian(self, u: np.ndarray, upper: np.ndarray, out: np.ndarray) -> None:
+        """The residuals' Jacobian in u, transposed into out (parameters, rows): the model
+        parameters' columns from the forward sensitivities, the skews' from the prediction's
+        slope in time, the rest by differences (``_differenced``)."""
         ext = self.extension(u)
         skews = ext.skews_s()
-        columns = np.zeros((sum(self.block_sizes), u.size))
-        if self._exact:
-            grids, slopes = self._with_slopes(ext.model_overrides())
-        else:  # no parameter with sensitivities: the plain simulations (cached since the residuals at u)
-            grids, slopes = self._simulated(ext.model_overrides()), {}
+        kept = self._evaluated(ext.model_overrides(), with_slopes=bool(self._exact))
+        grids, slopes = kept.grids, kept.slopes or {}
         for i, p in enumerate(self.free):
             if p.name in self._exact:
-                columns[:, i] = -p.scale * self._weighted(skews, slopes[p.name])
+                self._weighted(skews, slopes[p.name], out[i])
+                out[i] *= -p.scale
             elif p.name.startswith("skew_"):
-                columns[:, i] = -p.scale * self._skew_column(grids, skews, p.name)
-        f0 = self.residuals(u)
+                self._skew_column(grids, skews, p.name, out[i])
+                out[i] *= p.scale
+        f0 = self._residuals(grids, skews)
         for i in self._differenced:
-            columns[:, i] = self._difference_column(u, i, upper, f0)
-        columns[np.abs(f0) >= FAILED_RESIDUAL] = 0.0  # a failed simulation's samples: no slope
-        columns[~np.all(np.isfinite(columns), axis=1)] = 0.0
-        return columns
+            out[i] = self._difference_column(u, i, upper, f0)
+        out[:, np.abs(f0) >= FAILED_RESIDUAL] = 0.0  # a failed simulation's samples: no slope
+        out[:, ~np.all(np.isfinite(out), axis=0)] = 0.0
 
     def _difference_column(self, u: np.ndarray, i: int, upper: np.ndarray, f0: np.ndarray) -> np.ndarray:
         """A forward difference, the parameter stepped by ``DIFF_STEP`` times the larger of
@@ -286,28 +313,44 @@ class _Objective:
             step = -step
         moved = np.array(u, dtype=float)
         moved[i] += step
-        return (self.residuals(moved) - f0) / step
+        ext = self.extension(moved)
+        return (self._residuals(self._simulated(ext.model_overrides()), ext.skews_s()) - f0) / step
 
-    def _skew_column(self, grids: list[dict[str, np.ndarray]], skews: dict[str, float], name: str) -> np.ndarray:
-        """d(prediction)/d(skew) of the one channel the skew delays, by a central difference
-        of the interpolation (``SKEW_STEP_S``); zero elsewhere."""
+    def _skew_column(self, grids: list[dict[str, np.ndarray]], skews: dict[str, float], name: str,
+                     out: np.ndarray) -> None:
+        """d(residual)/d(skew) (s^-1) of the one channel the skew delays, by a central
+        difference of the interpolation (``SKEW_STEP_S``); zero elsewhere."""
         up = {c: t + SKEW_STEP_S if skew_name(c) == name else t for c, t in skews.items()}
         down = {c: t - SKEW_STEP_S if skew_name(c) == name else t for c, t in skews.items()}
-        return (self._weighted(up, grids) - self._weighted(down, grids)) / (2.0 * SKEW_STEP_S)
+        later = np.empty_like(out)
+        self._weighted(up, grids, later)
+        self._weighted(down, grids, out)
+        out -= later
+        out /= 2.0 * SKEW_STEP_S
 
-    def _weighted(self, skews: Mapping[str, float], values: list[dict[str, np.ndarray]]) -> np.ndarray:
+    def _weighted(self, skews: Mapping[str, float], values: list[dict[str, np.ndarray]], out: np.ndarray) -> None:
         """Grid values (one dict per run) at the compared samples, delayed by the skews and
-        weighted as the residuals are, stacked in the residuals' order."""
-        blocks = []
+        weighted as the residuals are, into out in the residuals' order."""
+        start = 0
         for run, grid in zip(self.runs, values):
             at = at_samples(run, grid, skews)
-            blocks += [at[c] * math.sqrt(run.weight(c)) for c in run.channels]
-        return np.concatenate(blocks)
+            for c in run.channels:
+                end = start + run.index.size
+                np.multiply(at[c], math.sqrt(run.weight(c)), out=out[start:end])
+                start = end
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         ext = self.extension(u)
-        grids = self._simulated(ext.model_overrides())
-        skews = ext.skews_s()
+        kept = self._evaluated(ext.model_overrides(), with_slopes=bool(self._exact) and not self._rejected)
+        f = self._residuals(kept.grids, ext.skews_s())
+        cost = float(f @ f)
+        self._rejected = cost >= self._best_in_run  # least_squares keeps a point only if it costs less
+        self._best_in_run = min(self._best_in_run, cost)
+        if self._lowest is None or cost < self._lowest.cost:
+            self._lowest = replace(kept, cost=cost)
+        return f
+
+    def _residuals(self, grids: list[dict[str, np.ndarray]], skews: Mapping[str, float]) -> np.ndarray:
         blocks = []
         for run, grid in zip(self.runs, grids):
             pred = at_samples(run, grid, skews)
@@ -316,28 +359,44 @@ class _Objective:
         return np.nan_to_num(np.concatenate(blocks), nan=FAILED_RESIDUAL, posinf=FAILED_RESIDUAL,
                              neginf=-FAILED_RESIDUAL)
 
-    def _simulated(self, overrides: dict[str, float]) -> list[dict[str, np.ndarray]]:
+    def _evaluated(self, overrides: dict[str, float], with_slopes: bool) -> _Evaluation:
+        """Every run's compared channels and, with_slopes, per parameter with sensitivities
+        every run's {channel: slope}: an evaluation kept if one has them, else one
+        integration per run, kept as the last."""
         key = tuple(sorted(overrides.items()))
-        if key not in self._cache:
-            params = self.nominal.with_values(overrides, origin="diagnosis")
-            self._cache.clear()
-            self._cache[key] = _each_run(lambda run: _compared(predict(params, run), run), self.runs)
-        return self._cache[key]
+        for kept in (self._last, self._lowest):
+            if kept is not None and kept.key == key and (kept.slopes is not None or not with_slopes):
+                return kept
+        if with_slopes:
+            self._last = _Evaluation(key, *self._with_slopes(overrides))
+        else:
+            self._last = _Evaluation(key, self._simulated(overrides), None)
+        if self._lowest is not None and self._lowest.key == key:  # now with its slopes
+            self._lowest = replace(self._last, cost=self._lowest.cost)
+        return self._last
+
+    def _simulated(self, overrides: dict[str, float]) -> list[dict[str, np.ndarray]]:
+        params = self.nominal.with_values(overrides, origin="diagnosis")
+        return _each_run(lambda run: _compared(predict(params, run), run), self.runs)
 
     def _with_slopes(self, overrides: dict[str, float],
                      ) -> tuple[list[dict[str, np.ndarray]], dict[str, list[dict[str, np.ndarray]]]]:
-        """Every run's compared channels and, per run, {parameter: {channel: slope}} for the
-        parameters with sensitivities (the channels kept for ``_simulated``: the same
-        integration, bit for bit)."""
         params = self.nominal.with_values(overrides, origin="diagnosis")
         names = list(self._exact)
         scales = [self._exact[n] for n in names]
         both = _each_run(lambda run: predict_with_sensitivities(params, run, names, scales), self.runs)
-        grids = [grid for grid, _ in both]
-        self._cache.clear()
-        self._cache[tuple(sorted(overrides.items()))] = grids
-        by_name = {n: [slopes[n] for _, slopes in both] for n in names}
-        return grids, by_name
+        return [grid for grid, _ in both], {n: [slopes[n] for _, slopes in both] for n in names}
+
+
+@dataclass(frozen=True)
+class _Evaluation:
+    """One point's simulations: every run's compared channels, and their slopes in the
+    parameters with sensitivities (None: simulated plainly)."""
+
+    key: tuple
+    grids: list[dict[str, np.ndarray]]
+    slopes: dict[str, list[dict[str, np.ndarray]]] | None
+    cost: float = math.inf
 
 
 def _each_run(fn: Callable[[PreparedRun], T], runs: tuple[PreparedRun, ...]) -> list[T]:
