@@ -16,7 +16,8 @@ chamber's pressure moves away from the measurement) is accepted. Each further ro
 remaining mechanism together with those accepted (all parameters free, starting from the
 accepted values) and compares with the model of the previous round re-calibrated (its
 mechanisms and every calibrated nominal parameter re-fitted jointly), so a second cause is
-accepted only if it adds significantly to the first. Mechanisms declared confounded with
+accepted only if it adds significantly to the first; each remaining mechanism starts there
+from the values its own round-1 fit found (the valley its starts searched). Mechanisms declared confounded with
 an accepted one are not fitted on top of it: they are its alternatives, not a second
 cause. Selection stops when a round accepts nothing or after ``max_causes``.
 
@@ -105,6 +106,7 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
     baseline = calibrated_reference(inputs, executor)
     clock.lap("reference")
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
+    alone = {m: _own_values(m, o) for m, o in zip(inputs.mechanisms, first)}
     baseline = polished(inputs, baseline, first, executor)
     rounds = [_round(1, inputs, baseline, inputs.mechanisms, first)]
     clock.lap("round_1")
@@ -117,7 +119,8 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
         pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
         if not pool or len(rounds) >= inputs.max_causes:
             return baseline, rounds, reference
-        outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference) for m in pool])
+        outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference, alone[m])
+                                      for m in pool])
         reference = polished(inputs, reference, outcomes, executor)
         rounds.append(_round(len(rounds) + 1, inputs, reference, pool, outcomes))
         clock.lap(f"round_{len(rounds)}")
@@ -183,16 +186,27 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
     return outcome
 
 
-def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome) -> FitTask:
+def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome,
+          fitted_alone: Mapping[str, float] | None = None) -> FitTask:
     """Fit these mechanisms with every calibrated value free again, from the reference: the
     reference's calibration may have absorbed the cause into any of them (a back pressure
     into k_T and J_t as well as C_v), so the candidate has the reference's freedom and its
-    own on top; a parameter of theirs identification reported as evidence starts at its value."""
+    own on top; a parameter of theirs identification reported as evidence starts at its value.
+
+    fitted_alone (rounds after the first): the added mechanism's values from its own round-1
+    fit, which searched its valleys from every one of its starts; the candidate starts there,
+    once, instead of searching them again from each start."""
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     seeded = {n: v for n, v in inputs.starts.items() if n in own and n not in start.extension.values}
-    begin = Extension(mechanisms, {**start.extension.values, **seeded})
+    begin = Extension(mechanisms, {**start.extension.values, **seeded, **(fitted_alone or {})})
     return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, begin, REFITTED,
                    jacobian=inputs.jacobian, priors=inputs.priors)
+
+
+def _own_values(mechanism: str, outcome: FitOutcome) -> dict[str, float]:
+    """The values outcome fitted to the mechanism's own parameters."""
+    own = {p.name for p in MECHANISM_BY_ID[mechanism].parameters}
+    return {k: v for k, v in outcome.extension.values.items() if k in own}
 
 
 def _pool(mechanisms: Sequence[str], selected: Sequence[str]) -> tuple[str, ...]:
