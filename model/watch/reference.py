@@ -1,0 +1,95 @@
+"""The reference a watch compares each cycle with, learnt from the run's good cycles: the
+features' whitening (whitening.py), each cause's signature (signatures.py) and its
+whitened direction, and the warn and stop thresholds (thresholds.py).
+
+Because the reference is the run's own good cycles, a model that is off by a steady amount
+(no model matches a rig exactly) sets no alarm: the watch looks for change against them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.parameters import ParameterSet
+from model.watch.cycles import Cycle
+from model.watch.features import feature_names
+from model.watch.settings import Settings
+from model.watch.signatures import DIRECTIONS, Direction, signatures
+from model.watch.statistics import Projection, basis, projection
+from model.watch.thresholds import Thresholds, calibrate
+from model.watch.whitening import Whitening, left_out, whitening
+
+NOISY_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class Reference:
+    channels: tuple[str, ...]
+    features: tuple[str, ...]
+    whitening: Whitening
+    directions: tuple[Direction, ...]
+    signatures: np.ndarray = field(repr=False)
+    """(m, d) per unit step of each direction."""
+    projection: Projection
+    noise_step: np.ndarray = field(repr=False)
+    """(m,) each direction's per-cycle noise, in its parameter's unit: the step that moves
+    its CUSUM's input by one of its own per-cycle standard deviations."""
+    warn: Thresholds
+    stop: Thresholds
+    k: float
+    noise_std: dict[str, float] = field(repr=False)
+    """Each channel's sample noise, the median over the good cycles (model/comparison/noise.py)."""
+
+    def noisy(self, cycle: Cycle) -> tuple[str, ...]:
+        """The channels whose sample noise in this cycle is over NOISY_FACTOR times the good
+        cycles': a sensor's noise burst, which says nothing about the rig, so the cycle is
+        not judged (it would otherwise swamp every statistic)."""
+        return tuple(c for c in self.channels if cycle.prepared.noise_std[c] > NOISY_FACTOR * self.noise_std[c])
+
+    def noise_of(self, mechanism: str, parameter: str) -> float:
+        """The per-cycle noise of one direction, in its parameter's unit (its unit step: the
+        direction's signature one per-cycle standard deviation long)."""
+        for d, noise in zip(self.directions, self.noise_step):
+            if (d.mechanism, d.parameter) == (mechanism, parameter):
+                return float(noise)
+        raise KeyError(f"no direction {mechanism}({parameter}) in the reference")
+
+
+def _null(matrix: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each good cycle as a new cycle would be seen: whitened, with the signatures, by the
+    other good cycles alone; its whitened features (n, d), their components along the
+    signatures (n, m) and the unexplained part (n, d)."""
+    zs, along, rest = [], [], []
+    for i, white in enumerate(left_out(matrix)):
+        z = white(matrix[i])
+        units, unexplained = basis(np.array([white.direction(s) for s in raw]))
+        zs.append(z)
+        along.append(units @ z)
+        rest.append(unexplained @ z)
+    return np.array(zs), np.array(along), np.array(rest)
+
+
+def reference(params: ParameterSet, good: Sequence[Cycle], frequency_hz: float, settings: Settings) -> Reference:
+    """The reference from the good cycles (all of the same channels)."""
+    channels = good[0].prepared.channels
+    matrix = np.array([c.features for c in good])
+    white = whitening(matrix)
+    raw = signatures(params, good[-settings.signature_cycles:], DIRECTIONS)
+    whitened = np.array([white.direction(s) for s in raw])
+    lengths = np.linalg.norm(whitened, axis=1)
+    keep = lengths > 0
+    directions = tuple(d for d, k in zip(DIRECTIONS, keep) if k)
+    null_z, null_directional, null_residual = _null(matrix, raw[keep])
+    proj = projection(whitened[keep], null_directional, null_residual)
+    warn, stop = calibrate(null_z, null_directional / proj.spread, null_residual / proj.unexplained_spread,
+                           proj.units.shape[0], settings.k,
+                           (settings.cycles(settings.warn_hours, frequency_hz),
+                            settings.cycles(settings.stop_hours, frequency_hz)), settings.seed,
+                           settings.bootstrap_cycles)
+    steps = np.array([abs(d.step) for d in directions])
+    return Reference(channels, feature_names(channels), white, directions, raw[keep], proj,
+                     steps * proj.spread / lengths[keep], warn, stop, settings.k,
+                     {c: float(np.median([g.prepared.noise_std[c] for g in good])) for c in channels})
