@@ -70,6 +70,7 @@ def _register() -> None:
         "campaign.cli.analysis",
         "campaign.cli.report",
         "campaign.cli.diagnose",
+        "campaign.cli.watch",
         "campaign.cli.trace",
     ):
         importlib.import_module(module).register(app)

@@ -22,7 +22,7 @@ import numpy as np
 
 from model.watch.reference import Reference
 from model.watch.signatures import GAIN
-from model.watch.statistics import chi_squared, cusum_step, mcusum_step
+from model.watch.statistics import chi_squared, cusum_step
 
 CHI_SQUARED, UNEXPLAINED = "chi_squared", "unexplained"
 
@@ -76,7 +76,7 @@ class Detector:
         names = [d.name for d in reference.directions]
         self.names = (CHI_SQUARED, *(f"cusum+:{n}" for n in names), *(f"cusum-:{n}" for n in names), UNEXPLAINED)
         self._s = np.zeros(2 * len(names))
-        self._u = np.zeros(len(reference.features))
+        self._u = 0.0
         self._zero_at = np.full(len(self.names), -1)
         self._armed = np.ones(len(self.names), dtype=bool)
         self._history: list[tuple[int, np.ndarray, np.ndarray]] = []
@@ -89,8 +89,8 @@ class Detector:
         z = ref.whitening(features)
         self._history.append((cycle, z, (features - ref.whitening.mean) / ref.whitening.scale))
         self._s = cusum_step(self._s, ref.projection.directional(z), ref.k)
-        self._u = mcusum_step(self._u, ref.projection.residual(z), ref.k)
-        values = np.concatenate([[chi_squared(z)], self._s, [np.linalg.norm(self._u)]])
+        self._u = float(cusum_step(self._u, ref.projection.unexplained_input(z), ref.k_unexplained))
+        values = np.concatenate([[chi_squared(z)], self._s, [self._u]])
         warn = np.concatenate([[ref.warn.chi_squared], ref.warn.cusums, [ref.warn.unexplained]])
         stop = np.concatenate([[ref.stop.chi_squared], ref.stop.cusums, [ref.stop.unexplained]])
         memoryless = np.zeros(len(self.names), dtype=bool)

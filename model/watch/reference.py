@@ -18,7 +18,7 @@ from model.watch.cycles import Cycle
 from model.watch.features import feature_names
 from model.watch.settings import Settings
 from model.watch.signatures import DIRECTIONS, Direction, signatures
-from model.watch.statistics import Projection, basis, projection
+from model.watch.statistics import Projection, basis, projection, wilson_hilferty
 from model.watch.thresholds import Thresholds, calibrate
 from model.watch.whitening import Whitening, left_out, whitening
 
@@ -40,6 +40,7 @@ class Reference:
     warn: Thresholds
     stop: Thresholds
     k: float
+    k_unexplained: float
     noise_std: dict[str, float] = field(repr=False)
     """Each channel's sample noise, the median over the good cycles (model/comparison/noise.py)."""
 
@@ -75,21 +76,29 @@ def _null(matrix: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 def reference(params: ParameterSet, good: Sequence[Cycle], frequency_hz: float, settings: Settings) -> Reference:
     """The reference from the good cycles (all of the same channels)."""
     channels = good[0].prepared.channels
-    matrix = np.array([c.features for c in good])
-    white = whitening(matrix)
     raw = signatures(params, good[-settings.signature_cycles:], DIRECTIONS)
+    noise = {c: float(np.median([g.prepared.noise_std[c] for g in good])) for c in channels}
+    return reference_of(np.array([c.features for c in good]), raw, DIRECTIONS, channels, noise, frequency_hz, settings)
+
+
+def reference_of(matrix: np.ndarray, raw: np.ndarray, directions: Sequence[Direction], channels: tuple[str, ...],
+                 noise_std: dict[str, float], frequency_hz: float, settings: Settings) -> Reference:
+    """The reference from good cycles' features (n, d) and the directions' signatures (m, d)
+    per unit step; a direction whose signature is zero (a channel not recorded) is left out."""
+    white = whitening(matrix)
     whitened = np.array([white.direction(s) for s in raw])
     lengths = np.linalg.norm(whitened, axis=1)
     keep = lengths > 0
-    directions = tuple(d for d, k in zip(DIRECTIONS, keep) if k)
+    kept = tuple(d for d, k in zip(directions, keep) if k)
     null_z, null_directional, null_residual = _null(matrix, raw[keep])
     proj = projection(whitened[keep], null_directional, null_residual)
-    warn, stop = calibrate(null_z, null_directional / proj.spread, null_residual / proj.unexplained_spread,
-                           proj.units.shape[0], settings.k,
+    null_unexplained = wilson_hilferty(np.sum((null_residual / proj.unexplained_spread) ** 2, axis=1),
+                                       max(1, proj.unexplained_dimensions))
+    k_unexplained = proj.unexplained_k(settings.unexplained_shift)
+    warn, stop = calibrate(np.sum(null_z ** 2, axis=1), null_directional / proj.spread, null_unexplained,
+                           settings.k, k_unexplained,
                            (settings.cycles(settings.warn_hours, frequency_hz),
-                            settings.cycles(settings.stop_hours, frequency_hz)), settings.seed,
-                           settings.bootstrap_cycles)
-    steps = np.array([abs(d.step) for d in directions])
-    return Reference(channels, feature_names(channels), white, directions, raw[keep], proj,
-                     steps * proj.spread / lengths[keep], warn, stop, settings.k,
-                     {c: float(np.median([g.prepared.noise_std[c] for g in good])) for c in channels})
+                            settings.cycles(settings.stop_hours, frequency_hz)), settings.seed)
+    steps = np.array([abs(d.step) for d in kept])
+    return Reference(channels, feature_names(channels), white, kept, raw[keep], proj,
+                     steps * proj.spread / lengths[keep], warn, stop, settings.k, k_unexplained, noise_std)

@@ -20,8 +20,10 @@ class Settings:
     signature_cycles: int = 3
     """Good cycles (the last ones) whose signatures are averaged."""
     seed: int = 0
-    """The bootstrap's draws."""
-    bootstrap_cycles: int = 200_000
+    """The threshold bootstrap's draws."""
+    unexplained_shift: float = 3.0
+    """The size, in per-cycle noise, of a departure no cause explains that its CUSUM is
+    tuned to: its k is shift^2 / (2 sqrt(2 q)) in q unexplained dimensions."""
 
     def __post_init__(self) -> None:
         if self.good_cycles < 16:

@@ -8,13 +8,18 @@ thresholds.py) run the same code.
   whitened signature u_j, both ways: S = max(0, S + x - k) with x = +-u_j . z, which
   accumulate a small persistent shift that no single cycle shows; k is half the shift
   they are tuned to detect soonest;
-- a multivariate CUSUM (Crosier, Technometrics 30 (1988) 291-303) on the part of z no
-  signature spans: C = |S + r|, S = (S + r)(1 - k / C) if C > k, else 0; a departure no
-  candidate explains.
+- a one-sided CUSUM on the squared length of the part r of z no signature spans, in q
+  dimensions, made near normal by Wilson and Hilferty's cube root (Proc. Natl. Acad. Sci.
+  17 (1931) 684-688): x = ((|r|^2 / q)^(1/3) - 1 + 2 / (9 q)) / sqrt(2 / (9 q)); a
+  departure no candidate explains raises it. (Crosier's multivariate CUSUM, tried first,
+  has no run-length formula to set its threshold for many hours, thresholds.py; the
+  squared length standardised without the cube root is skewed, and its CUSUM stopped
+  runs with nothing changing.)
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,8 +51,25 @@ class Projection:
         return np.concatenate([t, -t], axis=-1)
 
     def residual(self, z: np.ndarray) -> np.ndarray:
-        """(..., d): the part of z no cause's signature spans."""
+        """(..., d): the part of z no cause's signature spans, in its per-dimension spread."""
         return np.asarray(z @ self.unexplained.T) / self.unexplained_spread
+
+    def unexplained_input(self, z: np.ndarray) -> np.ndarray:
+        """(...,): the unexplained CUSUM's input, the cube root of |r|^2 / q standardised."""
+        r = self.residual(z)
+        return wilson_hilferty(np.sum(r * r, axis=-1), max(1, self.unexplained_dimensions))
+
+    def unexplained_k(self, shift: float) -> float:
+        """The unexplained CUSUM's reference value: half the rise of its input for a
+        departure of shift (per-cycle noise) in the unexplained part."""
+        q = max(1, self.unexplained_dimensions)
+        return 0.5 * float(wilson_hilferty(np.asarray(q + shift ** 2), q))
+
+
+def wilson_hilferty(squared_length: np.ndarray, q: int) -> np.ndarray:
+    """A chi-squared of q degrees of freedom made near standard normal."""
+    c = 2.0 / (9.0 * q)
+    return np.asarray((np.cbrt(squared_length / q) - 1.0 + c) / math.sqrt(c))
 
 
 def basis(directions: np.ndarray, rank_tolerance: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
@@ -80,11 +102,3 @@ def chi_squared(z: np.ndarray) -> np.ndarray:
 def cusum_step(s: np.ndarray, x: np.ndarray, k: float) -> np.ndarray:
     """Page's one-sided CUSUMs, one step: max(0, S + x - k)."""
     return np.maximum(0.0, s + x - k)
-
-
-def mcusum_step(s: np.ndarray, r: np.ndarray, k: float) -> np.ndarray:
-    """Crosier's multivariate CUSUM, one step; s and r (..., d); its statistic is |S|."""
-    c = s + r
-    norm = np.linalg.norm(c, axis=-1, keepdims=True)
-    shrink = np.where(norm > k, 1.0 - k / np.where(norm > 0, norm, 1.0), 0.0)
-    return np.asarray(c * shrink)

@@ -6,38 +6,37 @@ threshold is set for a target mean time between false alarms T (in cycles: hours
 the excitation frequency), shared out evenly among the statistics (the chance that any of
 them alarms is at most the sum of theirs: each gets T x their number).
 
-- The CUSUMs' run lengths are found by bootstrap: streams of good cycles drawn with
-  replacement (each whitened without itself, whitening.left_out, so as a new cycle would
-  be), run through the same statistics as the watch (statistics.py), counting alarms
-  with a restart at each, at a ladder of thresholds. The reference's mean is itself
-  estimated from the good cycles, and its error is the same for every later cycle: a
-  persistent offset, which a CUSUM accumulates. So each stream is also offset by the
-  error of a mean re-estimated from a resample of the good cycles (the bootstrap of the
-  mean); without it the false alarms came 5-20 times as often as targeted. The mean run length between alarms
-  grows exponentially with the threshold (Siegmund's approximation for Page's CUSUM,
-  ARL ~ exp(2 k h) / (2 k^2); the same holds for Crosier's), so log ARL is fitted as a
-  straight line in h where the bootstrap counts enough alarms, and the line gives the
-  threshold of the target: a target of many hours lies far beyond what any affordable
-  bootstrap observes directly.
-- The chi-squared is memoryless: its threshold is the quantile of a scaled chi-squared
-  matched to the left-out good cycles' mean and variance (Satterthwaite), at a tail
-  probability of 1 / (T x the number of statistics).
+The CUSUMs. Each steps by an input x (statistics.py) of unit spread over the good cycles,
+each whitened without itself (whitening.left_out), as a new cycle would be. The
+reference's mean is estimated from those same cycles, and its error is the same for
+every later cycle: a persistent offset, which a CUSUM accumulates (with 60 good cycles a
+typical offset is 0.13 of the per-cycle noise, and an offset of 0.3 takes the mean time
+between alarms of a threshold set for 100 hours down to a few thousand cycles). So the
+offsets are drawn by bootstrap (the mean of a resample of the good cycles, less theirs),
+and the false-alarm rate of a threshold h is the mean over them of 1 / ARL(h; offset),
+with Siegmund's approximation of the mean run length of Page's CUSUM for increments of
+mean mu and spread sigma (Siegmund, Sequential Analysis, Springer 1985, Sec. X.2):
+ARL = (exp(-2 mu b / sigma^2) + 2 mu b / sigma^2 - 1) / (2 mu^2 / sigma^2), b = h + 1.166 sigma.
+A cycle's features are means over a thousand samples, so the increments are near normal;
+a bootstrap of run lengths cannot reach a target of many hours, and a straight line of
+log ARL through the thresholds it can reach, tried first, under-rated the mixture of
+offsets: the stops came 100 times too often.
+
+The chi-squared is memoryless: its threshold is the quantile of a scaled chi-squared
+matched to the left-out good cycles' mean and variance (Satterthwaite), at a tail
+probability of 1 / (T x the number of statistics).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import stats
 
-from model.watch.statistics import chi_squared, cusum_step, mcusum_step
-
-MIN_ALARMS = 20
-"""A rung of the ladder counts when the bootstrap saw at least this many alarms there."""
-LADDER = 16
-STREAM_CYCLES = 400
+OFFSET_DRAWS = 2000
+SIEGMUND_CORRECTION = 1.166
+"""2 x 0.583: the mean overshoot of a normal random walk over a boundary, per unit spread."""
 
 
 @dataclass(frozen=True)
@@ -50,103 +49,53 @@ class Thresholds:
     cycles_between_false_alarms: float
 
 
-def calibrate(null_z: np.ndarray, null_directional: np.ndarray, null_residual: np.ndarray, m: int, k: float,
-              targets_cycles: tuple[float, ...], seed: int, bootstrap_cycles: int = 200_000) -> tuple[Thresholds, ...]:
+def calibrate(null_chi2: np.ndarray, null_directional: np.ndarray, null_unexplained: np.ndarray, k: float,
+              k_unexplained: float, targets_cycles: tuple[float, ...], seed: int) -> tuple[Thresholds, ...]:
     """Thresholds for each target mean time between false alarms (in cycles), from the good
-    cycles each whitened without itself: z (n, d), the CUSUMs' inputs along the m
-    signatures (n, m) and the unexplained part (n, d), both in their per-cycle noise."""
+    cycles each whitened without itself: their chi-squared (n,), the CUSUMs' inputs along
+    the m signatures (n, m) and the unexplained CUSUM's input (n,)."""
+    n, m = null_directional.shape
     n_stats = 2 * m + 2
     rng = np.random.default_rng(seed)
-    streams = max(1, bootstrap_cycles // STREAM_CYCLES)
-    n = null_z.shape[0]
-    draws = rng.integers(0, n, size=(STREAM_CYCLES, streams))
-    means = rng.integers(0, n, size=(n, streams))
-    along = null_directional[draws] - (null_directional[means].mean(axis=0) - null_directional.mean(axis=0))
-    directional = np.concatenate([along, -along], axis=-1)                                  # (L, R, 2m)
-    residual = null_residual[draws] - (null_residual[means].mean(axis=0) - null_residual.mean(axis=0))
-    cusum_ladders = _ladders(_running_cusum(directional, k))
-    cusum_arl = _cusum_arl(directional, k, cusum_ladders)
-    unexplained_ladder = _ladders(_running_mcusum(residual, k)[..., None])
-    unexplained_arl = _mcusum_arl(residual, k, unexplained_ladder[:, 0])
-    chi2 = chi_squared(null_z)
+    resamples = rng.integers(0, n, size=(OFFSET_DRAWS, n))
+    along = null_directional[resamples].mean(axis=1) - null_directional.mean(axis=0)     # (draws, m)
+    rest = null_unexplained[resamples].mean(axis=1) - null_unexplained.mean(axis=0)       # (draws,)
+    spread = np.std(null_directional, axis=0)
+    rest_spread = float(np.std(null_unexplained))
+    means = np.concatenate([along, -along], axis=1) - k                                 # (draws, 2m)
+    rest_means = float(np.mean(null_unexplained)) + rest - k_unexplained
     out = []
     for target in targets_cycles:
         per_stat = target * n_stats
-        cusums = np.array([_extrapolated(cusum_ladders[:, j], cusum_arl[:, j], per_stat)
-                           for j in range(directional.shape[-1])])
-        out.append(Thresholds(_chi_squared_threshold(chi2, per_stat), cusums,
-                              _extrapolated(unexplained_ladder[:, 0], unexplained_arl, per_stat), target))
+        cusums = np.array([_threshold(means[:, j], float(np.tile(spread, 2)[j]), per_stat) for j in range(2 * m)])
+        out.append(Thresholds(_chi_squared_threshold(null_chi2, per_stat), cusums,
+                              _threshold(rest_means, rest_spread, per_stat), target))
     return tuple(out)
 
 
-def _running_cusum(x: np.ndarray, k: float) -> np.ndarray:
-    """The CUSUMs without restarts over the streams: (L, R, S)."""
-    s = np.zeros(x.shape[1:])
-    out = np.empty_like(x)
-    for t in range(x.shape[0]):
-        s = cusum_step(s, x[t], k)
-        out[t] = s
-    return out
+def siegmund_arl(h: float, mu: np.ndarray, sigma: float) -> np.ndarray:
+    """Mean run length of Page's CUSUM max(0, S + x) to h, increments x of mean mu, spread sigma."""
+    b = (h + SIEGMUND_CORRECTION * sigma) / sigma
+    m = np.asarray(mu, dtype=float) / sigma
+    small = np.abs(m) < 1e-9
+    safe = np.where(small, 1.0, m)
+    with np.errstate(over="ignore"):
+        arl = (np.exp(-2.0 * safe * b) + 2.0 * safe * b - 1.0) / (2.0 * safe ** 2)
+    return np.where(small, b ** 2, arl)
 
 
-def _running_mcusum(r: np.ndarray, k: float) -> np.ndarray:
-    """|S| of the unexplained CUSUM without restarts: (L, R)."""
-    s = np.zeros(r.shape[1:])
-    out = np.empty(r.shape[:2])
-    for t in range(r.shape[0]):
-        s = mcusum_step(s, r[t], k)
-        out[t] = np.linalg.norm(s, axis=-1)
-    return out
+def _threshold(means: np.ndarray, sigma: float, target: float) -> float:
+    """The h whose false-alarm rate, averaged over the offsets' draws, is 1 / target."""
+    def rate(h: float) -> float:
+        return float(np.mean(1.0 / siegmund_arl(h, means, sigma)))
 
-
-def _ladders(running: np.ndarray) -> np.ndarray:
-    """(LADDER, S): thresholds from the median of each statistic to beyond its largest value."""
-    flat = running.reshape(-1, running.shape[-1])
-    low, high = np.quantile(flat, 0.5, axis=0), flat.max(axis=0)
-    return np.linspace(low, np.maximum(high, low + 1e-9), LADDER)
-
-
-def _cusum_arl(x: np.ndarray, k: float, ladders: np.ndarray) -> np.ndarray:
-    """(LADDER, S) mean cycles between alarms with a restart at each, at each rung."""
-    s = np.zeros(x.shape[1:] + (LADDER,))
-    alarms = np.zeros(s.shape)
-    h = ladders.T[None]                                        # (1, S, LADDER)
-    for t in range(x.shape[0]):
-        s = cusum_step(s, x[t][..., None], k)
-        hit = s > h
-        alarms += hit
-        s = np.where(hit, 0.0, s)
-    return _arl(alarms.sum(axis=0).T, x.shape[0] * x.shape[1])
-
-
-def _mcusum_arl(r: np.ndarray, k: float, ladder: np.ndarray) -> np.ndarray:
-    s = np.zeros((r.shape[1], LADDER, r.shape[2]))
-    alarms = np.zeros((r.shape[1], LADDER))
-    for t in range(r.shape[0]):
-        s = mcusum_step(s, r[t][:, None, :], k)
-        hit = np.linalg.norm(s, axis=-1) > ladder[None]
-        alarms += hit
-        s = np.where(hit[..., None], 0.0, s)
-    return _arl(alarms.sum(axis=0), r.shape[0] * r.shape[1])
-
-
-def _arl(alarms: np.ndarray, cycles: int) -> np.ndarray:
-    """Cycles per alarm where enough were seen, NaN elsewhere."""
-    return np.where(alarms >= MIN_ALARMS, cycles / np.maximum(alarms, 1), np.nan)
-
-
-def _extrapolated(ladder: np.ndarray, arl: np.ndarray, target: float) -> float:
-    """The threshold whose mean run length is target, on the straight line of log ARL in h
-    through the upper half of the rungs measured."""
-    ok = np.isfinite(arl) & (arl > 1.0)
-    h, log_arl = ladder[ok], np.log(arl[ok])
-    if h.size < 3:
-        raise ValueError("the bootstrap saw too few alarms to calibrate a threshold: give more good cycles")
-    upper = slice(h.size // 2, None) if h.size >= 6 else slice(None)
-    slope, intercept = np.polyfit(h[upper], log_arl[upper], 1)
-    if not slope > 0:
-        raise ValueError("the bootstrap's run lengths do not grow with the threshold: the good cycles are not steady")
-    return float((math.log(target) - intercept) / slope)
+    low, high = 0.0, sigma
+    while rate(high) > 1.0 / target:
+        low, high = high, 2.0 * high
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if rate(mid) > 1.0 / target else (low, mid)
+    return high
 
 
 def _chi_squared_threshold(chi2: np.ndarray, target: float) -> float:
