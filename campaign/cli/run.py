@@ -123,6 +123,9 @@ def run_command(
         "--can-trace", metavar="FILE", help="also write every frame on the bus to this trace (.blf, .asc, .log, .mf4, "
         ".csv); {run_id} in the name: one file per run; repeatable")] = None,
     log_level: Annotated[LogLevel, typer.Option(help="log the CAN link to stderr (debug: every frame)")] = LogLevel.warning,
+    watch: Annotated[bool, typer.Option(
+        "--watch", help="watch each sine run against the model while it records (the campaign's [watch] settings; "
+                        "docs/watch.md): warnings into the run file, a stop ends the run as an interlock would")] = False,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     from campaign.execution.backends import load_backend
@@ -133,7 +136,7 @@ def run_command(
     check_output_folder(out)
     configure_logging(log_level)
     resume = resume and not _nothing_to_resume(out)
-    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [])
+    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [], watch)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
         from campaign.cli.campaign import archive_records, status_json
@@ -142,7 +145,7 @@ def run_command(
 
 
 def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool,
-            can_traces: list[Path]):
+            can_traces: list[Path], watch: bool = False):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
     from campaign.execution.execute import Interrupted, run_campaign
     from campaign.execution.folder import ArchiveError
@@ -163,7 +166,7 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
         with progress.bars:
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,
                                 sim_options=sim_options, confirm=confirmation(yes), progress=progress.callbacks(),
-                                can_traces=can_traces)
+                                can_traces=can_traces, watch=watch)
     except (CampaignError, ParameterError, ArchiveError, JournalError, TraceError) as exc:
         fail(str(exc), ExitCode.BAD_INPUT)
     except PlanError as exc:

@@ -23,13 +23,14 @@ each run file names the traces holding its frames and counts the frames of the r
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
@@ -39,6 +40,7 @@ from campaign.execution.backends import Hands, load_backend
 from campaign.execution.folder import CampaignFolder
 from campaign.execution.journal import FinishState, Journal
 from campaign.execution.sim_options import SimOptions
+from campaign.execution.watching import LiveWatch
 from campaign.planning.plan import ManualStep, Plan, Run
 from campaign.planning.runs import known
 from campaign.planning.spec import Campaign
@@ -49,6 +51,7 @@ from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from model import load_parameters
 from model.units import rpm_to_rad_s
+from model.watch import Settings
 
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
@@ -60,6 +63,11 @@ AT_REST_TIMEOUT_S = 30.0
 
 class InterlockTripped(RigError):
     """A live limit was exceeded: the rig was made safe and the campaign stops."""
+
+
+class WatchStopped(InterlockTripped):
+    """The watch (campaign/execution/watching.py) saw the rig depart from the model past its
+    stop threshold: the run ends as an interlock ends it, the rig made safe."""
 
 
 class Interrupted(Exception):
@@ -161,6 +169,9 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, oper
     except (KeyboardInterrupt, Interrupted):
         _finish(journal, progress, run, "incomplete", INTERRUPTED)
         raise
+    except WatchStopped as exc:
+        _finish(journal, progress, run, "failed", f"watch: {exc}")
+        raise
     except InterlockTripped as exc:
         _finish(journal, progress, run, "failed", f"interlock: {exc}")
         raise
@@ -186,6 +197,7 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
     settle_samples, record_samples = round(run.settle_s * rate), round(run.record_s * rate)
     writer, clock = None, None
     window = _BusWindow.begin(rig, traces, run.run_id)
+    watch = _live_watch(run, plan, folder)
     try:
         _set_up(run, rig)
         rest = _record_rest(run, rig, operator, progress, stop, rate)
@@ -202,6 +214,9 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
             writer = writer or _open_writer(run, plan, folder, block, settle_samples, operator, window, rest)
             _record(writer, block, settle_samples, settle_samples + record_samples)
             _log_events(writer, rig, clock)
+            if watch is not None:
+                _watch(watch, writer, block, settle_samples, settle_samples + record_samples)
+                _watch_events(watch, writer, settle_samples / rate)
             if block.end_sample >= settle_samples + record_samples:
                 break
         rig.sensors.stop()
@@ -210,11 +225,48 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
         _log_events(writer, rig, clock)
         if writer is None:
             raise RigError(f"{run.run_id}: the stream ended before the record window began")
+        if watch is not None:
+            watch.close()  # the cycles still queued are judged: a stop among them marks the run too
+            _watch_events(watch, writer, settle_samples / rate)
         window.end(rig, traces, writer)
         writer.close(complete=True)
     except BaseException as exc:
         _abandon(writer, rig, _reason(exc), clock, window, traces)
         raise
+    finally:
+        if watch is not None:
+            watch.close()
+
+
+def _live_watch(run: Run, plan: Plan, folder: CampaignFolder) -> LiveWatch | None:
+    """The run's watch, when the campaign asks for one and the run is a sine (whole cycles)."""
+    config = plan.campaign.watch
+    c = run.conditions
+    if not config.enabled or run.kind != "sweep" or c.frequency_hz is None or c.amplitude_m is None:
+        return None
+    settings = Settings(good_cycles=config.good_cycles, warn_hours=config.warn_hours, stop_hours=config.stop_hours)
+    return LiveWatch(load_parameters(folder.parameters_path), run.run_id, c.frequency_hz, c.amplitude_m, c.load_ohm,
+                     known(c.accumulator_l, "accumulator_l"), plan.campaign.sample_rate_hz, settings)
+
+
+def _watch(watch: LiveWatch, writer: RunWriter, block: SensorBlock, first: int, end: int) -> None:
+    """The block's record-window samples to the watch."""
+    lo = max(first, block.first_sample) - block.first_sample
+    hi = min(end, block.end_sample) - block.first_sample
+    if hi > lo:
+        watch.add(block.first_sample + lo - first, {name: values[lo:hi] for name, values in block.channels.items()})
+
+
+def _watch_events(watch: LiveWatch, writer: RunWriter, t0_s: float) -> None:
+    """The watch's events so far into the run file as `watch_warn` and `watch_stop`
+    (docs/runfile.md), at the end of their cycle on the run's time axis (t0_s: the record
+    window's start); a stop raised as WatchStopped."""
+    for timed in watch.events():
+        e = timed.event
+        writer.event(f"watch_{e.action}", json.dumps(e.to_json()), t0_s + timed.t_s, "watch")
+        if e.action == "stop":
+            raise WatchStopped(f"cycle {e.cycle} (onset {e.onset_cycle}): {e.statistic} {e.value:.4g} over its "
+                               f"stop threshold {e.threshold:.4g}; likely {e.mechanism} ({e.channel})")
 
 
 @dataclass(frozen=True)
@@ -403,9 +455,11 @@ class StopRequest:
 def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,
                  params_file: Path | None = None, sim_options: SimOptions | None = None,
                  confirm: Callable[[str], bool] = lambda text: True,
-                 progress: Progress | None = None, can_traces: Sequence[str | Path] = ()) -> CampaignFolder:
+                 progress: Progress | None = None, can_traces: Sequence[str | Path] = (),
+                 watch: bool = False) -> CampaignFolder:
     """Plan, refuse what exceeds a limit, then execute into the archive folder `out`,
-    every frame on the bus also into each of `can_traces` (daq/can_trace.py).
+    every frame on the bus also into each of `can_traces` (daq/can_trace.py); with watch,
+    every sine run watched against the model whatever the campaign's [watch] says.
 
     A resumed archive keeps the parameter set it was planned with. Raises CampaignError,
     ParameterError, PlanError, ArchiveError, TraceError and NoSpaceLeft (the whole plan's run files
@@ -420,6 +474,8 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
     for template in can_traces:
         check_trace_name(template)
     campaign = load_campaign(campaign_file)
+    if watch:
+        campaign = replace(campaign, watch=replace(campaign.watch, enabled=True))
     folder = resume_folder(out, campaign_file) if resume else None
     if folder is None:
         check_empty(out)

@@ -154,6 +154,23 @@ class SimulatedRigConfig:
     rtol: float = DEFAULT_RIG_RTOL
 
 
+WATCH_KEYS = ("enabled", "good_cycles", "warn_hours", "stop_hours")
+
+
+@dataclass(frozen=True)
+class WatchConfig:
+    """The `[watch]` table: each periodic run watched against the model while it records
+    (model/watch/, docs/watch.md); `regen run --watch` turns it on too."""
+
+    enabled: bool = False
+    good_cycles: int = 60
+    """Each run's first whole recorded cycles, taken as good: the reference."""
+    warn_hours: float = 1.0
+    """Mean time between false warnings, in hours of running."""
+    stop_hours: float = 10.0
+    """Mean time between false stops, in hours of running."""
+
+
 @dataclass(frozen=True)
 class Campaign:
     name: str
@@ -166,6 +183,7 @@ class Campaign:
     limits: RigLimits
     blocks: tuple[Block, ...]
     simulated_rig: SimulatedRigConfig = SimulatedRigConfig()
+    watch: WatchConfig = WatchConfig()
     metadata: Mapping[str, str | int | float | bool] = field(default_factory=dict)
     """The `[metadata]` table (operator, dut_serial, oil_temperature_c, ...), stored in every run file."""
     source: Path | None = None
@@ -173,7 +191,7 @@ class Campaign:
 
 TOP_KEYS = (
     "name", "description", "sample_rate_hz", "manual_step_s", "rig", "bus", "limits", "blocks", "simulated_rig",
-    "metadata", "rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
+    "watch", "metadata", "rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions",
 )
 TIMING_KEYS = ("rest_s", "settle_cycles", "settle_s", "record_cycles", "record_s", "repetitions")
 REST_S = 0.5
@@ -247,6 +265,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
     bus = _bus(fields.table(data, "bus", ""), "bus")
     limits = _limits(fields.table(data, "limits", ""), "limits")
     simulated_rig = _simulated_rig(fields.table(data, "simulated_rig", ""))
+    watch = _watch(fields.table(data, "watch", ""))
     metadata = _metadata(fields.table(data, "metadata", ""))
     defaults = _timing_defaults(data)
     blocks = tuple(
@@ -264,6 +283,7 @@ def parse_campaign(data: Mapping[str, Any]) -> Campaign:
         limits=limits,
         blocks=blocks,
         simulated_rig=simulated_rig,
+        watch=watch,
         metadata=metadata,
     )
 
@@ -280,6 +300,24 @@ def _sample_rate(data: Mapping[str, Any]) -> float:
             "write sample_rate_hz = 1000 (or up to 10000, the paper's rate)",
         )
     return rate
+
+
+def _watch(data: Mapping[str, Any]) -> WatchConfig:
+    fields.reject_unknown(data, WATCH_KEYS, "watch")
+    good = fields.count(data, "good_cycles", "watch", 60)
+    if good < MIN_GOOD_CYCLES:
+        raise CampaignError("watch.good_cycles", f"must be at least {MIN_GOOD_CYCLES} to whiten and calibrate, got {good}",
+                            "write good_cycles = 60")
+    warn = fields.positive(data, "warn_hours", "watch", "1.0", default=1.0)
+    stop = fields.positive(data, "stop_hours", "watch", "10.0", default=10.0)
+    if stop < warn:
+        raise CampaignError("watch.stop_hours", f"{stop:g} h is shorter than warn_hours = {warn:g} h: a stop is rarer "
+                            "than a warning", "write stop_hours = 10 * warn_hours")
+    return WatchConfig(fields.flag(data, "enabled", "watch", True), good, warn, stop)
+
+
+MIN_GOOD_CYCLES = 16
+"""model/watch/settings.py's own floor."""
 
 
 def _simulated_rig(data: Mapping[str, Any]) -> SimulatedRigConfig:

@@ -10,11 +10,11 @@ it departs from prediction (issue 23; docs/watch.md). One idea per module:
 - settings: the good cycles, the targets, the shift tuned to;
 - reference: all of it learnt from the good cycles;
 - detector: the statistics stepped per cycle, warn and stop with hysteresis, the cause ranked;
-- replay: the watch over a recorded run.
+- replay: the watch over a run's cycles (Watcher), and replayed over a recorded run.
 """
 
 from model.watch.detector import Detector, Event
-from model.watch.replay import RunWatch, TooShort, watch_run
+from model.watch.replay import RunWatch, TooShort, Watcher, watch_run
 from model.watch.settings import Settings
 
-__all__ = ["Detector", "Event", "RunWatch", "Settings", "TooShort", "watch_run"]
+__all__ = ["Detector", "Event", "RunWatch", "Settings", "TooShort", "Watcher", "watch_run"]

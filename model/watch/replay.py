@@ -1,6 +1,6 @@
-"""The watch over a recorded run: its cycles compared one by one (cycles.py), the first
-``Settings.good_cycles`` judged taken as the reference (reference.py), the rest fed to the
-detector (detector.py) until a stop, as the live watch would have done."""
+"""The watch over a run's cycles (``Watcher``): the first ``Settings.good_cycles`` judged
+taken as the reference (reference.py), the rest fed to the detector (detector.py) until a
+stop; and replayed over a recorded run (``watch_run``), as the live watch would have done."""
 
 from __future__ import annotations
 
@@ -57,32 +57,54 @@ def _thresholds(by_statistic: dict[str, float]) -> dict[str, float]:
     return {name: round(value, 4) for name, value in by_statistic.items()}
 
 
+class Watcher:
+    """One run's watch, fed its cycles in order (the replay here, the live watch in
+    campaign/execution/watching.py): the first good_cycles judged become the reference,
+    the later ones step the detector; a cycle with a noise burst is set aside."""
+
+    def __init__(self, params: ParameterSet, frequency_hz: float, settings: Settings) -> None:
+        self.params, self.frequency_hz, self.settings = params, frequency_hz, settings
+        self.good: list[Cycle] = []
+        self.detector: Detector | None = None
+        self.skipped: list[int] = []
+        self.noisy: dict[int, tuple[str, ...]] = {}
+        self.steps: list[Step] = []
+
+    @property
+    def stopped(self) -> bool:
+        return self.detector is not None and self.detector.stopped
+
+    def feed(self, index: int, cycle: Cycle | None) -> Step | None:
+        """One cycle (None: too gappy to judge); its statistics once the reference is learnt."""
+        if cycle is None:
+            self.skipped.append(index)
+            return None
+        if self.detector is None:
+            self.good.append(cycle)
+            if len(self.good) == self.settings.good_cycles:
+                self.detector = Detector(reference(self.params, self.good, self.frequency_hz, self.settings))
+                self.good = []
+            return None
+        if burst := self.detector.reference.noisy(cycle):
+            self.noisy[cycle.index] = burst
+            return None
+        step = self.detector.update(cycle.index, cycle.features)
+        self.steps.append(step)
+        return step
+
+
 def watch_run(params: ParameterSet, run: MeasuredRun, settings: Settings = Settings()) -> RunWatch:
     """The watch replayed over one recorded periodic run. Raises TooShort when the run has
     no cycle left after its good ones."""
     if run.frequency_hz is None:
         raise ValueError(f"run {run.run_id} has no excitation frequency: the watch compares whole excitation cycles")
-    good: list[Cycle] = []
-    skipped: list[int] = []
-    detector: Detector | None = None
-    steps: list[Step] = []
-    noisy: dict[int, tuple[str, ...]] = {}
+    watcher = Watcher(params, run.frequency_hz, settings)
     for k, cycle in enumerate(cycles(params, run)):
-        if cycle is None:
-            skipped.append(k)
-            continue
-        if detector is None:
-            good.append(cycle)
-            if len(good) == settings.good_cycles:
-                detector = Detector(reference(params, good, run.frequency_hz, settings))
-            continue
-        if burst := detector.reference.noisy(cycle):
-            noisy[cycle.index] = burst
-            continue
-        steps.append(detector.update(cycle.index, cycle.features))
-        if detector.stopped:
+        watcher.feed(k, cycle)
+        if watcher.stopped:
             break
-    if detector is None:
-        raise TooShort(f"run {run.run_id}: {len(good)} whole cycles judged, the watch learns from the first "
+    if watcher.detector is None:
+        raise TooShort(f"run {run.run_id}: {len(watcher.good)} whole cycles judged, the watch learns from the first "
                        f"{settings.good_cycles} and needs more after them")
-    return RunWatch(run.run_id, settings.good_cycles, detector.reference, tuple(steps), tuple(skipped), noisy)
+    return RunWatch(run.run_id, settings.good_cycles, watcher.detector.reference, tuple(watcher.steps),
+                    tuple(watcher.skipped), watcher.noisy)

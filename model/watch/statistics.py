@@ -99,6 +99,6 @@ def chi_squared(z: np.ndarray) -> np.ndarray:
     return np.asarray(np.sum(z * z, axis=-1))
 
 
-def cusum_step(s: np.ndarray, x: np.ndarray, k: float) -> np.ndarray:
+def cusum_step(s: np.ndarray | float, x: np.ndarray, k: float) -> np.ndarray:
     """Page's one-sided CUSUMs, one step: max(0, S + x - k)."""
     return np.maximum(0.0, s + x - k)
