@@ -1,11 +1,13 @@
-"""`regen run --watch` on the simulated rig over python-can's virtual bus (slow): the watch
-runs beside the acquisition, its events go into the run file, and a stop ends the run the
-way an interlock does (rig safe, file kept marked aborted, journal failed, exit code 4)."""
+"""The live watch (slow): `regen run --watch` on the simulated rig over python-can's
+virtual bus records a steady run complete with the watch beside the acquisition; the
+live watch fed a changing rig's samples writes its stop into a real run file and raises
+it as an interlock."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from daq.runfile import RunFile
@@ -42,6 +44,7 @@ accumulator_l = [0.32]
 
 
 def _campaign(tmp_path, tag: str, record_s: float, warn_hours: float, stop_hours: float, settle_s: float = 3.0):
+    """The one-run campaign file."""
     path = tmp_path / f"{tag}.toml"
     path.write_text(CAMPAIGN.format(record_s=record_s, tag=tag, warn_hours=warn_hours, stop_hours=stop_hours,
                                     settle_s=settle_s))
@@ -49,24 +52,42 @@ def _campaign(tmp_path, tag: str, record_s: float, warn_hours: float, stop_hours
 
 
 @pytest.mark.slow
-def test_a_watch_set_to_stop_at_once_ends_the_run_as_an_interlock_does(tmp_path, regen):
-    """Recorded from the first cycle, the rig still settling: the watch learns the start-up
-    as its reference, and the settled rig departs from it. The stop path, end to end."""
-    spec = _campaign(tmp_path, "stop", 70.0, 0.1, 1.0, settle_s=0.1)
-    archive = tmp_path / "archive"
-    proc = regen("run", spec, "--out", archive, "--yes")
-    assert proc.returncode == 4, proc.stdout + proc.stderr
-    assert "watch" in proc.stderr and "the rig is safe" in proc.stderr
-    partial = next(archive.rglob("*.h5.partial"))
-    run = RunFile(partial)
-    assert run.state == "aborted" and "WatchStopped" in run.end_reason
-    events = run.events()
+def test_a_stop_from_the_live_watch_is_written_and_raised_as_an_interlock(tmp_path):
+    """The live watch fed a recorded rig whose rectifier drop steps by a hidden amount, block
+    by block as the executor feeds it, into a real run file: the stop is a watch_stop row
+    and WatchStopped, an InterlockTripped (the simulated rig cannot change mid-run, so the
+    CAN path's stop is not exercised here)."""
+    from campaign.execution.execute import InterlockTripped, WatchStopped, _watch_events
+    from campaign.execution.watching import LiveWatch
+    from daq.runfile import ChannelInfo, RunWriter
+    from model import load_parameters
+    from model.watch import Settings
+    from tests.watch_rig import Change, Recording, record
+
+    rng = np.random.default_rng(2313)
+    at_s, drop = 43.0 + 3.0 * float(rng.random()), float(rng.uniform(0.5, 1.0))
+    run = record(Recording(6, 70.5, rate_hz=1000.0, changes=[Change(at_s, {"rectifier_drop_v": drop})]))
+    watch = LiveWatch(load_parameters(), "stepped", 1.0, 0.025, 20.0, 0.32, 1000.0, Settings(good_cycles=40))
+    infos = [ChannelInfo.nominal(c) for c in run.channels]
+    writer = RunWriter(tmp_path / "stepped.h5", run_id="stepped", campaign_id="", kind="sine", started_utc=None,
+                       conditions=run.conditions(),
+                       sample_rate_hz=1000.0, channels=infos)
+    with pytest.raises(WatchStopped) as stopped:
+        for first in range(0, run.time_s.size, 100):
+            block = {c: v[first:first + 100] for c, v in run.channels.items()}
+            writer.append(block, first)
+            watch.add(first, block)
+            _watch_events(watch, writer, 0.0)
+        watch.close()
+        _watch_events(watch, writer, 0.0)
+    assert isinstance(stopped.value, InterlockTripped) and "rectifier_drop" in str(stopped.value)
+    watch.close()
+    writer.close(complete=False, reason=f"WatchStopped: {stopped.value}")
+    events = RunFile(tmp_path / "stepped.h5.partial").events()
     assert "watch_stop" in set(events["kind"])
     stop = json.loads(events[events["kind"] == "watch_stop"]["message"].iloc[0])
     assert {"action", "cycle", "onset_cycle", "statistic", "value", "threshold", "channel", "mechanism"} <= set(stop)
-    assert stop["cycle"] >= 40 and stop["value"] > stop["threshold"]
-    journal = [json.loads(line) for line in (archive / "journal.jsonl").read_text().splitlines()]
-    assert any(j.get("state") == "failed" and j.get("reason", "").startswith("watch:") for j in journal)
+    assert stop["mechanism"] == "rectifier_drop" and stop["cycle"] >= int(at_s - 0.05)
 
 
 @pytest.mark.slow

@@ -238,6 +238,10 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
             watch.close()
 
 
+RANKED_IN_RUN_FILE = 2
+"""Causes an event names in the run file: its message holds 512 bytes (docs/runfile.md)."""
+
+
 def _live_watch(run: Run, plan: Plan, folder: CampaignFolder) -> LiveWatch | None:
     """The run's watch, when the campaign asks for one and the run is a sine (whole cycles)."""
     config = plan.campaign.watch
@@ -263,7 +267,7 @@ def _watch_events(watch: LiveWatch, writer: RunWriter, t0_s: float) -> None:
     window's start); a stop raised as WatchStopped."""
     for timed in watch.events():
         e = timed.event
-        writer.event(f"watch_{e.action}", json.dumps(e.to_json()), t0_s + timed.t_s, "watch")
+        writer.event(f"watch_{e.action}", json.dumps(e.to_json(ranked=RANKED_IN_RUN_FILE)), t0_s + timed.t_s, "watch")
         if e.action == "stop":
             raise WatchStopped(f"cycle {e.cycle} (onset {e.onset_cycle}): {e.statistic} {e.value:.4g} over its "
                                f"stop threshold {e.threshold:.4g}; likely {e.mechanism} ({e.channel})")

@@ -4,7 +4,11 @@ crosses its threshold.
 
 Hysteresis: a statistic that warned warns again only after it has come back (a CUSUM to
 0, the chi-squared below its warning threshold); a stop ends the watch. In one cycle at
-most one warning is raised, for the statistic furthest past its threshold.
+most one warning is raised, for the statistic furthest past its threshold. The
+chi-squared warns and never stops: one cycle is never enough to end a run, and the cycle
+a change falls inside is a mix of two rigs, whose cause its features name poorly (a
+rectifier drop stepping mid-cycle was named motor leakage there); a persistent change
+stops through the CUSUMs a cycle or two later, named on the cycles since its onset.
 
 An event names the cause that explains the departure best: the features' mean over the
 cycles since the estimated onset, whitened, projected on each cause's direction; the
@@ -48,12 +52,13 @@ class Event:
     mechanism: str
     ranking: tuple[Cause, ...] = field(repr=False)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self, ranked: int = 5) -> dict[str, Any]:
+        """The event under issue 23's keys, with the first `ranked` causes and their shares."""
         return {"action": self.action, "cycle": self.cycle, "onset_cycle": self.onset_cycle,
                 "statistic": self.statistic, "value": self.value, "threshold": self.threshold,
                 "channel": self.channel, "mechanism": self.mechanism,
                 "ranking": [{"mechanism": c.mechanism, "channel": c.channel, "share": round(c.share, 4)}
-                            for c in self.ranking[:5]]}
+                            for c in self.ranking[:ranked]]}
 
 
 @dataclass(frozen=True)
@@ -92,7 +97,7 @@ class Detector:
         self._u = float(cusum_step(self._u, ref.projection.unexplained_input(z), ref.k_unexplained))
         values = np.concatenate([[chi_squared(z)], self._s, [self._u]])
         warn = np.concatenate([[ref.warn.chi_squared], ref.warn.cusums, [ref.warn.unexplained]])
-        stop = np.concatenate([[ref.stop.chi_squared], ref.stop.cusums, [ref.stop.unexplained]])
+        stop = np.concatenate([[np.inf], ref.stop.cusums, [ref.stop.unexplained]])  # the chi-squared only warns
         memoryless = np.zeros(len(self.names), dtype=bool)
         memoryless[0] = True
         back = np.where(memoryless, values <= warn, values == 0.0)

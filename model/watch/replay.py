@@ -4,6 +4,7 @@ stop; and replayed over a recorded run (``watch_run``), as the live watch would 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -54,7 +55,8 @@ class RunWatch:
 
 
 def _thresholds(by_statistic: dict[str, float]) -> dict[str, float]:
-    return {name: round(value, 4) for name, value in by_statistic.items()}
+    """The finite thresholds (the chi-squared has no stop threshold: it only warns)."""
+    return {name: round(value, 4) for name, value in by_statistic.items() if math.isfinite(value)}
 
 
 class Watcher:
