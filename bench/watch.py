@@ -8,7 +8,8 @@ amount). The judge records it without a change first and takes each case's per-c
 noise from the watch's reference on that run, the unit the step sizes are given in; then
 for each case and size a run records GOOD + 40 cycles with the step injected at a random
 time within cycles GOOD + 3 .. GOOD + 8 (the truth stays here). Delay: the first event's
-cycle less the cycle the step fell in. A slow ramp (the viscous friction rising by 0.1 of
+cycle less the cycle the step fell in; its cause is counted right when it is named first,
+and in the last column also when it is among the alternatives the event lists. A slow ramp (the viscous friction rising by 0.1 of
 its per-cycle noise a cycle), a burst of ten times the noise on one pressure channel for
 three cycles, and NULL_HOURS of runs with nothing changing (each one hour, a fresh rig
 per hour) complete the table.
@@ -63,7 +64,7 @@ def main() -> None:
     settings = Settings(good_cycles=args.good_cycles)
     params = load_parameters()
     clock = time.perf_counter()
-    rows: dict[tuple[str, float], list[tuple[float | None, bool]]] = {}
+    rows: dict[tuple[str, float], list[tuple[float | None, bool, bool]]] = {}
     ramp: list[float | None] = []
     bursts: list[bool] = []
     for seed in range(1, args.seeds + 1):
@@ -86,7 +87,7 @@ def _noise(params, seed: int, settings: Settings) -> dict[tuple[str, str], float
 
 
 def _step(params, seed: int, case: Case, size: float, noise, rng: np.random.Generator,
-          settings: Settings) -> tuple[float | None, bool]:
+          settings: Settings) -> tuple[float | None, bool, bool]:
     good = settings.good_cycles
     at_s = good + 3 + 5 * float(rng.random())
     duration = good + AFTER_CYCLES + 0.5
@@ -101,11 +102,12 @@ def _step(params, seed: int, case: Case, size: float, noise, rng: np.random.Gene
         channel = None
     watched = watch_run(params, record(spec), settings)
     if not watched.events:
-        return None, False
+        return None, False, False
     first = watched.events[0]
     step_cycle = math.floor(at_s - 0.05)
-    right = first.mechanism == case.mechanism and (channel is None or first.channel == channel)
-    return float(first.cycle - step_cycle), right
+    named = first.mechanism == case.mechanism and (channel is None or first.channel == channel)
+    among = named or case.mechanism in first.alternatives
+    return float(first.cycle - step_cycle), named, among
 
 
 def _ramp(params, seed: int, noise, settings: Settings) -> float | None:
@@ -145,17 +147,19 @@ def _null(params, hours: float, settings: Settings) -> tuple[float, int, int]:
 def _print(rows, ramp, bursts, null, args, settings: Settings, elapsed_s: float) -> None:
     print(f"watch bench: {args.seeds} seeds, {settings.good_cycles} good cycles, warn every "
           f"{settings.warn_hours} h, stop every {settings.stop_hours} h (mean time between false alarms)")
-    print("| case | size (per-cycle noise) | detected | median delay (cycles) | max delay | cause ranked first |")
-    print("|---|---|---|---|---|---|")
+    print("| case | size (per-cycle noise) | detected | median delay (cycles) | max delay | cause ranked first "
+          "| first or an alternative |")
+    print("|---|---|---|---|---|---|---|")
     for (name, size), results in rows.items():
-        delays = [d for d, _ in results if d is not None]
-        right = sum(r for _, r in results)
+        delays = [d for d, _, _ in results if d is not None]
+        named, among = sum(r[1] for r in results), sum(r[2] for r in results)
         median = f"{statistics.median(delays):.0f}" if delays else "-"
         worst = f"{max(delays):.0f}" if delays else "-"
-        print(f"| {name} | {size:.0f}x | {len(delays)}/{len(results)} | {median} | {worst} | {right}/{len(results)} |")
+        print(f"| {name} | {size:.0f}x | {len(delays)}/{len(results)} | {median} | {worst} | {named}/{len(results)} "
+              f"| {among}/{len(results)} |")
     found = [d for d in ramp if d is not None]
     print(f"| C_v ramp, 0.1x per cycle | - | {len(found)}/{len(ramp)} | "
-          f"{statistics.median(found) if found else '-'} | {max(found) if found else '-'} | - |")
+          f"{statistics.median(found) if found else '-'} | {max(found) if found else '-'} | - | - |")
     print(f"\nnoise burst (10x on one pressure channel, 3 cycles): {sum(bursts)}/{len(bursts)} runs stopped")
     hours, warnings, stops = null
     low, high = stats.poisson.ppf([0.025, 0.975], hours / settings.warn_hours)

@@ -106,3 +106,17 @@ def test_watch_over_a_120_s_import_flags_thinning_oil_and_not_the_same_rig_uncha
     js = json.loads(out.read_text())
     assert js["runs"]["unchanged"]["events"] == []
     assert js["runs"]["thinning"]["events"]
+
+
+def test_a_campaign_files_watch_table_is_read_and_a_stop_more_often_than_a_warning_refused(tmp_path):
+    from campaign.planning.spec import CampaignError, WatchConfig, load_campaign
+
+    base = (Path(__file__).parent / "campaigns" / "resume.toml").read_text()
+    good = tmp_path / "watched.toml"
+    good.write_text(base + "\n[watch]\ngood_cycles = 80\nstop_hours = 20.0\n")
+    assert load_campaign(good).watch == WatchConfig(enabled=True, good_cycles=80, warn_hours=1.0, stop_hours=20.0)
+    assert load_campaign(Path(__file__).parent / "campaigns" / "resume.toml").watch.enabled is False
+    bad = tmp_path / "bad.toml"
+    bad.write_text(base + "\n[watch]\nwarn_hours = 5.0\nstop_hours = 1.0\n")
+    with pytest.raises(CampaignError, match="watch.stop_hours"):
+        load_campaign(bad)

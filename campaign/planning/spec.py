@@ -303,6 +303,9 @@ def _sample_rate(data: Mapping[str, Any]) -> float:
 
 
 def _watch(data: Mapping[str, Any]) -> WatchConfig:
+    """The [watch] table; a campaign without one is not watched (unless regen run --watch)."""
+    if not data:
+        return WatchConfig()
     fields.reject_unknown(data, WATCH_KEYS, "watch")
     good = fields.count(data, "good_cycles", "watch", 60)
     if good < MIN_GOOD_CYCLES:

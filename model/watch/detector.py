@@ -29,6 +29,11 @@ from model.watch.signatures import GAIN
 from model.watch.statistics import chi_squared, cusum_step
 
 CHI_SQUARED, UNEXPLAINED = "chi_squared", "unexplained"
+ALTERNATIVE_RATIO = 0.9
+"""A cause that explains at least this share of what the best explains is an alternative
+the cycle's features cannot tell from it (the motor turns one way, so C_v omega, a Coulomb
+torque and a back pressure all load the rotor nearly alike: they explained 0.36, 0.35 and
+0.35 of a C_v step)."""
 
 
 @dataclass(frozen=True)
@@ -50,13 +55,15 @@ class Event:
     threshold: float
     channel: str
     mechanism: str
+    alternatives: tuple[str, ...]
+    """Causes the features cannot tell from the mechanism named (ALTERNATIVE_RATIO)."""
     ranking: tuple[Cause, ...] = field(repr=False)
 
     def to_json(self, ranked: int = 5) -> dict[str, Any]:
         """The event under issue 23's keys, with the first `ranked` causes and their shares."""
         return {"action": self.action, "cycle": self.cycle, "onset_cycle": self.onset_cycle,
                 "statistic": self.statistic, "value": self.value, "threshold": self.threshold,
-                "channel": self.channel, "mechanism": self.mechanism,
+                "channel": self.channel, "mechanism": self.mechanism, "alternatives": list(self.alternatives),
                 "ranking": [{"mechanism": c.mechanism, "channel": c.channel, "share": round(c.share, 4)}
                             for c in self.ranking[:ranked]]}
 
@@ -120,8 +127,10 @@ class Detector:
         ranking = self.ranking(onset)
         top = ranking[0]
         channel = top.channel if top.channel is not None else self._channel(onset)
+        alternatives = tuple(dict.fromkeys(c.mechanism for c in ranking[1:]
+                                           if c.share >= ALTERNATIVE_RATIO * top.share and c.mechanism != top.mechanism))
         return Event(action, cycle, onset, self.names[j], float(values[j]), float(thresholds[j]), channel,
-                     top.mechanism, ranking)
+                     top.mechanism, alternatives, ranking)
 
     def ranking(self, onset: int) -> tuple[Cause, ...]:
         """The causes, best first, by the share of the mean whitened departure since onset
