@@ -17,7 +17,11 @@ then the trace's cost: host CPU per rig second with the trace against without (a
 in the same process, so other load on the machine cancels out as far as it can), and the
 frames the trace holds against the frames the host counted.
 
-Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv]
+With `--watch`, the second stream is watched against the model in place of the trace (the
+live watch of `regen run --watch`, campaign/execution/watching.py, its thread's CPU counted
+as the host's), and the ratio printed is the watch's cost.
+
+Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv] [--watch]
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from pathlib import Path
 import can
 import numpy as np
 
+from campaign.execution.watching import LiveWatch
 from daq import busload
 from daq.adc import physical_to_counts
 from daq.bus import BusConfig
@@ -42,6 +47,8 @@ from daq.channels import CHANNEL_NAMES, CHANNELS
 from daq.codec import Codec
 from daq.runfile import ChannelInfo, RunFile, RunWriter
 from daq.sim import SimulatedRig
+from model import load_parameters
+from model.watch import Settings
 
 RATE_HZ = 10_000
 HOST_THREADS = ("MainThread", "regen-host-rx", "regen-host-heartbeat", "RunWriter flush", "regen-can-trace")
@@ -60,11 +67,14 @@ def is_host(thread_name: str) -> bool:
     return thread_name.startswith(HOST_THREADS)
 
 
-def record(rig: CanRig, writer: RunWriter, n_samples: int) -> tuple[int, int]:
-    """Blocks into the recorder until n_samples are covered: (received, lost in between)."""
+def record(rig: CanRig, writer: RunWriter, n_samples: int, watch: LiveWatch | None = None) -> tuple[int, int]:
+    """Blocks into the recorder (and the watch) until n_samples are covered: (received, lost in between)."""
     received = lost = 0
     for block in rig.sensors.blocks():
         writer.append(block.channels, first_seq=block.first_sample)
+        if watch is not None:
+            watch.add(block.first_sample, block.channels)
+            watch.events()
         received += block.n_samples
         lost += block.missing_before
         if block.end_sample >= n_samples:
@@ -107,8 +117,8 @@ class Stream:
     traced_frames: int | None
 
 
-def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None) -> Stream:
-    """One acquisition of duration_s rig time into a run file, traced or not."""
+def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None, watched: bool = False) -> Stream:
+    """One acquisition of duration_s rig time into a run file, traced or not, watched or not."""
     n_samples = int(duration_s * RATE_HZ)
     config = BusConfig(channel=f"bench-stream-{name}")
     trace = CanTrace(folder / f"{name}{trace_suffix}") if trace_suffix else None
@@ -121,10 +131,13 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None)
                            conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
                            sample_rate_hz=RATE_HZ, started_utc=datetime.now(UTC),
                            channels=[ChannelInfo.nominal(name) for name in CHANNEL_NAMES])
+        watch = LiveWatch(load_parameters(), name, 1.0, 0.025, 20.0, 0.32, RATE_HZ, Settings()) if watched else None
         cpu_before, frames_before, wall_before = thread_cpu_s(), rig.frames_received, time.perf_counter()
-        received, lost = record(rig, writer, n_samples)
+        received, lost = record(rig, writer, n_samples, watch)
         frames_after = rig.frames_received
         rig.sensors.stop()
+        if watch is not None:
+            watch.close()  # the cycles it is behind on (the rig streams faster than real time) counted in full
         while trace is not None and trace.pending > PENDING_FRAMES_LEFT:  # the trace's work counted in full
             time.sleep(0.001)
         cpu_after, wall_after = thread_cpu_s(), time.perf_counter()
@@ -139,7 +152,8 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None)
     used = {name: cpu_after[name] - cpu_before.get(name, 0.0) for name in cpu_after}
     return Stream(rig_s=received / RATE_HZ, wall_s=wall_after - wall_before, received=received, lost=lost,
                   gap_events=len(gap_events), frames=frames_after - frames_before,
-                  host_cpu_s=sum(seconds for name, seconds in used.items() if is_host(name)),
+                  host_cpu_s=sum(seconds for name, seconds in used.items() if is_host(name))
+                  + (watch.cpu_s if watch is not None else 0.0),
                   sim_cpu_s=used.get("regen-sim", 0.0), sensor_load=sensor_load, measured_frames=measured_frames,
                   traced_frames=traced)
 
@@ -155,6 +169,22 @@ def report(label: str, s: Stream) -> None:
     print(f"time per rig second   {s.wall_s / s.rig_s * 1e3:.1f} ms")
     print(f"bus load at 1/5 Mbit/s {s.sensor_load + other_frames_load(1e6, 5e6):.1%} "
           f"(sensor stream {s.sensor_load:.1%}, stuffing counted on {s.measured_frames} frames)")
+
+
+def main_watched(duration_s: float) -> None:
+    """The stream plain and watched, and the watch's cost."""
+    with tempfile.TemporaryDirectory() as folder:
+        stream(WARM_UP_S, Path(folder), "warm-up", None)
+        plain = stream(duration_s, Path(folder), "plain", None)
+        watched = stream(duration_s, Path(folder), "watched", None, watched=True)
+    report("without the watch", plain)
+    report("watched against the model (regen run --watch)", watched)
+    print("-- the watch's cost")
+    print(f"host CPU per rig second, watched / plain  {(watched.host_cpu_s / watched.rig_s) / (plain.host_cpu_s / plain.rig_s):.2f}")
+    print(f"the watch alone: {(watched.host_cpu_s - plain.host_cpu_s * watched.rig_s / plain.rig_s) / watched.rig_s:.1%} "
+          "of a core in real time at 1 Hz")
+    if plain.lost or plain.gap_events or watched.lost or watched.gap_events:
+        raise SystemExit("samples were lost")
 
 
 def main(duration_s: float, trace_suffix: str) -> None:
@@ -179,5 +209,9 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration-s", type=float, default=600.0, help="rig time to stream, each time (default 600 s)")
     parser.add_argument("--trace", choices=sorted(TRACE_FORMATS), default=".blf", help="trace format (default .blf)")
+    parser.add_argument("--watch", action="store_true", help="the second stream watched against the model, not traced")
     arguments = parser.parse_args()
-    main(arguments.duration_s, arguments.trace)
+    if arguments.watch:
+        main_watched(arguments.duration_s)
+    else:
+        main(arguments.duration_s, arguments.trace)

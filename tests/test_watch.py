@@ -97,7 +97,7 @@ def test_a_step_of_three_times_its_noise_on_the_rig_is_named_within_ten_cycles(c
                         Settings(good_cycles=SLOW_GOOD))
     assert watched.events, "no event"
     first = watched.events[0]
-    assert first.mechanism == mechanism
+    assert mechanism == first.mechanism or mechanism in first.alternatives  # C_v: confounded (docs/watch.md)
     assert 0 <= first.cycle - int(at_s - 0.05) <= 10
 
 

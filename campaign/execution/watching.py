@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -47,6 +48,8 @@ class LiveWatch:
         self._inbox: queue.Queue[tuple[int, dict[str, np.ndarray]] | None] = queue.Queue()
         self._outbox: queue.Queue[Timed] = queue.Queue()
         self._failure: BaseException | None = None
+        self.cpu_s = 0.0
+        """CPU time the watch's thread used, once it has ended (close)."""
         self._thread = threading.Thread(target=self._work, name=f"watch {run_id}", daemon=True)
         self._thread.start()
 
@@ -93,6 +96,8 @@ class LiveWatch:
                 seq, data = [s[keep]], {c: [v[keep]] for c, v in values.items()}
         except BaseException as exc:  # handed to the executor by events()
             self._failure = exc
+        finally:
+            self.cpu_s = time.thread_time()
 
     def _judge(self, k: int, s: np.ndarray, values: dict[str, np.ndarray], margin: int, cycle: int) -> None:
         start = margin + k * cycle
