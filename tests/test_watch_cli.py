@@ -1,6 +1,6 @@
 """`regen watch` through real subprocesses over run files written as an import would write
-them: the JSON of issue 23, a step the watch names, a steady run it leaves alone, a rig
-whose oil thins over a 120 s record (slow), and refusals of bad input."""
+them: the JSON of issue 23, a step the watch names, a rig whose oil thins over a 120 s
+record beside the same rig unchanged (slow), and refusals of bad input."""
 
 from __future__ import annotations
 
@@ -28,27 +28,26 @@ def write_measured(root: Path, run: MeasuredRun) -> Path:
 
 @pytest.fixture(scope="module")
 def stepped_archive(tmp_path_factory):
-    """Two runs of one rig variant: one steady, one whose rectifier drop steps up by a hidden
-    amount (several times its per-cycle noise) at a hidden time after the good cycles."""
+    """A run of a rig variant whose rectifier drop steps up by a hidden amount (several times
+    its per-cycle noise) at a hidden time after the good cycles (the same rig unchanged is
+    the slow test's, below)."""
     rng = np.random.default_rng(2311)
     seed, at_s = int(rng.integers(1, 50)), GOOD + 2.0 + 4.0 * float(rng.random())
     drop = float(rng.uniform(0.05, 0.1))
     root = tmp_path_factory.mktemp("watch") / "archive"
     root.mkdir()
-    write_measured(root, record(Recording(seed, GOOD + 10.5), "steady"))
     write_measured(root, record(Recording(seed, GOOD + 10.5, changes=[Change(at_s, {"rectifier_drop_v": drop})]),
                                 "stepped"))
     return root, int(np.floor(at_s - 0.05))
 
 
-def test_watch_names_a_step_and_leaves_a_steady_run_alone(tmp_path, stepped_archive, regen):
+def test_watch_names_a_step_and_dates_its_onset(tmp_path, stepped_archive, regen):
     archive, step_cycle = stepped_archive
     out = tmp_path / "watch.json"
     proc = regen("watch", archive, "--json", out, "--good-cycles", str(GOOD))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     js = json.loads(out.read_text())
-    assert set(js["runs"]) == {"steady", "stepped"}
-    assert js["runs"]["steady"]["events"] == []
+    assert set(js["runs"]) == {"stepped"} and js["set_aside"] == []
     events = js["runs"]["stepped"]["events"]
     assert events and all(EVENT_KEYS <= set(e) for e in events)
     first = events[0]
