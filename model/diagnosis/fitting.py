@@ -207,7 +207,7 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
         out = np.empty((u.size, model.rows + priors.count))  # transposed: each column written contiguously
         model.jacobian(u, upper, out[:, :model.rows])
         out[:, model.rows:] = priors.jacobian().T
-        return out.T
+        return np.ascontiguousarray(out.T)  # row-major, as least_squares's SVD and products take it
 
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
         model.start_run()
