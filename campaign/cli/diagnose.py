@@ -1,8 +1,13 @@
 """`regen diagnose`: where the simulation departs from the rig, the cause, the extended
 model and its gain on held-out runs (issue 6; model/diagnosis/).
 
+`--propose NEXT.toml [--budget-min 30]` also writes the next campaign, the runs that best
+separate the rival explanations the diagnosis leaves (issue 22; model/design/); with a saved
+diagnosis JSON in place of the archive folder, it proposes from that without diagnosing.
+
 Exit codes: 0 written; 2 bad input (not a folder, no usable run, a bad hold-out or
-parameter file, no Dask scheduler at the address), nothing written.
+parameter file, no Dask scheduler at the address, a diagnosis JSON without rivals or an
+archive without its campaign file to propose from), nothing written.
 """
 
 from __future__ import annotations
@@ -25,8 +30,9 @@ def register(app: typer.Typer) -> None:
 
 
 def diagnose_command(
-    archive: Annotated[Path, typer.Argument(help="Archive folder of run files.")],
-    json_out: Annotated[Path, typer.Option("--json", metavar="FILE", help="Write the diagnosis here (issue 6's JSON; - = stdout).")],
+    archive: Annotated[Path, typer.Argument(help="Archive folder of run files (or, with --propose, a saved diagnosis JSON).")],
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", metavar="FILE", help="Write the diagnosis here (issue 6's JSON; - = stdout). Required with an archive.")] = None,
     report: Annotated[Path | None, typer.Option(
         "--report", metavar="FOLDER", help="Folder for diagnosis.html and the figures (PNG).")] = None,
     scheduler: Annotated[str | None, typer.Option(
@@ -46,8 +52,20 @@ def diagnose_command(
         "--out-params", metavar="FILE.toml", help=f"Where to write the extended parameter set (default: REPORT/{EXTENDED_NAME}, "
                              "or beside the JSON).")] = None,
     max_causes: Annotated[int, typer.Option("--max-causes", min=1, help="Causes forward selection may combine.")] = 2,
+    propose: Annotated[Path | None, typer.Option(
+        "--propose", metavar="NEXT.toml", help="Write the next campaign: the runs that separate the rivals left.")] = None,
+    budget_min: Annotated[float, typer.Option(
+        "--budget-min", min=0.1, help="Time budget of the proposed campaign (runs and manual steps), minutes.")] = 30.0,
 ) -> None:
     """Diagnose the model against an archive: name the cause, extend the model, measure the gain."""
+    check_output_file(propose, "--propose")
+    if archive.is_file() and archive.suffix == ".json":
+        if propose is None:
+            fail(f"{archive} is a diagnosis JSON: give --propose NEXT.toml to design the next campaign from it")
+        _propose_from_json(archive, propose, budget_min, params)
+        return
+    if json_out is None:
+        fail("give --json FILE (- = stdout) for the diagnosis")
     from campaign.analysis.calibration import calibrate_nominal
     from campaign.analysis.diagnosis import read_archive
     from campaign.cli.progress import progress_bars
@@ -94,6 +112,7 @@ def diagnose_command(
     extended_path = out_params or (report / EXTENDED_NAME if report else json_out.with_suffix(".extended.toml"))
     wall_s.update(diagnosis.phases_s)
     payload = {**diagnosis.to_json(), "wall_time_s": wall_s, "nominal": {"source": nominal.source},
+               "archive": str(archive.resolve()),
                "extended_parameters": str(extended_path), "executor": where,
                "set_aside": [{"run_id": a.run_id, "reason": a.reason} for a in aside]}
     _write_extended(extended_path, diagnosis, archive)
@@ -108,6 +127,71 @@ def diagnose_command(
     write_json(json_out, payload)
     _print_summary(payload)
     console.print(f"wrote {extended_path}", highlight=False, markup=False)
+    if propose is not None:
+        _write_proposal(payload, archive, propose, budget_min, params)
+
+
+def _propose_from_json(path: Path, propose: Path, budget_min: float, params: Path | None) -> None:
+    import json
+
+    try:
+        payload = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        fail(f"{path}: not a readable diagnosis JSON ({exc}); give the file regen diagnose --json wrote")
+    if "archive" not in payload:
+        fail(f"{path} does not say which archive it diagnosed (written before issue 22): run regen diagnose again")
+    _write_proposal(payload, Path(payload["archive"]), propose, budget_min, params)
+
+
+def _write_proposal(payload: dict, archive: Path, propose: Path, budget_min: float, params: Path | None) -> None:
+    from campaign.analysis.proposal import ProposalError, next_campaign
+    from campaign.planning.fields import CampaignError
+    from campaign.planning.proposal_file import write_campaign
+    from model import load_parameters
+    from model.parameters import ParameterError
+
+    try:
+        nxt = next_campaign(payload, archive, load_parameters(params), load_parameters(), budget_min)
+    except (ProposalError, CampaignError, ParameterError) as exc:
+        fail(str(exc))
+    _print_proposal(nxt)
+    if not nxt.proposal.runs:
+        console.print(f"no run is proposed: nothing written to {propose}", highlight=False, markup=False)
+        return
+    write_campaign(propose, nxt.campaign, f"Proposed by regen diagnose --propose from {archive}\n"
+                                          f"rivals: {', '.join(nxt.rivals)}; budget {budget_min:g} min, "
+                                          f"cost {nxt.proposal.cost_s / 60:.1f} min")
+    console.print(f"wrote {propose}", highlight=False, markup=False)
+
+
+def _print_proposal(nxt) -> None:
+    from rich.table import Table
+
+    from campaign.planning.proposal_file import why
+
+    p = nxt.proposal
+    console.print(f"next campaign: {len(p.runs)} run(s) of {p.candidates} feasible candidates, "
+                  f"{p.cost_s / 60:.1f} of {p.budget.budget_s / 60:g} min", highlight=False, markup=False)
+    table = Table(title="proposed runs")
+    for col in ("run", "why"):
+        table.add_column(col)
+    for r in p.runs:
+        table.add_row(r.run.label(), why(r))
+    console.print(table)
+    for v in p.pairs:
+        a, b = v.pair
+        if v.separated:
+            line = f"{a} vs {b}: separated, {v.design:.1f} noise units"
+        elif v.separable:
+            line = (f"{a} vs {b}: not separated within the budget ({v.design:.1f} noise units; the feasible grid "
+                    f"reaches {v.feasible:.1f}): raise --budget-min")
+        else:
+            line = f"{a} vs {b}: no separating design with the rig's sensors and limits ({v.feasible:.1f} noise units at most)"
+            if v.sensor is not None:
+                verdict = "would separate them" if v.sensor.separates else "would come nearest"
+                line += (f"; {v.sensor.sensor.description} {verdict} ({v.sensor.separation:.1f} noise units on "
+                         f"{v.sensor.run.label()})")
+        console.print(line, highlight=False, markup=False)
 
 
 def _hold_out(text: str | None) -> dict[str, list[float | None]] | None:

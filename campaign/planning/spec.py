@@ -93,6 +93,8 @@ class SweepBlock:
     accumulator_l: tuple[float, ...]
     timing: Timing
     kind: Literal["sweep"] = "sweep"
+    why: str = ""
+    """Why the block is there (a proposed run's note from `regen diagnose --propose`)."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,8 @@ class OpenCircuitBlock:
     accumulator_l: tuple[float, ...]
     timing: Timing
     kind: Literal["open_circuit"] = "open_circuit"
+    why: str = ""
+    """Why the block is there (a proposed run's note from `regen diagnose --propose`)."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,8 @@ class OfflineGeneratorBlock:
     load_ohm: tuple[float, ...]
     timing: Timing
     kind: Literal["offline_generator"] = "offline_generator"
+    why: str = ""
+    """Why the block is there (a proposed run's note from `regen diagnose --propose`)."""
 
 
 Block = SweepBlock | OpenCircuitBlock | OfflineGeneratorBlock
@@ -535,9 +541,10 @@ def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: R
             f"unknown block kind {kind!r}",
             fields.did_you_mean(kind, BLOCK_KEYS),
         )
-    fields.reject_unknown(data, ("kind", "name", "description", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
+    fields.reject_unknown(data, ("kind", "name", "description", "why", *TIMING_KEYS, *BLOCK_KEYS[kind]), path)
     name = fields.text(data, "name", path, default=f"{kind}-{index + 1}")
     description = str(data.get("description", ""))
+    why = str(data.get("why", ""))
     timing = _timing(data, path, defaults, kind)
     if kind == "offline_generator":
         return OfflineGeneratorBlock(
@@ -546,12 +553,14 @@ def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: R
             drive_speed_rpm=fields.positive_list(data, "drive_speed_rpm", path, "[150, 300, 450]"),
             load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
             timing=timing,
+            why=why,
         )
     excitations = _excitations(data, path, timing)
     accumulators = _accumulators(data, path, rig)
     if kind == "open_circuit":
         return OpenCircuitBlock(
             name=name, description=description, excitations=excitations, accumulator_l=accumulators, timing=timing,
+            why=why,
         )
     return SweepBlock(
         name=name,
@@ -560,6 +569,7 @@ def _block(data: Mapping[str, Any], index: int, defaults: dict[str, Any], rig: R
         load_ohm=fields.positive_list(data, "load_ohm", path, "[11, 20, 30, 40]"),
         accumulator_l=accumulators,
         timing=timing,
+        why=why,
     )
 
 

@@ -35,6 +35,7 @@ from model.diagnosis.fitting import FitOutcome, Jacobian
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
 from model.diagnosis.priors import Identified
+from model.diagnosis.rivals import rivals_json, told_apart, told_apart_sentence
 from model.diagnosis.selection import (
     DEFAULT_MAX_CAUSES,
     REFERENCE_FITS,
@@ -137,6 +138,7 @@ class Diagnosis:
             "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
             "skews_s": self.extension.skews_s(),
             "ranking": [_ranking_row(r) for r in self.rounds],
+            "rivals": rivals_json(self.rounds, self.findings, self.nominal, held, self.final),
             "wall_time_s": dict(self.phases_s),
         }
 
@@ -159,7 +161,8 @@ class Diagnosis:
         if unknown:
             parts.append("an effect the library does not have: " + "; ".join(unknown))
         after = " " + describe(errors["final"], f"With {' and '.join(named)}, the model") if named else ""
-        return lead + " Significant on held-out runs; " + "; ".join(parts) + "." + after + tail + recalibrate
+        rivals = told_apart_sentence(told_apart(self.rounds, self.findings, self.held_out))
+        return lead + " Significant on held-out runs; " + "; ".join(parts) + "." + rivals + after + tail + recalibrate
 
     def _recalibrate(self) -> str:
         """Which nominal values the balances point at: re-identify those identification did not
@@ -235,6 +238,7 @@ def _ranking_row(rnd: Round) -> dict:
             "units_improved": c.comparison.units_improved, "noise_drop": c.comparison.noise_drop, "significant": c.significant, "contradiction": c.contradiction,
             "parameters": c.outcome.extension.own_values(),
             "calibration": c.outcome.extension.calibrated(),
+            "ci95": {n: list(v) for n, v in c.outcome.ci95.items()},
         } for c in rnd.candidates],
     }
 
