@@ -86,7 +86,7 @@ def test_rivals_no_feasible_run_separates_give_no_separating_design_and_the_tank
     grid = [CandidateRun("sweep", 0.32, 1.0, 0.025, load, settle_s=2.0, record_s=2.0) for load in (11.0, 20.0, 40.0)]
     proposal = propose([back, tank], grid, CHANNELS, noise_model(CHANNELS), BUDGET, INTERNAL_SENSORS)
     (verdict,) = proposal.pairs
-    assert proposal.no_separating_design == (verdict,) and not verdict.separated
+    assert proposal.no_separating_design == (verdict,) and not verdict.separated and not proposal.runs
     assert verdict.sensor is not None and verdict.sensor.sensor.channel == TANK and verdict.sensor.separates
     assert abs(verdict.sensor.outcomes["return_pressure"] - verdict.sensor.outcomes["motor_back_pressure"]) == \
         pytest.approx(d, rel=1e-6)
@@ -105,3 +105,42 @@ def test_the_proposal_is_a_campaign_file_the_planner_takes_within_its_budget(cou
     assert proc.returncode == 0, proc.stdout + proc.stderr
     totals = json.loads((tmp_path / "plan.json").read_text())["totals"]
     assert totals["duration_s"] <= BUDGET.budget_s and totals["runs"] == len(proposal.runs)
+
+
+def diagnosis_json(rivals, noise, archive) -> dict:
+    """What regen diagnose --json writes of the rivals (model/diagnosis/rivals.py), for these rivals."""
+    nominal = load_parameters()
+    members = [{"cause": r.cause, "values": {k: v for k, v in r.params.values().items() if v != nominal[k]},
+                "std": dict(r.std)} for r in rivals]
+    return {"archive": str(archive),
+            "rivals": {"members": members, "nominal_parameters": nominal.values(), "noise_std_si": dict(noise.noise_std),
+                       "model_form_std_si": dict(noise.form_std), "measured_channels": CHANNELS, "told_apart": {}}}
+
+
+@pytest.mark.slow
+def test_a_diagnosis_json_without_rivals_is_refused_with_the_fix(tmp_path, regen):
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"archive": str(tmp_path), "summary": "written before issue 22"}))
+    proc = regen("diagnose", str(path), "--propose", str(tmp_path / "next.toml"))
+    assert proc.returncode == 2 and "no 'rivals'" in proc.stderr and "run regen diagnose again" in proc.stderr
+    assert not (tmp_path / "next.toml").exists()
+
+
+@pytest.mark.slow
+def test_regen_diagnose_proposes_from_a_saved_json_a_campaign_regen_plan_takes(coulomb_or_back_pressure, tmp_path,
+                                                                               regen):
+    from tests.diagnose_rig import CAMPAIGN
+
+    rivals, noise = coulomb_or_back_pressure
+    archive = tmp_path / "archive"
+    archive.mkdir()
+    (archive / "campaign.toml").write_text(CAMPAIGN.format(settle_s=2.0, record_s=2.0, tag="propose", rate=2000,
+                                                           loads=[20], accumulators=[0.32]))
+    saved = tmp_path / "diagnosis.json"
+    saved.write_text(json.dumps(diagnosis_json(rivals, noise, archive)))
+    proc = regen("diagnose", str(saved), "--propose", str(tmp_path / "next.toml"), "--budget-min", "5")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "shaft_misalignment vs motor_back_pressure: separated" in proc.stdout
+    plan = regen("plan", str(tmp_path / "next.toml"), "--json", str(tmp_path / "plan.json"))
+    assert plan.returncode == 0, plan.stdout + plan.stderr
+    assert json.loads((tmp_path / "plan.json").read_text())["totals"]["duration_s"] <= 5 * 60

@@ -19,6 +19,7 @@ from campaign.planning.grid import GridSpec, candidate_grid, feasible
 from campaign.planning.predict import Predictor
 from campaign.planning.proposal_file import proposed_campaign
 from campaign.planning.spec import Campaign, load_campaign
+from model.design.candidates import CandidateRun
 from model.design.criterion import NoiseModel
 from model.design.features import Rival
 from model.design.greedy import Budget
@@ -38,6 +39,8 @@ class Next:
     campaign: dict[str, Any]
     """The campaign file's table."""
     rivals: tuple[str, ...]
+    grid: tuple[CandidateRun, ...]
+    """The feasible candidates the proposal was chosen from."""
 
 
 def rivals_from_json(payload: Mapping[str, Any], base: ParameterSet) -> tuple[list[Rival], NoiseModel, list[str]]:
@@ -78,4 +81,4 @@ def next_campaign(payload: Mapping[str, Any], archive: Path, base_params: Parame
     names = tuple(r.cause for r in rivals)
     table = proposed_campaign(raw, proposal, f"{campaign.name}-next",
                               f"Proposed by regen diagnose --propose to separate {', '.join(names)}")
-    return Next(proposal, table, names)
+    return Next(proposal, table, names, tuple(grid))

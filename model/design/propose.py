@@ -7,8 +7,9 @@ archive); candidates: the feasible grid (candidates.CandidateRun; feasibility is
 planner's, campaign/planning/); measured: the channels the rig records; noise: the
 criterion's noise model. Every rival predicts every candidate (features.py), every pair's
 T (criterion.py) is taken on the measured channels, and runs are chosen greedily by
-separation per minute within the budget (greedy.py). A pair the whole feasible grid
-cannot separate has no separating design with these sensors: the same candidates are then
+separation per minute within the budget (greedy.py), for the pairs the grid can separate.
+A pair the whole feasible grid cannot separate has no separating design with these
+sensors, and no run is spent on it: the same candidates are then
 judged on the channels the model has and the rig does not measure (a transducer at the
 motor outlet, at the tank, on a chamber), and the sensor that separates them best is named.
 """
@@ -105,7 +106,8 @@ def propose(rivals: Sequence[Rival], candidates: Sequence[CandidateRun], measure
     pairs: list[Pair] = [(a.cause, b.cause) for a, b in combinations(rivals, 2)]
     t = {p: np.array([_t(f[p[0]], f[p[1]], noise, recorded(c, measured)) for c, f in zip(candidates, predicted)])
          for p in pairs}
-    chosen = select(candidates, t, budget)
+    separable = {p: tk for p, tk in t.items() if float(np.sum(tk)) >= T_SEPARATED}
+    chosen = select(candidates, separable, budget) if separable else []
     runs = tuple(_proposed(candidates[k], predicted[k], pairs, noise, measured) for k in chosen)
     verdicts = []
     for p in pairs:
