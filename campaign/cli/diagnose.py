@@ -59,7 +59,9 @@ def diagnose_command(
 ) -> None:
     """Diagnose the model against an archive: name the cause, extend the model, measure the gain."""
     check_output_file(propose, "--propose")
-    if archive.is_file() and archive.suffix == ".json":
+    if archive.suffix == ".json":
+        if not archive.is_file():
+            fail(f"{archive}: no such diagnosis JSON; give the file regen diagnose --json wrote, or an archive folder")
         if propose is None:
             fail(f"{archive} is a diagnosis JSON: give --propose NEXT.toml to design the next campaign from it")
         _propose_from_json(archive, propose, budget_min, params)
