@@ -8,8 +8,11 @@ they are confounded (six 2 s runs at 1 Hz, 25 mm: 11, 20 and 40 ohm on 0.16 and 
 the next campaign is proposed from the diagnosis (campaign/analysis/proposal.py, the
 budget below) and its runs recorded on the same rig into the archive; so is, into a copy,
 a random design of the same cost drawn from the same feasible grid. Both archives are
-diagnosed again. A seed succeeds when the hidden cause is named first and the held-out runs
-tell it from every declared alternative (the JSON's rivals.told_apart). Prints a row per
+diagnosed again, the new runs held out (``new_runs_held_out``: the condition whose levels
+they alone have, so the rivals, calibrated on the archive, are judged on the runs designed
+to tell them apart; the default split would put them among the training runs). A seed
+succeeds when the hidden cause is named first and the held-out runs tell it from every
+declared alternative (the JSON's rivals.told_apart). Prints a row per
 seed as it finishes, and the paired (exact McNemar) test of proposed against random.
 
 Each diagnosis takes minutes on 2 cores: run with nice, as many seeds as time allows.
@@ -25,6 +28,7 @@ import shutil
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +81,7 @@ def one_seed(seed: int, case: str, out: Path, budget_min: float, ex) -> dict:
     (archive / "campaign.toml").write_text(CAMPAIGN.format(settle_s=0.5, record_s=2.0, tag=f"p{seed}",
                                                            rate=SAMPLE_RATE_HZ, loads=[11, 20, 40],
                                                            accumulators=[0.16, 0.5]))
-    before = diagnosed(archive, ex)
+    before = diagnosed(archive, ex, SETTINGS)
     nxt = next_campaign(before, archive, load_parameters(), load_parameters(), budget_min)
     proposed = [r.run for r in nxt.proposal.runs]
     random_design = random_runs(nxt.grid, nxt.proposal.cost_s, Budget(budget_min * 60.0, 60.0), seed)
@@ -85,20 +89,36 @@ def one_seed(seed: int, case: str, out: Path, budget_min: float, ex) -> dict:
     shutil.copytree(archive, copy)
     record_runs(archive, truth, proposed, seed, "p")
     record_runs(copy, truth, random_design, seed, "q")
-    after, after_random = diagnosed(archive, ex), diagnosed(copy, ex)
+    after = diagnosed(archive, ex, new_runs_held_out(proposed))
+    after_random = diagnosed(copy, ex, new_runs_held_out(random_design))
     return {"seed": seed, "case": case, "hidden": hidden, "rivals": list(nxt.rivals),
             "before": verdict(before, case), "proposed": [r.label() for r in proposed],
             "cost_s": nxt.proposal.cost_s,
             "pairs": [{"pair": list(v.pair), "design": v.design, "feasible": v.feasible,
                        "sensor": v.sensor.sensor.description if v.sensor else None} for v in nxt.proposal.pairs],
-            "random": [r.label() for r in random_design],
+            "random": [r.label() for r in random_design], "grid": len(nxt.grid),
             "after": verdict(after, case), "after_random": verdict(after_random, case),
             "wall_s": time.perf_counter() - started}
 
 
-def diagnosed(archive: Path, ex) -> dict:
+def diagnosed(archive: Path, ex, settings: Settings) -> dict:
     runs, _ = read_archive(archive)
-    return diagnose(runs, load_parameters(), ex, SETTINGS).to_json()
+    return diagnose(runs, load_parameters(), ex, settings).to_json()
+
+
+ARCHIVE_LEVELS = {"load_ohm": {11.0, 20.0, 40.0}, "frequency_hz": {1.0}, "amplitude_m": {0.025},
+                  "accumulator_l": {0.16, 0.5}}
+"""The narrow archive's conditions (record_direct's defaults)."""
+
+
+def new_runs_held_out(runs: list[CandidateRun]) -> Settings:
+    """The settings that hold out exactly the new runs: the first condition whose levels
+    among them the archive does not have (the default split if there is none)."""
+    for condition, old in ARCHIVE_LEVELS.items():
+        levels = {getattr(r, condition) for r in runs}
+        if runs and not levels & old:
+            return replace(SETTINGS, hold_out={condition: sorted(levels, key=lambda v: -1.0 if v is None else v)})
+    return SETTINGS
 
 
 def verdict(js: dict, case: str) -> dict:

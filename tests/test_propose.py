@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from campaign.planning.plan import expand
-from campaign.planning.proposal_file import proposed_campaign, write_campaign
+from campaign.planning.proposal_file import proposed_campaign, why, write_campaign
 from campaign.planning.spec import load_campaign
 from model import load_parameters
 from model.comparison.measured_run import COMPARED_CHANNELS
@@ -24,6 +24,7 @@ from model.design.candidates import CandidateRun
 from model.design.criterion import T_SEPARATED, discrimination
 from model.design.features import TANK, Rival, predict_features
 from model.design.greedy import Budget
+from model.design.precision import select_for_precision
 from model.design.propose import INTERNAL_SENSORS, propose
 from tests.cli import ROOT
 from tests.propose_case import calibrated, noise_model
@@ -144,3 +145,25 @@ def test_regen_diagnose_proposes_from_a_saved_json_a_campaign_regen_plan_takes(c
     plan = regen("plan", str(tmp_path / "next.toml"), "--json", str(tmp_path / "plan.json"))
     assert plan.returncode == 0, plan.stdout + plan.stderr
     assert json.loads((tmp_path / "plan.json").read_text())["totals"]["duration_s"] <= 5 * 60
+
+
+def test_a_wide_interval_is_shrunk_and_the_notes_say_by_how_much(coulomb_or_back_pressure):
+    """The Coulomb rival's torque given a wide interval (+-30 %): the design removes most of
+    its variance, and each run's note says its share."""
+    rivals, noise = coulomb_or_back_pressure
+    coulomb, back = rivals
+    wide = Rival(coulomb.cause, coulomb.params, {**coulomb.std, "coulomb_torque_nm": 0.15 * coulomb.params["coulomb_torque_nm"]})
+    proposal = propose([wide, back], GRID, CHANNELS, noise, BUDGET)
+    assert proposal.pairs[0].separated and proposal.cost_s <= BUDGET.budget_s
+    shares = [r.narrows["shaft_misalignment.coulomb_torque_nm"] for r in proposal.runs]
+    assert max(shares) > 0.5 and all(0.0 <= s <= 1.0 for s in shares)
+    assert "of the variance of shaft_misalignment.coulomb_torque_nm" in why(proposal.runs[0])
+
+
+def test_precision_runs_go_where_the_poorly_determined_value_is_seen():
+    """Two candidates, one informative on the poorly determined value only: it is added."""
+    runs = [CandidateRun("sweep", 0.32, 1.0, 0.025, load) for load in (20.0, 40.0)]
+    std, poorly = np.array([1.0, 1.0]), np.array([True, False])
+    infos = [[np.diag([0.0, 100.0])], [np.diag([100.0, 0.0])]]
+    assert select_for_precision(runs, infos, [(std, poorly)], [], BUDGET) == [1]
+    assert select_for_precision(runs, infos, [(std, np.array([False, False]))], [], BUDGET) == []

@@ -14,6 +14,7 @@ import tomli_w
 
 from campaign.planning.grid import planned_run
 from daq.atomic import write_atomic
+from model.design.criterion import T_SEPARATED
 from model.design.propose import Proposal, ProposedRun
 from model.units import rad_s_to_rpm
 
@@ -52,6 +53,8 @@ def _block(k: int, proposed: ProposedRun) -> dict[str, Any]:
 
 def _description(proposed: ProposedRun) -> str:
     best = max(proposed.separation, key=lambda p: proposed.separation[p])
+    if proposed.separation[best] ** 2 < T_SEPARATED and proposed.narrows:
+        return "shrinks the interval of " + ", ".join(proposed.narrows)
     return f"separates {best[0]} from {best[1]} ({proposed.separation[best]:.1f} noise units)"
 
 
@@ -63,6 +66,9 @@ def why(proposed: ProposedRun) -> str:
         outcomes = ", ".join(f"{r} {shown(channel, proposed.outcomes[r][channel])}" for r in pair)
         parts.append(f"{pair[0]} vs {pair[1]}: separation {sep:.1f} noise units, most in {channel} "
                      f"(predicted mean over the record: {outcomes})")
+    narrowed = {name: share for name, share in proposed.narrows.items() if share >= 0.01}
+    if narrowed:
+        parts.append("it removes " + ", ".join(f"{share:.0%} of the variance of {name}" for name, share in narrowed.items()))
     return f"{proposed.run.label()}. " + "; ".join(parts) + "."
 
 

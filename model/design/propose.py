@@ -17,7 +17,7 @@ motor outlet, at the tank, on a chamber), and the sensor that separates them bes
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
@@ -26,6 +26,7 @@ from model.design.candidates import CandidateRun
 from model.design.criterion import T_SEPARATED, NoiseModel, by_channel, discrimination, separation
 from model.design.features import TANK, Features, Rival, predict_features
 from model.design.greedy import Budget, Pair, select
+from model.design.precision import information, poorly_determined, removed, select_for_precision
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,9 @@ class ProposedRun:
     """Per pair, the channel where this run tells the two apart most."""
     outcomes: dict[str, dict[str, float]]
     """Rival -> channel -> its predicted mean over the record window (SI)."""
+    narrows: dict[str, float] = field(default_factory=dict)
+    """``cause.value`` -> the share of that poorly determined value's variance (precision.py)
+    this run alone removes."""
 
 
 @dataclass(frozen=True)
@@ -97,8 +101,10 @@ class Proposal:
 
 
 def propose(rivals: Sequence[Rival], candidates: Sequence[CandidateRun], measured: Sequence[str], noise: NoiseModel,
-            budget: Budget, sensors: Sequence[Sensor] = ()) -> Proposal:
-    """The smallest greedy design within the budget that separates the rivals (see the module)."""
+            budget: Budget, sensors: Sequence[Sensor] = (), precision: bool = True) -> Proposal:
+    """The smallest greedy design within the budget that separates the rivals (see the
+    module); with precision, then the runs that shrink what the rivals leave poorly
+    determined, with what is left of the budget (precision.py)."""
     if len(rivals) < 2:
         raise ValueError("a design separates rivals: give at least two")
     extra = [s.channel for s in sensors if s.channel not in measured]
@@ -108,7 +114,9 @@ def propose(rivals: Sequence[Rival], candidates: Sequence[CandidateRun], measure
          for p in pairs}
     separable = {p: tk for p, tk in t.items() if float(np.sum(tk)) >= T_SEPARATED}
     chosen = select(candidates, separable, budget) if separable else []
-    runs = tuple(_proposed(candidates[k], predicted[k], pairs, noise, measured) for k in chosen)
+    if precision:
+        chosen += _for_precision(rivals, candidates, predicted, noise, measured, chosen, budget)
+    runs = tuple(_proposed(candidates[k], predicted[k], pairs, noise, measured, rivals) for k in chosen)
     verdicts = []
     for p in pairs:
         verdict = PairVerdict(p, separation(float(np.sum(t[p][chosen]))), separation(float(np.sum(t[p]))))
@@ -131,8 +139,31 @@ def _t(a: Features, b: Features, noise: NoiseModel, channels: Sequence[str]) -> 
     return discrimination(a, b, noise, a.of(channels))
 
 
+def _for_precision(rivals: Sequence[Rival], candidates: Sequence[CandidateRun],
+                   predicted: Sequence[Mapping[str, Features]], noise: NoiseModel, measured: Sequence[str],
+                   chosen: Sequence[int], budget: Budget) -> list[int]:
+    infos = [[information(f[r.cause], noise, recorded(c, measured)) for r in rivals]
+             for c, f in zip(candidates, predicted)]
+    first = predicted[0]
+    priors = [(first[r.cause].std, poorly_determined(first[r.cause], r.params.values())) for r in rivals]
+    return select_for_precision(candidates, infos, priors, chosen, budget)
+
+
+def _narrows(features: Mapping[str, Features], rivals: Sequence[Rival], noise: NoiseModel,
+             channels: Sequence[str]) -> dict[str, float]:
+    """Each poorly determined value's variance share this run alone removes."""
+    out = {}
+    for r in rivals:
+        f = features[r.cause]
+        poorly = poorly_determined(f, r.params.values())
+        info = information(f, noise, channels)
+        for k in np.flatnonzero(poorly):
+            out[f"{r.cause}.{f.parameters[k]}"] = removed(f.std, info, np.arange(f.std.size) == k)
+    return out
+
+
 def _proposed(run: CandidateRun, features: Mapping[str, Features], pairs: Sequence[Pair], noise: NoiseModel,
-              measured: Sequence[str]) -> ProposedRun:
+              measured: Sequence[str], rivals: Sequence[Rival]) -> ProposedRun:
     channels = recorded(run, measured)
     sep, decisive = {}, {}
     for p in pairs:
@@ -141,7 +172,7 @@ def _proposed(run: CandidateRun, features: Mapping[str, Features], pairs: Sequen
         per_channel = by_channel(a, b, noise, channels)
         decisive[p] = max(per_channel, key=lambda c: per_channel[c])
     outcomes = {r: {c: f.means[c] for c in channels} for r, f in features.items()}
-    return ProposedRun(run, sep, decisive, outcomes)
+    return ProposedRun(run, sep, decisive, outcomes, _narrows(features, rivals, noise, channels))
 
 
 def _best_sensor(p: Pair, candidates: Sequence[CandidateRun], predicted: Sequence[Mapping[str, Features]],
