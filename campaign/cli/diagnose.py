@@ -180,6 +180,9 @@ def _print_proposal(nxt) -> None:
     for r in p.runs:
         table.add_row(r.run.label(), why(r))
     console.print(table)
+    if p.unpropagated:
+        console.print("uncertainty not propagated (no analytic slope): " + ", ".join(p.unpropagated),
+                      highlight=False, markup=False)
     for v in p.pairs:
         a, b = v.pair
         if v.separated:

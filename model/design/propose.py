@@ -94,6 +94,8 @@ class Proposal:
     cost_s: float
     budget: Budget
     candidates: int
+    unpropagated: tuple[str, ...] = ()
+    """``cause.value`` whose uncertainty the criterion could not propagate (no analytic slope)."""
 
     @property
     def no_separating_design(self) -> tuple[PairVerdict, ...]:
@@ -124,7 +126,9 @@ def propose(rivals: Sequence[Rival], candidates: Sequence[CandidateRun], measure
             verdict = PairVerdict(p, verdict.design, verdict.feasible,
                                   _best_sensor(p, candidates, predicted, noise, [s for s in sensors if s.channel in extra]))
         verdicts.append(verdict)
-    return Proposal(runs, tuple(verdicts), budget.cost_s([r.run for r in runs]), budget, len(candidates))
+    unpropagated = sorted({f"{r}.{n}" for f in predicted for r, rf in f.items() for n in rf.unpropagated})
+    return Proposal(runs, tuple(verdicts), budget.cost_s([r.run for r in runs]), budget, len(candidates),
+                    tuple(unpropagated))
 
 
 def recorded(run: CandidateRun, measured: Sequence[str]) -> list[str]:
