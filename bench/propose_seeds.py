@@ -6,7 +6,8 @@ the tank pressure: ``CASES``, one per seed in turn) records the narrow archive i
 they are confounded (six 2 s runs at 1 Hz, 25 mm: 11, 20 and 40 ohm on 0.16 and 0.5 L,
 ``record_direct``). It is diagnosed (the confounded set's three mechanisms, one cause);
 the next campaign is proposed from the diagnosis (campaign/analysis/proposal.py, the
-budget below) and its runs recorded on the same rig into the archive; so is, into a copy,
+budget below, the separating runs alone: no precision runs) and its runs recorded on the
+same rig into the archive; so is, into a copy,
 a random design of the same cost drawn from the same feasible grid. Both archives are
 diagnosed again, the new runs held out (``new_runs_held_out``: the condition whose levels
 they alone have, so the rivals, calibrated on the archive, are judged on the runs designed
@@ -82,7 +83,7 @@ def one_seed(seed: int, case: str, out: Path, budget_min: float, ex) -> dict:
                                                            rate=SAMPLE_RATE_HZ, loads=[11, 20, 40],
                                                            accumulators=[0.16, 0.5]))
     before = diagnosed(archive, ex, SETTINGS)
-    nxt = next_campaign(before, archive, load_parameters(), load_parameters(), budget_min)
+    nxt = next_campaign(before, archive, load_parameters(), load_parameters(), budget_min, precision=False)
     proposed = [r.run for r in nxt.proposal.runs]
     random_design = random_runs(nxt.grid, nxt.proposal.cost_s, Budget(budget_min * 60.0, 60.0), seed)
     copy = root / "random"

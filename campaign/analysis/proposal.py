@@ -66,8 +66,9 @@ def base_campaign(archive: Path) -> tuple[Campaign, dict[str, Any]]:
 
 
 def next_campaign(payload: Mapping[str, Any], archive: Path, base_params: ParameterSet, plan_params: ParameterSet,
-                  budget_min: float, spec: GridSpec = GridSpec()) -> Next:
-    """The proposal for the diagnosis's rivals on the archive's rig, and its campaign table."""
+                  budget_min: float, spec: GridSpec = GridSpec(), precision: bool = True) -> Next:
+    """The proposal for the diagnosis's rivals on the archive's rig, and its campaign table
+    (precision: then the runs that shrink what the rivals leave poorly determined)."""
     rivals, noise, measured = rivals_from_json(payload, base_params)
     if len(rivals) < 2:
         raise ProposalError("the diagnosis left no rival explanations to separate (no confounded finding, and no "
@@ -77,7 +78,7 @@ def next_campaign(payload: Mapping[str, Any], archive: Path, base_params: Parame
     if not grid:
         raise ProposalError("no candidate run of the grid passes the rig's limits: widen the grid or check [limits]")
     proposal = propose(rivals, grid, measured, noise, Budget(budget_min * 60.0, campaign.manual_step_s),
-                       INTERNAL_SENSORS)
+                       INTERNAL_SENSORS, precision)
     names = tuple(r.cause for r in rivals)
     table = proposed_campaign(raw, proposal, f"{campaign.name}-next",
                               f"Proposed by regen diagnose --propose to separate {', '.join(names)}")

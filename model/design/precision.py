@@ -24,8 +24,10 @@ from model.design.greedy import Budget
 
 POORLY_DETERMINED = 0.1
 """A 95 % half-width above 10 % of the value."""
-MIN_GAIN = 0.01
-"""A run must remove at least 1 % of some value's variance (summed) to be worth its time."""
+MIN_GAIN = 0.2
+"""A run must remove at least a fifth of a value's variance (summed over the values) to be
+worth its time: at 1 % the first bench seed spent a 10 min budget on 38 runs, each shaving
+the wide open values (valve leakage, switch-on band) a little."""
 
 
 def poorly_determined(f: Features, values: Mapping[str, float]) -> np.ndarray:
