@@ -5,7 +5,7 @@ passes `regen plan`.
 The grid spans the run kinds of a campaign file (sweep points with a load, open-circuit
 runs, offline-generator runs), frequencies, amplitudes, loads and the accumulators on the
 rig's shelf; each candidate runs as long as the base campaign's runs do (its first block of
-the kind, or the defaults below).
+the kind, or the defaults below), recording at least ``MIN_RECORD_CYCLES``.
 """
 
 from __future__ import annotations
@@ -35,6 +35,12 @@ class GridSpec:
     offline_loads_ohm: tuple[float, ...] = (20.0,)
 
 
+MIN_RECORD_CYCLES = 4
+"""A candidate records at least this many cycles (eight strokes): the diagnosis judges two
+models on held-out strokes (model/diagnosis/significance.py), and one 2 s run at 0.5 Hz has
+two, too few for its paired test however far apart the rivals' predictions are (measured:
+bench/propose_seeds.py seed 3, a Coulomb torque against a back pressure 9.1 noise units
+apart on such a run, not told apart)."""
 DEFAULT_HYDRAULIC = (0.5, 2.0, 2.0)
 """rest_s, settle_s, record_s of a hydraulic candidate when the base campaign has none."""
 DEFAULT_OFFLINE = (0.5, 2.0)
@@ -84,9 +90,9 @@ def planned_run(c: CandidateRun, block: str = "proposed") -> Run:
 
 def _hydraulic_timing(base: Campaign, frequency_hz: float) -> tuple[float, float, float]:
     timing = _first_timing(base, hydraulic=True)
-    if timing is None:
-        return DEFAULT_HYDRAULIC
-    return timing.rest_s, timing.settle.seconds(frequency_hz), timing.record.seconds(frequency_hz)
+    rest_s, settle_s, record_s = DEFAULT_HYDRAULIC if timing is None else (
+        timing.rest_s, timing.settle.seconds(frequency_hz), timing.record.seconds(frequency_hz))
+    return rest_s, settle_s, max(record_s, MIN_RECORD_CYCLES / frequency_hz)
 
 
 def _offline_timing(base: Campaign) -> tuple[float, float]:

@@ -14,7 +14,6 @@ import tomli_w
 
 from campaign.planning.grid import planned_run
 from daq.atomic import write_atomic
-from model.design.criterion import T_SEPARATED
 from model.design.propose import Proposal, ProposedRun
 from model.units import rad_s_to_rpm
 
@@ -53,9 +52,7 @@ def _block(k: int, proposed: ProposedRun) -> dict[str, Any]:
 
 def _description(proposed: ProposedRun) -> str:
     best = max(proposed.separation, key=lambda p: proposed.separation[p])
-    if proposed.separation[best] ** 2 < T_SEPARATED and proposed.narrows:
-        return "shrinks the interval of " + ", ".join(proposed.narrows)
-    return f"separates {best[0]} from {best[1]} ({proposed.separation[best]:.1f} noise units)"
+    return f"{best[0]} vs {best[1]}: {proposed.separation[best]:.1f} noise units apart on this run alone"
 
 
 def why(proposed: ProposedRun) -> str:

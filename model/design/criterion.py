@@ -46,7 +46,8 @@ class NoiseModel:
 
 
 def discrimination(a: Features, b: Features, noise: NoiseModel, mask: np.ndarray | None = None) -> float:
-    """T_ab over the features (those of mask only, if given)."""
+    """T_ab over the features (those of mask only, if given); 0 where a prediction or its
+    slopes are not finite (a simulation or its sensitivities diverged)."""
     if mask is None:
         mask = np.ones(a.values.size, dtype=bool)
     delta = (a.values - b.values)[mask]
@@ -54,6 +55,8 @@ def discrimination(a: Features, b: Features, noise: NoiseModel, mask: np.ndarray
         return 0.0
     v = np.array([noise.variance(c) for c in np.array(a.channels)[mask]])
     spread = np.diag(2.0 * v) + a.covariance()[np.ix_(mask, mask)] + b.covariance()[np.ix_(mask, mask)]
+    if not np.all(np.isfinite(spread)):
+        return 0.0  # a rival's sensitivities diverged on this run: it separates nothing we can vouch for
     return float(delta @ np.linalg.solve(spread, delta))
 
 
