@@ -165,6 +165,7 @@ def test_cli_identify_writes_the_json_and_the_parameter_set(blind, tmp_path, reg
     assert load_parameters(out)["k_v"] == doc["k_v"]["value"]
 
 
+@pytest.mark.slow  # about 6 s; export and import round trips: test_interchange.py, test_etav.py
 def test_identification_after_export_and_import(blind, tmp_path_factory):
     archive, truth = blind
     imported = round_trip(tmp_path_factory.getbasetemp() / "blind", archive)

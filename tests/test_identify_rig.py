@@ -17,6 +17,8 @@ from daq.channels import CHANNELS
 from daq.sim import Realism
 from tests.blind_archive import SPREAD, true_parameters
 
+pytestmark = pytest.mark.slow  # about 19 s; test_identify_variants.py recovers a random rig in the default run
+
 CAMPAIGN = Path(__file__).resolve().parent / "campaigns" / "identify.toml"
 SEED = 8608
 NOISE_COUNTS = 2.0

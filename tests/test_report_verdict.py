@@ -48,6 +48,7 @@ def report(archive, tmp_path_factory) -> tuple[Path, dict, subprocess.CompletedP
     return out, json.loads(proc.stdout), proc
 
 
+@pytest.mark.slow  # the module's `regen report --json -` takes about 12 s
 def test_report_json_alone_on_stdout_and_progress_with_eta_on_stderr(archive, report):  # noqa: F811
     _, doc, proc = report
     files = len(list(archive.glob("*.h5")))
@@ -60,6 +61,7 @@ def test_report_json_alone_on_stdout_and_progress_with_eta_on_stderr(archive, re
     assert doc["verdict"]["overall"] in ("pass", "fail") and "━" not in proc.stdout
 
 
+@pytest.mark.slow  # the module's `regen report --json -` takes about 12 s
 def test_the_run_index_names_every_run_file_offline_runs_included(archive, report):  # noqa: F811
     out, doc, _ = report
     index = doc["run_index"]
@@ -203,6 +205,7 @@ def assert_one_shading(page: Page) -> None:
 
 
 @needs_chromium
+@pytest.mark.slow  # the module's `regen report --json -` takes about 12 s
 def test_report_html_in_a_browser_has_unique_ids_labelled_headers_and_the_whole_run_index(archive, report, tmp_path):  # noqa: F811
     out, doc, _ = report
     page = browser_page(out / "report.html", tmp_path / "profile", tmp_path / "report.png")
