@@ -68,15 +68,6 @@ def diagnose_command(
         return
     if json_out is None:
         fail("give --json FILE (- = stdout) for the diagnosis")
-    from campaign.analysis.calibration import calibrate_nominal
-    from campaign.analysis.diagnosis import read_archive
-    from campaign.cli.progress import progress_bars
-    from model import load_parameters
-    from model.diagnosis import Settings, SplitError, diagnose
-    from model.diagnosis.split import split_runs
-    from model.executor import executor_for
-    from model.parameters import ParameterError
-
     check_output_file(json_out, "--json")
     check_output_file(out_params, "--out-params")
     if report is not None:
@@ -86,6 +77,15 @@ def diagnose_command(
         fail("--json - leaves no folder for the extended parameter set: give --report FOLDER or --out-params FILE.toml")
     if not archive.is_dir():
         fail(f"archive {archive} is not a folder: give the folder that holds the run files")
+    from campaign.analysis.calibration import calibrate_nominal  # the model and numba: after the cheap checks
+    from campaign.analysis.diagnosis import read_archive
+    from campaign.cli.progress import progress_bars
+    from model import load_parameters
+    from model.diagnosis import Settings, SplitError, diagnose
+    from model.diagnosis.split import split_runs
+    from model.executor import executor_for
+    from model.parameters import ParameterError
+
     clock = time.perf_counter()
     with progress_bars() as stages:
         runs, aside = read_archive(archive, stages("reading runs"))
