@@ -4,15 +4,21 @@ numba, cached on disk (the first run of a fresh checkout compiles for ~15 s, lat
 load the cache). error_model="numpy" lets divisions follow IEEE (inf/nan) instead of
 raising, which removes a branch from every division in the right-hand side.
 
-The cache is kept in a directory named by a digest of every source file of model/
+The cache is kept in a directory named by a digest of the compiled sources
 (model/__pycache__/numba/<digest>), not numba's default beside each file. numba decides
 whether a cached function is fresh from its own file's time stamp alone, so a caller whose
 callee changed in another file (the channel kernel and the sums it inlines, the stepper
 and the right-hand side) would load code compiled from the old callee: a `git pull` that
 touches one file could silently run old physics. A changed source now means a fresh cache;
 the stale directories are removed. Setting NUMBA_CACHE_DIR overrides all this.
+
+The compiled sources are the modules that import this one and every model module they
+import, followed through the import statements (a compiled function reads its globals
+from those). An edit elsewhere in model/ (the fits, identification, the watch) leaves
+the cache as it is, so a long job's worker processes do not recompile under it.
 """
 
+import ast
 import hashlib
 import os
 import shutil
@@ -23,10 +29,51 @@ import numba
 MODEL_DIR = Path(__file__).resolve().parent
 
 
+def _module_name(root: Path, path: Path) -> str:
+    parts = [root.name, *path.relative_to(root).with_suffix("").parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _package(name: str, path: Path) -> str:
+    return name if path.name == "__init__.py" else name.rpartition(".")[0]
+
+
+def _imported_modules(package: str, tree: ast.Module, known: set[str]) -> set[str]:
+    """The modules among known that a module's import statements name (relative ones read
+    from its package)."""
+    named: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = package.split(".")[: len(package.split(".")) - node.level + 1] if node.level else []
+            module = ".".join([*base, *([node.module] if node.module else [])])
+            named.add(module)
+            named.update(f"{module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            named.update(alias.name for alias in node.names)
+    return named & known
+
+
+def compiled_sources(root: Path) -> list[Path]:
+    """The files whose contents compiled code depends on: the modules importing this one,
+    and every module under root that they import, directly or not."""
+    paths = {_module_name(root, p): p for p in root.rglob("*.py") if "__pycache__" not in p.parts}
+    imports = {name: _imported_modules(_package(name, p), ast.parse(p.read_bytes()), set(paths))
+               for name, p in paths.items()}
+    this = _module_name(root, root / Path(__file__).name)
+    pending = [name for name, named in imports.items() if this in named or name == this]
+    reached: set[str] = set()
+    while pending:
+        name = pending.pop()
+        if name not in reached:
+            reached.add(name)
+            pending.extend(imports[name])
+    return sorted(paths[name] for name in reached)
+
+
 def source_digest(root: Path) -> str:
-    """A digest of every Python file under root: their paths and contents (not their times)."""
+    """A digest of the compiled sources under root: their paths and contents (not their times)."""
     digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
+    for path in compiled_sources(root):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
 
