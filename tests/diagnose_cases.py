@@ -27,15 +27,19 @@ diagnosis compares the same six sine runs. ``--no-priors`` identifies but passes
 on (the calibration before issue 21, from the identified set).
 
 Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]
-[--identify [--no-priors]]`` for the table (docs/diagnosis.md has one).
+[--identify [--no-priors]] [--jobs N]`` for the table (docs/diagnosis.md has one); ``--jobs 2``
+diagnoses two cases at once, a process each (the same results, the machine's 2 cores kept busy).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import multiprocessing
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -146,30 +150,47 @@ CASES = (*LISTED, NONE, WINDAGE)
 
 
 def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
-          cases: tuple[str, ...] = CASES, identify: bool = False, priors: bool = True) -> str:
+          cases: tuple[str, ...] = CASES, identify: bool = False, priors: bool = True, jobs: int = 1) -> str:
     """The found/missed table of these cases over these seeds, as markdown (each
-    diagnosis's JSON kept in json_dir, if given)."""
+    diagnosis's JSON kept in json_dir, if given). jobs > 1: that many cases diagnosed at
+    once, each in a process of its own with its fits in that process (the same diagnoses:
+    each depends on its seed and case alone); jobs = 1: one at a time, its fits on 2
+    worker processes."""
     rows = []
     units_hits = units_total = 0
-    with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
-        for seed in seeds:
-            for case in cases:
-                js = diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify,
-                                    priors=priors)
-                if json_dir:
-                    json_dir.mkdir(parents=True, exist_ok=True)
-                    (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
-                row = {**outcome(js, case, seed), "seed": seed, "hidden": case_truth(case, seed)[1]}
-                if case == NONE:
-                    hits, total = null_units_tests(js)
-                    units_hits, units_total = units_hits + hits, units_total + total
-                rows.append(row)
-                print(_line(row), flush=True)
+    work = [(seed, case, max_causes, identify, priors) for seed in seeds for case in cases]
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) if jobs > 1 else \
+            contextlib.nullcontext() as pool:
+        results = pool.map(_diagnosed_alone, work) if pool else map(_diagnosed_in_turn, work)
+        for (seed, case, *_), js in zip(work, results):
+            if json_dir:
+                json_dir.mkdir(parents=True, exist_ok=True)
+                (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
+            row = {**outcome(js, case, seed), "seed": seed, "hidden": case_truth(case, seed)[1]}
+            if case == NONE:
+                hits, total = null_units_tests(js)
+                units_hits, units_total = units_hits + hits, units_total + total
+            rows.append(row)
+            print(_line(row), flush=True)
     return "\n".join(["| case | seed | hidden | outcome | named | channel | NRMSE before -> after (noise, excess removed) "
                       "| x noise before -> after | final on a bound (! pressed) |",
                       "|---|---|---|---|---|---|---|---|---|"] + [_line(r) for r in rows]
                      + ["", f"null variants: {units_hits} of {units_total} round-1 candidates passed the paired "
                             "t-test alone"])
+
+
+def _diagnosed_alone(job: tuple[int, str, int, bool, bool]) -> dict:
+    """One case's diagnosis JSON, its fits in this process (a job of table's pool)."""
+    seed, case, max_causes, identify, priors = job
+    with executor_for(None, 1) as ex, tempfile.TemporaryDirectory() as tmp:
+        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors)
+
+
+def _diagnosed_in_turn(job: tuple[int, str, int, bool, bool]) -> dict:
+    """One case's diagnosis JSON, its fits on 2 worker processes."""
+    seed, case, max_causes, identify, priors = job
+    with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
+        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors)
 
 
 def _line(row: dict) -> str:
@@ -194,5 +215,6 @@ if __name__ == "__main__":
     chosen = tuple(args.pop(args.index("--cases") + 1).split(",")) if "--cases" in args else CASES
     if set(chosen) - set(CASES):
         sys.exit(f"--cases: unknown {sorted(set(chosen) - set(CASES))}; cases: {', '.join(CASES)}")
+    jobs = int(args.pop(args.index("--jobs") + 1)) if "--jobs" in args else 1
     print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen,
-                "--identify" in args, "--no-priors" not in args))
+                "--identify" in args, "--no-priors" not in args, jobs))
