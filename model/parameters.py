@@ -19,6 +19,8 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
+import tomli_w
+
 DEFAULT_SET = "wang2016"
 
 
@@ -77,18 +79,11 @@ class ParameterSet:
         return ParameterSet(self.name, updated)
 
     def to_toml(self, title: str = "") -> str:
-        """The set as a parameter file, in the same form as the packaged one."""
-        lines = [f"# {line}" for line in (title or f"Parameter set {self.name}").splitlines()]
-        for p in self.parameters.values():
-            lines += ["", f"[{p.name}]", f"value = {p.value!r}", f'unit = "{p.unit}"']
-            lines.append(f"source = {_toml_string(p.source)}")
-            if p.status:
-                lines.append(f'status = "{p.status}"')
-            if p.min is not None:
-                lines.append(f"min = {p.min!r}")
-            if p.max is not None:
-                lines.append(f"max = {p.max!r}")
-        return "\n".join(lines) + "\n"
+        """The set as a parameter file, in the same form as the packaged one: the title as
+        comment lines, then one table per parameter (written by tomli-w, so any text in a
+        source or unit reads back as it was)."""
+        header = "".join(f"# {line}\n" for line in (title or f"Parameter set {self.name}").splitlines())
+        return header + "\n" + tomli_w.dumps({p.name: _table(p) for p in self.parameters.values()})
 
 
 def load_parameters(
@@ -191,5 +186,8 @@ def _as_float(value: object, name: str, origin: str, fix: str = "") -> float:
         raise ParameterError(f"{origin}: {name} = {value!r} is not a number; {fix}") from None
 
 
-def _toml_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _table(p: Parameter) -> dict[str, float | str]:
+    """One parameter as its file's table: value, unit, source, and status, min, max where set."""
+    table: dict[str, float | str] = {"value": p.value, "unit": p.unit, "source": p.source}
+    optional: dict[str, float | str | None] = {"status": p.status or None, "min": p.min, "max": p.max}
+    return table | {k: v for k, v in optional.items() if v is not None}

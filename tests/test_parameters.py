@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from model import ParameterError, load_parameters
@@ -25,6 +27,17 @@ def test_user_file_overrides_and_round_trips(tmp_path, params):
     again.write_text(mine.to_toml())
     assert load_parameters(again).values() == mine.values()
 
+
+def test_any_source_text_is_written_as_toml_that_reads_back_equal(tmp_path, params):
+    """A source is free text: a newline, quotes and a backslash in it survive the file."""
+    source = 'measured on "rig 2"\nby the lab\'s \\\\server, 3\ttimes'
+    mine = params.with_values({"j_t_kg_m2": 0.05})
+    mine = replace(mine, parameters={**mine.parameters, "j_t_kg_m2": replace(mine.parameters["j_t_kg_m2"], source=source)})
+    path = tmp_path / "mine.toml"
+    path.write_text(mine.to_toml('identified "here"\nfrom runs 1-3'))
+    again = load_parameters(path)
+    assert again.parameters == mine.parameters
+    assert again.parameters["j_t_kg_m2"].source == source
 
 @pytest.mark.parametrize("text, fragment", [
     ('[j_t_kgm2]\nvalue = 0.05\nunit = "kg*m2"\n', "did you mean 'j_t_kg_m2'"),
