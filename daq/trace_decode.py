@@ -26,9 +26,12 @@ import can
 import numpy as np
 
 from daq import busload
+from daq.can_trace import TRACE_FORMATS
 from daq.codec import SENSOR_DATA, BadFrame, Codec, numeric
 
 HEARTBEAT_SUFFIX = "_HEARTBEAT"
+WRITTEN_FORMATS = ", ".join(list(TRACE_FORMATS)[:-1]) + f" or {list(TRACE_FORMATS)[-1]}"
+"""The formats regen run --can-trace writes, as an error names them: .blf, ... or .csv."""
 COUNTER_MODULUS = 256
 CLASSIC_FRAME_BITS = 47
 """SOF to the interframe space of a classic base-format frame, without its data."""
@@ -88,7 +91,7 @@ def read_frames(path: str | Path) -> Iterator[can.Message]:
     try:
         reader = can.LogReader(path)
     except (ValueError, NotImplementedError) as exc:
-        raise TraceReadError(f"{path}: {exc}; give a .blf, .asc, .log, .mf4 or .csv trace") from None
+        raise TraceReadError(f"{path}: {exc}; give a {WRITTEN_FORMATS} trace") from None
     try:
         yield from reader
     except Exception as exc:  # any reader's parse error, named with the file

@@ -12,7 +12,7 @@ import pytest
 
 from daq.archive import Archive
 from daq.channels import CHANNELS
-from daq.interchange import KIND_RULES, InterchangeError, export_runs, import_runs
+from daq.interchange import FORMATS, KIND_RULES, InterchangeError, export_runs, import_runs
 from daq.runfile import RUN_KINDS, RunFile, RunWriter, write_run
 
 REPO = Path(__file__).resolve().parents[1]
@@ -100,6 +100,15 @@ class TestCsvRoundTrip(RoundTripContract):
 class TestMf4RoundTrip(RoundTripContract):
     format, suffix = "mf4", ".mf4"
 
+
+
+def test_every_export_format_has_a_round_trip_contract_and_is_offered_by_the_cli():
+    """The registry against the subclasses: a new format cannot ship without its round trip."""
+    from campaign.cli.daq import ExportFormat
+
+    assert {c.format: c.suffix for c in RoundTripContract.__subclasses__()} == {
+        name: f.suffix for name, f in FORMATS.items()}
+    assert {f.value for f in ExportFormat} == set(FORMATS)
 
 def test_every_run_kind_has_a_rule():
     assert set(KIND_RULES) == set(RUN_KINDS)
