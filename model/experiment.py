@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from model.excitation import Excitation, Hold, MeasuredDisplacement, RoadProfile, Sine
-
-KINDS = ("sine", "road", "open_circuit", "offline_generator", "displacement")
+from model.run_kinds import RUN_KINDS
 
 
 @dataclass(frozen=True)
@@ -27,8 +26,8 @@ class Experiment:
     drive_speed_rad_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
+        if self.kind not in RUN_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(RUN_KINDS)}; got {self.kind!r}")
         if not self.duration_s > 0:
             raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
         if not 0.01 <= self.accumulator_l <= 10.0:

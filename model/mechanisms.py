@@ -25,15 +25,11 @@ from dataclasses import dataclass, field
 from itertools import product
 
 from model.parameters import ParameterSet
+from model.vocabulary import COMPARED_CHANNELS
 
 MEASUREMENT = "measurement"
 REFILL = "chamber_refill"
 
-SKEWED_CHANNELS = (
-    "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",
-)
-"""The compared channels a sensor_skew can shift (every measured channel but the
-displacement that drives the model, and the velocity derived from it)."""
 
 
 @dataclass(frozen=True)
@@ -205,7 +201,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
         signatures={},
         parameters=tuple(
             MechanismParameter(skew_name(ch), f"delay of {ch} behind the displacement", -0.02, 0.02, 0.0, 1.0e-3)
-            for ch in SKEWED_CHANNELS
+            for ch in COMPARED_CHANNELS
         ),
     ),
 )
@@ -367,7 +363,7 @@ class Extension:
 
     def skews_s(self) -> dict[str, float]:
         """Channel -> delay behind the displacement (s)."""
-        return {ch: self.values[skew_name(ch)] for ch in SKEWED_CHANNELS if skew_name(ch) in self.values}
+        return {ch: self.values[skew_name(ch)] for ch in COMPARED_CHANNELS if skew_name(ch) in self.values}
 
     def label(self) -> str:
         return " + ".join(self.mechanisms) if self.mechanisms else "nominal"

@@ -23,12 +23,12 @@ from model.mechanisms import (
     CONFOUNDED,
     MECHANISM_BY_ID,
     MECHANISMS,
-    SKEWED_CHANNELS,
     Extension,
     confounded_with,
     skew_name,
 )
 from model.parameters import ParameterSet
+from model.vocabulary import COMPARED_CHANNELS
 
 
 def _run(run_id: str, load: float | None, acc: float) -> MeasuredRun:
@@ -175,7 +175,7 @@ def test_every_mechanism_is_a_set_of_known_parameters_within_the_schema():
         for balance, terms in m.signatures.items():
             assert set(terms) <= {t.name for t in TERMS[balance]}
     assert "quadratic_drag_nm_s2_rad2" not in {p.name for m in MECHANISMS for p in m.parameters}
-    assert {p.name for p in MECHANISM_BY_ID["sensor_skew"].parameters} == {skew_name(c) for c in SKEWED_CHANNELS}
+    assert {p.name for p in MECHANISM_BY_ID["sensor_skew"].parameters} == {skew_name(c) for c in COMPARED_CHANNELS}
     for c in CONFOUNDED:
         assert set(c.members) <= set(MECHANISM_BY_ID) and c.separating_measurement
 

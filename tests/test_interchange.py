@@ -13,7 +13,8 @@ import pytest
 from daq.archive import Archive
 from daq.channels import CHANNELS
 from daq.interchange import FORMATS, KIND_RULES, InterchangeError, export_runs, import_runs
-from daq.runfile import RUN_KINDS, RunFile, RunWriter, write_run
+from daq.runfile import RunFile, RunWriter, write_run
+from model.vocabulary import RUN_KINDS
 
 REPO = Path(__file__).resolve().parents[1]
 FS_HZ = 1000.0

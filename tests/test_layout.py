@@ -1,7 +1,9 @@
 """The one design's import rules (docs/DESIGN.md), read from the source with `ast`:
 
 - model/ imports neither daq/ nor campaign/;
-- daq/ imports model/ only from daq/sim/ (the simulated rig);
+- daq/ imports model/ only from daq/sim/ (the simulated rig), but for the shared words
+  of model/vocabulary.py, which import nothing else (and model/__init__ loads nothing
+  until asked, so that import stays light);
 - nothing outside campaign/cli/ imports it;
 - no import cycles between modules, TYPE_CHECKING and function-level imports included.
 """
@@ -51,11 +53,30 @@ def test_model_imports_neither_daq_nor_campaign():
     assert {m: d for m, d in offending.items() if d} == {}
 
 
-def test_daq_reaches_model_only_from_its_simulated_rig():
-    offending = {m: sorted(d for d in deps if d.startswith(("model", "campaign"))) for m, deps in GRAPH.items()
-                 if m.startswith("daq") and not m.startswith("daq.sim")}
+VOCABULARY = "model.vocabulary"
+
+
+def test_daq_reaches_model_only_from_its_simulated_rig_or_for_the_vocabulary():
+    offending = {m: sorted(d for d in deps if d.startswith(("model", "campaign")) and d != VOCABULARY)
+                 for m, deps in GRAPH.items() if m.startswith("daq") and not m.startswith("daq.sim")}
     assert {m: d for m, d in offending.items() if d} == {}
     assert not any(d.startswith("campaign") for m, deps in GRAPH.items() if m.startswith("daq.sim") for d in deps)
+
+
+def test_the_vocabulary_imports_only_the_run_kinds_and_the_model_package_nothing_eagerly():
+    assert GRAPH[VOCABULARY] == {"model.run_kinds"} and GRAPH["model.run_kinds"] == set()
+    assert _eager_imports(ROOT / "model" / "__init__.py") == set()
+
+
+def _eager_imports(path: Path) -> set[str]:
+    """The project modules a module imports when it is imported (not under TYPE_CHECKING)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    guarded = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+               for n in ast.walk(node)}
+    eager = [n for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom) and id(n) not in guarded]
+    names = {a.name for n in eager if isinstance(n, ast.Import) for a in n.names}
+    names |= {n.module for n in eager if isinstance(n, ast.ImportFrom) and n.module}
+    return {name for name in names if name.split(".")[0] in PACKAGES}
 
 
 def test_nothing_outside_the_cli_imports_it():

@@ -19,13 +19,13 @@ from campaign.planning.plan import expand
 from campaign.planning.proposal_file import proposed_campaign, why, write_campaign
 from campaign.planning.spec import load_campaign
 from model import load_parameters
-from model.comparison.measured_run import COMPARED_CHANNELS
 from model.design.candidates import CandidateRun
 from model.design.criterion import T_SEPARATED, discrimination
 from model.design.features import TANK, Rival, predict_features
 from model.design.greedy import Budget
 from model.design.precision import select_for_precision
 from model.design.propose import INTERNAL_SENSORS, propose
+from model.vocabulary import COMPARED_CHANNELS
 from tests.cli import ROOT
 from tests.propose_case import calibrated, noise_model
 

@@ -14,8 +14,9 @@ from campaign.analysis.measured_run import measured_run
 from campaign.analysis.usable import Unusable, damaged
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError
-from model.comparison.measured_run import HYDRAULIC_KINDS, MeasuredRun
+from model.comparison.measured_run import MeasuredRun
 from model.progress import Progress, counted
+from model.vocabulary import HYDRAULIC_KINDS
 
 
 def read_archive(root: str | os.PathLike, progress: Progress | None = None) -> tuple[list[MeasuredRun], list[Unusable]]:

@@ -33,13 +33,11 @@ from model.identification.return_pressure import rest_reading
 from model.parameters import ParameterSet
 from model.progress import Progress, Stages, counted, stage
 from model.units import rpm_to_rad_s
+from model.vocabulary import CAMPAIGN_RUN_KINDS, SINE_KINDS
 
-KINDS = ("sine", "open_circuit", "offline_generator")
 IDENTIFICATION_CHANNELS = ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s",
                            "voltage_v", "current_a", "torque_nm")
 ETAV_CHANNELS = ("displacement_m", "speed_rad_s")
-REST_KINDS = ("sine", "open_circuit")
-"""The runs with a rest window (recorded before the motion: hydraulic runs)."""
 MIN_DURATION_S = 1.0 + 2 * EDGE_S
 READING, IDENTIFYING = "reading runs", "identifying (Section 4)"
 """The stages of identify_archive, as a progress display names them."""
@@ -54,7 +52,7 @@ class ArchiveIdentification:
 
 
 def read_records(root: str | os.PathLike, channels: Sequence[str] = IDENTIFICATION_CHANNELS,
-                 kinds: Sequence[str] = KINDS, progress: Progress | None = None,
+                 kinds: Sequence[str] = CAMPAIGN_RUN_KINDS, progress: Progress | None = None,
                  ) -> tuple[list[RunRecord], list[Unusable]]:
     """Every usable run of the archive reduced, and the runs left out with the reason
     (offline runs, which have no shock absorber, are left out silently where not asked for);
@@ -87,7 +85,7 @@ def read_rest_readings(root: str | os.PathLike, run_ids: Collection[str] | None 
     given. A run whose record window identification cannot use still gives its reading."""
     readings = {}
     for run in Archive(root).scan():
-        if isinstance(run, DamagedRun) or run.kind not in REST_KINDS or run.state != "complete":
+        if isinstance(run, DamagedRun) or run.kind not in SINE_KINDS or run.state != "complete":
             continue  # a damaged file: read_records lists it
         if run_ids is not None and run.run_id not in run_ids:
             continue

@@ -128,19 +128,23 @@ def plan_table(plan: Plan) -> Table:
 def prediction_cells(plan: Plan, run: Run) -> list[Text]:
     from rich.text import Text
 
+    from model.vocabulary import unit_of
+
     p = plan.predictions.get(run.run_id)
     if p is None:  # refused on its excitation before the model was asked
         return [Text("–", style="bold red") for _ in range(4)]
     over = {v.limit_field for v in plan.violations if v.run_id == run.run_id}
-    cells: tuple[tuple[float | None, float, set[str]], ...] = (
-        (p.peak_pressure_pa, 1e-5, {"limits.pressure_max_pa"}),
-        (p.peak_speed_rad_s, 1.0, {"limits.motor_speed_max_rad_s", "limits.generator_speed_max_rad_s"}),
-        (p.peak_current_a, 1.0, {"limits.current_max_a"}),
-        (p.peak_force_n, 1e-3, set()),
+    cells: tuple[tuple[str, set[str]], ...] = (
+        ("peak_pressure_pa", {"limits.pressure_max_pa"}),
+        ("peak_speed_rad_s", {"limits.motor_speed_max_rad_s", "limits.generator_speed_max_rad_s"}),
+        ("peak_current_a", {"limits.current_max_a"}),
+        ("peak_force_n", set()),
     )
+    values = p.as_dict()
     return [
-        Text("–" if value is None else f"{value * scale:.3g}", style="bold red" if fields & over else "")
-        for value, scale, fields in cells
+        Text("–" if (value := values[name]) is None else f"{value * unit_of(name).per_si:.3g}",
+             style="bold red" if fields & over else "")
+        for name, fields in cells
     ]
 
 

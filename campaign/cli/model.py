@@ -17,16 +17,18 @@ if TYPE_CHECKING:
     from model.parameters import ParameterSet
     from model.streaming import StreamedRun
 
-KINDS = ("sine", "open_circuit", "offline_generator", "road")
-"""The run kinds, spelled as in run files, campaign files and JSON."""
 KIND_ALIASES = {"open-circuit": "open_circuit", "offline": "offline_generator", "offline-generator": "offline_generator"}
 
 
 def canonical_kind(value: str) -> str:
-    """``--kind``: one of KINDS; the older spellings (open-circuit, offline) are accepted."""
+    """``--kind``: a run kind but displacement (that needs a measured series); the older
+    spellings (open-circuit, offline) are accepted."""
+    from model.vocabulary import RUN_KINDS
+
+    kinds = [k for k in RUN_KINDS if k != "displacement"]
     kind = KIND_ALIASES.get(value, value)
-    if kind not in KINDS:
-        raise typer.BadParameter(f"{value!r} is not a kind; give one of {', '.join(KINDS)}")
+    if kind not in kinds:
+        raise typer.BadParameter(f"{value!r} is not a kind; give one of {', '.join(kinds)}")
     return kind
 
 
@@ -58,38 +60,44 @@ def experiment_from_cli(kind: str, frequency_hz: float, amplitude_m: float, load
     return Experiment("road", RoadProfile(road_class, vehicle_speed_m_s, seed), load_ohm, accumulator_l, duration_s)
 
 
-SUMMARY_ROWS = (
-    ("mean_power_w", "mean regenerated power", "W", 1.0),
-    ("mean_power_in_w", "mean input power", "W", 1.0),
-    ("efficiency", "efficiency eta_reg", "%", 100.0),
-    ("eta_cap", "captured-power efficiency eta_cap", "%", 100.0),
-    ("eta_m", "motor mechanical efficiency eta_m", "%", 100.0),
-    ("eta_v", "volumetric efficiency eta_v (Fig 18)", "%", 100.0),
-    ("mean_p_line_pa", "mean line pressure", "bar", 1e-5),
-    ("mean_p_motor_pa", "mean motor inlet pressure", "bar", 1e-5),
-    ("mean_speed_rad_s", "mean shaft speed", "rad/s", 1.0),
-    ("peak_speed_rad_s", "peak shaft speed", "rad/s", 1.0),
-    ("mean_voltage_v", "mean load voltage", "V", 1.0),
-    ("peak_current_a", "peak current", "A", 1.0),
-    ("peak_force_compression_n", "peak force, compression", "kN", 1e-3),
-    ("peak_force_extension_n", "peak force, extension", "kN", 1e-3),
-    ("mean_torque_nm", "mean generator torque", "N*m", 1.0),
-    ("energy_balance_error", "energy balance error", "%", 100.0),
-)
+SUMMARY_ROWS = {
+    "mean_power_w": "mean regenerated power",
+    "mean_power_in_w": "mean input power",
+    "efficiency": "efficiency eta_reg",
+    "eta_cap": "captured-power efficiency eta_cap",
+    "eta_m": "motor mechanical efficiency eta_m",
+    "eta_v": "volumetric efficiency eta_v (Fig 18)",
+    "mean_p_line_pa": "mean line pressure",
+    "mean_p_motor_pa": "mean motor inlet pressure",
+    "mean_speed_rad_s": "mean shaft speed",
+    "peak_speed_rad_s": "peak shaft speed",
+    "mean_voltage_v": "mean load voltage",
+    "peak_current_a": "peak current",
+    "peak_force_compression_n": "peak force, compression",
+    "peak_force_extension_n": "peak force, extension",
+    "mean_torque_nm": "mean generator torque",
+    "energy_balance_error": "energy balance error",
+}
+"""The summary's quantities simulate prints, each in the unit its name ends in."""
+RATIOS = ("efficiency", "eta_cap", "eta_m", "eta_v", "energy_balance_error")
+"""The summary's ratios, shown in percent."""
 
 
 def summary_table(summary: dict, title: str) -> Table:
     import numpy as np
     from rich.table import Table
 
+    from model.vocabulary import PERCENT, unit_of
+
     table = Table(title=title)
     table.add_column("quantity")
     table.add_column("value", justify="right")
     table.add_column("unit")
-    for key, label, unit, scale in SUMMARY_ROWS:
+    for key, label in SUMMARY_ROWS.items():
         value = summary.get(key)
         if value is not None and np.isfinite(value):
-            table.add_row(label, f"{value * scale:,.4g}", unit)
+            unit = PERCENT if key in RATIOS else unit_of(key)
+            table.add_row(label, f"{value * unit.per_si:,.4g}", unit.unit)
     return table
 
 

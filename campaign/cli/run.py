@@ -57,14 +57,19 @@ def register(app: typer.Typer) -> None:
     app.command("run")(run_command)
 
 
+LIVE_CHANNELS = {"p_acc_pa": "p_line", "speed_rad_s": "ω", "voltage_v": "U", "current_a": "I", "force_n": "F"}
+"""The channels of the live line, by the symbol it shows them under."""
+
+
 def live_line(values: Mapping[str, float]) -> str:
     """The channels an engineer watches, in their usual units."""
+    from model.vocabulary import unit_of
+
     parts = []
-    for name, label, scale, unit in (("p_acc_pa", "p_line", 1e-5, "bar"), ("speed_rad_s", "ω", 1.0, "rad/s"),
-                                     ("voltage_v", "U", 1.0, "V"), ("current_a", "I", 1.0, "A"),
-                                     ("force_n", "F", 1e-3, "kN")):
+    for name, symbol in LIVE_CHANNELS.items():
         if name in values and values[name] == values[name]:
-            parts.append(f"{label} {values[name] * scale:6.1f} {unit}")
+            unit = unit_of(name)
+            parts.append(f"{symbol} {values[name] * unit.per_si:6.1f} {unit.unit}")
     return "  ".join(parts)
 
 

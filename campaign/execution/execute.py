@@ -51,10 +51,10 @@ from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from model import load_parameters
 from model.units import rpm_to_rad_s
+from model.vocabulary import RUN_KIND_OF_BLOCK
 from model.watch import Settings
 
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
-RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
 REST_PART = "rest"
 """The rest window's part of a run: its recording key on the simulated rig is `<run_id>:rest`."""
 SETTLE_POLL_S = 0.05
@@ -382,7 +382,7 @@ def _open_writer(run: Run, plan: Plan, folder: CampaignFolder, block: SensorBloc
     return RunWriter(
         path, run_id=run.run_id, campaign_id=plan.campaign.name,
         over_can=True, can_traces=[os.path.relpath(trace, path.parent) for trace in window.trace_paths],
-        kind=RUN_FILE_KIND[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
+        kind=RUN_KIND_OF_BLOCK[run.kind], conditions=conditions, sample_rate_hz=block.sample_rate_hz,
         started_utc=started_utc, channels=infos, t0_s=first_sample / block.sample_rate_hz,
         parameters_toml=folder.parameters_path.read_text(), campaign_toml=folder.campaign_path.read_text(),
         notes=f"recorded by regen run from campaign {plan.campaign.name}; blocks {', '.join(run.blocks)}",

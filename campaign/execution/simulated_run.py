@@ -13,8 +13,8 @@ from daq.runfile import ChannelInfo, RunWriter, write_run
 from model import ParameterSet, Solution
 from model.units import rad_s_to_rpm
 
-RUN_KINDS = {"sine": "sine", "road": "road", "open_circuit": "open_circuit",
-             "offline_generator": "offline_generator", "displacement": "sine"}
+FILED_AS = {"displacement": "sine"}
+"""A simulated run's kind -> the run file's, where they differ (else the same)."""
 
 
 def run_conditions(conditions: dict) -> dict:
@@ -41,7 +41,7 @@ def write_solution(path: Path, solution: Solution, params: ParameterSet, run_id:
     source = solution.channels if channels is None else channels
     kind = solution.conditions["kind"]
     return write_run(path, solution.time_s, {name: source[name] for name in recorded_channels(kind, source)},
-                     run_conditions(solution.conditions), kind=RUN_KINDS[kind], sample_rate_hz=solution.sample_rate_hz,
+                     run_conditions(solution.conditions), kind=FILED_AS.get(kind, kind), sample_rate_hz=solution.sample_rate_hz,
                      run_id=run_id, parameters_toml=_parameters_snapshot(params), notes=NOTES)
 
 
@@ -89,7 +89,7 @@ class RunFileStream:
     def _open(self, channels: Mapping[str, np.ndarray]) -> RunWriter:
         kind = self._conditions["kind"]
         self._names = recorded_channels(kind, channels)
-        return RunWriter(self._path, run_id=self._path.stem, campaign_id="", kind=RUN_KINDS[kind],
+        return RunWriter(self._path, run_id=self._path.stem, campaign_id="", kind=FILED_AS.get(kind, kind),
                          conditions=run_conditions(self._conditions), sample_rate_hz=self._sample_rate_hz,
                          started_utc=None, channels=[ChannelInfo.uncalibrated(name) for name in self._names],
                          parameters_toml=_parameters_snapshot(self._params), notes=NOTES,

@@ -14,6 +14,7 @@ from campaign.planning.predict import Prediction
 from campaign.planning.runs import Run
 from daq.hal import RigLimits
 from daq.plausibility import unit_slip
+from model.vocabulary import shown, unit_of
 
 
 @dataclass(frozen=True)
@@ -26,15 +27,15 @@ class Violation:
     """SI."""
     limit_field: str
     """The limit's name in the campaign file, e.g. ``limits.pressure_max_pa``."""
-    unit: str
-    """SI unit of predicted and limit."""
-    display_unit: str
-    display_scale: float
-    """Multiply an SI value by this to show it in display_unit."""
+
+    @property
+    def unit(self) -> str:
+        """SI unit of predicted and limit (the limit field's name ends in it)."""
+        return unit_of(self.limit_field).si
 
     def shown(self, value: float) -> str:
         """An SI value of this quantity as an engineer reads it: ``231.4 bar``."""
-        return f"{value * self.display_scale:.4g} {self.display_unit}"
+        return shown(self.limit_field, value, digits=4)
 
     def as_dict(self) -> dict[str, str | float]:
         keys = ("run_id", "quantity", "predicted", "limit", "unit", "limit_field")
@@ -52,9 +53,7 @@ class Violation:
 class Check:
     quantity: str
     limit_field: str
-    unit: str
-    display_unit: str
-    display_scale: float
+    """Its RigLimits field; the name's unit is how a violation is shown (model/vocabulary.py)."""
     value: Callable[[Run, Prediction | None], float | None]
     """The run's value of the quantity, SI; None where it does not apply."""
     predicted: bool = True
@@ -76,28 +75,12 @@ def _predicted(
 
 
 CHECKS = (
-    Check("excitation amplitude", "displacement_max_m", "m", "mm", 1e3, lambda run, _: run.conditions.amplitude_m,
-          predicted=False),
-    Check("excitation peak velocity", "velocity_max_m_s", "m/s", "m/s", 1.0, _excitation_peak_velocity,
-          predicted=False),
-    Check("predicted peak pressure", "pressure_max_pa", "Pa", "bar", 1e-5, _predicted(lambda p: p.peak_pressure_pa)),
-    Check(
-        "predicted peak motor speed",
-        "motor_speed_max_rad_s",
-        "rad/s",
-        "rad/s",
-        1.0,
-        _predicted(lambda p: p.peak_speed_rad_s),
-    ),
-    Check(
-        "predicted peak generator speed",
-        "generator_speed_max_rad_s",
-        "rad/s",
-        "rad/s",
-        1.0,
-        _predicted(lambda p: p.peak_speed_rad_s),
-    ),
-    Check("predicted peak current", "current_max_a", "A", "A", 1.0, _predicted(lambda p: p.peak_current_a)),
+    Check("excitation amplitude", "displacement_max_m", lambda run, _: run.conditions.amplitude_m, predicted=False),
+    Check("excitation peak velocity", "velocity_max_m_s", _excitation_peak_velocity, predicted=False),
+    Check("predicted peak pressure", "pressure_max_pa", _predicted(lambda p: p.peak_pressure_pa)),
+    Check("predicted peak motor speed", "motor_speed_max_rad_s", _predicted(lambda p: p.peak_speed_rad_s)),
+    Check("predicted peak generator speed", "generator_speed_max_rad_s", _predicted(lambda p: p.peak_speed_rad_s)),
+    Check("predicted peak current", "current_max_a", _predicted(lambda p: p.peak_current_a)),
 )
 
 
@@ -118,8 +101,5 @@ def find_violations(run: Run, prediction: Prediction | None, limits: RigLimits) 
                 value,
                 limit,
                 f"limits.{check.limit_field}",
-                check.unit,
-                check.display_unit,
-                check.display_scale,
             ))
     return violations

@@ -16,6 +16,7 @@ import numpy as np
 from campaign.planning.runs import Conditions, Run, known
 from model import Experiment, Hold, ParameterSet, Sine, simulate
 from model.units import rpm_to_rad_s
+from model.vocabulary import RUN_KIND_OF_BLOCK
 
 FIRST_CYCLES = 4
 MAX_CYCLES = 64
@@ -56,7 +57,7 @@ def experiment(kind: str, conditions: Conditions, cycles: int = FIRST_CYCLES) ->
         )
     frequency_hz = known(c.frequency_hz, "frequency_hz")
     return Experiment(
-        kind="sine" if kind == "sweep" else "open_circuit",
+        kind=RUN_KIND_OF_BLOCK[kind],
         excitation=Sine(frequency_hz=frequency_hz, amplitude_m=known(c.amplitude_m, "amplitude_m")),
         load_ohm=c.load_ohm,
         accumulator_l=known(c.accumulator_l, "accumulator_l"),

@@ -16,9 +16,7 @@ from campaign.planning.grid import planned_run
 from daq.atomic import write_atomic
 from model.design.propose import Proposal, ProposedRun
 from model.units import rad_s_to_rpm
-
-OUTCOME_CHANNEL_UNITS = {"_pa": ("bar", 1e-5), "_rad_s": ("rad/s", 1.0), "_v": ("V", 1.0), "_a": ("A", 1.0),
-                         "_n": ("N", 1.0)}
+from model.vocabulary import shown
 
 
 def proposed_campaign(base: Mapping[str, Any], proposal: Proposal, name: str, description: str) -> dict[str, Any]:
@@ -60,7 +58,7 @@ def why(proposed: ProposedRun) -> str:
     parts = []
     for pair, sep in sorted(proposed.separation.items(), key=lambda kv: -kv[1]):
         channel = proposed.decisive[pair]
-        outcomes = ", ".join(f"{r} {shown(channel, proposed.outcomes[r][channel])}" for r in pair)
+        outcomes = ", ".join(f"{r} {shown(channel, proposed.outcomes[r][channel], digits=4)}" for r in pair)
         parts.append(f"{pair[0]} vs {pair[1]}: separation {sep:.1f} noise units, most in {channel} "
                      f"(predicted mean over the record: {outcomes})")
     narrowed = {name: share for name, share in proposed.narrows.items() if share >= 0.01}
@@ -68,9 +66,3 @@ def why(proposed: ProposedRun) -> str:
         parts.append("it removes " + ", ".join(f"{share:.0%} of the variance of {name}" for name, share in narrowed.items()))
     return f"{proposed.run.label()}. " + "; ".join(parts) + "."
 
-
-def shown(channel: str, value_si: float) -> str:
-    for suffix, (unit, scale) in OUTCOME_CHANNEL_UNITS.items():
-        if channel.endswith(suffix):
-            return f"{value_si * scale:.4g} {unit}"
-    return f"{value_si:.4g}"

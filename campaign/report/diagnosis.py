@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from campaign.report.html import Cell, Section, Table, document
-from campaign.report.plotting import COLOURS, ReportFigure, legend_below, new_figure, rendered
+from campaign.report.plotting import COLOURS, ReportFigure, legend_below, new_figure, rendered, scaled
 from campaign.report.shading import SHADING_RULE, nrmse_cell
 from daq.atomic import write_atomic
-from model.comparison.measured_run import COMPARED_CHANNELS, MeasuredRun
+from model.comparison.measured_run import MeasuredRun
 from model.diagnosis import Diagnosis
 from model.diagnosis.balances import BALANCE_UNITS, balance_data
 from model.diagnosis.findings import held_out_nrmse
@@ -31,14 +31,9 @@ from model.diagnosis.metrics import (
 )
 from model.diagnosis.sparse import term_prediction
 from model.progress import Progress, counted
+from model.vocabulary import COMPARED_CHANNELS, axis_label
 
 HTML_NAME = "diagnosis.html"
-SCALE = {  # channel -> (label, factor from SI)
-    "force_n": ("force (kN)", 1e-3), "p_cap_pa": ("cap-end pressure (bar)", 1e-5),
-    "p_rod_pa": ("rod-end pressure (bar)", 1e-5), "p_acc_pa": ("line pressure (bar)", 1e-5),
-    "p_motor_pa": ("motor inlet pressure (bar)", 1e-5), "speed_rad_s": ("shaft speed (rad/s)", 1.0),
-    "voltage_v": ("load voltage (V)", 1.0), "current_a": ("load current (A)", 1.0),
-}
 
 
 def write_report(out: Path, diagnosis: Diagnosis, runs: list[MeasuredRun], payload: dict, nominal_source: str,
@@ -136,13 +131,12 @@ def _residual_figure(d: Diagnosis) -> ReportFigure:
         for k, run in enumerate(d.held_out):
             if c not in run.channels:
                 continue
-            t, factor = run.time_s, SCALE[c][1]
             colour = COLOURS[k % len(COLOURS)]
-            ax.plot(t, (run.measured[c] - d.baseline.predictions[run.run_id][c]) * factor, color=colour,
+            ax.plot(run.time_s, scaled(c, run.measured[c] - d.baseline.predictions[run.run_id][c]), color=colour,
                     linestyle="--", linewidth=0.8, label=f"{run.run_id} nominal")
-            ax.plot(t, (run.measured[c] - d.final.predictions[run.run_id][c]) * factor, color=colour,
+            ax.plot(run.time_s, scaled(c, run.measured[c] - d.final.predictions[run.run_id][c]), color=colour,
                     linewidth=0.8, label=f"{run.run_id} extended")
-        ax.set_ylabel(SCALE[c][0].replace("(", "residual ("), fontsize=7)
+        ax.set_ylabel(axis_label(c).replace("(", "residual ("), fontsize=7)
         ax.set_xlabel("time (s)")
     for j in range(len(channels), rows * 2):
         axes[j // 2, j % 2].set_visible(False)
@@ -166,12 +160,12 @@ def _cycle_figure(d: Diagnosis) -> ReportFigure | None:
         for i, c in enumerate(channels):
             if c in cyc:
                 phase = (np.arange(cyc[c].size) + 0.5) / cyc[c].size
-                axes[i // 2, i % 2].plot(phase, cyc[c] * SCALE[c][1], color=COLOURS[k % len(COLOURS)],
+                axes[i // 2, i % 2].plot(phase, scaled(c, cyc[c]), color=COLOURS[k % len(COLOURS)],
                                          linewidth=0.9, label=run.run_id)
     if not drawn:
         return None
     for i, c in enumerate(channels):
-        axes[i // 2, i % 2].set_ylabel(SCALE[c][0].replace("(", "residual ("), fontsize=7)
+        axes[i // 2, i % 2].set_ylabel(axis_label(c).replace("(", "residual ("), fontsize=7)
         axes[i // 2, i % 2].set_xlabel("phase of the excitation cycle")
     for j in range(len(channels), rows * 2):
         axes[j // 2, j % 2].set_visible(False)

@@ -13,6 +13,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from model.vocabulary import axis_label, unit_of  # noqa: E402
+
 if TYPE_CHECKING:
     from matplotlib.typing import HashableList
 
@@ -23,15 +25,6 @@ PREDICTED = {"linestyle": "--", "linewidth": 1.4}
 STYLE: dict[Any, Any] = {
     "font.size": 9, "axes.titlesize": 9.5, "axes.labelsize": 9, "legend.fontsize": 8,
     "axes.grid": True, "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
-}
-UNITS = {  # channel -> (axis label, factor from SI)
-    "p_motor_pa": ("motor inlet pressure (bar)", 1e-5),
-    "speed_rad_s": ("shaft speed (rad/s)", 1.0),
-    "voltage_v": ("load voltage (V)", 1.0),
-    "power_reg_w": ("regenerated power (W)", 1.0),
-    "displacement_m": ("piston displacement (mm)", 1e3),
-    "velocity_m_s": ("piston velocity (m/s)", 1.0),
-    "force_n": ("damping force (kN)", 1e-3),
 }
 
 
@@ -74,11 +67,13 @@ def rendered(fig, name: str, title: str, paper: str, caption: str) -> ReportFigu
 
 
 def scaled(channel: str, values):
-    return values * UNITS[channel][1]
+    """A channel's SI values in its display unit (model/vocabulary.py)."""
+    return values * unit_of(channel).per_si
 
 
 def label(channel: str) -> str:
-    return UNITS[channel][0]
+    """A channel's axis label with its display unit: ``motor inlet pressure (bar)``."""
+    return axis_label(channel)
 
 
 def conditions_label(conditions: dict, *, load: bool = True, accumulator: bool = True) -> str:

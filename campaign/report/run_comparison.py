@@ -37,9 +37,9 @@ from model.comparison.prediction import predict
 from model.comparison.start import Start
 from model.comparison.window import comparison_window
 from model.parameters import ParameterSet
+from model.vocabulary import SINE_KINDS
 
 COMPARISON_RATE_HZ = 1000.0
-KINDS = ("sine", "open_circuit")
 INPUTS = ("displacement_m", "velocity_m_s")
 """The excitation: the model is driven by it, so it is not a prediction."""
 POWER = "power_reg_w"
@@ -110,8 +110,8 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison | Unusable:
 
 def _unusable(run: RunFile) -> str | None:
     """Why the run cannot be predicted here, if it cannot."""
-    if run.kind not in KINDS:
-        return f"kind {run.kind} is not predicted here (only {', '.join(KINDS)} runs)"
+    if run.kind not in SINE_KINDS:
+        return f"kind {run.kind} is not predicted here (only {', '.join(SINE_KINDS)} runs)"
     if run.state != "complete":
         return f"run is {run.state}, not complete"
     missing = [n for n in ("displacement_m", "speed_rad_s") if n not in run.channel_info]

@@ -21,7 +21,6 @@ from daq.runfile.schema import (
     GAP_DTYPE,
     MESSAGE_BYTES,
     PARTIAL_SUFFIX,
-    RUN_KINDS,
     SCHEMA_VERSION,
     TRUNCATION_MARK,
     ChannelInfo,
@@ -36,7 +35,7 @@ from daq.runfile.schema import (
 from daq.runfile.writer import RunWriter, write_run
 
 __all__ = [
-    "EVENT_DTYPE", "GAP_DTYPE", "MESSAGE_BYTES", "TRUNCATION_MARK", "PARTIAL_SUFFIX", "RUN_KINDS", "SCHEMA_VERSION",
+    "EVENT_DTYPE", "GAP_DTYPE", "MESSAGE_BYTES", "TRUNCATION_MARK", "PARTIAL_SUFFIX", "SCHEMA_VERSION",
     "ChannelInfo", "RestWindow", "RunFile", "RunFileError", "RunWriter", "TimeGridError", "checked_samples",
     "sequence_numbers", "software_versions", "utc_iso", "write_run",
 ]

@@ -21,12 +21,9 @@ import h5py
 import numpy as np
 
 from daq.channels import ADC_BITS, CHANNEL_BY_NAME
+from model.vocabulary import RUN_KINDS
 
 SCHEMA_VERSION = 1
-
-
-RUN_KINDS = ("sine", "road", "open_circuit", "offline_generator", "displacement")
-"""The experiment kinds of the model API (docs/DESIGN.md)."""
 
 
 EVENT_KIND_BYTES = 24

@@ -31,6 +31,7 @@ from model.comparison.decimation import Decimation, decimated
 from model.comparison.measured_run import MeasuredRun
 from model.comparison.noise import noise_std
 from model.comparison.start import Start, lead_in_cycles, led_in
+from model.vocabulary import COMPARED_CHANNELS
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_EDGE_S = 0.05
@@ -90,15 +91,20 @@ class PreparedRun:
         return 1.0 / (self.index.size * self.scale[channel] ** 2)
 
 
+def compared_channels(run: MeasuredRun) -> tuple[str, ...]:
+    """The compared channels (model/vocabulary.py) the run recorded; current only with a load."""
+    return tuple(c for c in COMPARED_CHANNELS if c in run.channels and (c != "current_a" or run.load_ohm is not None))
+
+
 def prepare(run: MeasuredRun, rate_hz: float = DEFAULT_RATE_HZ, edge_s: float = DEFAULT_EDGE_S,
             decimation: Decimation = Decimation.PICK, channels: Sequence[str] | None = None,
             start: Start = Start.MEASURED) -> PreparedRun:
     """Decimate a measured run onto the comparison grid and estimate its noise, to be
-    predicted from start; channels: those compared (default run.compared()), kept where
+    predicted from start; channels: those compared (default compared_channels(run)), kept where
     every one of them is finite."""
     step = max(1, int(round(run.sample_rate_hz / rate_hz)))
     grid_rate = run.sample_rate_hz / step
-    names = run.compared() if channels is None else tuple(channels)
+    names = compared_channels(run) if channels is None else tuple(channels)
     n_grid, index, values, keep = decimated(run, names, step, decimation)
     centre_s = 0.5 * decimation.span(step) / run.sample_rate_hz
     lead, drive = _drive(run, start, centre_s, grid_rate, n_grid)

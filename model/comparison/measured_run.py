@@ -22,15 +22,6 @@ import numpy as np
 from model.excitation import MeasuredDisplacement
 from model.experiment import Experiment
 
-COMPARED_CHANNELS = (
-    "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",
-)
-"""Channels prediction and measurement are compared on: every measured one but the
-displacement that drives the model and the velocity derived from it."""
-
-HYDRAULIC_KINDS = ("sine", "road", "displacement", "open_circuit")
-"""Run kinds whose displacement drives the hydraulics (the offline set-up does not)."""
-
 
 @dataclass(frozen=True)
 class MeasuredRun:
@@ -57,13 +48,6 @@ class MeasuredRun:
     @property
     def period_s(self) -> float | None:
         return 1.0 / self.frequency_hz if self.frequency_hz else None
-
-    def compared(self) -> tuple[str, ...]:
-        """The compared channels this run recorded (current only with a load)."""
-        names = [c for c in COMPARED_CHANNELS if c in self.channels]
-        if self.load_ohm is None and "current_a" in names:
-            names.remove("current_a")
-        return tuple(names)
 
     def conditions(self) -> dict[str, float | None]:
         """The run's conditions under unit-named keys (None: not set)."""

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 from model.excitation import Hold, Sine
 from model.experiment import Experiment
+from model.vocabulary import BLOCK_KINDS, RUN_KIND_OF_BLOCK
 
-KINDS = ("sweep", "open_circuit", "offline_generator")
-"""The campaign file's block kinds (campaign/planning/spec.py) a candidate may be."""
 OFFLINE_ACCUMULATOR_L = 0.16
 """The generator is off the hydraulics offline; an Experiment still takes a capacity."""
 
@@ -37,8 +36,8 @@ class CandidateRun:
     rest_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
+        if self.kind not in BLOCK_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(BLOCK_KINDS)}; got {self.kind!r}")
         if self.kind == "offline_generator":
             if self.drive_speed_rad_s is None or self.load_ohm is None:
                 raise ValueError("an offline_generator candidate needs drive_speed_rad_s and load_ohm")
@@ -80,5 +79,4 @@ def experiment(run: CandidateRun) -> Experiment:
                           drive_speed_rad_s=run.drive_speed_rad_s)
     assert run.frequency_hz is not None and run.amplitude_m is not None and run.accumulator_l is not None
     excitation = Sine(frequency_hz=run.frequency_hz, amplitude_m=run.amplitude_m)
-    kind = "sine" if run.kind == "sweep" else "open_circuit"
-    return Experiment(kind, excitation, run.load_ohm, run.accumulator_l, duration_s)
+    return Experiment(RUN_KIND_OF_BLOCK[run.kind], excitation, run.load_ohm, run.accumulator_l, duration_s)

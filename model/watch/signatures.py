@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.comparison.measured_run import COMPARED_CHANNELS
 from model.comparison.prediction import predict
 from model.mechanisms import MECHANISMS
 from model.parameters import ParameterSet
+from model.vocabulary import COMPARED_CHANNELS
 from model.watch.cycles import Cycle, phase_rad
 from model.watch.features import HARMONICS, features, per_channel
 
