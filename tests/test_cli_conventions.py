@@ -30,6 +30,25 @@ def test_importing_the_cli_loads_no_heavy_module():
     assert out.stdout.strip() == "[]"
 
 
+
+def test_every_command_lives_in_a_module_named_after_it():
+    """`regen import` in campaign/cli/import_.py (a keyword takes a trailing underscore);
+    a group's commands in the group's module."""
+    import keyword
+
+    from campaign.cli.app import app
+
+    def module(name: str) -> str:
+        stem = name.replace("-", "_")
+        return f"campaign.cli.{stem}_" if keyword.iskeyword(stem) else f"campaign.cli.{stem}"
+
+    commands = {c.name: c.callback.__module__ for c in app.registered_commands if c.name and c.callback}
+    groups = {g.name: {c.callback.__module__ for c in g.typer_instance.registered_commands if c.callback}
+              for g in app.registered_groups if g.name and g.typer_instance}
+    assert set(COMMANDS) <= set(commands) and "trace" in groups
+    assert {name: m for name, m in commands.items() if m != module(name)} == {}
+    assert {name: ms for name, ms in groups.items() if ms != {module(name)}} == {}
+
 def test_version_completion_and_exit_codes_in_help(regen):
     from importlib import metadata
 

@@ -105,7 +105,7 @@ class TestMf4RoundTrip(RoundTripContract):
 
 def test_every_export_format_has_a_round_trip_contract_and_is_offered_by_the_cli():
     """The registry against the subclasses: a new format cannot ship without its round trip."""
-    from campaign.cli.daq import ExportFormat
+    from campaign.cli.export import ExportFormat
 
     assert {c.format: c.suffix for c in RoundTripContract.__subclasses__()} == {
         name: f.suffix for name, f in FORMATS.items()}

@@ -1,4 +1,4 @@
-"""The `regen` command line: one typer app; each area registers its own commands.
+"""The `regen` command line: one typer app; each command's module (named after it) registers it.
 
 Command modules import numpy, scipy, h5py, matplotlib and the model inside their commands,
 never at the top, so `regen --help`, `--version` and bad-input errors answer at once
@@ -62,12 +62,17 @@ def _register() -> None:
     import importlib
 
     for module in (
-        "campaign.cli.model",
-        "campaign.cli.daq",
-        "campaign.cli.campaign",
+        "campaign.cli.simulate",
+        "campaign.cli.channels",
+        "campaign.cli.paper_check",
+        "campaign.cli.import_",
+        "campaign.cli.export",
+        "campaign.cli.plan",
+        "campaign.cli.status",
         "campaign.cli.run",
         "campaign.cli.demo",
-        "campaign.cli.analysis",
+        "campaign.cli.identify",
+        "campaign.cli.etav",
         "campaign.cli.report",
         "campaign.cli.diagnose",
         "campaign.cli.watch",

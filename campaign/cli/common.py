@@ -3,7 +3,8 @@
 Errors go to stderr as ``error: ...`` lines, and the command exits with one of `ExitCode`.
 Results and progress go to stdout. ``--json -`` writes the JSON document to stdout, and
 then everything else the command prints goes to stderr (`json_to_stdout`). Nothing here
-imports numpy, scipy, h5py or the model: `regen --help` and errors answer at once.
+imports numpy, scipy, h5py or the model at the top (`parameters_from_cli` loads the model
+when a command calls it): `regen --help` and errors answer at once.
 An exception no command caught still ends as one ``error:`` line (`unexpected_error`);
 ``regen --debug`` shows its traceback instead. docs/errors.md lists the codes and cases.
 """
@@ -16,10 +17,13 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import typer
 from rich.console import Console
+
+if TYPE_CHECKING:
+    from model.parameters import ParameterSet
 
 console = Console(width=None if sys.stdout.isatty() else 160, highlight=False)
 """Results and progress; full-width lines when the output goes to a file or a pipe."""
@@ -169,3 +173,20 @@ def _check_writable_folder(folder: Path, option: str, path: Path) -> None:
         fail(f"{option} {path}: cannot write in {folder} ({exc.strerror}); give a folder you can write to")
     os.close(fd)
     os.unlink(probe)
+
+
+def fail_all(problems: list[str], what: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
+    """Every problem, one a line, and what was therefore not done (``nothing imported``)."""
+    fail("\n".join(problems) + f"\nnothing {what}", code)
+
+
+def parameters_from_cli(params_file: Path | None, assignments: list[str]) -> ParameterSet:
+    """The parameter set named on the command line, with --set overrides applied."""
+    from model import ParameterError, load_parameters
+    from model.parameters import parse_assignment
+
+    try:
+        overrides = dict(parse_assignment(a) for a in assignments)
+        return load_parameters(params_file, overrides)
+    except ParameterError as exc:
+        fail(str(exc))

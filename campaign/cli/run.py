@@ -144,7 +144,7 @@ def run_command(
     folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [], watch)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
-        from campaign.cli.campaign import archive_records, status_json
+        from campaign.cli.status import archive_records, status_json
 
         write_json(json_out, status_json(folder.root, archive_records(folder.root)))
 

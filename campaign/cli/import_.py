@@ -1,14 +1,13 @@
-"""`regen import` and `regen export`: runs in and out of the interchange form (daq/interchange.py).
+"""`regen import`: runs in the interchange form (daq/interchange.py) into run files.
 
 Exit codes: 0 fine; 2 bad input (every problem listed, naming the file and the row or
-field and the fix; nothing imported or exported).
+field and the fix; nothing imported).
 """
 
 from __future__ import annotations
 
-import enum
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import Annotated
 
 import typer
 
@@ -16,26 +15,12 @@ from campaign.cli.common import (
     ExitCode,
     check_output_folder,
     console,
-    fail,
+    fail_all,
     is_no_space,
     json_to_stdout,
     no_space_message,
     write_json,
 )
-
-
-class ExportFormat(enum.StrEnum):
-    csv = "csv"
-    mf4 = "mf4"
-
-
-def register(app: typer.Typer) -> None:
-    app.command("import")(import_command)
-    app.command("export")(export_command)
-
-
-def fail_all(problems: list[str], what: str, code: ExitCode = ExitCode.BAD_INPUT) -> NoReturn:
-    fail("\n".join(problems) + f"\nnothing {what}", code)
 
 
 def import_command(
@@ -78,33 +63,5 @@ def import_command(
                               "left_out": result.left_out})
 
 
-def export_command(
-    source: Annotated[Path, typer.Argument(help="An archive folder (every complete run) or one run file.")],
-    format: Annotated[ExportFormat, typer.Option("--format", help="csv: NAME.csv + NAME.json; mf4: ASAM MDF4 + NAME.json.")],
-    out: Annotated[Path, typer.Option("--out", metavar="FOLDER",
-                                      help="Folder to write into; existing files are never replaced.")],
-    json_out: Annotated[Path | None, typer.Option(
-        "--json", metavar="FILE", help="Write the files exported and the runs skipped as JSON (- = stdout).")] = None,
-) -> None:
-    """Write runs in the interchange form, under their run ids."""
-    from daq.interchange import InterchangeError, export_runs
-
-    check_output_folder(out)
-    json_to_stdout(json_out)
-    try:
-        written, skipped, damaged = export_runs(source, out, format.value)
-    except InterchangeError as exc:
-        fail_all(exc.problems, "exported")
-    except OSError as exc:
-        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "exported",
-                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
-    for run in skipped:
-        console.print(f"skipped {run.run_id}: {run.state} ({run.path})", markup=False)
-    for bad in damaged:
-        typer.echo(f"skipped {bad.name}: damaged, not exported ({bad.reason})", err=True)
-    for path in written:
-        console.print(f"exported {path}", markup=False)
-    if json_out is not None:
-        write_json(json_out, {"source": str(source), "format": format.value, "exported": [str(p) for p in written],
-                              "skipped": [{"run_id": r.run_id, "state": r.state, "path": str(r.path)} for r in skipped],
-                              "damaged": [{"path": str(d.path), "reason": d.reason} for d in damaged]})
+def register(app: typer.Typer) -> None:
+    app.command("import")(import_command)
