@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from campaign.execution.backends import BACKENDS, UnknownBackend, load_backend
-from campaign.execution.execute import Interrupted, Progress, execute_plan, open_rig
+from campaign.execution.execute import CampaignProgress, Interrupted, execute_plan, open_rig
 from campaign.execution.folder import start_folder
 from campaign.execution.journal import Journal
 from campaign.planning.plan import build_plan
@@ -116,7 +116,7 @@ def test_ctrl_c_leaves_the_simulated_rig_on_hold_with_the_load_open(tmp_path):
 
     with open_rig(campaign, "sim", None, lambda text: True) as (rig, operator):
         with pytest.raises(Interrupted):
-            execute_plan(plan, folder, rig, operator, Progress(block=ctrl_c_mid_sweep))
+            execute_plan(plan, folder, rig, operator, CampaignProgress(block=ctrl_c_mid_sweep))
         sim = operator.hands.sim
         time.sleep(0.1)
         assert sim.actuator.state == "HOLDING"
@@ -153,7 +153,7 @@ def test_a_live_limit_violation_trips_the_interlock(tmp_path):
     folder = start_folder(tmp_path / "a", SHORT, plan.as_json(), load_parameters().to_toml())
     with open_rig(campaign, "sim", SimOptions(hidden_overrides={"back_pressure_pa": 30e5}), lambda text: True) as (rig, operator):
         with pytest.raises(InterlockTripped, match="p_"):
-            execute_plan(plan, folder, rig, operator, Progress())
+            execute_plan(plan, folder, rig, operator, CampaignProgress())
         time.sleep(0.1)
         assert operator.hands.sim.actuator.state == "HOLDING"
         assert operator.hands.sim.load_bank.load_ohm is None

@@ -1,5 +1,5 @@
 """Archive glue for the diagnosis: run files in, model.comparison's MeasuredRun out (read
-by campaign/analysis/measured_run.py, as the validation report reads them).
+by campaign/analysis/measured_reader.py, as the validation report reads them).
 
 Runs that cannot be predicted from their displacement are set aside with the reason: the
 offline generator set-up (no hydraulics), runs that did not complete, and runs without a
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from campaign.analysis.measured_run import measured_run
+from campaign.analysis.measured_reader import measured_run
 from campaign.analysis.usable import Unusable, damaged
 from daq.archive import Archive, DamagedRun
 from daq.runfile import RunFile, RunFileError

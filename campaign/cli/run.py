@@ -30,7 +30,7 @@ from campaign.cli.common import (
 from campaign.execution.backends import BACKENDS
 
 if TYPE_CHECKING:
-    from campaign.execution.execute import Progress
+    from campaign.execution.execute import CampaignProgress
 
 Backend = StrEnum("Backend", {name: name for name in BACKENDS})  # type: ignore[misc]  # members from the registry
 """The --backend choices: the registry's names."""
@@ -86,10 +86,10 @@ class TerminalProgress:
         self.run = self.bars.add_task("run", total=1.0, live="", visible=False)
         self._done_s = 0.0
 
-    def callbacks(self) -> Progress:
-        from campaign.execution.execute import Progress
+    def callbacks(self) -> CampaignProgress:
+        from campaign.execution.execute import CampaignProgress
 
-        return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
+        return CampaignProgress(run_started=self.started, block=self.block, run_finished=self.finished,
                         message=lambda text: self.bars.console.print(text))
 
     def started(self, run, attempt: int) -> None:

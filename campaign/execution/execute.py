@@ -75,8 +75,9 @@ class Interrupted(Exception):
 
 
 @dataclass
-class Progress:
-    """Callbacks for the terminal (or a test): all optional."""
+class CampaignProgress:
+    """A campaign's events for the terminal (or a test): runs started and finished, live blocks,
+    messages; every callback optional. (model.progress.Progress is the (done, total) kind.)"""
 
     run_started: Callable[[Run, int], None] = lambda run, attempt: None
     block: Callable[[Run, float, Mapping[str, float]], None] = lambda run, t, live: None
@@ -124,7 +125,7 @@ def wait_at_rest(rig: Rig) -> None:
 
 
 def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
-                 progress: Progress, traces: Sequence[CanTrace] = ()) -> None:
+                 progress: CampaignProgress, traces: Sequence[CanTrace] = ()) -> None:
     """Every pending entry of the plan, in order, journalled. On Ctrl-C (Interrupted), a
     tripped interlock or a rig error the rig is made safe, the run's file is kept marked
     incomplete, the journal says why, and the exception propagates."""
@@ -146,7 +147,7 @@ def execute_plan(plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operato
     rig.make_safe()
 
 
-def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progress) -> set[str]:
+def _verified_complete(journal: Journal, folder: CampaignFolder, progress: CampaignProgress) -> set[str]:
     """The runs the journal calls complete whose files check out; the others are said and
     recorded again (their files set aside, never deleted)."""
     complete = set()
@@ -159,7 +160,7 @@ def _verified_complete(journal: Journal, folder: CampaignFolder, progress: Progr
 
 
 def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
-                    journal: Journal, progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
+                    journal: Journal, progress: CampaignProgress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     require_free_space(folder.root, run_file_bytes(run.record_s * plan.campaign.sample_rate_hz, len(CHANNELS)))
     attempt = journal.start(run.run_id)
     folder.set_aside(run.run_id, attempt - 1)  # whatever an earlier attempt, or an emptied journal, left
@@ -184,13 +185,13 @@ def _journalled_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, oper
     _finish(journal, progress, run, "complete", "")
 
 
-def _finish(journal: Journal, progress: Progress, run: Run, state: FinishState, reason: str) -> None:
+def _finish(journal: Journal, progress: CampaignProgress, run: Run, state: FinishState, reason: str) -> None:
     journal.finish(run.run_id, state, reason)
     progress.run_finished(run, state, reason)
 
 
 def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operator: Operator,
-                 progress: Progress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
+                 progress: CampaignProgress, stop: StopRequest, traces: Sequence[CanTrace]) -> None:
     """One run, recorded. On any failure the rig is made safe and the samples recorded so
     far are kept in a file marked incomplete, then the failure propagates."""
     rate = plan.campaign.sample_rate_hz
@@ -303,7 +304,7 @@ class _StreamClock:
         return rig_time_s - self.rig_time_at_start_s
 
 
-def _record_rest(run: Run, rig: Rig, operator: Operator, progress: Progress, stop: StopRequest,
+def _record_rest(run: Run, rig: Rig, operator: Operator, progress: CampaignProgress, stop: StopRequest,
                  rate: float) -> RestWindow | None:
     """The rest window: rest_s of the rig at rest, in a stream of its own before the motion
     is commanded (interlocks checked), on the run's time axis just before its sample 0
@@ -459,7 +460,7 @@ class StopRequest:
 def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume: bool = False,
                  params_file: Path | None = None, sim_options: SimOptions | None = None,
                  confirm: Callable[[str], bool] = lambda text: True,
-                 progress: Progress | None = None, can_traces: Sequence[str | Path] = (),
+                 progress: CampaignProgress | None = None, can_traces: Sequence[str | Path] = (),
                  watch: bool = False) -> CampaignFolder:
     """Plan, refuse what exceeds a limit, then execute into the archive folder `out`,
     every frame on the bus also into each of `can_traces` (daq/can_trace.py); with watch,
@@ -492,7 +493,7 @@ def run_campaign(campaign_file: Path, out: Path, *, backend: str = "sim", resume
         traces = open_traces(can_traces)
         try:
             with open_rig(campaign, backend, sim_options, confirm, traces) as (rig, operator):
-                execute_plan(plan, folder, rig, operator, progress or Progress(), traces)
+                execute_plan(plan, folder, rig, operator, progress or CampaignProgress(), traces)
         finally:
             problems = stop_traces(traces)
     if problems:

@@ -1,7 +1,7 @@
 """The validation report's comparison of one recorded run with the model: model/comparison
 with the model settled from rest, over the run's settled whole cycles.
 
-Reading: campaign/analysis/measured_run.py (the diagnosis's reader), then the run's
+Reading: campaign/analysis/measured_reader.py (the diagnosis's reader), then the run's
 longest clean stretch (MeasuredRun.clean_stretch: no gaps, no NaN in any channel the
 report shows), since the report's cycle means, loops and eta_v need uniform samples.
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from campaign.analysis.measured_run import measured_run
+from campaign.analysis.measured_reader import measured_run
 from campaign.analysis.usable import Unusable
 from campaign.planning.runs import known
 from daq.channels import CHANNEL_NAMES

@@ -3,7 +3,7 @@ how to drive the model by it.
 
 A comparison reads only what a rig records (time stamps, channels, the run's
 conditions); runs reach it as ``MeasuredRun`` values, built from run files by
-campaign/analysis/measured_run.py for both reports. Recorded samples may have gaps (lost
+campaign/analysis/measured_reader.py for both reports. Recorded samples may have gaps (lost
 frames) and NaN (values a sensor could not give); they are kept as recorded and never
 filled in, except that the displacement driving the model is interpolated across them
 (the actuator moved on while the frames were lost). An analysis that needs uniform
