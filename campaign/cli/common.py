@@ -180,6 +180,13 @@ def fail_all(problems: list[str], what: str, code: ExitCode = ExitCode.BAD_INPUT
     fail("\n".join(problems) + f"\nnothing {what}", code)
 
 
+def fail_os_error(exc: OSError, what: str) -> NoReturn:
+    """A file error of a whole-or-nothing command: a full disk exits 5, any other 2."""
+    if is_no_space(exc):
+        fail_all([no_space_message(exc)], what, ExitCode.NO_SPACE)
+    fail_all([str(exc)], what)
+
+
 def parameters_from_cli(params_file: Path | None, assignments: list[str]) -> ParameterSet:
     """The parameter set named on the command line, with --set overrides applied."""
     from model import ParameterError, load_parameters

@@ -12,16 +12,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import (
-    ExitCode,
-    check_output_folder,
-    console,
-    fail_all,
-    is_no_space,
-    json_to_stdout,
-    no_space_message,
-    write_json,
-)
+from campaign.cli.common import check_output_folder, console, fail_all, fail_os_error, json_to_stdout, write_json
 
 
 class ExportFormat(enum.StrEnum):
@@ -47,8 +38,7 @@ def export_command(
     except InterchangeError as exc:
         fail_all(exc.problems, "exported")
     except OSError as exc:
-        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "exported",
-                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
+        fail_os_error(exc, "exported")
     for run in skipped:
         console.print(f"skipped {run.run_id}: {run.state} ({run.path})", markup=False)
     for bad in damaged:

@@ -11,16 +11,7 @@ from typing import Annotated
 
 import typer
 
-from campaign.cli.common import (
-    ExitCode,
-    check_output_folder,
-    console,
-    fail_all,
-    is_no_space,
-    json_to_stdout,
-    no_space_message,
-    write_json,
-)
+from campaign.cli.common import check_output_folder, console, fail_all, fail_os_error, json_to_stdout, write_json
 
 
 def import_command(
@@ -44,8 +35,7 @@ def import_command(
     except InterchangeError as exc:
         fail_all(exc.problems, "imported")
     except OSError as exc:
-        fail_all([no_space_message(exc) if is_no_space(exc) else f"{exc}"], "imported",
-                 ExitCode.NO_SPACE if is_no_space(exc) else ExitCode.BAD_INPUT)
+        fail_os_error(exc, "imported")
     for sentence in result.left_out:
         typer.echo(f"warning: {sentence}", err=True)
     imported = []

@@ -15,6 +15,7 @@ import numpy as np
 
 from campaign.planning.runs import Conditions, Run, known
 from model import Experiment, Hold, ParameterSet, Sine, simulate
+from model.design.candidates import OFFLINE_ACCUMULATOR_L
 from model.units import rpm_to_rad_s
 from model.vocabulary import RUN_KIND_OF_BLOCK
 
@@ -24,8 +25,6 @@ PERIODIC_TOLERANCE = 0.01
 """Peaks of the last two cycles within 1 % of each other: the run has settled."""
 OFFLINE_PREDICTION_S = 0.5
 """Offline runs hold an imposed speed; the generator current settles within milliseconds."""
-OFFLINE_ACCUMULATOR_L = 0.16
-"""The generator is uncoupled from the hydraulics offline; Experiment still takes a capacity."""
 PREDICTION_SAMPLE_RATE_HZ = 2_000.0
 PRESSURE_CHANNELS = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa")
 
