@@ -40,6 +40,7 @@ from model.experiment import Experiment
 from model.parameters import ParameterSet
 from model.solver import simulate
 from model.thinning import thinned
+from model.vocabulary import SINE_KINDS
 
 if TYPE_CHECKING:
     from model.identification.records import RunRecord
@@ -85,7 +86,7 @@ class VolumetricEfficiency:
 
 def flow_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
     """Runs of the shock absorber with a displacement, a speed and a frequency."""
-    return [r for r in records if r.kind in ("sine", "open_circuit") and r.frequency_hz
+    return [r for r in records if r.kind in SINE_KINDS and r.frequency_hz
             and r.has("displacement_m", "speed_rad_s")]
 
 

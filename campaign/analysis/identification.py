@@ -162,7 +162,7 @@ def identification_json(result: ArchiveIdentification) -> dict:
 def etav_archive(root: str | os.PathLike, params: ParameterSet) -> tuple[list[dict], list[dict], list[Unusable]]:
     """Fig 18 per run (measured beside predicted by params), Fig 19 by accumulator, and
     the runs left out."""
-    records, skipped = read_records(root, ETAV_CHANNELS, ("sine", "open_circuit"))
+    records, skipped = read_records(root, ETAV_CHANNELS, SINE_KINDS)
     runs = flow_runs(records)
     skipped += [Unusable(r.run_id, "", "no displacement_m channel: Fig 18 needs it") for r in records
                 if "displacement_m" not in r.channels]

@@ -20,11 +20,12 @@ from model.identification.estimate import Bounds, Fit, IdentificationError
 from model.identification.records import RunRecord
 from model.identification.rotor import Known, balance_columns, solve_terms
 from model.thinning import thinned
+from model.vocabulary import SINE_KINDS
 
 
 def dynamic_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
     """Runs of the shock absorber that recorded motor pressure and speed (and current if loaded)."""
-    return [r for r in records if r.kind in ("sine", "open_circuit") and r.has("p_motor_pa", "speed_rad_s")
+    return [r for r in records if r.kind in SINE_KINDS and r.has("p_motor_pa", "speed_rad_s")
             and (r.load_ohm is None or r.has("current_a")) and r.dynamic.any()]
 
 

@@ -56,6 +56,7 @@ from model.identification.estimate import Bounds, Estimate, Fit, IdentificationE
 from model.identification.records import RunRecord
 from model.identification.statistics import bounded_lstsq, ci95
 from model.thinning import thinned
+from model.vocabulary import SINE_KINDS
 
 CHANNELS = ("p_cap_pa", "p_rod_pa", "p_acc_pa", "velocity_m_s")
 CHAMBERS = ("p_cap_pa", "p_rod_pa")
@@ -78,7 +79,7 @@ OUTLIER_SIGMAS = 5.0
 
 
 def refill_runs(records: Sequence[RunRecord]) -> list[RunRecord]:
-    return [r for r in records if r.kind in ("sine", "open_circuit") and r.has(*CHANNELS) and r.dynamic.any()]
+    return [r for r in records if r.kind in SINE_KINDS and r.has(*CHANNELS) and r.dynamic.any()]
 
 
 def rest_reading(channels: Mapping[str, np.ndarray]) -> dict[str, float]:
