@@ -30,7 +30,7 @@ from campaign.cli.common import (
 from campaign.execution.backends import BACKENDS
 
 if TYPE_CHECKING:
-    from campaign.execution.execute import Progress
+    from campaign.execution.execute import CampaignProgress
 
 Backend = StrEnum("Backend", {name: name for name in BACKENDS})  # type: ignore[misc]  # members from the registry
 """The --backend choices: the registry's names."""
@@ -57,14 +57,19 @@ def register(app: typer.Typer) -> None:
     app.command("run")(run_command)
 
 
+LIVE_CHANNELS = {"p_acc_pa": "p_line", "speed_rad_s": "ω", "voltage_v": "U", "current_a": "I", "force_n": "F"}
+"""The channels of the live line, by the symbol it shows them under."""
+
+
 def live_line(values: Mapping[str, float]) -> str:
     """The channels an engineer watches, in their usual units."""
+    from model.vocabulary import unit_of
+
     parts = []
-    for name, label, scale, unit in (("p_acc_pa", "p_line", 1e-5, "bar"), ("speed_rad_s", "ω", 1.0, "rad/s"),
-                                     ("voltage_v", "U", 1.0, "V"), ("current_a", "I", 1.0, "A"),
-                                     ("force_n", "F", 1e-3, "kN")):
+    for name, symbol in LIVE_CHANNELS.items():
         if name in values and values[name] == values[name]:
-            parts.append(f"{label} {values[name] * scale:6.1f} {unit}")
+            unit = unit_of(name)
+            parts.append(f"{symbol} {values[name] * unit.per_si:6.1f} {unit.unit}")
     return "  ".join(parts)
 
 
@@ -81,10 +86,10 @@ class TerminalProgress:
         self.run = self.bars.add_task("run", total=1.0, live="", visible=False)
         self._done_s = 0.0
 
-    def callbacks(self) -> Progress:
-        from campaign.execution.execute import Progress
+    def callbacks(self) -> CampaignProgress:
+        from campaign.execution.execute import CampaignProgress
 
-        return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
+        return CampaignProgress(run_started=self.started, block=self.block, run_finished=self.finished,
                         message=lambda text: self.bars.console.print(text))
 
     def started(self, run, attempt: int) -> None:
@@ -139,7 +144,7 @@ def run_command(
     folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [], watch)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
-        from campaign.cli.campaign import archive_records, status_json
+        from campaign.cli.status import archive_records, status_json
 
         write_json(json_out, status_json(folder.root, archive_records(folder.root)))
 

@@ -1,7 +1,7 @@
 """The validation report's comparison of one recorded run with the model: model/comparison
 with the model settled from rest, over the run's settled whole cycles.
 
-Reading: campaign/analysis/measured_run.py (the diagnosis's reader), then the run's
+Reading: campaign/analysis/measured_reader.py (the diagnosis's reader), then the run's
 longest clean stretch (MeasuredRun.clean_stretch: no gaps, no NaN in any channel the
 report shows), since the report's cycle means, loops and eta_v need uniform samples.
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from campaign.analysis.measured_run import measured_run
+from campaign.analysis.measured_reader import measured_run
 from campaign.analysis.usable import Unusable
 from campaign.planning.runs import known
 from daq.channels import CHANNEL_NAMES
@@ -37,9 +37,9 @@ from model.comparison.prediction import predict
 from model.comparison.start import Start
 from model.comparison.window import comparison_window
 from model.parameters import ParameterSet
+from model.vocabulary import SINE_KINDS
 
 COMPARISON_RATE_HZ = 1000.0
-KINDS = ("sine", "open_circuit")
 INPUTS = ("displacement_m", "velocity_m_s")
 """The excitation: the model is driven by it, so it is not a prediction."""
 POWER = "power_reg_w"
@@ -110,8 +110,8 @@ def compare_run(run: RunFile, params: ParameterSet) -> Comparison | Unusable:
 
 def _unusable(run: RunFile) -> str | None:
     """Why the run cannot be predicted here, if it cannot."""
-    if run.kind not in KINDS:
-        return f"kind {run.kind} is not predicted here (only {', '.join(KINDS)} runs)"
+    if run.kind not in SINE_KINDS:
+        return f"kind {run.kind} is not predicted here (only {', '.join(SINE_KINDS)} runs)"
     if run.state != "complete":
         return f"run is {run.state}, not complete"
     missing = [n for n in ("displacement_m", "speed_rad_s") if n not in run.channel_info]

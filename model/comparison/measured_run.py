@@ -3,7 +3,7 @@ how to drive the model by it.
 
 A comparison reads only what a rig records (time stamps, channels, the run's
 conditions); runs reach it as ``MeasuredRun`` values, built from run files by
-campaign/analysis/measured_run.py for both reports. Recorded samples may have gaps (lost
+campaign/analysis/measured_reader.py for both reports. Recorded samples may have gaps (lost
 frames) and NaN (values a sensor could not give); they are kept as recorded and never
 filled in, except that the displacement driving the model is interpolated across them
 (the actuator moved on while the frames were lost). An analysis that needs uniform
@@ -21,15 +21,6 @@ import numpy as np
 
 from model.excitation import MeasuredDisplacement
 from model.experiment import Experiment
-
-COMPARED_CHANNELS = (
-    "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa", "p_motor_pa", "speed_rad_s", "voltage_v", "current_a",
-)
-"""Channels prediction and measurement are compared on: every measured one but the
-displacement that drives the model and the velocity derived from it."""
-
-HYDRAULIC_KINDS = ("sine", "road", "displacement", "open_circuit")
-"""Run kinds whose displacement drives the hydraulics (the offline set-up does not)."""
 
 
 @dataclass(frozen=True)
@@ -57,13 +48,6 @@ class MeasuredRun:
     @property
     def period_s(self) -> float | None:
         return 1.0 / self.frequency_hz if self.frequency_hz else None
-
-    def compared(self) -> tuple[str, ...]:
-        """The compared channels this run recorded (current only with a load)."""
-        names = [c for c in COMPARED_CHANNELS if c in self.channels]
-        if self.load_ohm is None and "current_a" in names:
-            names.remove("current_a")
-        return tuple(names)
 
     def conditions(self) -> dict[str, float | None]:
         """The run's conditions under unit-named keys (None: not set)."""
