@@ -24,17 +24,9 @@ import numpy as np
 
 from model.comparison.grid import PreparedRun, nrmse
 from model.diagnosis.metrics import PHASE_BINS, cycle_residual
+from model.vocabulary import shown
 
 Predictions = Mapping[str, Mapping[str, np.ndarray]]
-DISPLAY = {"_pa": ("bar", 1e-5), "_n": ("N", 1.0), "_rad_s": ("rad/s", 1.0), "_v": ("V", 1.0), "_a": ("A", 1.0)}
-
-
-def physical(channel: str, value_si: float) -> str:
-    """A value of a channel as an engineer reads it (pressures in bar)."""
-    for suffix, (unit, factor) in DISPLAY.items():
-        if channel.endswith(suffix):
-            return f"{value_si * factor:.3g} {unit}"
-    return f"{value_si:.3g}"
 
 
 def model_error(runs: Sequence[PreparedRun], predictions: Predictions) -> dict:
@@ -47,7 +39,7 @@ def model_error(runs: Sequence[PreparedRun], predictions: Predictions) -> dict:
         noise = math.sqrt(np.mean([(r.noise_std[c] / r.scale[c]) ** 2 for r in held]))
         rms = math.sqrt(np.mean([(per_run[r.run_id][c] * r.scale[c]) ** 2 for r in held]))
         channels[c] = {"nrmse": value, "noise_nrmse": noise, "noise_multiple": value / noise if noise > 0 else math.inf,
-                       "rms_error_si": rms, "rms_error": physical(c, rms)}
+                       "rms_error_si": rms, "rms_error": shown(c, rms)}
     total = math.sqrt(np.mean([v["nrmse"] ** 2 for v in channels.values()]))
     floor = math.sqrt(np.mean([v["noise_nrmse"] ** 2 for v in channels.values()]))
     worst = max(channels, key=lambda c: channels[c]["noise_multiple"])
@@ -77,7 +69,7 @@ def _worst_phase(runs: Sequence[PreparedRun], predictions: Predictions, channel:
     k = int(np.nanargmax(rms))
     velocity = float(np.nanmean([s[k] for s in strokes]))
     return {"phase_fraction": (k + 0.5) / PHASE_BINS, "residual_rms_si": float(rms[k]),
-            "residual_rms": physical(channel, float(rms[k])),
+            "residual_rms": shown(channel, float(rms[k])),
             "stroke": "compression" if velocity > 0 else "extension"}
 
 
