@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -30,7 +30,10 @@ from campaign.cli.common import (
 from campaign.execution.backends import BACKENDS
 
 if TYPE_CHECKING:
+    from rich.console import RenderableType
+
     from campaign.execution.execute import Progress
+    from campaign.execution.watching import LiveWatch
 
 Backend = StrEnum("Backend", {name: name for name in BACKENDS})  # type: ignore[misc]  # members from the registry
 """The --backend choices: the registry's names."""
@@ -68,15 +71,31 @@ def live_line(values: Mapping[str, float]) -> str:
     return "  ".join(parts)
 
 
-class TerminalProgress:
-    """Campaign and run progress bars with a live line of key channels."""
+REFRESH_HZ = 4.0
+"""The bars and the live view are redrawn this often (in rich's own thread)."""
 
-    def __init__(self, total_s: float) -> None:
+
+class TerminalProgress:
+    """Campaign and run progress bars with a live line of key channels; below them, with
+    `live` on a terminal, the live view of the run's watch (campaign/report/live_view.py)."""
+
+    def __init__(self, total_s: float, live: bool = True) -> None:
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
         from rich.progress import Progress as RichProgress
 
-        self.bars = RichProgress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
-                                 TimeRemainingColumn(), TextColumn("{task.fields[live]}"), console=console)
+        self._live = live and console.is_terminal
+        self._watch: LiveWatch | None = None
+        view = self.view
+
+        class BarsAndView(RichProgress):
+            def get_renderables(self) -> Iterable[RenderableType]:
+                yield from super().get_renderables()
+                if (drawn := view()) is not None:
+                    yield drawn
+
+        self.bars = BarsAndView(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                                TimeRemainingColumn(), TextColumn("{task.fields[live]}"), console=console,
+                                refresh_per_second=REFRESH_HZ)
         self.campaign = self.bars.add_task("campaign", total=total_s, live="")
         self.run = self.bars.add_task("run", total=1.0, live="", visible=False)
         self._done_s = 0.0
@@ -85,9 +104,21 @@ class TerminalProgress:
         from campaign.execution.execute import Progress
 
         return Progress(run_started=self.started, block=self.block, run_finished=self.finished,
-                        message=lambda text: self.bars.console.print(text))
+                        message=lambda text: self.bars.console.print(text), watching=self.watching)
+
+    def view(self) -> RenderableType | None:
+        """The live view of the current run's watch, when there is one to draw."""
+        if not self._live or self._watch is None:
+            return None
+        from campaign.report.live_view import watch_view
+
+        return watch_view(self._watch.snapshot)
+
+    def watching(self, run, watch: LiveWatch) -> None:
+        self._watch = watch
 
     def started(self, run, attempt: int) -> None:
+        self._watch = None
         label = run.run_id + (f" (attempt {attempt})" if attempt > 1 else "")
         self.bars.reset(self.run, total=run.duration_s, description=label, visible=True, live="")
 
@@ -126,6 +157,10 @@ def run_command(
     watch: Annotated[bool, typer.Option(
         "--watch", help="watch each sine run against the model while it records (the campaign's [watch] settings; "
                         "docs/watch.md): warnings into the run file, a stop ends the run as an interlock would")] = False,
+    live: Annotated[bool, typer.Option(
+        "--live/--no-live", help="with --watch on a terminal, draw the live view below the bars: the last cycle "
+                                 "measured against predicted, the z-scores, the statistics against their lines, "
+                                 "the events (docs/watch.md)")] = True,
 ) -> None:
     """Execute a campaign through the HAL into an archive; resumable after any interruption."""
     from campaign.execution.backends import load_backend
@@ -136,7 +171,7 @@ def run_command(
     check_output_folder(out)
     configure_logging(log_level)
     resume = resume and not _nothing_to_resume(out)
-    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [], watch)
+    folder = execute(file, out, backend.value, resume, yes, params, realtime, can_trace or [], watch, live)
     console.print(f"archive complete: {folder.root}  (regen status {folder.root})", markup=False)
     if json_out is not None:
         from campaign.cli.campaign import archive_records, status_json
@@ -145,7 +180,7 @@ def run_command(
 
 
 def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params: Path | None, realtime: bool,
-            can_traces: list[Path], watch: bool = False):
+            can_traces: list[Path], watch: bool = False, live: bool = True):
     """run_campaign with terminal progress, mapping every failure to its exit code."""
     from campaign.execution.execute import Interrupted, run_campaign
     from campaign.execution.folder import ArchiveError
@@ -161,7 +196,7 @@ def execute(file: Path, out: Path, backend: str, resume: bool, yes: bool, params
     try:
         campaign = load_campaign(file)
         total = sum(run.duration_s for run in _plan_runs(campaign))
-        progress = TerminalProgress(total)
+        progress = TerminalProgress(total, live)
         sim_options = SimOptions(realism=realism_of(campaign), realtime=realtime)
         with progress.bars:
             return run_campaign(file, out, backend=backend, resume=resume, params_file=params,

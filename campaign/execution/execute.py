@@ -51,7 +51,7 @@ from daq.hal import ActuatorState, LimitViolation, Rig, RigError, SensorBlock
 from daq.runfile import ChannelInfo, RestWindow, RunWriter
 from model import load_parameters
 from model.units import rpm_to_rad_s
-from model.watch import Settings
+from model.watch import Event, Settings
 
 INTERRUPTED = "interrupted by the operator (Ctrl-C)"
 RUN_FILE_KIND = {"sweep": "sine", "open_circuit": "open_circuit", "offline_generator": "offline_generator"}
@@ -82,6 +82,8 @@ class Progress:
     block: Callable[[Run, float, Mapping[str, float]], None] = lambda run, t, live: None
     run_finished: Callable[[Run, str, str], None] = lambda run, state, reason: None
     message: Callable[[str], None] = lambda text: None
+    watching: Callable[[Run, LiveWatch], None] = lambda run, watch: None
+    """A run's watch has started (the live view draws its snapshots)."""
 
 
 class Operator:
@@ -198,6 +200,8 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
     writer, clock = None, None
     window = _BusWindow.begin(rig, traces, run.run_id)
     watch = _live_watch(run, plan, folder)
+    if watch is not None:
+        progress.watching(run, watch)
     try:
         _set_up(run, rig)
         rest = _record_rest(run, rig, operator, progress, stop, rate)
@@ -216,7 +220,7 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
             _log_events(writer, rig, clock)
             if watch is not None:
                 _watch(watch, writer, block, settle_samples, settle_samples + record_samples)
-                _watch_events(watch, writer, settle_samples / rate)
+                _watch_events(watch, writer, settle_samples / rate, progress.message)
             if block.end_sample >= settle_samples + record_samples:
                 break
         rig.sensors.stop()
@@ -227,7 +231,7 @@ def _execute_run(run: Run, plan: Plan, folder: CampaignFolder, rig: Rig, operato
             raise RigError(f"{run.run_id}: the stream ended before the record window began")
         if watch is not None:
             watch.close()  # the cycles still queued are judged: a stop among them marks the run too
-            _watch_events(watch, writer, settle_samples / rate)
+            _watch_events(watch, writer, settle_samples / rate, progress.message)
         window.end(rig, traces, writer)
         writer.close(complete=True)
     except BaseException as exc:
@@ -261,16 +265,23 @@ def _watch(watch: LiveWatch, writer: RunWriter, block: SensorBlock, first: int, 
         watch.add(block.first_sample + lo - first, {name: values[lo:hi] for name, values in block.channels.items()})
 
 
-def _watch_events(watch: LiveWatch, writer: RunWriter, t0_s: float) -> None:
+def _watch_events(watch: LiveWatch, writer: RunWriter, t0_s: float,
+                  say: Callable[[str], None] = lambda text: None) -> None:
     """The watch's events so far into the run file as `watch_warn` and `watch_stop`
     (docs/runfile.md), at the end of their cycle on the run's time axis (t0_s: the record
-    window's start); a stop raised as WatchStopped."""
+    window's start); a warning also said in one line, a stop raised as WatchStopped (the
+    run's failure says it)."""
     for timed in watch.events():
         e = timed.event
         writer.event(f"watch_{e.action}", json.dumps(e.to_json(ranked=RANKED_IN_RUN_FILE)), t0_s + timed.t_s, "watch")
         if e.action == "stop":
-            raise WatchStopped(f"cycle {e.cycle} (onset {e.onset_cycle}): {e.statistic} {e.value:.4g} over its "
-                               f"stop threshold {e.threshold:.4g}; likely {e.mechanism} ({e.channel})")
+            raise WatchStopped(_described(e, "stop"))
+        say(f"watch warning {watch.run_id}: {_described(e, 'warning')}")
+
+
+def _described(e: Event, threshold: str) -> str:
+    return (f"cycle {e.cycle} (onset {e.onset_cycle}): {e.statistic} {e.value:.4g} over its {threshold} threshold "
+            f"{e.threshold:.4g}; likely {e.mechanism} ({e.channel})")
 
 
 @dataclass(frozen=True)
