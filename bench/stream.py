@@ -19,7 +19,12 @@ frames the trace holds against the frames the host counted.
 
 With `--watch`, the second stream is watched against the model in place of the trace (the
 live watch of `regen run --watch`, campaign/execution/watching.py, its thread's CPU counted
-as the host's), and the ratio printed is the watch's cost.
+as the host's), and the ratio printed is the watch's cost; a third stream is watched with
+the live view drawn as `regen run --watch` draws it on a terminal (rich's Live at
+REFRESH_HZ, 80 x 24, written to /dev/null; its drawing thread's CPU counted as the host's).
+The view's cost goes with the wall clock, not the rig's (it redraws a few times a second
+however fast the rig streams), so its share of a core in real time is its CPU per wall
+second, added to the rest's per rig second.
 
 Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv] [--watch]
 """
@@ -27,6 +32,7 @@ Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import threading
 import time
@@ -36,8 +42,11 @@ from pathlib import Path
 
 import can
 import numpy as np
+from rich.console import Console
+from rich.live import Live
 
 from campaign.execution.watching import LiveWatch
+from campaign.report.live_view import REFRESH_HZ, watch_view
 from daq import busload
 from daq.adc import physical_to_counts
 from daq.bus import BusConfig
@@ -65,6 +74,31 @@ def thread_cpu_s() -> dict[str, float]:
 
 def is_host(thread_name: str) -> bool:
     return thread_name.startswith(HOST_THREADS)
+
+
+def thread_cpu(thread: threading.Thread) -> float:
+    assert thread.ident is not None
+    return time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
+
+
+class View:
+    """The live view of a watch, drawn as `regen run --watch` draws it on an 80 x 24
+    terminal, into /dev/null; `stop` gives the CPU its drawing thread used."""
+
+    def __init__(self, watch: LiveWatch) -> None:
+        self._sink = open(os.devnull, "w")
+        console = Console(file=self._sink, force_terminal=True, width=80, height=24, color_system="truecolor")
+        self._live = Live(get_renderable=lambda: watch_view(watch.snapshot), console=console,
+                          refresh_per_second=REFRESH_HZ)
+        before = set(threading.enumerate())
+        self._live.start()
+        self._thread = (set(threading.enumerate()) - before).pop()
+
+    def stop(self) -> float:
+        cpu_s = thread_cpu(self._thread)
+        self._live.stop()
+        self._sink.close()
+        return cpu_s
 
 
 def record(rig: CanRig, writer: RunWriter, n_samples: int, watch: LiveWatch | None = None) -> tuple[int, int]:
@@ -115,10 +149,20 @@ class Stream:
     sensor_load: float
     measured_frames: int
     traced_frames: int | None
+    view_cpu_s: float = 0.0
+    """CPU of the live view's drawing (counted in host_cpu_s too)."""
+
+    @property
+    def real_time_share(self) -> float:
+        """Share of a core the host would take streaming in real time: the stream and the
+        watch per rig second, the view per wall second."""
+        return (self.host_cpu_s - self.view_cpu_s) / self.rig_s + self.view_cpu_s / self.wall_s
 
 
-def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None, watched: bool = False) -> Stream:
-    """One acquisition of duration_s rig time into a run file, traced or not, watched or not."""
+def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None, watched: bool = False,
+           viewed: bool = False) -> Stream:
+    """One acquisition of duration_s rig time into a run file, traced or not, watched or not
+    (viewed: watched, with the live view drawn)."""
     n_samples = int(duration_s * RATE_HZ)
     config = BusConfig(channel=f"bench-stream-{name}")
     trace = CanTrace(folder / f"{name}{trace_suffix}") if trace_suffix else None
@@ -131,13 +175,16 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None,
                            conditions={"frequency_hz": 1.0, "amplitude_m": 0.025, "load_ohm": 20.0, "accumulator_l": 0.32},
                            sample_rate_hz=RATE_HZ, started_utc=datetime.now(UTC),
                            channels=[ChannelInfo.nominal(name) for name in CHANNEL_NAMES])
-        watch = LiveWatch(load_parameters(), name, 1.0, 0.025, 20.0, 0.32, RATE_HZ, Settings()) if watched else None
+        watch = (LiveWatch(load_parameters(), name, 1.0, 0.025, 20.0, 0.32, RATE_HZ, Settings())
+                 if watched or viewed else None)
+        view = View(watch) if viewed and watch is not None else None
         cpu_before, frames_before, wall_before = thread_cpu_s(), rig.frames_received, time.perf_counter()
         received, lost = record(rig, writer, n_samples, watch)
         frames_after = rig.frames_received
         rig.sensors.stop()
         if watch is not None:
             watch.close()  # the cycles it is behind on (the rig streams faster than real time) counted in full
+        view_cpu_s = view.stop() if view is not None else 0.0
         while trace is not None and trace.pending > PENDING_FRAMES_LEFT:  # the trace's work counted in full
             time.sleep(0.001)
         cpu_after, wall_after = thread_cpu_s(), time.perf_counter()
@@ -153,9 +200,9 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None,
     return Stream(rig_s=received / RATE_HZ, wall_s=wall_after - wall_before, received=received, lost=lost,
                   gap_events=len(gap_events), frames=frames_after - frames_before,
                   host_cpu_s=sum(seconds for name, seconds in used.items() if is_host(name))
-                  + (watch.cpu_s if watch is not None else 0.0),
+                  + (watch.cpu_s if watch is not None else 0.0) + view_cpu_s,
                   sim_cpu_s=used.get("regen-sim", 0.0), sensor_load=sensor_load, measured_frames=measured_frames,
-                  traced_frames=traced)
+                  traced_frames=traced, view_cpu_s=view_cpu_s)
 
 
 def report(label: str, s: Stream) -> None:
@@ -172,18 +219,25 @@ def report(label: str, s: Stream) -> None:
 
 
 def main_watched(duration_s: float) -> None:
-    """The stream plain and watched, and the watch's cost."""
+    """The stream plain, watched, and watched with the live view; the watch's and the view's cost."""
     with tempfile.TemporaryDirectory() as folder:
         stream(WARM_UP_S, Path(folder), "warm-up", None)
         plain = stream(duration_s, Path(folder), "plain", None)
         watched = stream(duration_s, Path(folder), "watched", None, watched=True)
+        viewed = stream(duration_s, Path(folder), "viewed", None, viewed=True)
     report("without the watch", plain)
-    report("watched against the model (regen run --watch)", watched)
-    print("-- the watch's cost")
+    report("watched against the model (regen run --watch --no-live)", watched)
+    report("watched, the live view drawn (regen run --watch on a terminal)", viewed)
+    print("-- the watch's and the view's cost")
     print(f"host CPU per rig second, watched / plain  {(watched.host_cpu_s / watched.rig_s) / (plain.host_cpu_s / plain.rig_s):.2f}")
     print(f"the watch alone: {(watched.host_cpu_s - plain.host_cpu_s * watched.rig_s / plain.rig_s) / watched.rig_s:.1%} "
           "of a core in real time at 1 Hz")
-    if plain.lost or plain.gap_events or watched.lost or watched.gap_events:
+    print(f"the view's drawing: {viewed.view_cpu_s / viewed.wall_s:.1%} of a core ({viewed.view_cpu_s * 1e3 / (viewed.wall_s * REFRESH_HZ):.1f} ms "
+          f"a frame at {REFRESH_HZ:g} Hz)")
+    print("share of a core in real time at 1 Hz (host side; the view per wall second):")
+    for label, s in (("plain", plain), ("watched", watched), ("watched + live view", viewed)):
+        print(f"  {label:<20} {s.real_time_share:.1%}   lost samples {s.lost}")
+    if any(s.lost or s.gap_events for s in (plain, watched, viewed)):
         raise SystemExit("samples were lost")
 
 

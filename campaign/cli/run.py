@@ -71,10 +71,6 @@ def live_line(values: Mapping[str, float]) -> str:
     return "  ".join(parts)
 
 
-REFRESH_HZ = 4.0
-"""The bars and the live view are redrawn this often (in rich's own thread)."""
-
-
 class TerminalProgress:
     """Campaign and run progress bars with a live line of key channels; below them, with
     `live` on a terminal, the live view of the run's watch (campaign/report/live_view.py)."""
@@ -82,6 +78,8 @@ class TerminalProgress:
     def __init__(self, total_s: float, live: bool = True) -> None:
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
         from rich.progress import Progress as RichProgress
+
+        from campaign.report.live_view import REFRESH_HZ
 
         self._live = live and console.is_terminal
         self._watch: LiveWatch | None = None

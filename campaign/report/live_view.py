@@ -11,7 +11,7 @@ bars of `regen run`:
   features, its colour their chi-squared tail probability (green: a cycle as the good
   ones, yellow: under 5 %, red: under 0.1 %);
 - the statistics against their warn and stop lines: the cycle's chi-squared, the
-  mechanism CUSUM nearest its line, the unexplained CUSUM;
+  mechanism CUSUM nearest its stop line, the unexplained CUSUM;
 - the events so far (the latest ones when there are more than fit).
 """
 
@@ -21,17 +21,20 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from rich.console import Group
+from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
+from rich.segment import Segment
 from rich.table import Table
 from rich.text import Text
 from scipy.stats import chi2
 
 from campaign.execution.watching import WatchSnapshot
-from campaign.report.braille import plot
+from campaign.report.braille import plot, runs
 from daq.channels import CHANNEL_BY_NAME
 from model.watch.detector import CHI_SQUARED, UNEXPLAINED, Event
 from model.watch.signatures import GAIN
 
+REFRESH_HZ = 4.0
+"""The view (and `regen run`'s bars) is redrawn this often, in rich's own thread."""
 MEASURED, PREDICTED, BOTH = "yellow", "cyan", "white"
 PLOT_COLUMNS, PLOT_ROWS = 28, 2
 LABEL_COLUMNS = 15
@@ -49,7 +52,7 @@ DISPLAY_UNITS = {"Pa": ("bar", 1e-5), "N": ("kN", 1e-3), "m": ("mm", 1e3), "m/s"
 
 
 @lru_cache(maxsize=4)
-def watch_view(snapshot: WatchSnapshot) -> Group:
+def watch_view(snapshot: WatchSnapshot) -> Drawing:
     """The view of one snapshot (cached: a snapshot changes once a cycle, the view is
     redrawn a few times a second)."""
     parts: list[Text | Table] = [header(snapshot)]
@@ -57,7 +60,25 @@ def watch_view(snapshot: WatchSnapshot) -> Group:
         parts.append(channel_rows(snapshot))
     parts.append(statistics(snapshot))
     parts.extend(events(snapshot.events))
-    return Group(*parts)
+    return Drawing(Group(*parts))
+
+
+class Drawing:
+    """A renderable laid out once per width and replayed as its segments: laying out the
+    view's tables costs about 14 ms, replaying it a tenth of that."""
+
+    def __init__(self, renderable: RenderableType) -> None:
+        self.renderable = renderable
+        self._lines: dict[int, list[list[Segment]]] = {}
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        lines = self._lines.get(options.max_width)
+        if lines is None:
+            lines = [list(Segment.simplify(line)) for line in console.render_lines(self.renderable, options, pad=False)]
+            self._lines[options.max_width] = lines
+        for line in lines:
+            yield from line
+            yield Segment.line()
 
 
 def header(s: WatchSnapshot) -> Text:
@@ -104,26 +125,30 @@ def display(channel: str) -> tuple[str, float, str]:
 def strip_lines(z: np.ndarray) -> list[Text]:
     """(cycles, features) of one channel as two lines of bars, oldest first."""
     q = z.shape[1]
-    yellow, red = chi2.isf(YELLOW_P, q), chi2.isf(RED_P, q)
-    top, bottom = Text(), Text()
-    for row in z:
-        squared = float(row @ row)
-        eighths = min(16, int(round(math.sqrt(squared / q) / STRIP_FULL_RMS * 16)))
-        colour = "red" if squared > red else "yellow" if squared > yellow else "green"
-        top.append(BARS[max(0, eighths - 8)], colour)
-        bottom.append(BARS[min(8, eighths)] if eighths else "▁", colour)
-    return [top, bottom]
+    yellow, red = _tail_lines(q)
+    squared = np.sum(z * z, axis=1)
+    eighths = np.minimum(16, np.round(np.sqrt(squared / q) / STRIP_FULL_RMS * 16)).astype(int)
+    colours = ["red" if v > red else "yellow" if v > yellow else "green" for v in squared]
+    top = "".join(BARS[max(0, e - 8)] for e in eighths)
+    bottom = "".join(BARS[min(8, e)] if e else "▁" for e in eighths)
+    return [runs(top, colours), runs(bottom, colours)]
+
+
+@lru_cache(maxsize=8)
+def _tail_lines(q: int) -> tuple[float, float]:
+    """|z|^2 of q whitened features at the yellow and red tail probabilities."""
+    return float(chi2.isf(YELLOW_P, q)), float(chi2.isf(RED_P, q))
 
 
 def statistics(s: WatchSnapshot) -> Table | Text:
-    """The chi-squared, the mechanism CUSUM nearest its warning line, the unexplained CUSUM,
+    """The chi-squared, the mechanism CUSUM nearest its stop line, the unexplained CUSUM,
     each against its lines; before the reference is learnt, how far that has come."""
     step = s.step
     if step is None:
         return Text(f"learning the reference from the first {s.good_cycles} cycles ({s.learnt} so far): "
                     "no statistics yet", "dim")
     mechanisms = [n for n in step.statistics if n not in (CHI_SQUARED, UNEXPLAINED)]
-    nearest = max(mechanisms, key=lambda n: step.statistics[n] / step.warn[n])
+    nearest = max(mechanisms, key=lambda n: step.statistics[n] / step.stop[n])
     table = Table.grid(padding=(0, 1))
     table.add_column(width=20, no_wrap=True)
     table.add_column(width=GAUGE_COLUMNS, no_wrap=True)
