@@ -79,10 +79,11 @@ class TerminalProgress:
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
         from rich.progress import Progress as RichProgress
 
-        from campaign.report.live_view import REFRESH_HZ
+        from campaign.report.live_view import REFRESH_HZ, watch_view
 
         self._live = live and console.is_terminal
         self._watch: LiveWatch | None = None
+        self._draw = watch_view
         view = self.view
 
         class BarsAndView(RichProgress):
@@ -108,9 +109,7 @@ class TerminalProgress:
         """The live view of the current run's watch, when there is one to draw."""
         if not self._live or self._watch is None:
             return None
-        from campaign.report.live_view import watch_view
-
-        return watch_view(self._watch.snapshot)
+        return self._draw(self._watch.snapshot)
 
     def watching(self, run, watch: LiveWatch) -> None:
         self._watch = watch
