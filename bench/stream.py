@@ -22,11 +22,13 @@ live watch of `regen run --watch`, campaign/execution/watching.py, its thread's 
 as the host's), and the ratio printed is the watch's cost; a third stream is watched with
 the live view drawn as `regen run --watch` draws it on a terminal (rich's Live at
 REFRESH_HZ, 80 x 24, written to /dev/null; its drawing thread's CPU counted as the host's).
-The view's cost goes with the wall clock, not the rig's (it redraws a few times a second
-however fast the rig streams), so its share of a core in real time is its CPU per wall
-second, added to the rest's per rig second.
+The view's cost goes with the wall clock (a few redraws a second) and with the cycles (one
+layout each), so only a stream at the rig's own pace measures it as the real rig would
+see it: `--realtime` paces the simulated rig to the wall clock (each stream then takes its
+rig time). Unpaced, its share of a core in real time (its CPU per wall second, added to
+the rest's per rig second) overstates it by the cycles laid out faster than real time.
 
-Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv] [--watch]
+Run: .venv/bin/python bench/stream.py [--duration-s 600] [--trace .blf|.asc|.log|.mf4|.csv] [--watch [--realtime]]
 """
 
 from __future__ import annotations
@@ -160,13 +162,13 @@ class Stream:
 
 
 def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None, watched: bool = False,
-           viewed: bool = False) -> Stream:
+           viewed: bool = False, realtime: bool = False) -> Stream:
     """One acquisition of duration_s rig time into a run file, traced or not, watched or not
-    (viewed: watched, with the live view drawn)."""
+    (viewed: watched, with the live view drawn); realtime: the rig paced to the wall clock."""
     n_samples = int(duration_s * RATE_HZ)
     config = BusConfig(channel=f"bench-stream-{name}")
     trace = CanTrace(folder / f"{name}{trace_suffix}") if trace_suffix else None
-    with SimulatedRig(config, accumulator_l=0.32), CanRig.open(config, listeners=[trace] if trace else []) as rig:
+    with SimulatedRig(config, accumulator_l=0.32, realtime=realtime), CanRig.open(config, listeners=[trace] if trace else []) as rig:
         rig.load_bank.set_resistance_ohm(20.0)
         rig.sensors.start(RATE_HZ)
         rig.actuator.sine(1.0, 0.025)
@@ -218,13 +220,13 @@ def report(label: str, s: Stream) -> None:
           f"(sensor stream {s.sensor_load:.1%}, stuffing counted on {s.measured_frames} frames)")
 
 
-def main_watched(duration_s: float) -> None:
+def main_watched(duration_s: float, realtime: bool) -> None:
     """The stream plain, watched, and watched with the live view; the watch's and the view's cost."""
     with tempfile.TemporaryDirectory() as folder:
         stream(WARM_UP_S, Path(folder), "warm-up", None)
-        plain = stream(duration_s, Path(folder), "plain", None)
-        watched = stream(duration_s, Path(folder), "watched", None, watched=True)
-        viewed = stream(duration_s, Path(folder), "viewed", None, viewed=True)
+        plain = stream(duration_s, Path(folder), "plain", None, realtime=realtime)
+        watched = stream(duration_s, Path(folder), "watched", None, watched=True, realtime=realtime)
+        viewed = stream(duration_s, Path(folder), "viewed", None, viewed=True, realtime=realtime)
     report("without the watch", plain)
     report("watched against the model (regen run --watch --no-live)", watched)
     report("watched, the live view drawn (regen run --watch on a terminal)", viewed)
@@ -263,9 +265,12 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration-s", type=float, default=600.0, help="rig time to stream, each time (default 600 s)")
     parser.add_argument("--trace", choices=sorted(TRACE_FORMATS), default=".blf", help="trace format (default .blf)")
-    parser.add_argument("--watch", action="store_true", help="the second stream watched against the model, not traced")
+    parser.add_argument("--watch", action="store_true", help="the second stream watched against the model, not traced; "
+                        "a third watched with the live view drawn")
+    parser.add_argument("--realtime", action="store_true", help="with --watch: the rig paced to the wall clock, as at "
+                        "the real rig (each stream then takes its duration)")
     arguments = parser.parse_args()
     if arguments.watch:
-        main_watched(arguments.duration_s)
+        main_watched(arguments.duration_s, arguments.realtime)
     else:
         main(arguments.duration_s, arguments.trace)

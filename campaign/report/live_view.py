@@ -23,7 +23,6 @@ from functools import lru_cache
 import numpy as np
 from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
 from rich.segment import Segment
-from rich.table import Table
 from rich.text import Text
 from scipy.stats import chi2
 
@@ -42,7 +41,7 @@ STRIP_CYCLES = 30
 STRIP_FULL_RMS = 3.0
 """The root-mean-square whitened feature that fills a strip's two lines."""
 YELLOW_P, RED_P = 0.05, 0.001
-GAUGE_COLUMNS = 24
+STATISTIC_COLUMNS, GAUGE_COLUMNS = 20, 24
 GAUGE_HEADROOM = 1.25
 """A gauge's scale runs to this many times its highest line."""
 EVENT_LINES = 2
@@ -55,17 +54,13 @@ DISPLAY_UNITS = {"Pa": ("bar", 1e-5), "N": ("kN", 1e-3), "m": ("mm", 1e3), "m/s"
 def watch_view(snapshot: WatchSnapshot) -> Drawing:
     """The view of one snapshot (cached: a snapshot changes once a cycle, the view is
     redrawn a few times a second)."""
-    parts: list[Text | Table] = [header(snapshot)]
-    if snapshot.channels:
-        parts.append(channel_rows(snapshot))
-    parts.append(statistics(snapshot))
-    parts.extend(events(snapshot.events))
-    return Drawing(Group(*parts))
+    lines = [header(snapshot), *channel_rows(snapshot), *statistics(snapshot), *events(snapshot.events)]
+    return Drawing(Group(*lines))
 
 
 class Drawing:
-    """A renderable laid out once per width and replayed as its segments: laying out the
-    view's tables costs about 14 ms, replaying it a tenth of that."""
+    """A renderable laid out once per width and replayed as its segments: the view's
+    layout costs a few ms, replaying it a fraction of one."""
 
     def __init__(self, renderable: RenderableType) -> None:
         self.renderable = renderable
@@ -95,23 +90,31 @@ def header(s: WatchSnapshot) -> Text:
     return text
 
 
-def channel_rows(s: WatchSnapshot) -> Table:
-    """Per channel: its name and scale, the last cycle's curves, the strip."""
-    table = Table.grid(padding=(0, 1))
-    table.add_column(width=LABEL_COLUMNS, no_wrap=True)
-    table.add_column(width=PLOT_COLUMNS, no_wrap=True)
-    table.add_column(width=STRIP_CYCLES, no_wrap=True)
+def channel_rows(s: WatchSnapshot) -> list[Text]:
+    """Per channel two lines: its name and scale, the last cycle's curves, the strip."""
     z = s.z[-STRIP_CYCLES:]
+    lines = []
     for k, channel in enumerate(s.channels):
         label, factor, unit = display(channel)
         measured, predicted = s.measured[channel] * factor, s.predicted[channel] * factor
         curves = plot([(measured, MEASURED), (predicted, PREDICTED)], PLOT_COLUMNS, PLOT_ROWS, BOTH)
         lo, hi = min(measured.min(), predicted.min()), max(measured.max(), predicted.max())
         strip = strip_lines(z[:, k, :]) if z.size else [Text(), Text()]
-        scale = Text(f"{lo:.3g}–{hi:.3g} {unit}", "dim", overflow="ellipsis")
-        table.add_row(Text(label, overflow="ellipsis"), curves[0], strip[0])
-        table.add_row(scale, curves[1], strip[1])
-    return table
+        scale = Text(f"{lo:.3g}–{hi:.3g} {unit}", "dim")
+        lines.append(row((Text(label), LABEL_COLUMNS), (curves[0], PLOT_COLUMNS), (strip[0], STRIP_CYCLES)))
+        lines.append(row((scale, LABEL_COLUMNS), (curves[1], PLOT_COLUMNS), (strip[1], STRIP_CYCLES)))
+    return lines
+
+
+def row(*cells: tuple[Text, int]) -> Text:
+    """Cells each cut or padded to its width, one space apart (a table's row, for a tenth
+    of a table's layout time)."""
+    line = Text(no_wrap=True, overflow="ellipsis")
+    for i, (cell, width) in enumerate(cells):
+        cell = cell.copy()
+        cell.truncate(width, overflow="ellipsis", pad=True)
+        line.append_text(cell if i == 0 else Text(" ").append_text(cell))
+    return line
 
 
 def display(channel: str) -> tuple[str, float, str]:
@@ -140,25 +143,23 @@ def _tail_lines(q: int) -> tuple[float, float]:
     return float(chi2.isf(YELLOW_P, q)), float(chi2.isf(RED_P, q))
 
 
-def statistics(s: WatchSnapshot) -> Table | Text:
+def statistics(s: WatchSnapshot) -> list[Text]:
     """The chi-squared, the mechanism CUSUM nearest its stop line, the unexplained CUSUM,
     each against its lines; before the reference is learnt, how far that has come."""
     step = s.step
     if step is None:
-        return Text(f"learning the reference from the first {s.good_cycles} cycles ({s.learnt} so far): "
-                    "no statistics yet", "dim")
+        return [Text(f"learning the reference from the first {s.good_cycles} cycles ({s.learnt} so far): "
+                     "no statistics yet", "dim")]
     mechanisms = [n for n in step.statistics if n not in (CHI_SQUARED, UNEXPLAINED)]
     nearest = max(mechanisms, key=lambda n: step.statistics[n] / step.stop[n])
-    table = Table.grid(padding=(0, 1))
-    table.add_column(width=20, no_wrap=True)
-    table.add_column(width=GAUGE_COLUMNS, no_wrap=True)
-    table.add_column(no_wrap=True)
+    lines = []
     for name, label in ((CHI_SQUARED, "chi² of the cycle"), (nearest, cusum_label(nearest)),
                         (UNEXPLAINED, "CUSUM unexplained")):
         value, warn, stop = step.statistics[name], step.warn[name], step.stop[name]
-        lines = f"warn {warn:.1f}" + (f"  stop {stop:.1f}" if math.isfinite(stop) else "")
-        table.add_row(Text(label, overflow="ellipsis"), gauge(value, warn, stop), Text(f"{value:7.1f}  {lines}"))
-    return table
+        marks = f"{value:7.1f}  warn {warn:.1f}" + (f"  stop {stop:.1f}" if math.isfinite(stop) else "")
+        lines.append(row((Text(label), STATISTIC_COLUMNS), (gauge(value, warn, stop), GAUGE_COLUMNS),
+                         (Text(marks), 80 - STATISTIC_COLUMNS - GAUGE_COLUMNS - 2)))
+    return lines
 
 
 def cusum_label(statistic: str) -> str:
