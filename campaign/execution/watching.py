@@ -32,8 +32,8 @@ from model.watch.detector import Step
 DRAIN_TIMEOUT_S = 30.0
 """How long closing waits for the cycles still queued."""
 CURVE_POINTS = 96
-"""Samples of each channel's last cycle kept for the live view (2 per braille column of 48)."""
-RECENT_CYCLES = 60
+"""Samples of each channel's last cycle kept for the live view (its curves are 56 dots wide)."""
+RECENT_CYCLES = 30
 """Cycles of whitened features kept for the live view's strip."""
 
 
@@ -64,17 +64,12 @@ class WatchSnapshot:
     predicted: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     z: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)), repr=False)
     """(cycles, channels, features per channel): the recent cycles' whitened features."""
-    z_cycles: tuple[int, ...] = ()
     step: Step | None = None
     """The latest statistics and their thresholds (None until the reference is learnt)."""
     events: tuple[Event, ...] = ()
     """Every event so far."""
     skipped: int = 0
     noisy: int = 0
-
-    @property
-    def stopped(self) -> bool:
-        return any(e.action == "stop" for e in self.events)
 
 
 class LiveWatch:
@@ -90,7 +85,7 @@ class LiveWatch:
         self._inbox: queue.Queue[tuple[int, dict[str, np.ndarray]] | None] = queue.Queue()
         self._outbox: queue.Queue[Timed] = queue.Queue()
         self._failure: BaseException | None = None
-        self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=RECENT_CYCLES)
+        self._recent: deque[np.ndarray] = deque(maxlen=RECENT_CYCLES)
         self.snapshot = WatchSnapshot(run_id, settings.good_cycles, 0)
         """The watch after its latest cycle (read from any thread)."""
         self.cpu_s = 0.0
@@ -168,10 +163,9 @@ class LiveWatch:
             measured = {c: judged.prepared.measured[c][pick] for c in channels}
             predicted = {c: judged.predicted[c][pick] for c in channels}
         if step is not None:
-            self._recent.append((step.cycle, step.z.reshape(len(channels), -1)))
+            self._recent.append(step.z.reshape(len(channels), -1))
         return WatchSnapshot(
             last.run_id, last.good_cycles, learnt, k, channels, measured, predicted,
-            z=np.array([z for _, z in self._recent]) if self._recent else last.z,
-            z_cycles=tuple(c for c, _ in self._recent), step=step if step is not None else last.step,
+            z=np.array(self._recent) if self._recent else last.z, step=step if step is not None else last.step,
             events=last.events + (step.events if step is not None else ()),
             skipped=len(watcher.skipped), noisy=len(watcher.noisy))
