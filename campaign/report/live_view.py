@@ -21,7 +21,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
+from rich.console import Console, ConsoleOptions, RenderResult
 from rich.segment import Segment
 from rich.text import Text
 from scipy.stats import chi2
@@ -54,28 +54,28 @@ DISPLAY_UNITS = {"Pa": ("bar", 1e-5), "N": ("kN", 1e-3), "m": ("mm", 1e3), "m/s"
 def watch_view(snapshot: WatchSnapshot) -> Drawing:
     """The view of one snapshot (cached: a snapshot changes once a cycle, the view is
     redrawn a few times a second)."""
-    lines = [header(snapshot), *channel_rows(snapshot), *statistics(snapshot), *events(snapshot.events)]
-    return Drawing(Group(*lines))
+    return Drawing([header(snapshot), *channel_rows(snapshot), *statistics(snapshot), *events(snapshot.events)])
 
 
 class Drawing:
-    """A renderable laid out once per width and replayed as its segments: the view's
-    layout costs a few ms, replaying it a fraction of one."""
+    """Lines of text, each cut to the console's width, turned into segments once per width
+    and replayed: the view is laid out once a cycle and redrawn a few times a second."""
 
-    def __init__(self, renderable: RenderableType) -> None:
-        self.renderable = renderable
-        self._lines: dict[int, list[list[Segment]]] = {}
+    def __init__(self, lines: list[Text]) -> None:
+        self.lines = lines
+        self._segments: dict[int, list[Segment]] = {}
 
     def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
-        lines = self._lines.get(options.max_width)
-        if lines is None:
-            lines = [list(Segment.simplify(line)) for line in console.render_lines(self.renderable, options, pad=False)]
-            self._lines[options.max_width] = lines
-        for line in lines:
-            yield from line
-            yield Segment.line()
-
-
+        segments = self._segments.get(options.max_width)
+        if segments is None:
+            segments = []
+            for line in self.lines:
+                cut = line.copy()
+                cut.truncate(options.max_width, overflow="ellipsis")
+                segments.extend(cut.render(console))
+                segments.append(Segment.line())
+            self._segments[options.max_width] = segments
+        yield from segments
 def header(s: WatchSnapshot) -> Text:
     text = Text.assemble(("watch ", "bold"), (s.run_id, "bold"))
     text.append(f"  cycle {s.cycle}" if s.cycle is not None else "  waiting for the first cycle")
