@@ -151,6 +151,8 @@ class Stream:
     sensor_load: float
     measured_frames: int
     traced_frames: int | None
+    watch_cpu_s: float = 0.0
+    """CPU of the watch's thread (counted in host_cpu_s too)."""
     view_cpu_s: float = 0.0
     """CPU of the live view's drawing (counted in host_cpu_s too)."""
 
@@ -203,6 +205,7 @@ def stream(duration_s: float, folder: Path, name: str, trace_suffix: str | None,
                   gap_events=len(gap_events), frames=frames_after - frames_before,
                   host_cpu_s=sum(seconds for name, seconds in used.items() if is_host(name))
                   + (watch.cpu_s if watch is not None else 0.0) + view_cpu_s,
+                  watch_cpu_s=watch.cpu_s if watch is not None else 0.0,
                   sim_cpu_s=used.get("regen-sim", 0.0), sensor_load=sensor_load, measured_frames=measured_frames,
                   traced_frames=traced, view_cpu_s=view_cpu_s)
 
@@ -233,9 +236,9 @@ def main_watched(duration_s: float, realtime: bool) -> None:
     print("-- the watch's and the view's cost")
     print(f"host CPU per rig second, watched / plain  {(watched.host_cpu_s / watched.rig_s) / (plain.host_cpu_s / plain.rig_s):.2f}")
     print(f"the watch alone: {(watched.host_cpu_s - plain.host_cpu_s * watched.rig_s / plain.rig_s) / watched.rig_s:.1%} "
-          "of a core in real time at 1 Hz")
+          f"of a core in real time at 1 Hz (its thread's own CPU: {watched.watch_cpu_s / watched.rig_s:.1%})")
     print(f"the view's drawing: {viewed.view_cpu_s / viewed.wall_s:.1%} of a core ({viewed.view_cpu_s * 1e3 / (viewed.wall_s * REFRESH_HZ):.1f} ms "
-          f"a frame at {REFRESH_HZ:g} Hz)")
+          f"a frame at {REFRESH_HZ:g} Hz, each cycle's layout included)")
     print("share of a core in real time at 1 Hz (host side; the view per wall second):")
     for label, s in (("plain", plain), ("watched", watched), ("watched + live view", viewed)):
         print(f"  {label:<20} {s.real_time_share:.1%}   lost samples {s.lost}")
