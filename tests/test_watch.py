@@ -66,6 +66,19 @@ def test_a_step_along_a_signature_is_found_soon_named_and_dated(which):
     assert abs(first.onset_cycle - step_at) <= 5
 
 
+def test_a_departure_there_from_the_first_watched_cycle_is_dated_there_not_at_cycle_0():
+    rng, chol, signatures = _synthetic(17)
+    detector = _detector(rng, chol, signatures, Settings(good_cycles=60))
+    first_watched = 60 + int(rng.integers(1, 30))  # the good cycles end; the change is already there
+    size = 3.0 * detector.reference.noise_step[0]
+    events = []
+    for k in range(first_watched, first_watched + 40):
+        events += detector.update(k, chol @ rng.normal(size=D) + 5.0 + size * signatures[0]).events
+        if events:
+            break
+    assert events and events[0].onset_cycle >= first_watched, (first_watched, events[:1])
+
+
 def test_settings_refuse_a_stop_more_often_than_a_warning():
     with pytest.raises(ValueError, match="warn_hours"):
         Settings(warn_hours=2.0, stop_hours=1.0)

@@ -89,7 +89,8 @@ class Detector:
         self.names = (CHI_SQUARED, *(f"cusum+:{n}" for n in names), *(f"cusum-:{n}" for n in names), UNEXPLAINED)
         self._s = np.zeros(2 * len(names))
         self._u = 0.0
-        self._zero_at = np.full(len(self.names), -1)
+        self._zero_at: np.ndarray | None = None
+        """Per statistic, the last cycle it stood at 0 (before the first cycle watched: that cycle - 1)."""
         self._armed = np.ones(len(self.names), dtype=bool)
         self._history: list[tuple[int, np.ndarray, np.ndarray]] = []
         """(cycle, whitened features, standardised features) of every cycle so far."""
@@ -98,6 +99,8 @@ class Detector:
     def update(self, cycle: int, features: np.ndarray) -> Step:
         """Step every statistic by one cycle's features; the events it raises."""
         ref = self.reference
+        if self._zero_at is None:  # a statistic that never falls back to 0 departs from the first cycle watched
+            self._zero_at = np.full(len(self.names), cycle - 1)
         z = ref.whitening(features)
         self._history.append((cycle, z, (features - ref.whitening.mean) / ref.whitening.scale))
         self._s = cusum_step(self._s, ref.projection.directional(z), ref.k)
@@ -123,6 +126,7 @@ class Detector:
 
     def _event(self, action: str, cycle: int, values: np.ndarray, thresholds: np.ndarray) -> Event:
         j = int(np.argmax(values / thresholds))
+        assert self._zero_at is not None  # an event comes from update, which sets it
         onset = int(self._zero_at[j]) + 1
         ranking = self.ranking(onset)
         top = ranking[0]
