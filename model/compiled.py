@@ -18,9 +18,9 @@ from those). An edit elsewhere in model/ (the fits, identification, the watch) l
 the cache as it is, so a long job's worker processes do not recompile under it.
 """
 
-import ast
 import hashlib
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -38,18 +38,24 @@ def _package(name: str, path: Path) -> str:
     return name if path.name == "__init__.py" else name.rpartition(".")[0]
 
 
-def _imported_modules(package: str, tree: ast.Module, known: set[str]) -> set[str]:
+_FROM_IMPORT = re.compile(r"^[ \t]*from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#]*)", re.M)
+_IMPORT = re.compile(r"^[ \t]*import[ \t]+([\w., \t]+)", re.M)
+
+
+def _imported_modules(package: str, source: str, known: set[str]) -> set[str]:
     """The modules among known that a module's import statements name (relative ones read
-    from its package)."""
+    from its package). Read by pattern, not parsed: a line in a docstring that reads like an
+    import adds a file to the digest, which only costs a recompile."""
     named: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom):
-            base = package.split(".")[: len(package.split(".")) - node.level + 1] if node.level else []
-            module = ".".join([*base, *([node.module] if node.module else [])])
-            named.add(module)
-            named.update(f"{module}.{alias.name}" for alias in node.names)
-        elif isinstance(node, ast.Import):
-            named.update(alias.name for alias in node.names)
+    for module, names in _FROM_IMPORT.findall(source):
+        level = len(module) - len(module.lstrip("."))
+        parts = package.split(".")
+        base = ".".join([*parts[: len(parts) - level + 1], module.lstrip(".")] if level else [module]).strip(".")
+        named.add(base)
+        named.update(f"{base}.{name.split()[0]}" for name in names.strip("()").replace("\n", " ").split(",")
+                     if name.strip())
+    for modules in _IMPORT.findall(source):
+        named.update(name.split()[0] for name in modules.split(",") if name.strip())
     return named & known
 
 
@@ -57,8 +63,7 @@ def compiled_sources(root: Path) -> list[Path]:
     """The files whose contents compiled code depends on: the modules importing this one,
     and every module under root that they import, directly or not."""
     paths = {_module_name(root, p): p for p in root.rglob("*.py") if "__pycache__" not in p.parts}
-    imports = {name: _imported_modules(_package(name, p), ast.parse(p.read_bytes()), set(paths))
-               for name, p in paths.items()}
+    imports = {name: _imported_modules(_package(name, p), p.read_text(), set(paths)) for name, p in paths.items()}
     this = _module_name(root, root / Path(__file__).name)
     pending = [name for name, named in imports.items() if this in named or name == this]
     reached: set[str] = set()
