@@ -11,43 +11,14 @@ import numpy as np
 import pytest
 
 from daq.runfile import RunFile
-
-CAMPAIGN = """\
-name = "watched"
-description = "one sine run watched against the model"
-sample_rate_hz = 1000
-settle_s = {settle_s}
-record_s = {record_s}
-manual_step_s = 60
-
-[bus]
-interface = "virtual"
-channel = "regen-watch-{tag}"
-
-[simulated_rig]
-noise_counts = 3.0
-seed = 5
-variant = "random"
-
-[watch]
-good_cycles = 40
-warn_hours = {warn_hours}
-stop_hours = {stop_hours}
-
-[[blocks]]
-name = "sine"
-kind = "sweep"
-excitations = [{{ frequency_hz = 1.0, amplitude_m = 0.025 }}]
-load_ohm = [20]
-accumulator_l = [0.32]
-"""
+from tests.watch_rig import watched_campaign
 
 
 def _campaign(tmp_path, tag: str, record_s: float, warn_hours: float, stop_hours: float, settle_s: float = 3.0):
     """The one-run campaign file."""
     path = tmp_path / f"{tag}.toml"
-    path.write_text(CAMPAIGN.format(record_s=record_s, tag=tag, warn_hours=warn_hours, stop_hours=stop_hours,
-                                    settle_s=settle_s))
+    path.write_text(watched_campaign("watch", tag, record_s, good_cycles=40, settle_s=settle_s,
+                                     warn_hours=warn_hours, stop_hours=stop_hours))
     return path
 
 

@@ -23,6 +23,7 @@ from campaign.report.braille import plot
 from campaign.report.live_view import EVENT_LINES, gauge, strip_lines, watch_view
 from daq.runfile import RunFile
 from tests.cli import REGEN, ROOT
+from tests.watch_rig import watched_campaign
 
 GOOD = 30
 RATE_HZ = 1000.0
@@ -111,40 +112,11 @@ def test_braille_curves_share_a_scale_and_colour_where_they_overlap():
     assert {str(s.style) for s in apart[0].spans} == {"cyan"} and {str(s.style) for s in apart[1].spans} == {"yellow"}
 
 
-CAMPAIGN = """\
-name = "viewed"
-description = "one sine run watched against the model"
-sample_rate_hz = 1000
-settle_s = 3
-record_s = 20
-manual_step_s = 60
-
-[bus]
-interface = "virtual"
-channel = "regen-view-{tag}"
-
-[simulated_rig]
-noise_counts = 3.0
-seed = 5
-variant = "random"
-
-[watch]
-good_cycles = 16
-
-[[blocks]]
-name = "sine"
-kind = "sweep"
-excitations = [{{ frequency_hz = 1.0, amplitude_m = 0.025 }}]
-load_ohm = [20]
-accumulator_l = [0.32]
-"""
-
-
 def _recorded(tmp_path, tag: str, *flags: str, terminal: bool) -> tuple[str, RunFile]:
     """`regen run` of the one-run campaign with flags, its output into a pipe or into an
     80 x 24 pseudo-terminal; the output (escape sequences left out) and the run file."""
     spec, archive = tmp_path / f"{tag}.toml", tmp_path / tag
-    spec.write_text(CAMPAIGN.format(tag=tag))
+    spec.write_text(watched_campaign("view", tag, record_s=20, good_cycles=16))
     args = [*REGEN, "run", str(spec), "--out", str(archive), "--yes", *flags]
     env = {**os.environ, "PYTHONPATH": str(ROOT), "TERM": "xterm-256color", "COLUMNS": "80", "LINES": "24"}
     if terminal:

@@ -131,3 +131,39 @@ def _measured(spec: Recording, t: np.ndarray, true: dict[str, np.ndarray]) -> di
                 extra = measure(c, t, gained, rng, 0.0) - gained
                 out[c] = np.where(inside, out[c] + (b.factor - 1.0) * extra, out[c])
     return out
+
+
+def watched_campaign(name: str, tag: str, record_s: float, good_cycles: int, settle_s: float = 3.0,
+                     warn_hours: float | None = None, stop_hours: float | None = None) -> str:
+    """A campaign file of one 1 Hz sine run on the simulated rig over python-can's virtual
+    bus (channel regen-NAME-TAG), watched after good_cycles; the [watch] table's defaults
+    unless warn_hours / stop_hours are given."""
+    hours = "".join(f"{key} = {value}\n" for key, value in (("warn_hours", warn_hours), ("stop_hours", stop_hours))
+                    if value is not None)
+    return f"""\
+name = "{name}"
+description = "one sine run watched against the model"
+sample_rate_hz = 1000
+settle_s = {settle_s}
+record_s = {record_s}
+manual_step_s = 60
+
+[bus]
+interface = "virtual"
+channel = "regen-{name}-{tag}"
+
+[simulated_rig]
+noise_counts = 3.0
+seed = 5
+variant = "random"
+
+[watch]
+good_cycles = {good_cycles}
+{hours}
+[[blocks]]
+name = "sine"
+kind = "sweep"
+excitations = [{{ frequency_hz = 1.0, amplitude_m = 0.025 }}]
+load_ohm = [20]
+accumulator_l = [0.32]
+"""
