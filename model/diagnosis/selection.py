@@ -32,8 +32,6 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
@@ -145,8 +143,7 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutc
     set's build readings, then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS``
     that cost least with that fit's other values (each corner evaluated, not fitted: 16
     evaluations cost less than one fit), each fit holding its corner's build readings; the
-    one with the lowest held-out error wins (``held_out_error``: issue 21, readings chosen on
-    evidence that generalises). A fit does not leave the valley of the readings it starts in
+    lowest training cost wins. A fit does not leave the valley of the readings it starts in
     (model/mechanisms.py's ``OPEN_READINGS``), and every candidate starts from the reference
     and holds its build readings, so a reference left in the wrong valley hands every
     candidate an error it can absorb."""
@@ -158,17 +155,7 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutc
     ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
     refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED,
                                         jacobian=inputs.jacobian, priors=inputs.priors) for _, c in ranked])
-    return min([first, *refits], key=lambda o: held_out_error(inputs.held_out, o.predictions))
-
-
-def held_out_error(runs: Sequence[PreparedRun], predictions: Mapping[str, Mapping[str, np.ndarray]]) -> float:
-    """The weighted held-out error, the sum over runs and channels of NRMSE^2: what the
-    reference's build readings are chosen on. On the training cost a misspecified corner can
-    win by moving a well-determined value (k_T, R_in to a bound) that the held-out conditions
-    then show; the comparisons later use these runs too, which makes a candidate's gain over
-    this reference, if anything, smaller."""
-    return sum(run.weight(c) * float(np.sum((run.measured[c] - predictions[run.run_id][c]) ** 2))
-               for run in runs for c in run.channels)
+    return min([first, *refits], key=lambda o: o.training_cost)
 
 
 def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[FitOutcome],
