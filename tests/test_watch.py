@@ -79,6 +79,19 @@ def test_a_departure_there_from_the_first_watched_cycle_is_dated_there_not_at_cy
     assert events and events[0].onset_cycle >= first_watched, (first_watched, events[:1])
 
 
+def test_good_cycles_still_settling_are_left_out_of_the_reference():
+    rng, chol, signatures = _synthetic(23)
+    settings = Settings(good_cycles=60)
+    good = (chol @ rng.normal(size=(D, settings.good_cycles))).T + 5.0
+    settling = int(rng.integers(1, 4))  # the first cycles of a run from rest, far out
+    transient = good.copy()
+    transient[:settling] += rng.uniform(20.0, 100.0) * np.abs(chol).sum(axis=1)
+    steady = reference_of(good, signatures, DIRECTIONS, CHANNELS, {c: 1.0 for c in CHANNELS}, 1.0, settings)
+    started = reference_of(transient, signatures, DIRECTIONS, CHANNELS, {c: 1.0 for c in CHANNELS}, 1.0, settings)
+    assert steady.settling == () and started.settling == tuple(range(settling))
+    assert 0.5 < started.warn.chi_squared / steady.warn.chi_squared < 2.0
+
+
 def test_settings_refuse_a_stop_more_often_than_a_warning():
     with pytest.raises(ValueError, match="warn_hours"):
         Settings(warn_hours=2.0, stop_hours=1.0)

@@ -23,6 +23,15 @@ from model.watch.thresholds import Thresholds, calibrate
 from model.watch.whitening import Whitening, left_out, whitening
 
 NOISY_FACTOR = 2.0
+TRANSIENT_Z = 8.0
+"""A good cycle with a feature this many robust standard deviations (1.4826 x the median
+absolute deviation) from the good cycles' median is left out of the reference. The first
+cycles of a run started from rest are still settling (helper-7's CAN-path run, seed 5:
+cycle 0 at 113 and cycle 1 at 32 robust deviations, the others under 5); taken as good,
+cycle 0's left-out chi-squared of 3522 made the moment-matched chi-squared threshold
+20055 against a median of 7 on the watched cycles, so the chi-squared could never warn,
+and the transient widened the covariance every CUSUM is whitened by. For normal noise a
+deviation of 8 in any of 40 features of 60 cycles has a chance near 1e-12."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,8 @@ class Reference:
     k_unexplained: float
     noise_std: dict[str, float] = field(repr=False)
     """Each channel's sample noise, the median over the good cycles (model/comparison/noise.py)."""
+    settling: tuple[int, ...] = ()
+    """The good cycles (their index among them) left out as still settling (``settled``)."""
 
     def noisy(self, cycle: Cycle) -> tuple[str, ...]:
         """The channels whose sample noise in this cycle is over NOISY_FACTOR times the good
@@ -81,10 +92,23 @@ def reference(params: ParameterSet, good: Sequence[Cycle], frequency_hz: float, 
     return reference_of(np.array([c.features for c in good]), raw, DIRECTIONS, channels, noise, frequency_hz, settings)
 
 
+def settled(matrix: np.ndarray) -> np.ndarray:
+    """Which good cycles' features (n, d) all lie within ``TRANSIENT_Z`` robust standard
+    deviations of the good cycles' median (a feature with no spread among them is not read)."""
+    median = np.median(matrix, axis=0)
+    spread = 1.4826 * np.median(np.abs(matrix - median), axis=0)
+    read = spread > 0
+    deviation = np.abs(matrix[:, read] - median[read]) / spread[read]
+    return np.all(deviation <= TRANSIENT_Z, axis=1)
+
+
 def reference_of(matrix: np.ndarray, raw: np.ndarray, directions: Sequence[Direction], channels: tuple[str, ...],
                  noise_std: dict[str, float], frequency_hz: float, settings: Settings) -> Reference:
     """The reference from good cycles' features (n, d) and the directions' signatures (m, d)
-    per unit step; a direction whose signature is zero (a channel not recorded) is left out."""
+    per unit step; a direction whose signature is zero (a channel not recorded) is left out,
+    and so is a good cycle that is still settling (``settled``)."""
+    steady = settled(matrix)
+    matrix = matrix[steady]
     white = whitening(matrix)
     whitened = np.array([white.direction(s) for s in raw])
     lengths = np.linalg.norm(whitened, axis=1)
@@ -101,4 +125,5 @@ def reference_of(matrix: np.ndarray, raw: np.ndarray, directions: Sequence[Direc
                             settings.cycles(settings.stop_hours, frequency_hz)), settings.seed)
     steps = np.array([abs(d.step) for d in kept])
     return Reference(channels, feature_names(channels), white, kept, raw[keep], proj,
-                     steps * proj.spread / lengths[keep], warn, stop, settings.k, k_unexplained, noise_std)
+                     steps * proj.spread / lengths[keep], warn, stop, settings.k, k_unexplained, noise_std,
+                     tuple(int(i) for i in np.flatnonzero(~steady)))

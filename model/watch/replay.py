@@ -44,6 +44,7 @@ class RunWatch:
         return {
             "events": [e.to_json() for e in self.events],
             "cycles_watched": len(self.steps), "good_cycles": self.good_cycles,
+            "good_cycles_settling": list(ref.settling),
             "cycles_skipped": list(self.skipped),
             "cycles_noisy": {str(k): list(v) for k, v in self.noisy.items()},
             "stopped": self.stopped,
