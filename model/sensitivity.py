@@ -26,7 +26,7 @@ A parameter that moves a constant outside system.SENSITIVE has no analytic slope
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +58,11 @@ class Perturbed:
     """The offset of the set ``low`` was built from (<= 0)."""
     high: Constants
     low: Constants
+
+    @property
+    def side(self) -> tuple[float, Constants]:
+        """The one-sided difference's offset and constants: up, unless a bound left it none."""
+        return (self.up, self.high) if self.up != 0.0 else (self.down, self.low)
 
 
 def perturbed(params: ParameterSet, names: Sequence[str], scales: Sequence[float], accumulator_l: float,
@@ -104,6 +109,27 @@ def constant_slopes(moves: Sequence[Perturbed]) -> np.ndarray:
     return out
 
 
+def has_slopes(params: ParameterSet, name: str, scale: float, accumulator_l: float, load_ohm: float | None) -> bool:
+    """Whether a parameter moves only constants with analytic slopes in a run's conditions
+    (else a caller takes it by differences of whole simulations)."""
+    try:
+        constant_slopes(perturbed(params, [name], [scale], accumulator_l, load_ohm))
+    except NotDifferentiable:
+        return False
+    return True
+
+
+def start_slopes(params: ParameterSet, moves: Sequence[Perturbed], y0: np.ndarray,
+                 start: Callable[[ParameterSet], np.ndarray]) -> np.ndarray:
+    """d(start state)/d(parameter), (N_STATES, P): a one-sided difference of start (the
+    state a run starts in, for a parameter set) along each move's step."""
+    s0 = np.zeros((y0.size, len(moves)))
+    for k, m in enumerate(moves):
+        offset, _ = m.side
+        s0[:, k] = (start(moved(params, m.name, offset)) - y0) / offset
+    return s0
+
+
 def channel_sensitivities(states: np.ndarray, state_slopes: np.ndarray, xs: np.ndarray, vs: np.ndarray,
                           c: Constants, moves: Sequence[Perturbed],
                           channels: Sequence[str]) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
@@ -116,7 +142,7 @@ def channel_sensitivities(states: np.ndarray, state_slopes: np.ndarray, xs: np.n
     slopes: dict[str, dict[str, np.ndarray]] = {}
     with np.errstate(all="ignore"):  # a diverged simulation's samples: the fit gives them no slope
         for k, m in enumerate(moves):
-            offset, constants = (m.up, m.high) if m.up != 0.0 else (m.down, m.low)
+            offset, constants = m.side
             moved_channels = derived_channels(states + offset * state_slopes[k], xs, vs, constants, channels)
             slopes[m.name] = {name: (moved_channels[name] - base[name]) / offset for name in channels}
     return base, slopes

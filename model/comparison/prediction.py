@@ -64,14 +64,10 @@ def _start_slopes(params: ParameterSet, run: PreparedRun, moves: Sequence[sensit
                   y0: np.ndarray) -> np.ndarray:
     """d(start state)/d(parameter), (N_STATES, P): zero where every state is measured; where
     one is not, the rest state's slope (its return pressure), by a difference of the start."""
-    s0 = np.zeros((N_STATES, len(moves)))
     measured = {channel for _, channel in PRESSURE_STATES} | {"speed_rad_s"}
     if measured <= set(run.initial) and ("current_a" in run.initial or run.load_ohm is None):
-        return s0
-    for k, m in enumerate(moves):
-        offset = m.up if m.up != 0.0 else m.down
-        s0[:, k] = (_simulator(sensitivity.moved(params, m.name, offset), run, run.drive, True).y - y0) / offset
-    return s0
+        return np.zeros((N_STATES, len(moves)))
+    return sensitivity.start_slopes(params, moves, y0, lambda moved: _simulator(moved, run, run.drive, True).y)
 
 
 def _settled(params: ParameterSet, run: PreparedRun) -> dict[str, np.ndarray]:

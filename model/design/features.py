@@ -28,7 +28,6 @@ from model.comparison.prediction import RTOL
 from model.design.candidates import CandidateRun, experiment
 from model.parameters import ParameterSet
 from model.solver import simulator_for
-from model.system import N_STATES
 
 PHASE_BINS = 20
 """Phase bins of one excitation cycle (the diagnosis's cycle residual uses ten; twenty keep
@@ -89,7 +88,9 @@ def predict_features(rival: Rival, run: CandidateRun, channels: Sequence[str]) -
     model_channels = [c for c in channels if c != TANK]
     if names:
         moves = sensitivity.perturbed(params, names, _scales(params, rival, names), exp.accumulator_l, exp.load_ohm)
-        s0 = _rest_slopes(params, exp, moves, sim.y, (float(x[0]), float(v[0]), float(a[0])))
+        start = (float(x[0]), float(v[0]), float(a[0]))
+        s0 = sensitivity.start_slopes(params, moves, sim.y, lambda moved: simulator_for(moved, exp, RATE_HZ, RTOL,
+                                                                                       start).y)
         states, slopes = sim.run_with_sensitivities(x, v, a, sensitivity.constant_slopes(moves), s0)
         series, slope = sensitivity.channel_sensitivities(states, slopes, x, v, sim.constants, moves, model_channels)
     else:
@@ -104,30 +105,13 @@ def _differentiable(params: ParameterSet, rival: Rival, accumulator_l: float,
                     load_ohm: float | None) -> tuple[list[str], tuple[str, ...]]:
     """The rival's uncertain values the sensitivities can carry, and those they cannot."""
     names = [n for n, s in rival.std.items() if s > 0 and n in params]
-    ok, left = [], []
-    for name, move in zip(names, sensitivity.perturbed(params, names, _scales(params, rival, names),
-                                                        accumulator_l, load_ohm)):
-        try:
-            sensitivity.constant_slopes([move])
-            ok.append(name)
-        except sensitivity.NotDifferentiable:
-            left.append(name)
-    return ok, tuple(left)
+    ok = [n for n, scale in zip(names, _scales(params, rival, names))
+          if sensitivity.has_slopes(params, n, scale, accumulator_l, load_ohm)]
+    return ok, tuple(n for n in names if n not in ok)
 
 
 def _scales(params: ParameterSet, rival: Rival, names: Sequence[str]) -> list[float]:
     return [max(abs(params[n]), rival.std[n]) for n in names]
-
-
-def _rest_slopes(params: ParameterSet, exp, moves: Sequence[sensitivity.Perturbed], y0: np.ndarray,
-                 initial_input: tuple[float, float, float]) -> np.ndarray:
-    """d(rest state)/d(parameter), (N_STATES, P), by a difference of the start."""
-    s0 = np.zeros((N_STATES, len(moves)))
-    for k, m in enumerate(moves):
-        offset = m.up if m.up != 0.0 else m.down
-        moved = simulator_for(sensitivity.moved(params, m.name, offset), exp, RATE_HZ, RTOL, initial_input)
-        s0[:, k] = (moved.y - y0) / offset
-    return s0
 
 
 def _binned(run: CandidateRun, t: np.ndarray, series: Mapping[str, np.ndarray],

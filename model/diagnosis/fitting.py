@@ -63,7 +63,7 @@ from model.mechanisms import (
     skew_name,
 )
 from model.parameters import ParameterSet
-from model.sensitivity import NotDifferentiable, constant_slopes, perturbed
+from model.sensitivity import has_slopes
 
 DIFF_STEP = 0.05
 TOLERANCE = 1e-4
@@ -411,16 +411,9 @@ def _each_run(fn: Callable[[PreparedRun], T], runs: tuple[PreparedRun, ...]) -> 
 def _with_sensitivities(nominal: ParameterSet, free: list[MechanismParameter],
                         runs: tuple[PreparedRun, ...]) -> dict[str, float]:
     """{name: scale} of the free model parameters with analytic slopes in every run's
-    conditions (the others raise NotDifferentiable and are differenced)."""
-    out = {}
-    for p in free:
-        try:
-            for run in runs:
-                constant_slopes(perturbed(nominal, [p.name], [p.scale], run.accumulator_l, run.load_ohm))
-        except NotDifferentiable:
-            continue
-        out[p.name] = p.scale
-    return out
+    conditions (the others are differenced)."""
+    return {p.name: p.scale for p in free
+            if all(has_slopes(nominal, p.name, p.scale, run.accumulator_l, run.load_ohm) for run in runs)}
 
 
 def _compared(grid: dict[str, np.ndarray], run: PreparedRun) -> dict[str, np.ndarray]:
