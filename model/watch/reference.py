@@ -27,11 +27,12 @@ TRANSIENT_Z = 8.0
 """A good cycle with a feature this many robust standard deviations (1.4826 x the median
 absolute deviation) from the good cycles' median is left out of the reference. The first
 cycles of a run started from rest are still settling (helper-7's CAN-path run, seed 5:
-cycle 0 at 113 and cycle 1 at 32 robust deviations, the others under 5); taken as good,
+cycle 0 at 76 and cycle 1 at 22 robust standard deviations, the others at most 3.7); taken as good,
 cycle 0's left-out chi-squared of 3522 made the moment-matched chi-squared threshold
 20055 against a median of 7 on the watched cycles, so the chi-squared could never warn,
 and the transient widened the covariance every CUSUM is whitened by. For normal noise a
-deviation of 8 in any of 40 features of 60 cycles has a chance near 1e-12."""
+deviation of 8 in any of 40 features of 60 cycles has a chance of 2.9e-12
+(1 - (1 - 2 Q(8))^2400)."""
 
 
 @dataclass(frozen=True)
