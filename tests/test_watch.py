@@ -67,16 +67,19 @@ def test_a_step_along_a_signature_is_found_soon_named_and_dated(which):
 
 
 def test_a_departure_there_from_the_first_watched_cycle_is_dated_there_not_at_cycle_0():
+    """A CUSUM that grows from the first cycle watched on (the change already there, no noise
+    to bring it back to 0) dates its onset at that cycle, not inside the good cycles."""
     rng, chol, signatures = _synthetic(17)
     detector = _detector(rng, chol, signatures, Settings(good_cycles=60))
-    first_watched = 60 + int(rng.integers(1, 30))  # the good cycles end; the change is already there
-    size = 3.0 * detector.reference.noise_step[0]
+    first_watched = 60 + int(rng.integers(1, 30))
+    departed = detector.reference.whitening.mean + 2.0 * detector.reference.noise_step[0] * signatures[0]
     events = []
     for k in range(first_watched, first_watched + 40):
-        events += detector.update(k, chol @ rng.normal(size=D) + 5.0 + size * signatures[0]).events
+        events += detector.update(k, departed).events
         if events:
             break
-    assert events and events[0].onset_cycle >= first_watched, (first_watched, events[:1])
+    assert events and events[0].statistic.startswith("cusum"), events[:1]
+    assert events[0].onset_cycle == first_watched, (first_watched, events[0])
 
 
 def test_good_cycles_still_settling_are_left_out_of_the_reference():
