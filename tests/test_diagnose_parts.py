@@ -307,3 +307,22 @@ def test_a_prior_holds_an_identified_value_within_its_interval_where_the_traject
     mean, std = priors["k_v"]
     assert abs(alone.extension.values["k_v"] - mean) > 3 * std
     assert abs(held.extension.values["k_v"] - mean) < 1.96 * std
+
+
+def test_a_starts_linear_floor_is_the_bounded_least_squares_of_its_slopes():
+    """The screen's floor (fitting._linear_floor, from the n x n factor of [J f]) equals the
+    bounded linear least squares on all the rows, with a bound active and one not."""
+    from scipy.optimize import lsq_linear
+
+    from model.diagnosis.fitting import _linear_floor
+
+    rng = np.random.default_rng(20)
+    jac = rng.normal(size=(5000, 4)) * np.array([1.0, 0.3, 2.0, 1e-3])
+    u = np.array([0.5, 1.0, 0.2, 0.0])
+    f = jac @ np.array([0.4, -2.0, 0.1, 3.0]) + 0.01 * rng.normal(size=5000)
+    lower, upper = np.array([-1.0, -1.0, -1.0, -1.0]), np.array([1.0, 2.0, 1.0, 1.0])
+    direct = lsq_linear(jac, -f, bounds=(lower - u, upper - u), method="bvls")
+    assert np.any(np.isclose(direct.x, (lower - u)) | np.isclose(direct.x, (upper - u)))  # a bound holds it
+    assert _linear_floor(f, jac, u, lower, upper) == pytest.approx(2.0 * direct.cost, rel=1e-9)
+    unbounded = np.linalg.lstsq(jac, -f, rcond=None)[0]
+    assert _linear_floor(f, jac, u, lower, upper) > float(np.sum((f + jac @ unbounded) ** 2))

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
-from scipy.optimize import OptimizeResult, least_squares
+from scipy.optimize import OptimizeResult, least_squares, lsq_linear
 
 from model.comparison.grid import PreparedRun, at_samples
 from model.comparison.prediction import predict, predict_with_sensitivities
@@ -193,10 +193,14 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
                      priors: _Priors) -> OptimizeResult:
     """The least-squares fit from the given values (else the initial ones), and from each of
     the other ``starts`` of a parameter not given (one parameter moved at a time, with the
-    calibrated values it ``carries``), each run
-    for ``SCREEN_EVALUATIONS``; the best is carried on to convergence. A start is fitted, not
-    only evaluated: a cause a calibrated value has absorbed (a rectifier drop in k_V and
-    R_in) costs more at its true value until the calibrated values move back with it."""
+    calibrated values it ``carries``); the best is carried on to convergence. The given
+    values are screened for ``SCREEN_EVALUATIONS``. Another start is judged by where its
+    slopes lead, not only by its cost: a cause a calibrated value has absorbed (a rectifier
+    drop in k_V and R_in) costs more at its true value until the calibrated values move back
+    with it. One evaluation with the slopes gives the floor of its linearised valley
+    (``_linear_floor``); only a start whose floor lies below the given values' screened
+    cost is screened like them, so a valley that cannot win costs one evaluation, not
+    three (in the bench's round 1 no such start won, at 3x-5000x the cost)."""
     lower = np.array([p.lower / p.scale for p in free])
     upper = np.array([p.upper / p.scale for p in free])
 
@@ -228,13 +232,30 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
             starts.append(u)
     if len(starts) == 1:
         return run(base, MAX_EVALUATIONS)
-    screened = [run(u, SCREEN_EVALUATIONS) for u in starts]
+    screened = [run(base, SCREEN_EVALUATIONS)]
+    linearised = 0
+    for u in starts[1:]:
+        model.start_run()
+        linearised += 1
+        if 0.5 * _linear_floor(residuals(u), jacobian(u), u, lower, upper) < screened[0].cost:
+            screened.append(run(u, SCREEN_EVALUATIONS))  # its first point is the one just evaluated
     best = min(screened, key=lambda r: r.cost)
     if best.status != 0:  # converged within the screening budget
         return best
     final = run(best.x, MAX_EVALUATIONS)
-    final.nfev += sum(r.nfev for r in screened)
+    final.nfev += sum(r.nfev for r in screened) + linearised
     return final
+
+
+def _linear_floor(f: np.ndarray, jac: np.ndarray, u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """min ||f + J d||^2 over lower <= u + d <= upper: the cost the residuals' Gauss-Newton
+    model at u reaches inside the bounds, the floor of the valley a start lies in as far as
+    its slopes there tell. From the triangular factor of [J f] (Q^T of the 500k rows taken
+    once, so the bounded problem is n x n)."""
+    n = u.size
+    r = np.linalg.qr(np.column_stack([jac, f]), mode="r")
+    step = lsq_linear(r[:n, :n], -r[:n, n], bounds=(lower - u, upper - u), method="bvls")
+    return float(2.0 * step.cost + r[n, n] ** 2)
 
 
 def _inside(value: float, p: MechanismParameter) -> float:
