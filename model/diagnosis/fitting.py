@@ -51,6 +51,7 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
+from scipy.linalg import qr
 from scipy.optimize import OptimizeResult, least_squares, lsq_linear
 
 from model.comparison.grid import PreparedRun, at_samples
@@ -253,7 +254,7 @@ def _linear_floor(f: np.ndarray, jac: np.ndarray, u: np.ndarray, lower: np.ndarr
     its slopes there tell. From the triangular factor of [J f] (Q^T of the 500k rows taken
     once, so the bounded problem is n x n)."""
     n = u.size
-    r = np.linalg.qr(np.column_stack([jac, f]), mode="r")
+    r, = qr(np.column_stack([jac, f]), mode="r", check_finite=False)
     step = lsq_linear(r[:n, :n], -r[:n, n], bounds=(lower - u, upper - u), method="bvls")
     return float(2.0 * step.cost + r[n, n] ** 2)
 
