@@ -51,7 +51,6 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
-from scipy.linalg import qr
 from scipy.optimize import OptimizeResult, least_squares, lsq_linear
 
 from model.comparison.grid import PreparedRun, at_samples
@@ -251,10 +250,10 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
 def _linear_floor(f: np.ndarray, jac: np.ndarray, u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
     """min ||f + J d||^2 over lower <= u + d <= upper: the cost the residuals' Gauss-Newton
     model at u reaches inside the bounds, the floor of the valley a start lies in as far as
-    its slopes there tell. From the triangular factor of [J f] (Q^T of the 500k rows taken
-    once, so the bounded problem is n x n)."""
+    its slopes there tell. From the triangular factor R of [J f]: ||f + J d||^2 =
+    ||R_JJ d + R_Jf||^2 + R_ff^2, so the bounded problem is n x n, not 500k rows."""
     n = u.size
-    r, = qr(np.column_stack([jac, f]), mode="r", check_finite=False)
+    r = np.asarray(np.linalg.qr(np.column_stack([jac, f]), mode="r"))
     step = lsq_linear(r[:n, :n], -r[:n, n], bounds=(lower - u, upper - u), method="bvls")
     return float(2.0 * step.cost + r[n, n] ** 2)
 
