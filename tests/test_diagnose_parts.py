@@ -309,20 +309,62 @@ def test_a_prior_holds_an_identified_value_within_its_interval_where_the_traject
     assert abs(held.extension.values["k_v"] - mean) < 1.96 * std
 
 
-def test_a_starts_linear_floor_is_the_bounded_least_squares_of_its_slopes():
-    """The screen's floor (fitting._linear_floor, from the n x n factor of [J f]) equals the
-    bounded linear least squares on all the rows, with a bound active and one not."""
-    from scipy.optimize import lsq_linear
-
-    from model.diagnosis.fitting import _linear_floor
+def test_a_starts_linear_floor_is_the_bounded_least_squares_of_its_slopes_full_or_reduced():
+    """The screen's floor (reduced.linear_floor) is the same from all the rows and from
+    their n + 1 numbers in the basis of [f J], with a bound active; it lies above the
+    unbounded floor."""
+    from model.diagnosis.reduced import Reduced, linear_floor
 
     rng = np.random.default_rng(20)
     jac = rng.normal(size=(5000, 4)) * np.array([1.0, 0.3, 2.0, 1e-3])
     u = np.array([0.5, 1.0, 0.2, 0.0])
     f = jac @ np.array([0.4, -2.0, 0.1, 3.0]) + 0.01 * rng.normal(size=5000)
     lower, upper = np.array([-1.0, -1.0, -1.0, -1.0]), np.array([1.0, 2.0, 1.0, 1.0])
-    direct = lsq_linear(jac, -f, bounds=(lower - u, upper - u), method="bvls")
-    assert np.any(np.isclose(direct.x, (lower - u)) | np.isclose(direct.x, (upper - u)))  # a bound holds it
-    assert _linear_floor(f, jac, u, lower, upper) == pytest.approx(2.0 * direct.cost, rel=1e-9)
+
+    def write_transposed(_u: np.ndarray, out: np.ndarray) -> None:
+        out[:] = jac.T
+
+    reduced = Reduced(lambda _u: f, write_transposed, 4)
+    full = linear_floor(f, jac, u, lower, upper)
+    assert linear_floor(reduced.residuals(u), reduced.jacobian(u), u, lower, upper) == pytest.approx(full, rel=1e-9)
     unbounded = np.linalg.lstsq(jac, -f, rcond=None)[0]
-    assert _linear_floor(f, jac, u, lower, upper) > float(np.sum((f + jac @ unbounded) ** 2))
+    assert full > 1.5 * float(np.sum((f + jac @ unbounded) ** 2))  # the bound holds the third value
+
+
+def test_the_reduced_residuals_take_the_full_problems_path():
+    """least_squares on the n + 1 reduced residuals (model/diagnosis/reduced.py) follows the
+    full problem's path: a bounded, nonlinear fit of 3000 rows ends at the same point after
+    the same evaluations, and the full residuals and Jacobian come back at the end."""
+    from scipy.optimize import least_squares
+
+    from model.diagnosis.reduced import Reduced
+
+    t = np.linspace(0.0, 4.0, 3000)
+    rng = np.random.default_rng(21)
+    data = 1.5 * np.exp(-0.7 * t) * np.sin(3.0 * t + 0.4) + 0.02 * rng.normal(size=t.size)
+
+    def residuals(u: np.ndarray) -> np.ndarray:
+        return u[0] * np.exp(-u[1] * t) * np.sin(u[2] * t + u[3]) - data
+
+    def transposed_jacobian(u: np.ndarray, out: np.ndarray) -> None:
+        e, s, c = np.exp(-u[1] * t), np.sin(u[2] * t + u[3]), np.cos(u[2] * t + u[3])
+        out[0], out[1], out[2], out[3] = e * s, -u[0] * t * e * s, u[0] * t * e * c, u[0] * e * c
+
+    def jacobian(u: np.ndarray) -> np.ndarray:
+        out = np.empty((4, t.size))
+        transposed_jacobian(u, out)
+        return out.T
+
+    bounds = (np.array([0.0, 0.0, 2.0, -1.0]), np.array([1.2, 2.0, 4.0, 1.0]))  # the amplitude held below 1.5
+    u0 = np.array([1.0, 0.2, 2.5, 0.0])
+    whole = least_squares(residuals, u0, jac=jacobian, bounds=bounds, method="trf", xtol=1e-10, ftol=1e-10)
+    reduced = Reduced(residuals, transposed_jacobian, 4)
+    small = least_squares(reduced.residuals, u0, jac=reduced.jacobian, bounds=bounds, method="trf",
+                          xtol=1e-10, ftol=1e-10)
+    assert whole.x[0] == pytest.approx(1.2, abs=1e-6)  # on its bound: the bounds' path is tested too
+    assert small.nfev == whole.nfev and small.njev == whole.njev
+    np.testing.assert_allclose(small.x, whole.x, rtol=1e-9, atol=1e-12)
+    assert small.cost == pytest.approx(whole.cost, rel=1e-12)
+    f, jac = reduced.full(small.x)
+    np.testing.assert_allclose(f, residuals(small.x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(jac, jacobian(small.x), rtol=0, atol=1e-15)

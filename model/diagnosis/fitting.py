@@ -51,10 +51,11 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
-from scipy.optimize import OptimizeResult, least_squares, lsq_linear
+from scipy.optimize import OptimizeResult, least_squares
 
 from model.comparison.grid import PreparedRun, at_samples
 from model.comparison.prediction import predict, predict_with_sensitivities
+from model.diagnosis.reduced import Reduced, linear_floor
 from model.mechanisms import (
     MECHANISM_BY_ID,
     Extension,
@@ -198,7 +199,7 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
     slopes lead, not only by its cost: a cause a calibrated value has absorbed (a rectifier
     drop in k_V and R_in) costs more at its true value until the calibrated values move back
     with it. One evaluation with the slopes gives the floor of its linearised valley
-    (``_linear_floor``); only a start whose floor lies below the given values' screened
+    (``reduced.linear_floor``); only a start whose floor lies below the given values' screened
     cost is screened like them, so a valley that cannot win costs one evaluation, not
     three (in the bench's round 1 no such start won, at 3x-5000x the cost)."""
     lower = np.array([p.lower / p.scale for p in free])
@@ -207,15 +208,19 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
     def residuals(u: np.ndarray) -> np.ndarray:
         return np.concatenate([model.residuals(u), priors.rows(u)])
 
-    def jacobian(u: np.ndarray) -> np.ndarray:
-        out = np.empty((u.size, model.rows + priors.count))  # transposed: each column written contiguously
+    def transposed_jacobian(u: np.ndarray, out: np.ndarray) -> None:
         model.jacobian(u, upper, out[:, :model.rows])
         out[:, model.rows:] = priors.jacobian().T
-        return np.ascontiguousarray(out.T)  # row-major, as least_squares's SVD and products take it
+
+    def problem() -> Reduced:
+        """A least_squares run's view of the residuals (model/diagnosis/reduced.py): its
+        first point is accepted whatever it costs."""
+        model.start_run()
+        return Reduced(residuals, transposed_jacobian, len(free))
 
     def run(u0: np.ndarray, evaluations: int) -> OptimizeResult:
-        model.start_run()
-        return least_squares(residuals, u0, jac=jacobian, bounds=(lower, upper),
+        reduced = problem()
+        return least_squares(reduced.residuals, u0, jac=reduced.jacobian, bounds=(lower, upper),
                              ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=evaluations, method="trf")
 
     base = np.array([_inside(given.get(p.name, p.initial), p) / p.scale for p in free])
@@ -230,32 +235,27 @@ def _multi_start_fit(model: _Objective, free: list[MechanismParameter], given: M
                     j = index[name]
                     u[j] = _inside(base[j] * free[j].scale + value - base[i] * p.scale, free[j]) / free[j].scale
             starts.append(u)
-    if len(starts) == 1:
-        return run(base, MAX_EVALUATIONS)
-    screened = [run(base, SCREEN_EVALUATIONS)]
-    linearised = 0
+    final = run(base, MAX_EVALUATIONS) if len(starts) == 1 else _screened(run, problem, starts, lower, upper)
+    final.fun, final.jac = problem().full(final.x)
+    return final
+
+
+def _screened(run: Callable[[np.ndarray, int], OptimizeResult], problem: Callable[[], Reduced],
+              starts: list[np.ndarray], lower: np.ndarray, upper: np.ndarray) -> OptimizeResult:
+    """The first start screened for ``SCREEN_EVALUATIONS``, each other one by its linear
+    floor first (and screened too if that lies below the first's screened cost), the best
+    carried on to convergence."""
+    screened = [run(starts[0], SCREEN_EVALUATIONS)]
     for u in starts[1:]:
-        model.start_run()
-        linearised += 1
-        if 0.5 * _linear_floor(residuals(u), jacobian(u), u, lower, upper) < screened[0].cost:
+        reduced = problem()
+        if 0.5 * linear_floor(reduced.residuals(u), reduced.jacobian(u), u, lower, upper) < screened[0].cost:
             screened.append(run(u, SCREEN_EVALUATIONS))  # its first point is the one just evaluated
     best = min(screened, key=lambda r: r.cost)
     if best.status != 0:  # converged within the screening budget
         return best
     final = run(best.x, MAX_EVALUATIONS)
-    final.nfev += sum(r.nfev for r in screened) + linearised
+    final.nfev += sum(r.nfev for r in screened) + len(starts) - len(screened)
     return final
-
-
-def _linear_floor(f: np.ndarray, jac: np.ndarray, u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
-    """min ||f + J d||^2 over lower <= u + d <= upper: the cost the residuals' Gauss-Newton
-    model at u reaches inside the bounds, the floor of the valley a start lies in as far as
-    its slopes there tell. From the triangular factor R of [J f]: ||f + J d||^2 =
-    ||R_JJ d + R_Jf||^2 + R_ff^2, so the bounded problem is n x n, not 500k rows."""
-    n = u.size
-    r = np.asarray(np.linalg.qr(np.column_stack([jac, f]), mode="r"))
-    step = lsq_linear(r[:n, :n], -r[:n, n], bounds=(lower - u, upper - u), method="bvls")
-    return float(2.0 * step.cost + r[n, n] ** 2)
 
 
 def _inside(value: float, p: MechanismParameter) -> float:
