@@ -15,7 +15,8 @@ The solver's path is the full problem's in exact arithmetic (tests/test_diagnose
 checks a bounded nonlinear fit to 1e-9); round-off differs. What it saves is the solver's
 work on the 500k rows at every iteration: the SVD of J (0.2-0.4 s each, about 13 % of a
 diagnosis), the scaled copy of J, J^T f, U^T f and J s at each trial step; one QR of
-[f J] at each accepted point takes their place. The full f and J of the end point
+[f J] at each accepted point takes their place (LAPACK's dgeqrf in place on the
+array the slopes are written into: 0.03 s for 330k x 14 on one core, numpy's qr 0.064 s). The full f and J of the end point
 (``full``) give the intervals and the gradient.
 """
 
@@ -24,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.optimize import lsq_linear
 
 
@@ -52,7 +54,10 @@ class Reduced:
         both = np.empty((self.size + 1, f.size))  # [f J] transposed: column-major for LAPACK
         both[0] = f
         self._transposed_jacobian(u, both[1:])
-        r = np.asarray(np.linalg.qr(both.T, mode="r"))
+        factored, _, _, info = lapack.dgeqrf(both.T, overwrite_a=True)  # in place: both.T is Fortran-ordered
+        if info != 0:
+            raise np.linalg.LinAlgError(f"QR of the residuals and slopes failed (LAPACK dgeqrf info {info})")
+        r = np.triu(factored[:self.size + 1])
         if r[0, 0] < 0.0:
             r[0] = -r[0]  # the basis's first vector +f / ||f||, as residuals() has it
         return r[:, 1:]
