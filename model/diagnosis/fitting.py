@@ -7,7 +7,9 @@ displacement (model/comparison/prediction.py) and compares every recorded channe
 residual of channel c in run r is weighted by 1 / (sqrt(N) range), so the cost is the
 sum over runs and channels of NRMSE^2: every channel counts alike, whatever its unit.
 
-The optimiser works on value / scale (each parameter's typical magnitude). The Jacobian
+The optimiser works on value / scale (each parameter's typical magnitude), and sees the
+residuals and their Jacobian in the orthonormal basis of [f J], n + 1 numbers in place of
+the 500k rows (model/diagnosis/reduced.py: the same path in exact arithmetic). The Jacobian
 (``_Objective.jacobian``) is exact: each training run is integrated once with the forward
 sensitivities of every model parameter (model/sensitivity.py, ``Jacobian.SENSITIVITIES``),
 for about the cost of three or four simulations whatever the number of parameters, where
