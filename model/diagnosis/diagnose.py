@@ -35,6 +35,7 @@ from model.diagnosis.fitting import FitOutcome, Jacobian
 from model.diagnosis.gain import held_out_errors
 from model.diagnosis.metrics import channel_metrics
 from model.diagnosis.priors import Identified
+from model.diagnosis.readings import ReadingChoice
 from model.diagnosis.rivals import rivals_json, told_apart, told_apart_sentence
 from model.diagnosis.selection import (
     DEFAULT_MAX_CAUSES,
@@ -84,6 +85,8 @@ class Diagnosis:
     phases_s: dict[str, float] = field(default_factory=dict)
     """Wall time of each phase (s): preparation, reference, round_N, recalibration_N, balances."""
     identified: Identified = field(default_factory=Identified)
+    readings: tuple[ReadingChoice, ...] = ()
+    """The build readings the reference chose, each against its other value (readings.py)."""
 
     @property
     def train(self) -> list[PreparedRun]:
@@ -134,6 +137,7 @@ class Diagnosis:
             "at_bound": {"reference": bounds_json(self.baseline, self.nominal),
                          "final": bounds_json(self.final, self.nominal)},
             "identified": self.identified.to_json(),
+            "readings": [r.to_json() for r in self.readings],
             "split": self.split.to_json(),
             "power_efficiency": {k: {"error_before": before[k], "error_after": after[k]} for k in before},
             "skews_s": self.extension.skews_s(),
@@ -149,7 +153,7 @@ class Diagnosis:
         left = [u for u in self.unexplained if u["kind"] == "channel"]
         tail = (" Left unexplained: " + "; ".join(f"{u['channel']} ({u['nrmse'] / u['noise_nrmse']:.1f}x its noise)"
                                                   for u in left) + "." if left else "")
-        tail += self._located(errors["final"]) + self._structure() + self._unconfirmed()
+        tail += self._located(errors["final"]) + self._structure() + self._unconfirmed() + self._readings()
         recalibrate = self._recalibrate()
         if not self.findings:
             return lead + " " + self._nothing(errors["nominal"]) + tail + recalibrate
@@ -190,6 +194,10 @@ class Diagnosis:
     def _structure(self) -> str:
         """The values the final model's calibration leaves pressed against a bound."""
         return bounds_sentence(self.final, self.nominal, "The final model's calibration")
+
+    def _readings(self) -> str:
+        """Each build reading chosen, and whether the held-out runs determine it."""
+        return "".join(" " + r.sentence() for r in self.readings)
 
     def _unconfirmed(self) -> str:
         """Evidence identification reported that no finding confirms."""
@@ -262,7 +270,8 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
                              priors=settings.identified.priors(),
                              starts={n: e.value for n, e in settings.identified.evidence.items()})
     phases_s = {"preparation": time.perf_counter() - started}
-    baseline, rounds, final = forward_selection(inputs, executor)
+    selection = forward_selection(inputs, executor)
+    baseline, rounds, final = selection.baseline, selection.rounds, selection.final
     phases_s.update(inputs.phases_s)
     started = time.perf_counter()
     accepted = [r for r in rounds if r.accepted]
@@ -272,7 +281,7 @@ def diagnose(runs: Sequence[MeasuredRun], nominal: ParameterSet, executor: Execu
     final_fits = balance_evidence(train_measured, extended, final.extension.skews_s()).fits
     held_balances = [d for r in split.held_out for d in balance_data(by_id[r], extended, final.extension.skews_s())]
     diagnosis = Diagnosis(split, nominal, baseline, rounds, final, prepared, nominal_fits, final_fits,
-                          identified=settings.identified)
+                          identified=settings.identified, readings=selection.readings)
     diagnosis.findings = [named_finding(r, final, rounds[0], diagnosis.held_out, nominal_fits, nominal, len(split.train),
                                         settings.identified)
                           for r in accepted] + unknown_findings(final_fits, held_balances)

@@ -36,6 +36,7 @@ from model.comparison.grid import PreparedRun
 from model.comparison.measured_run import MeasuredRun
 from model.diagnosis.evidence import BalanceEvidence, balance_evidence, contradiction, refill_contradiction
 from model.diagnosis.fitting import FitOutcome, FitTask, Jacobian, fit
+from model.diagnosis.readings import ReadingChoice, reading_choices
 from model.diagnosis.significance import Comparison, compare
 from model.executor import Executor
 from model.mechanisms import (
@@ -51,9 +52,7 @@ from model.mechanisms import (
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
-REFERENCE_CORNERS = 2
-"""Corners of the open readings the reference is fitted from besides the nominal values."""
-REFERENCE_FITS = 1 + len(reading_corners()) + REFERENCE_CORNERS
+REFERENCE_FITS = 1 + len(reading_corners()) + len({tuple(c[n] for n in BUILD_READINGS) for c in reading_corners()})
 """Model fits and evaluations the reference of round 1 takes (counted by the progress bar)."""
 
 
@@ -99,11 +98,22 @@ class SelectionInputs:
         return self.train + self.held_out
 
 
-def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, list[Round], FitOutcome]:
-    """The reference (calibrated nominal) model, every round of the selection, and the
-    final model (the accepted mechanisms with every calibrated parameter re-fitted)."""
+@dataclass(frozen=True)
+class Selection:
+    baseline: FitOutcome
+    """The reference (calibrated nominal) model of round 1."""
+    rounds: list[Round]
+    final: FitOutcome
+    """The accepted mechanisms with every calibrated parameter re-fitted."""
+    readings: tuple[ReadingChoice, ...]
+    """The build readings the reference chose, each against its other value (readings.py)."""
+
+
+def forward_selection(inputs: SelectionInputs, executor: Executor) -> Selection:
+    """The reference model, every round of the selection, the final model and the readings."""
     clock = _PhaseClock(inputs.phases_s)
-    baseline = calibrated_reference(inputs, executor)
+    baseline, fits = calibrated_reference(inputs, executor)
+    readings = reading_choices(fits, baseline, inputs.held_out)
     clock.lap("reference")
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     alone = {m: _own_values(m, o) for m, o in zip(inputs.mechanisms, first)}
@@ -113,12 +123,12 @@ def forward_selection(inputs: SelectionInputs, executor: Executor) -> tuple[FitO
     while True:
         accepted = rounds[-1].accepted
         if accepted is None:
-            return baseline, rounds, rounds[-1].reference
+            return Selection(baseline, rounds, rounds[-1].reference, readings)
         reference = recalibrated(inputs, accepted.outcome, executor)
         clock.lap(f"recalibration_{len(rounds)}")
         pool = _pool(inputs.mechanisms, reference.extension.mechanisms)
         if not pool or len(rounds) >= inputs.max_causes:
-            return baseline, rounds, reference
+            return Selection(baseline, rounds, reference, readings)
         outcomes = executor.map(fit, [_task(inputs, (*reference.extension.mechanisms, m), reference, alone[m])
                                       for m in pool])
         reference = polished(inputs, reference, outcomes, executor)
@@ -138,24 +148,33 @@ class _PhaseClock:
         self._last = now
 
 
-def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> FitOutcome:
-    """The nominal model calibrated on the training runs: ``REFITTED`` fitted with the nominal
-    set's build readings, then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS``
-    that cost least with that fit's other values (each corner evaluated, not fitted: 16
+def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, tuple[FitOutcome, ...]]:
+    """The nominal model calibrated on the training runs, and every fit it chose among:
+    ``REFITTED`` fitted with the nominal set's build readings, then, for every combination
+    of the ``BUILD_READINGS``, from the corner of ``OPEN_READINGS`` with those readings that
+    costs least with that fit's other values (each corner evaluated, not fitted: 16
     evaluations cost less than one fit), each fit holding its corner's build readings; the
     lowest training cost wins. A fit does not leave the valley of the readings it starts in
     (model/mechanisms.py's ``OPEN_READINGS``), and every candidate starts from the reference
     and holds its build readings, so a reference left in the wrong valley hands every
-    candidate an error it can absorb."""
+    candidate an error it can absorb. Every combination is fitted, not only the cheapest
+    corners (the two cheapest often differed in the switch-on alone), so each reading's
+    other value has a fit to be compared with on the held-out runs (readings.py)."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
     first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED,
                                         jacobian=inputs.jacobian, priors=inputs.priors)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
     costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c, (), inputs.jacobian) for c in corners])
-    ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)[:REFERENCE_CORNERS]
+    cheapest: dict[tuple[float, ...], tuple[float, Extension]] = {}
+    for cost, corner in zip(costs, corners):
+        readings = tuple(corner.values[name] for name in BUILD_READINGS)
+        if readings not in cheapest or cost.training_cost < cheapest[readings][0]:
+            cheapest[readings] = (cost.training_cost, corner)
     refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED,
-                                        jacobian=inputs.jacobian, priors=inputs.priors) for _, c in ranked])
-    return min([first, *refits], key=lambda o: o.training_cost)
+                                        jacobian=inputs.jacobian, priors=inputs.priors)
+                                for _, c in sorted(cheapest.values(), key=lambda pair: pair[0])])
+    fits = (first, *refits)
+    return min(fits, key=lambda o: o.training_cost), fits
 
 
 def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[FitOutcome],
