@@ -33,6 +33,7 @@ diagnoses two cases at once, a process each (the same results, the machine's 2 c
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import math
@@ -208,13 +209,22 @@ def _line(row: dict) -> str:
             f"{', '.join(row['bounds']) or '-'} |")
 
 
+def _arguments() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description="The found/missed table over seeds (docs/diagnosis.md).")
+    parser.add_argument("seeds", type=int, nargs="*", default=[1, 2], help="rig seeds (default: 1 2)")
+    parser.add_argument("--max-causes", type=int, default=2)
+    parser.add_argument("--json-dir", type=Path, help="write each diagnosis's JSON here, CASE-SEED.json")
+    parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of: {', '.join(CASES)}")
+    parser.add_argument("--identify", action="store_true", help="record through CAN and identify first (priors)")
+    parser.add_argument("--no-priors", action="store_true", help="with --identify: identify, pass nothing on")
+    parser.add_argument("--jobs", type=int, default=1, help="cases diagnosed at once, a process each")
+    args = parser.parse_args()
+    unknown = sorted(set(args.cases.split(",")) - set(CASES))
+    if unknown:
+        parser.error(f"--cases: unknown {unknown}; cases: {', '.join(CASES)}")
+    return args
+
+
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    causes = int(args.pop(args.index("--max-causes") + 1)) if "--max-causes" in args else 2
-    dump = Path(args.pop(args.index("--json-dir") + 1)) if "--json-dir" in args else None
-    chosen = tuple(args.pop(args.index("--cases") + 1).split(",")) if "--cases" in args else CASES
-    if set(chosen) - set(CASES):
-        sys.exit(f"--cases: unknown {sorted(set(chosen) - set(CASES))}; cases: {', '.join(CASES)}")
-    jobs = int(args.pop(args.index("--jobs") + 1)) if "--jobs" in args else 1
-    print(table([int(s) for s in args if not s.startswith("--")] or [1, 2], causes, dump, chosen,
-                "--identify" in args, "--no-priors" not in args, jobs))
+    a = _arguments()
+    print(table(a.seeds, a.max_causes, a.json_dir, tuple(a.cases.split(",")), a.identify, not a.no_priors, a.jobs))
