@@ -164,7 +164,8 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
        "rod-end chamber volume"),
     _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose",
-       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row)"),
+       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row,"
+             " gauge=c.boes_gauge)"),
     _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
     _power("loss_valves_w", "Eqs 8-9",
        "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"

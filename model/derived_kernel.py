@@ -59,7 +59,7 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
         row = out[26]  # acc_liquid_m3, m3, Eqs 12-13
         accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)
         row = out[29]  # beta_line_pa, Pa, Eqs 43-44
-        bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row)
+        bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row, gauge=c.boes_gauge)
 
 
 @jit

@@ -81,7 +81,7 @@ def _beta(p, c):
     """The effective bulk modulus (Pa) at each absolute pressure of p (Eqs 43-44)."""
     out = np.empty(p.size)
     for k in range(p.size):
-        out[k] = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
+        out[k] = bulk_modulus.effective_read(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)[0]
     return out
 
 
@@ -98,7 +98,7 @@ def _acc_compliance(p, c):
     """The accumulator's liquid-side compliance C(P) (m3/Pa) at each pressure of p (Eqs 12-15)."""
     out = np.empty(p.size)
     for k in range(p.size):
-        beta, dbeta = bulk_modulus.effective(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        beta, dbeta = bulk_modulus.effective_read(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)
         out[k] = accumulator.compliance(p[k], beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band,
                                         c.band_below)[0]
     return out
@@ -109,7 +109,7 @@ def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> fl
     the integrand is smooth even as a refilling chamber's pressure falls by decades); ln P
     and beta(P) by numpy's vectorised log and log1p over the window, not a call per sample."""
     p = p_gauge + c.p_atm
-    beta = bulk_modulus.effective_array(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+    beta = bulk_modulus.effective_array(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, gauge=c.boes_gauge)
     return _integral(p_gauge * volume * p / beta, np.log(p))
 
 

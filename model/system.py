@@ -10,6 +10,16 @@ orifice. The excitation (x, v, a) enters as a known input. Everything here is co
 with numba; the component laws live in model/components/, one file each. The channels
 derived from the states are one table, model/derived.py.
 
+Four structural rig variants (issue 21; daq/sim/variants.py STRUCTURAL_CHOICES) are
+constants here, each 0 in the model: the check valves' progressive opening
+(valve_progressive, components/check_valve.py, Eqs 8-9), Boes' law read on gauge pressure
+(boes_gauge, components/bulk_modulus.py, Eq 44), the accumulator's gas volume short of its
+shell (v_c, components/accumulator.py, Eqs 12-13) and the motor's turbulent leakage
+(leak_turbulent, components/motor.py, Eqs 18-19). Each law's derivatives carry them, so
+the Jacobian and fc hold with them on; at 0 each law computes exactly what it did before
+(tests/test_model_structure.py). They are what a simulated rig has and the model does not:
+nothing calibrates them and the diagnosis's balances (model/diagnosis/) keep the model's laws.
+
 The kernel's contract (what model/rosenbrock.py relies on): evaluate(y, x, v, a, c, f,
 jac, ft) writes f = dy/dt, jac = df/dy and ft = df/dt at time-fixed inputs, into
 preallocated arrays (jac and ft None: f alone), allocating nothing; it is pure (the same
@@ -75,8 +85,12 @@ class Constants(NamedTuple):
     p_cv_in: float
     p_t: float
     g_leak: float
+    valve_progressive: float
+    valve_width: float
     acc_gain: float
     v_c: float
+    """The accumulator's gas volume at pre-charge (m3): its shell volume V_c less the share
+    acc_gas_dead_fraction the gas never has (0 nominal; components/accumulator.py)."""
     v_dead: float
     p_pc: float
     k_gas: float
@@ -88,12 +102,15 @@ class Constants(NamedTuple):
     p_ref: float
     alpha: float
     n_air: float
+    boes_gauge: float
     p_atm: float
     p_return: float
     d_m: float
     eta_m: float
     k_lk: float
     k_w: float
+    leak_turbulent: float
+    dp_nom: float
     r_p: float
     hose_delivery: float
     p_b0: float
@@ -124,21 +141,23 @@ def build_constants(
 ) -> Constants:
     """Constants for one run: the parameter set plus the run's conditions."""
     v_c = accumulator_l * 1e-3
+    v_gas = v_c * (1.0 - p["acc_gas_dead_fraction"])
     sqrt_2_rho = math.sqrt(2.0 / p["rho_kg_m3"])
     return Constants(
         a_cap=p["a_cap_m2"], a_rod=p["a_rod_m2"], s0=p["s0_m"],
         v_ic=p["v_ic_m3"], v_ir=p["v_ir_m3"], v_cyd=p["v_cyd_m3"],
         valve_gain=p["cd"] * p["a_cv_m2"] * sqrt_2_rho, p_cv=p["p_cv_pa"], p_cv_in=p["p_cv_refill_pa"],
         p_t=p["p_transition_pa"], g_leak=p["valve_leak_m3_s_pa"],
-        acc_gain=p["c_q"] * p["a_acc_m2"] * sqrt_2_rho, v_c=v_c,
+        valve_progressive=p["valve_progressive_opening"], valve_width=p["valve_opening_width_pa"],
+        acc_gain=p["c_q"] * p["a_acc_m2"] * sqrt_2_rho, v_c=v_gas,
         v_dead=p["v_agd_fraction"] * v_c, p_pc=p["p_precharge_gauge_pa"] + p["p_atm_pa"],
         k_gas=p["k_gas"], band=p["precharge_band_pa"], band_below=p["precharge_band_below"],
         v_line=p["a_p_m2"] * p["l_hose_m"], node_acc=p["node_includes_accumulator_liquid"],
         beta_ref=p["beta_ref_pa"], p_ref=p["p_ref_pa"], alpha=p["air_ratio"], n_air=p["n_air"],
-        p_atm=p["p_atm_pa"], p_return=p["return_gauge_pa"] + p["p_atm_pa"],
+        boes_gauge=p["boes_on_gauge"], p_atm=p["p_atm_pa"], p_return=p["return_gauge_pa"] + p["p_atm_pa"],
         d_m=p["d_m_m3_rev"], eta_m=p["eta_m"],
         k_lk=motor.leakage_coefficient(p["d_m_m3_rev"], p["speed_nominal_rad_s"], p["eta_v_nominal"], p["dp_nominal_pa"]),
-        k_w=p["leak_speed_m3_s_pa_rad"],
+        k_w=p["leak_speed_m3_s_pa_rad"], leak_turbulent=p["leak_turbulent_share"], dp_nom=p["dp_nominal_pa"],
         r_p=motor.hose_resistance(p["sigma_m2_s"], p["rho_kg_m3"], p["l_hose_m"], p["a_p_m2"]),
         hose_delivery=p["hose_loss_on_delivery"],
         p_b0=p["back_pressure_pa"], r_b=p["back_pressure_pa_s_m3"],
@@ -164,17 +183,19 @@ def initial_state(c: Constants) -> np.ndarray:
 
 @jit
 def _beta(p: float, c) -> tuple[float, float]:
-    return bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+    return bulk_modulus.effective_read(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)
 
 
 @jit
 def _valve(dp: float, c) -> tuple[float, float]:
-    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv, c.p_t, c.g_leak)
+    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv, c.p_t, c.g_leak, c.valve_progressive,
+                                        c.valve_width)
 
 
 @jit
 def _refill_valve(dp: float, c) -> tuple[float, float]:
-    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv_in, c.p_t, c.g_leak)
+    return check_valve.check_valve_flow(dp, c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, c.valve_progressive,
+                                        c.valve_width)
 
 
 @jit
@@ -182,7 +203,8 @@ def _motor(p_line: float, omega: float, c):
     """Eqs 17-24 with the hose loss on the motor's own flow; the delivery-flow reading of
     Eq 23 enters as a pressure drop already taken off p_line (see _hose_drop_on_delivery)."""
     r_hose = c.r_p * (1.0 - c.hose_delivery)
-    return motor.motor_flow(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, r_hose, c.p_b0, c.r_b)
+    return motor.motor_flow_turbulent(p_line, omega, c.p_return, c.d_m, c.k_lk, c.k_w, r_hose, c.p_b0, c.r_b,
+                                      c.leak_turbulent, c.dp_nom)
 
 
 @jit
@@ -204,7 +226,7 @@ def _node_volume(p_acc: float, c) -> tuple[float, float]:
 
 @jit
 def _air_slope(p: float, c) -> float:
-    return bulk_modulus.air_ratio_slope(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+    return bulk_modulus.air_ratio_slope(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)
 
 
 @jit
@@ -229,7 +251,8 @@ def _line_and_rotor_slopes(fc, r: float, dr_dq: float, beta: float, p_line: floa
     leakage and outlet laws (Eqs 17-19), the air ratio and the pre-charge through the node
     volume."""
     r_hose = c.r_p * (1.0 - c.hose_delivery)
-    dq_dk, ddp_dk, dq_dr, ddp_dr = motor.motor_flow_slopes(omega, c.k_lk, c.k_w, r_hose, c.r_b, q_m, dp_m)
+    dq_dk, ddp_dk, dq_dr, ddp_dr = motor.motor_flow_slopes(omega, c.k_lk, c.k_w, r_hose, c.r_b, q_m, dp_m,
+                                                           c.leak_turbulent, c.dp_nom)
     k_tm = motor.torque_per_pressure(c.d_m, c.eta_m) / c.j_t
     leak = dp_co + dp_ro  # d(Q_cout + Q_rout)/d(g_leak)
     inlet = -c.hose_delivery * c.r_p * leak  # d(p_in)/d(g_leak)

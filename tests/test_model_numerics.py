@@ -22,9 +22,16 @@ def _eval(y, x, v, a, c):
 RIG_VARIANT_TERMS = {"p_cv_refill_pa": 0.0, "precharge_band_below": 0.5, "node_includes_accumulator_liquid": 1.0,
                      "hose_loss_on_delivery": 1.0, "return_gauge_pa": 0.0}
 """The rig variants' readings of the open choices (docs/model.md, Rig variants)."""
+STRUCTURE_TERMS = {"valve_progressive_opening": 1.0, "valve_opening_width_pa": 0.2e5, "boes_on_gauge": 1.0,
+                   "acc_gas_dead_fraction": 0.15, "leak_turbulent_share": 0.5}
+"""The structural rig variants, each on (daq/sim/variants.py STRUCTURAL_CHOICES)."""
+HALF_STRUCTURE = {"valve_progressive_opening": 0.5, "valve_opening_width_pa": 0.05e5, "boes_on_gauge": 0.5,
+                  "leak_turbulent_share": 1.0}
+"""Their laws blended with the model's (a share between 0 and 1), the leakage all turbulent."""
 
 
-@pytest.mark.parametrize("variant", [{}, RIG_VARIANT_TERMS], ids=["nominal", "variant"])
+@pytest.mark.parametrize("variant", [{}, RIG_VARIANT_TERMS, STRUCTURE_TERMS, {**RIG_VARIANT_TERMS, **HALF_STRUCTURE}],
+                         ids=["nominal", "variant", "structure", "variant-half-structure"])
 @pytest.mark.parametrize("seed", range(6))
 def test_analytic_jacobian_matches_finite_differences(params, seed, variant):
     rng = np.random.default_rng(seed)
@@ -53,18 +60,26 @@ def test_analytic_jacobian_matches_finite_differences(params, seed, variant):
     assert np.array_equal(rates, f)
 
 
-def test_check_valve_opens_continuously_and_smoothly():
-    gain, p_cv, p_t, leak = 1.3e-6, 0.7e5, 1e3, 1e-13
-    for edge in (p_cv, p_cv + p_t):  # cracking, and the end of the smooth opening
-        lo, hi = check_valve_flow(edge - 1e-3, gain, p_cv, p_t, leak), check_valve_flow(edge + 1e-3, gain, p_cv, p_t, leak)
+@pytest.mark.parametrize("progressive", [0.0, 1.0], ids=["model", "progressive"])
+def test_check_valve_opens_continuously_and_smoothly(progressive):
+    gain, p_cv, p_t, leak, width = 1.3e-6, 0.7e5, 1e3, 1e-13, 0.2e5
+
+    def flow(dp):
+        return check_valve_flow(dp, gain, p_cv, p_t, leak, progressive, width)
+
+    for edge in (p_cv, p_cv + p_t, p_cv + width):  # cracking, the end of the smooth opening, the poppet's width
+        lo, hi = flow(edge - 1e-3), flow(edge + 1e-3)
         assert abs(hi[0] - lo[0]) < 1e-9
-        assert abs(hi[1] - lo[1]) < 1e-3 * max(abs(hi[1]), 1e-12)
-    closed = check_valve_flow(0.5 * p_cv, gain, p_cv, p_t, leak)
+        assert abs(hi[1] - lo[1]) < 1e-3 * max(abs(hi[1]), 1e-11)  # the open slope starts at O(1e-3 Pa) x gain/w/sqrt(p_t)
+    closed = flow(0.5 * p_cv)
     assert closed[0] == pytest.approx(leak * 0.5 * p_cv)
-    reverse = check_valve_flow(-10e5, gain, p_cv, p_t, leak)
+    reverse = flow(-10e5)
     assert reverse[0] == pytest.approx(-leak * 10e5)
-    wide = check_valve_flow(p_cv + 5e5, gain, p_cv, p_t, leak)[0]
+    wide = flow(p_cv + 5e5)[0]
     assert wide == pytest.approx(gain * math.sqrt(5e5) + leak * (p_cv + 5e5), rel=1e-5)  # turbulent law above
+    at_width = flow(p_cv + width)[0] - leak * (p_cv + width)
+    open_share = math.tanh(1.0) if progressive else 1.0  # the poppet 76 % open at its width
+    assert at_width == pytest.approx(open_share * gain * math.sqrt(width), rel=1e-3)  # (p_t/w)^2/4 off the root
 
 
 def test_orifice_is_laminar_near_zero_and_turbulent_far_from_it():

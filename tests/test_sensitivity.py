@@ -28,9 +28,13 @@ EXERCISED = {"air_ratio": 0.004, "coulomb_torque_nm": 0.15, "rectifier_drop_v": 
 the line crosses the pre-charge, so the switch-on band matters)."""
 READINGS = ({"hose_loss_on_delivery": 0.0, "node_includes_accumulator_liquid": 0.0},
             {"hose_loss_on_delivery": 1.0, "node_includes_accumulator_liquid": 1.0})
+STRUCTURE = {"valve_progressive_opening": 1.0, "valve_opening_width_pa": 0.2e5, "boes_on_gauge": 1.0,
+             "acc_gas_dead_fraction": 0.15, "leak_turbulent_share": 0.5}
+"""The structural rig variants on (daq/sim/variants.py STRUCTURAL_CHOICES): the calibrated
+and mechanism parameters' slopes must hold in a rig that has them."""
 
 
-@pytest.mark.parametrize("readings", READINGS)
+@pytest.mark.parametrize("readings", [*READINGS, {**READINGS[1], **STRUCTURE}], ids=["nominal", "printed", "structure"])
 def test_the_rates_slopes_in_the_constants_are_their_central_differences(readings):
     c = build_constants(load_parameters().with_values({**EXERCISED, **readings}), 0.16, 20.0)
     rng = np.random.default_rng(7)
@@ -54,10 +58,10 @@ def test_the_rates_slopes_in_the_constants_are_their_central_differences(reading
     assert max(worst.values()) < 1e-3, worst
 
 
-def _measured_run() -> MeasuredRun:
+def _measured_run(structure: dict[str, float] | None = None) -> MeasuredRun:
     """A 1 s sine run of the exercised rig at 2 kHz, as a recording without noise: the
     model's channels, started from its own state at 0.2 s (a recording begins mid-motion)."""
-    truth = load_parameters().with_values(EXERCISED)
+    truth = load_parameters().with_values({**EXERCISED, **(structure or {})})
     sol = simulate(truth, Experiment("sine", Sine(1.0, 0.025), 20.0, 0.16, 1.2), 2000.0)
     keep = sol.time_s >= 0.2
     channels = {c: sol.channels[c][keep] for c in ("displacement_m", "force_n", "p_cap_pa", "p_rod_pa", "p_acc_pa",
@@ -76,12 +80,15 @@ def every_fitted_parameter():
 def test_every_calibrated_and_mechanism_parameter_has_analytic_slopes():
     nominal = load_parameters()
     for p in every_fitted_parameter():
-        constant_slopes(perturbed(nominal, [p.name], [p.scale], 0.16, 20.0))  # raises NotDifferentiable
+        for rig in (nominal, nominal.with_values(STRUCTURE)):
+            constant_slopes(perturbed(rig, [p.name], [p.scale], 0.16, 20.0))  # raises NotDifferentiable
     with pytest.raises(NotDifferentiable, match="d_m_m3_rev"):
         constant_slopes(perturbed(nominal, ["d_m_m3_rev"], [1e-6], 0.16, 20.0))
 
 
-def test_the_channels_slopes_are_the_central_differences_of_whole_simulations(monkeypatch):
+@pytest.mark.parametrize("structure", [{}, pytest.param(STRUCTURE, marks=pytest.mark.slow)],
+                         ids=["model", "structure"])
+def test_the_channels_slopes_are_the_central_differences_of_whole_simulations(monkeypatch, structure):
     """Every calibrated and mechanism parameter: the sensitivities against central
     differences of simulations at a tolerance of 1e-8, a step of 1e-4 of the parameter's
     scale (small enough for the response's curvature, large enough for the integrator's
@@ -89,9 +96,9 @@ def test_the_channels_slopes_are_the_central_differences_of_whole_simulations(mo
     The sensitivities are integrated at 1e-7: they are not error-controlled (the states'
     steps are), so they converge with the tolerance (on this rig, which cavitates, J_t's
     and the switch-on band's errors on p_cap are 2-3e-3 at the fits' 1e-5, 3e-4 at 1e-7,
-    4e-6 at 1e-9)."""
-    run = prepare(_measured_run())
-    params = load_parameters().with_values(EXERCISED)
+    4e-6 at 1e-9). With the structural variants on, in the run and the model alike."""
+    run = prepare(_measured_run(structure))
+    params = load_parameters().with_values({**EXERCISED, **structure})
     free = every_fitted_parameter()
     monkeypatch.setattr(prediction, "RTOL", 1e-7)
     _, slopes = predict_with_sensitivities(params, run, [p.name for p in free], [p.scale for p in free])

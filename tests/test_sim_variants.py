@@ -13,9 +13,16 @@ import numpy as np
 import pytest
 
 from campaign.execution.execute import run_campaign
+from campaign.execution.sim_options import rig_truth
 from campaign.planning.spec import CampaignError, load_campaign
 from daq.runfile import RunFile
-from daq.sim.variants import HIDDEN_MECHANISMS, VARIANT_RANGES, draw_mechanisms, draw_variant
+from daq.sim.variants import (
+    HIDDEN_MECHANISMS,
+    STRUCTURAL_RANGES,
+    VARIANT_RANGES,
+    draw_mechanisms,
+    draw_variant,
+)
 from model import Experiment, Sine, load_parameters, simulate
 
 HEADER = """\
@@ -109,6 +116,41 @@ def test_draw_variant_is_deterministic_per_seed_and_within_its_ranges():
     assert subset == {k: draws[3][k] for k in ("return_gauge_pa", "hose_loss_on_delivery")}
     assert set(draw_variant(3, mechanisms=False)).isdisjoint(
         {r.name for r in VARIANT_RANGES.values() if r.mechanism})
+
+
+def test_structural_differences_are_drawn_from_a_stream_of_their_own():
+    """With structure the draw adds every STRUCTURAL_CHOICES row, within its range and the
+    parameter set's, deterministic per seed, and leaves every other value as drawn without
+    it (the draws of existing seeds do not change); the nominal set has none of them."""
+    nominal = load_parameters()
+    assert all(nominal[name] == 0.0 for name in STRUCTURAL_RANGES if not name.endswith("_pa"))
+    assert set(STRUCTURAL_RANGES).isdisjoint(VARIANT_RANGES)
+    draws = [draw_variant(seed, structure=True) for seed in range(12)]
+    assert draws[4] == draw_variant(4, structure=True)
+    for seed, drawn in enumerate(draws):
+        assert {k: v for k, v in drawn.items() if k not in STRUCTURAL_RANGES} == draw_variant(seed)
+        assert set(drawn) == set(VARIANT_RANGES) | set(STRUCTURAL_RANGES)
+        nominal.with_values(drawn)
+        for name, r in STRUCTURAL_RANGES.items():
+            assert r.low <= drawn[name] <= r.high and (not r.choices or drawn[name] in r.choices)
+    structures = [tuple(d[name] for name in STRUCTURAL_RANGES) for d in draws]
+    assert len(set(structures)) == len(draws)
+    for name, r in STRUCTURAL_RANGES.items():  # each switch both ways over the seeds
+        assert not r.choices or {d[name] for d in draws} == set(r.choices), name
+    assert draw_variant(4, mechanisms=False, structure=True, names=["boes_on_gauge"]) == {
+        "boes_on_gauge": draws[4]["boes_on_gauge"]}
+    with pytest.raises(ValueError, match="boes_on_gauge"):
+        draw_variant(4, names=["boes_on_gauge"])  # without structure it is no variant parameter
+
+
+def test_a_campaign_asks_for_the_structural_rig_by_name(tmp_path):
+    spec = write_campaign(tmp_path, 'variant = "random-structural"\nseed = 3\n', EVERY_KIND, 1, 1)
+    cfg = load_campaign(spec).simulated_rig
+    assert cfg.variant == "random-structural"
+    truth = rig_truth(cfg)
+    assert {name: truth[name] for name in draw_variant(3, structure=True)} == draw_variant(3, structure=True)
+    spec.write_text(spec.read_text().replace("random-structural", "random-structure"))
+    assert "random-structural" in str(pytest.raises(CampaignError, load_campaign, spec).value)
 
 
 def test_hidden_mechanisms_are_clearly_present():

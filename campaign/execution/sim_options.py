@@ -33,8 +33,9 @@ def rig_truth(cfg: SimulatedRigConfig) -> ParameterSet:
     """The simulated rig's own parameters: the truth file (or the packaged set), the random
     variant drawn with the seed over it, the [simulated_rig.truth] values over both."""
     truth = load_parameters(cfg.truth_file)
-    if cfg.variant == "random":
-        truth = truth.with_values(draw_variant(cfg.seed), origin="simulated_rig.variant")
+    if cfg.variant != "nominal":
+        truth = truth.with_values(draw_variant(cfg.seed, structure=cfg.variant == "random-structural"),
+                                  origin="simulated_rig.variant")
     return truth.with_values(cfg.truth_overrides, origin="simulated_rig.truth")
 
 

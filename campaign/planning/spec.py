@@ -131,7 +131,7 @@ class RigConfig:
     """The accumulators on the shelf: blocks may only ask for these."""
 
 
-VARIANTS = ("nominal", "random")
+VARIANTS = ("nominal", "random", "random-structural")
 SIMULATED_RIG_KEYS = ("noise_counts", "frame_loss", "seed", "variant", "truth", "rtol")
 TRUTH_FILE_KEY = "file"
 DEFAULT_RIG_RTOL = 1e-6
@@ -151,8 +151,9 @@ class SimulatedRigConfig:
     """Probability that a sensor frame is lost on the bus (recorded as gaps)."""
     seed: int = 0
     """Seeds the noise (with each run's id) and the random variant's draw."""
-    variant: Literal["nominal", "random"] = "nominal"
-    """random: the open choices and mechanisms drawn from daq/sim/variants.py with seed."""
+    variant: Literal["nominal", "random", "random-structural"] = "nominal"
+    """random: the open choices and mechanisms drawn from daq/sim/variants.py with seed;
+    random-structural: those and the structural differences (draw_variant(seed, structure=True))."""
     truth_file: Path | None = None
     """A parameter file with the rig's own values (relative paths: from the campaign file)."""
     truth_overrides: Mapping[str, float] = field(default_factory=dict)

@@ -13,6 +13,14 @@ Hidden mechanisms go on top with ``draw_mechanisms(seed, ids)``, at a magnitude 
 diagnosis should find (``MECHANISM_RANGES``), e.g.::
 
     truth = {**draw_variant(7, mechanisms=False), **draw_mechanisms(7, ["shaft_misalignment"])}
+
+``draw_variant(seed, structure=True)`` (``variant = "random-structural"``) adds the small
+structural differences a builder makes that the model's laws lack (``STRUCTURAL_CHOICES``:
+the check valves' opening curve, the bulk modulus read on gauge pressure, a gas volume
+short of the accumulator's shell, a turbulent part of the motor's leakage). Nothing
+calibrates them and no library mechanism is them: they are what the model gets wrong.
+They are drawn from a stream of their own, so a seed's other values are the same with
+and without them.
 """
 
 from __future__ import annotations
@@ -82,6 +90,26 @@ OPEN_CHOICES: tuple[VariantRange, ...] = (
 )
 """What a rig built to the paper decides (docs/model.md, Rig variants)."""
 
+STRUCTURAL_CHOICES: tuple[VariantRange, ...] = (
+    _switch("valve_progressive_opening",
+            "the check valves' opening curve (Eqs 8-9): fully open 0.01 bar above cracking (0, the model's) or a "
+            "spring-loaded poppet's progressive opening tanh(x/w) (1)"),
+    VariantRange("valve_opening_width_pa", 0.05e5, 0.3e5,
+                 "that progressive opening's width w: 76 % open w above cracking (a poppet's pressure override "
+                 "of a few tenths of a bar)"),
+    _switch("boes_on_gauge",
+            "the pressure Boes' law (Eq 44) is read on: absolute (0, the model's) or gauge (1, regularised at "
+            "vacuum): a fifth softer oil at 1 bar gauge"),
+    VariantRange("acc_gas_dead_fraction", 0.0, 0.15,
+                 "the share of the accumulator's shell the gas never has (Eqs 12-13 give it all of V_c): the "
+                 "diaphragm's own volume and oil trapped on its gas side"),
+    VariantRange("leak_turbulent_share", 0.0, 0.5,
+                 "the turbulent share of the motor's leakage at the nominal point (Eq 19 is laminar): slip across "
+                 "a gear motor's mesh and relief grooves"),
+)
+"""What a rig built to the paper has that the model's laws do not (issue 21; docs/model.md,
+Rig variants): each 0 in the model, which then computes exactly as without it."""
+
 MECHANISM_RANGES: tuple[VariantRange, ...] = (
     VariantRange("back_pressure_pa", 0.0, 2.0e5, "motor outlet above the tank: constant part (Section 5.3)",
                  mechanism="motor_back_pressure", present=(1.0e5, 2.0e5)),
@@ -103,6 +131,7 @@ MECHANISM_RANGES: tuple[VariantRange, ...] = (
 by the sensor node, not a parameter of the rig)."""
 
 VARIANT_RANGES: dict[str, VariantRange] = {r.name: r for r in OPEN_CHOICES + MECHANISM_RANGES}
+STRUCTURAL_RANGES: dict[str, VariantRange] = {r.name: r for r in STRUCTURAL_CHOICES}
 
 HIDDEN_MECHANISMS = tuple(sorted({r.mechanism for r in MECHANISM_RANGES}))
 """The mechanisms draw_mechanisms can hide in a rig."""
@@ -112,17 +141,24 @@ def _rng(seed: int, purpose: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(purpose.encode())]))
 
 
-def draw_variant(seed: int, *, mechanisms: bool = True, names: Iterable[str] | None = None) -> dict[str, float]:
+def draw_variant(seed: int, *, mechanisms: bool = True, structure: bool = False,
+                 names: Iterable[str] | None = None) -> dict[str, float]:
     """Parameter overrides of one random rig: every open choice (and, with mechanisms,
-    every library mechanism and its magnitude) drawn from VARIANT_RANGES. Deterministic
-    per seed; `names` limits the draw to those parameters (the rest stay nominal)."""
+    every library mechanism and its magnitude) drawn from VARIANT_RANGES; with structure,
+    every structural difference too (STRUCTURAL_CHOICES, from a random stream of its own:
+    the other values are those drawn without it). Deterministic per seed; `names` limits
+    the draw to those parameters (the rest stay nominal)."""
     ranges = OPEN_CHOICES + (MECHANISM_RANGES if mechanisms else ())
+    known = {**VARIANT_RANGES, **(STRUCTURAL_RANGES if structure else {})}
     wanted = None if names is None else set(names)
-    if wanted is not None and wanted - set(VARIANT_RANGES):
-        unknown = sorted(wanted - set(VARIANT_RANGES))
-        raise ValueError(f"no variant range for {unknown}; variant parameters: {', '.join(VARIANT_RANGES)}")
+    if wanted is not None and wanted - set(known):
+        unknown = sorted(wanted - set(known))
+        raise ValueError(f"no variant range for {unknown}; variant parameters: {', '.join(known)}")
     rng = _rng(seed, "variant")
     drawn = {r.name: r.draw(rng) for r in ranges}  # drawn in table order, so a subset draws the same values
+    if structure:
+        rng = _rng(seed, "structure")
+        drawn |= {r.name: r.draw(rng) for r in STRUCTURAL_CHOICES}
     return {name: value for name, value in drawn.items() if wanted is None or name in wanted}
 
 

@@ -14,6 +14,15 @@ seat, a smooth clamp of V_f at 0), plus the liquid compressibility of the port's
 volume V_agd (Table 2: 1 % of V_c). The port is an orifice (Eq 15):
 
     Q_acc = C_q A_acc sgn(P_m - P) sqrt(2 |P_m - P| / rho)   (regularised)
+
+Structural variant (a rig's accumulator, not the model's; daq/sim/variants.py): Eqs 12-13
+take the whole shell volume V_c as gas at the pre-charge. In a diaphragm or bladder
+accumulator the gas never has all of it: the diaphragm's own volume, and oil trapped on
+its gas side (seeped past it, or held in its folds) that never empties, take a share
+phi = `acc_gas_dead_fraction` of the shell. The gas law then acts on V_c (1 - phi):
+every V_c above is the gas volume at pre-charge, which model/system.py's build_constants
+writes as c.v_c (phi = 0 gives V_c itself, the model's law); the port's liquid dead volume
+V_agd stays the shell's 1 %. A stiffer accumulator, by 1/(1 - phi).
 """
 
 import numpy as np

@@ -14,6 +14,19 @@ P_a and polytropic index n, applied to the liquid's modulus beta_l (the paper wr
 a constant beta_ref; applying it to Boes' beta_l keeps alpha = 0 the paper's model):
 
     beta = beta_l (1 + alpha (P_a/P)^(1/n)) / (1 + alpha P_a^(1/n) beta_l / (n P^((n+1)/n)))
+
+Structural variant (a rig's oil, not the model's; daq/sim/variants.py): Boes' law read on
+gauge pressure. Eq 44 does not say which pressure its P is, and a builder who takes the
+gauge reading of his transducers gets a softer oil at low pressure (a fifth softer at 1
+bar gauge, 0.6 % at 40 bar). Gauge pressure is negative below atmospheric, where Boes'
+log would fall below zero, so the reading is regularised to stay the absolute one at
+vacuum: with the share ``gauge`` of it,
+
+    P_B = P - gauge P_a P / (P + P_a)
+
+(gauge = 1: P - P_a + P_a^2/(P + P_a), the gauge pressure to 2.5 % of an atmosphere above
+40 bar, half the absolute one at 1 atm, 0 at vacuum). gauge = 0 is the model's law,
+computed as before. The entrained air's Eq 43 stays on the absolute P (a gas law).
 """
 
 import math
@@ -31,6 +44,24 @@ def boes(p: float, beta_ref: float, p_ref: float) -> tuple[float, float]:
     u = 99.0 * p / p_ref
     beta = 0.5 * beta_ref * math.log1p(u) / _LN10
     return beta, 0.5 * beta_ref * (99.0 / p_ref) / ((1.0 + u) * _LN10)
+
+
+@jit
+def boes_pressure(p: float, p_atm: float, gauge: float) -> tuple[float, float]:
+    """The pressure P_B (Pa) Boes' law is read on at absolute pressure p, and dP_B/dp:
+    p itself, less the share ``gauge`` of the regularised atmosphere (module docstring)."""
+    q = p_atm / (p + p_atm)
+    return p - gauge * p * q, 1.0 - gauge * q * q
+
+
+@jit
+def boes_read(p: float, beta_ref: float, p_ref: float, p_atm: float, gauge: float) -> tuple[float, float]:
+    """Boes' bulk modulus (Pa, Eq 44) read on P_B (``boes_pressure``) and d(beta)/dp."""
+    if gauge == 0.0:
+        return boes(p, beta_ref, p_ref)
+    p_b, dp_b = boes_pressure(p, p_atm, gauge)
+    beta, dbeta = boes(p_b, beta_ref, p_ref)
+    return beta, dbeta * dp_b
 
 
 @jit
@@ -52,10 +83,12 @@ def with_entrained_air(
 
 
 @jit
-def air_ratio_slope(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> float:
-    """d(beta)/d(alpha) (Pa) of Eq 43 on Boes' beta_l (Eq 44) at absolute pressure p: the
-    air ratio's parameter sensitivity (model/sensitivity.py), also at alpha = 0."""
-    beta_l = boes(p, beta_ref, p_ref)[0]
+def air_ratio_slope(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float,
+                    gauge: float) -> float:
+    """d(beta)/d(alpha) (Pa) of Eq 43 on Boes' beta_l (Eq 44, read as ``boes_read``) at
+    absolute pressure p: the air ratio's parameter sensitivity (model/sensitivity.py),
+    also at alpha = 0."""
+    beta_l = boes_read(p, beta_ref, p_ref, p_atm, gauge)[0]
     ratio = (p_atm / p) ** (1.0 / n)
     g = p_atm ** (1.0 / n) / (n * p ** ((n + 1.0) / n))
     num = 1.0 + alpha * ratio
@@ -70,14 +103,27 @@ def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: floa
     return with_entrained_air(beta_l, dbeta_l, p, alpha, p_atm, n)
 
 
+@jit
+def effective_read(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float,
+                   gauge: float) -> tuple[float, float]:
+    """``effective`` with Boes' law read on P_B (``boes_read``, the share ``gauge`` on
+    gauge pressure): the rig's modulus; gauge = 0 computes ``effective``."""
+    if gauge == 0.0:
+        return effective(p, beta_ref, p_ref, alpha, p_atm, n)
+    beta_l, dbeta_l = boes_read(p, beta_ref, p_ref, p_atm, gauge)
+    return with_entrained_air(beta_l, dbeta_l, p, alpha, p_atm, n)
+
+
 def effective_array(p: np.ndarray, beta_ref: float, p_ref: float, alpha: float, p_atm: float,
-                    n: float, out: np.ndarray | None = None) -> np.ndarray:
-    """effective()'s beta (Pa) at every absolute pressure of the array p, into out (a new
-    array if None), by numpy's vectorised log1p and power (several times faster than a
-    compiled loop's call per sample; the same to a few units in the last place), in
-    place in out, without temporaries (whose fresh pages would cost more): Eqs 43-44 for
-    the derived channel and the energy audit's sums over a window."""
-    beta = np.multiply(99.0, p, out=out)
+                    n: float, out: np.ndarray | None = None, gauge: float = 0.0) -> np.ndarray:
+    """effective_read()'s beta (Pa) at every absolute pressure of the array p, into out (a
+    new array if None), by numpy's vectorised log1p and power (several times faster than
+    a compiled loop's call per sample; the same to a few units in the last place), in
+    place in out, without temporaries (whose fresh pages would cost more; gauge != 0, the
+    structural variant, takes one for P_B): Eqs 43-44 for the derived channel and the
+    energy audit's sums over a window."""
+    p_b = p if gauge == 0.0 else p - gauge * p * (p_atm / (p + p_atm))
+    beta = np.multiply(99.0, p_b, out=out)
     np.divide(beta, p_ref, out=beta)
     np.log1p(beta, out=beta)
     np.multiply(0.5 * beta_ref, beta, out=beta)

@@ -8,7 +8,21 @@ orifice law (model/components/orifice.py); the valve opens smoothly over the fir
 above its preload (a cubic smoothstep on the opening, so the flow is C1 at cracking); a
 closed valve leaks laminarly with conductance g_leak in both directions, as Simscape's
 leakage area does.
+
+Structural variant (a rig's valve, not the model's; daq/sim/variants.py): a spring-loaded
+poppet opens progressively, its lift (and flow area) growing with the pressure above
+cracking until it is fully open some tenths of a bar higher (the valve's "pressure
+override"), where Eqs 8-9 open it fully at P_cv. With the share ``progressive`` of the
+opening law taken by that curve,
+
+    s(x) = (1 - progressive) smoothstep(x / p_t) + progressive tanh(x / w),   x = dp - P_cv
+
+the open fraction of A_cv: area linear in x near cracking (slope 1/w), full open a few w
+above it, smooth everywhere (tanh: no kink at full open for the integrator to step on).
+progressive = 0 is the model's law, computed as before.
 """
+
+import math
 
 from model.compiled import jit, jit_inline
 from model.components.orifice import regularised_root
@@ -36,18 +50,35 @@ def _smoothstep(u: float) -> tuple[float, float]:
 
 
 @jit
-def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float) -> tuple[float, float]:
-    """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9. Shut
-    (not ``is_open``) the flow is ``shut_flow`` alone, which the derived channels' table
-    calls for a chunk of samples all shut (model/derived.py, _check_valve)."""
+def opening(x: float, p_t: float, progressive: float, width: float) -> tuple[float, float]:
+    """The open fraction s of the valve's area at x = dp - P_cv > 0 (Pa) above cracking,
+    and ds/dx (1/Pa): the smoothstep over p_t (Eqs 8-9, regularised), the share
+    ``progressive`` of it a poppet's progressive opening tanh(x / width) (module docstring)."""
+    s, ds = _smoothstep(x / p_t)
+    ds = ds / p_t
+    if progressive != 0.0:
+        th = math.tanh(x / width)
+        s = (1.0 - progressive) * s + progressive * th
+        ds = (1.0 - progressive) * ds + progressive * (1.0 - th * th) / width
+    return s, ds
+
+
+@jit
+def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: float, progressive: float,
+                     width: float) -> tuple[float, float]:
+    """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9, the
+    opening law ``opening`` (progressive = 0: the model's smoothstep over p_t; width, Pa,
+    the progressive curve's). Shut (not ``is_open``) the flow is ``shut_flow`` alone, which
+    the derived channels' table calls for a chunk of samples all shut (model/derived.py,
+    _check_valve)."""
     x = dp - p_cv
     q = shut_flow(dp, g_leak)
     dq = g_leak
     if is_open(dp, p_cv):
-        s, ds = _smoothstep(x / p_t)
+        s, ds = opening(x, p_t, progressive, width)
         r, dr = regularised_root(x, p_t)
         q += gain * s * r
-        dq += gain * (ds / p_t * r + s * dr)
+        dq += gain * (ds * r + s * dr)
     return q, dq
 
 
