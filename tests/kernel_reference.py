@@ -4,8 +4,9 @@ and every derived channel, in each configuration the model runs in.
 
     .venv/bin/python -m tests.kernel_reference   # rewrite tests/data/kernel_reference.npz
 
-Written once from main's code before the structural variants (issue 21); rewrite it only
-when a change is meant to move the nominal model.
+Written from main's code (dace2aa) before the structural variants of issue 21 (this file
+run with main's model/ on the path); rewrite it only when a change is meant to move the
+nominal model.
 """
 
 from __future__ import annotations
@@ -40,10 +41,15 @@ CONFIGURATIONS: dict[str, tuple[dict[str, float], float, float | None, float | N
 
 def inputs(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """N_SAMPLES states (row-major) and excitations: chambers from 0.2 to 60 bar absolute
-    (a refilling chamber far below the tank), the accumulator around its pre-charges."""
+    (a refilling chamber far below the tank), the accumulator around its pre-charges; in a
+    third of them the cap-end valve within 2 kPa of its 0.7 bar cracking (its smooth
+    opening) and the rod-end one within 0.5 bar of it."""
     rng = np.random.default_rng(seed)
     p = np.column_stack([rng.uniform(0.2e5, 60e5, N_SAMPLES), rng.uniform(0.2e5, 60e5, N_SAMPLES),
                          rng.uniform(0.5e5, 60e5, N_SAMPLES), rng.uniform(15e5, 45e5, N_SAMPLES)])
+    opening = slice(0, N_SAMPLES // 3)
+    p[opening, 0] = p[opening, 2] + 0.7e5 + rng.uniform(0.0, 2e3, N_SAMPLES // 3)
+    p[opening, 1] = p[opening, 2] + 0.7e5 + rng.uniform(0.0, 0.5e5, N_SAMPLES // 3)
     ys = np.column_stack([np.log(p), rng.uniform(-20.0, 200.0, N_SAMPLES), rng.uniform(-1.0, 8.0, N_SAMPLES)])
     return ys, rng.uniform(-0.03, 0.03, N_SAMPLES), rng.uniform(-0.2, 0.2, N_SAMPLES), rng.uniform(-5, 5, N_SAMPLES)
 
