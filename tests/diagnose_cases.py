@@ -24,10 +24,13 @@ offline runs identification needs (``record_through_can(identifiable=True)``), t
 model is identified on the training runs (campaign/analysis/calibration.py) and its values
 enter the calibration as priors, its evidence as starts (model/diagnosis/priors.py); the
 diagnosis compares the same six sine runs. ``--no-priors`` identifies but passes neither
-on (the calibration before issue 21, from the identified set).
+on (the calibration before issue 21, from the identified set). With ``--structure`` every rig
+also has the variants' structural differences from the model's laws (issue 21:
+``draw_variant(structure=True)``: a progressive valve opening, Boes' law on gauge pressure, gas
+short of the accumulator's shell, a turbulent share of the motor's leakage).
 
 Run ``python tests/diagnose_cases.py SEED... [--max-causes N] [--json-dir DIR] [--cases CASE,...]
-[--identify [--no-priors]] [--jobs N]`` for the table (docs/diagnosis.md has one); ``--jobs 2``
+[--identify [--no-priors]] [--jobs N] [--structure]`` for the table (docs/diagnosis.md has one); ``--jobs 2``
 diagnoses two cases at once, a process each (the same results, the machine's 2 cores kept busy).
 """
 
@@ -61,16 +64,16 @@ NONE, WINDAGE = "none", "windage"
 ETA_V = "eta_v_nominal"
 
 
-def case_truth(case: str, seed: int) -> tuple[dict[str, float], dict[str, float]]:
+def case_truth(case: str, seed: int, structure: bool = False) -> tuple[dict[str, float], dict[str, float]]:
     """(the rig's overrides: variant and hidden effect, the hidden effect alone)."""
-    return rig_truth(seed, case)
+    return rig_truth(seed, case, structure)
 
 
 def diagnosed_case(root: Path, case: str, seed: int, executor: Executor, through_can: bool = False,
                    mechanisms: tuple[str, ...] | None = None, max_causes: int = 2, identify: bool = False,
-                   priors: bool = True) -> dict:
+                   priors: bool = True, structure: bool = False) -> dict:
     """Record the case and diagnose it from its run files; the JSON."""
-    truth, _ = case_truth(case, seed)
+    truth, _ = case_truth(case, seed, structure)
     settings = Settings(mechanisms=mechanisms or Settings().mechanisms, max_causes=max_causes)
     if identify:
         archive = record_through_can(root / f"{case}-{seed}", truth, seed=seed, identifiable=True)
@@ -100,7 +103,7 @@ def identified_diagnosis(archive: Path, executor: Executor, settings: Settings, 
             "identified_pool": nominal.identified.to_json()}
 
 
-def outcome(js: dict, case: str, seed: int) -> dict:
+def outcome(js: dict, case: str, seed: int, structure: bool = False) -> dict:
     """How the diagnosis did on this case (see the module's docstring)."""
     findings = js["findings"]
     named = [f["cause"] for f in findings if f["cause"] != "unknown"]
@@ -108,7 +111,7 @@ def outcome(js: dict, case: str, seed: int) -> dict:
     if case in LISTED:
         split = js["split"]
         worst = affected_channel(seed, case, {split["condition"]: split["held_out_levels"]},
-                                 list(js["model_error"]["nominal"]["channels"]))
+                                 list(js["model_error"]["nominal"]["channels"]), structure)
     before = js["model_error"]["nominal"]["channels"][worst]["nrmse"]
     after = js["model_error"]["final"]["channels"][worst]["nrmse"]
     noise = js["model_error"]["nominal"]["channels"][worst]["noise_nrmse"]
@@ -151,7 +154,8 @@ CASES = (*LISTED, NONE, WINDAGE)
 
 
 def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
-          cases: tuple[str, ...] = CASES, identify: bool = False, priors: bool = True, jobs: int = 1) -> str:
+          cases: tuple[str, ...] = CASES, identify: bool = False, priors: bool = True, jobs: int = 1,
+          structure: bool = False) -> str:
     """The found/missed table of these cases over these seeds, as markdown (each
     diagnosis's JSON kept in json_dir, if given). jobs > 1: that many cases diagnosed at
     once, each in a process of its own with its fits in that process (the same diagnoses:
@@ -159,7 +163,7 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
     worker processes."""
     rows = []
     units_hits = units_total = 0
-    work = [(seed, case, max_causes, identify, priors) for seed in seeds for case in cases]
+    work = [(seed, case, max_causes, identify, priors, structure) for seed in seeds for case in cases]
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) if jobs > 1 else \
             contextlib.nullcontext() as pool:
         results = pool.map(_diagnosed_alone, work) if pool else map(_diagnosed_in_turn, work)
@@ -167,7 +171,7 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
             if json_dir:
                 json_dir.mkdir(parents=True, exist_ok=True)
                 (json_dir / f"{case}-{seed}.json").write_text(json.dumps(js, indent=1, default=str))
-            row = {**outcome(js, case, seed), "seed": seed, "hidden": case_truth(case, seed)[1]}
+            row = {**outcome(js, case, seed, structure), "seed": seed, "hidden": case_truth(case, seed, structure)[1]}
             if case == NONE:
                 hits, total = null_units_tests(js)
                 units_hits, units_total = units_hits + hits, units_total + total
@@ -180,18 +184,20 @@ def table(seeds: list[int], max_causes: int = 2, json_dir: Path | None = None,
                             "t-test alone"])
 
 
-def _diagnosed_alone(job: tuple[int, str, int, bool, bool]) -> dict:
+def _diagnosed_alone(job: tuple[int, str, int, bool, bool, bool]) -> dict:
     """One case's diagnosis JSON, its fits in this process (a job of table's pool)."""
-    seed, case, max_causes, identify, priors = job
+    seed, case, max_causes, identify, priors, structure = job
     with executor_for(None, 1) as ex, tempfile.TemporaryDirectory() as tmp:
-        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors)
+        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors,
+                              structure=structure)
 
 
-def _diagnosed_in_turn(job: tuple[int, str, int, bool, bool]) -> dict:
+def _diagnosed_in_turn(job: tuple[int, str, int, bool, bool, bool]) -> dict:
     """One case's diagnosis JSON, its fits on 2 worker processes."""
-    seed, case, max_causes, identify, priors = job
+    seed, case, max_causes, identify, priors, structure = job
     with executor_for(None, 2) as ex, tempfile.TemporaryDirectory() as tmp:
-        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors)
+        return diagnosed_case(Path(tmp), case, seed, ex, max_causes=max_causes, identify=identify, priors=priors,
+                              structure=structure)
 
 
 def _line(row: dict) -> str:
@@ -218,6 +224,8 @@ def _arguments() -> argparse.Namespace:
     parser.add_argument("--identify", action="store_true", help="record through CAN and identify first (priors)")
     parser.add_argument("--no-priors", action="store_true", help="with --identify: identify, pass nothing on")
     parser.add_argument("--jobs", type=int, default=1, help="cases diagnosed at once, a process each")
+    parser.add_argument("--structure", action="store_true",
+                        help="rigs with the structural differences from the model's laws too (daq/sim/variants.py)")
     args = parser.parse_args()
     unknown = sorted(set(args.cases.split(",")) - set(CASES))
     if unknown:
@@ -227,4 +235,5 @@ def _arguments() -> argparse.Namespace:
 
 if __name__ == "__main__":
     a = _arguments()
-    print(table(a.seeds, a.max_causes, a.json_dir, tuple(a.cases.split(",")), a.identify, not a.no_priors, a.jobs))
+    print(table(a.seeds, a.max_causes, a.json_dir, tuple(a.cases.split(",")), a.identify, not a.no_priors, a.jobs,
+                a.structure))

@@ -55,10 +55,13 @@ VARIANT_SCATTER = {"c_v_nm_s_rad": 0.15, "k_t": 0.02, "k_v": 0.02, "r_in_ohm": 0
 (daq/sim/variants.py draws J_t and eta_v; it keeps these nominal)."""
 
 
-def rig_truth(seed: int, case: str) -> tuple[dict[str, float], dict[str, float]]:
+def rig_truth(seed: int, case: str, structure: bool = False) -> tuple[dict[str, float], dict[str, float]]:
     """(the rig's sealed overrides: variant and hidden effect, the hidden effect alone) for
-    a case: a library mechanism id, "return_pressure", "windage" or "none"."""
-    variant = {k: v for k, v in draw_variant(seed, mechanisms=False).items() if k not in (TANK, WINDAGE_NAME)}
+    a case: a library mechanism id, "return_pressure", "windage" or "none". structure: the
+    variant's structural differences from the model's laws too (daq/sim/variants.py's
+    STRUCTURAL_CHOICES, drawn from their own stream: the other draws stay the same)."""
+    drawn = draw_variant(seed, mechanisms=False, structure=structure)
+    variant = {k: v for k, v in drawn.items() if k not in (TANK, WINDAGE_NAME)}
     rng = np.random.default_rng([seed, 9])
     nominal = load_parameters()
     variant.update({name: nominal[name] * (1.0 + rng.uniform(-s, s)) for name, s in VARIANT_SCATTER.items()})
@@ -184,12 +187,13 @@ def measure(name: str, t: np.ndarray, values: np.ndarray, rng: np.random.Generat
     return counts_to_physical(ch, physical_to_counts(noisy[:, None], [ch])[:, 0])
 
 
-def affected_channel(seed: int, case: str, held_out: dict[str, list[float]], channels: list[str]) -> str:
+def affected_channel(seed: int, case: str, held_out: dict[str, list[float]], channels: list[str],
+                     structure: bool = False) -> str:
     """The channel the case's hidden effect moves most against its noise on the held-out
     conditions (``held_out``: condition -> levels, the diagnosis's split): the rig simulated
     with and without the effect, RMS of the difference over the noise, RMS over the runs.
     The judge's knowledge (it needs the truth), never the diagnosis's."""
-    truth, hidden = rig_truth(seed, case)
+    truth, hidden = rig_truth(seed, case, structure)
     without = {k: v for k, v in truth.items() if k not in hidden}
     nominal = load_parameters()
     rigs = nominal.with_values(truth, origin="hidden"), nominal.with_values(without, origin="hidden")
