@@ -107,7 +107,7 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
     ft_new = np.empty(N_STATES)
     jac_new = np.empty((N_STATES, N_STATES))
     t = 0.0
-    x, v, a = _input(t, 0.0, dt, xs, vs, accs)
+    x, v, a = _input(t, 0.0, dt, 0, xs, vs, accs)
     evaluate(y, x, v, a, c, f, jac, ft)
     stats[0] += 1
     next_out = 0
@@ -117,7 +117,7 @@ def peer_integrate(y, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out_y, stat
             h = t_end - t
         m = np.eye(N_STATES) - GAMMA * h * jac
         k1 = np.linalg.solve(m, f + GAMMA * h * ft)
-        x, v, a = _input(t + h, 0.0, dt, xs, vs, accs)
+        x, v, a = _input(t + h, 0.0, dt, 0, xs, vs, accs)
         evaluate(y + h * k1, x, v, a, c, f1, None, None)
         stats[0] += 1
         k2 = np.linalg.solve(m, f1 - 2.0 * k1 - GAMMA * h * ft)

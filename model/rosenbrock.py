@@ -117,13 +117,22 @@ def _lu_solve(m, piv, b) -> None:
 
 
 @jit
-def _input(t, t0, dt, xs, vs, accs):
-    """Excitation at time t, linear between the input samples."""
-    u = (t - t0) / dt
-    k = min(max(int(math.floor(u)), 0), len(xs) - 2)
+def _input(t, origin, dt, first, xs, vs, accs):
+    """Excitation at time t, linear between the input samples: xs[k] is the run's sample
+    first + k, at origin + (first + k) dt (the sample's index and weight taken in the
+    run's own numbers, so that a block of the run interpolates as the whole run does)."""
+    u = (t - origin) / dt
+    k = min(max(int(math.floor(u)), first), first + len(xs) - 2)
     w = u - k
+    k -= first
     return (xs[k] + w * (xs[k + 1] - xs[k]), vs[k] + w * (vs[k + 1] - vs[k]),
             accs[k] + w * (accs[k + 1] - accs[k]))
+
+
+@jit
+def _beyond(t, origin, dt, first, n_inputs) -> bool:
+    """Whether _input at t would need a sample after the last of the n_inputs given."""
+    return int(math.floor((t - origin) / dt)) + 1 > first + n_inputs - 1
 
 
 @jit
@@ -193,10 +202,52 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
     n_out = len(xs) - 1
     if out.shape[0] != N_STATES or out.shape[1] != n_out + 1:
         raise ValueError("integrate: out must be (N_STATES, len(xs)), channel-major")
-    t_end = t0 + n_out * dt
     f = np.empty(N_STATES)
     ft = np.empty(N_STATES)
     jac = np.empty((N_STATES, N_STATES))
+    n_par = 0 if dc_dp is None else dc_dp.shape[1]
+    r1 = np.empty((N_STATES, n_par))  # J S + f_p at the step's start: K1's right-hand side, S's slope
+    if s is None:
+        start_step(y, t0, t0, dt, 0, xs, vs, accs, c, f, ft, jac, stats)
+    else:
+        x, v, a = _input(t0, t0, dt, 0, xs, vs, accs)
+        fc = np.empty((N_SENSITIVE, N_STATES))
+        fp = np.empty((N_STATES, n_par))
+        evaluate(y, x, v, a, c, f, jac, ft, fc)
+        _rates_times_slopes(fc, dc_dp, fp)
+        _jacobian_times(jac, s, fp, r1)
+        stats[0] += 1
+        stats[1] += 1
+    return advance_steps(y, f, ft, jac, t0, h, t0, dt, 0, xs, vs, accs, t0 + n_out * dt, True, 0, c, rtol, h_max,
+                         nominals, out, stats, dc_dp, s, s_out, r1)[1]
+
+
+@jit
+def start_step(y, t, origin, dt, first, xs, vs, accs, c, f, ft, jac, stats) -> None:
+    """The first step's start: the rates f, their time derivative ft and the Jacobian jac
+    at the state y at time t (the input as _input's)."""
+    x, v, a = _input(t, origin, dt, first, xs, vs, accs)
+    evaluate(y, x, v, a, c, f, jac, ft)
+    stats[0] += 1
+    stats[1] += 1
+
+
+@jit
+def advance_steps(y, f, ft, jac, t, h, origin, dt, first_in, xs, vs, accs, t_end, final, first_out, c, rtol, h_max,
+                  nominals, out, stats, dc_dp, s, s_out, r1):
+    """The steps from the state y at time t toward the run's end t_end, h the step size
+    proposed; f, ft and jac are the rates, their time derivative and the Jacobian at y, and
+    all four are advanced in place. Input k (xs, vs, accs) is the run's sample first_in + k,
+    at origin + (first_in + k) dt; out's column j is the run's sample first_out + j, column
+    0 the caller's (the latest sample written before), and the samples the steps pass go to
+    the columns from 1 on. Unless final (the inputs reach t_end), the steps stop before
+    one that would need an input beyond the last given, which the caller continues with
+    the inputs after it: the steps and their samples are then those of one call over the
+    whole run, bit for bit (each time and input interpolated in the run's own numbers).
+    Returns the time reached, the step size to continue with, and the samples written.
+    dc_dp, s, s_out (integrate's) and r1, J S + f_p at y, for the sensitivities, or None."""
+    n_out = out.shape[1] - 1
+    f_start, ft_start, jac_start = f, ft, jac
     f_new = np.empty(N_STATES)
     ft_new = np.empty(N_STATES)
     jac_new = np.empty((N_STATES, N_STATES))
@@ -212,34 +263,25 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
     n_par = 0 if dc_dp is None else dc_dp.shape[1]
     fc = np.empty((N_SENSITIVE, N_STATES))
     fp = np.empty((N_STATES, n_par))
-    r1 = np.empty((N_STATES, n_par))  # J S + f_p at the step's start: K1's right-hand side, S's slope
     r_new = np.empty((N_STATES, n_par))
     s_new = np.empty((N_STATES, n_par))
     work = (np.empty((N_STATES, N_STATES)), np.empty(N_STATES, dtype=np.int64), np.empty((N_STATES, n_par)),
             np.empty((N_STATES, n_par)), np.empty((N_STATES, n_par)), np.empty((N_STATES, n_par)), s_new, r_new)
 
-    t = t0
-    x, v, a = _input(t, t0, dt, xs, vs, accs)
-    if s is None:
-        evaluate(y, x, v, a, c, f, jac, ft)
-    else:
-        evaluate(y, x, v, a, c, f, jac, ft, fc)
-        _rates_times_slopes(fc, dc_dp, fp)
-        _jacobian_times(jac, s, fp, r1)
-    stats[0] += 1
-    stats[1] += 1
     next_out = 0
     while next_out < n_out:
         h = min(h, h_max, t_end - t)
         if t_end - t - h < 1e-12 * dt:
             h = t_end - t
+        if not final and _beyond(t + h, origin, dt, first_in, len(xs)):
+            break  # the step is the next call's, h as proposed here (these two lines give it again)
         _factor_step_matrix(jac, h, m, piv)
         for i in range(N_STATES):
             k1[i] = f[i] + GAMMA * h * ft[i]
         _lu_solve(m, piv, k1)
         for i in range(N_STATES):
             y1[i] = y[i] + h * k1[i]
-        x, v, a = _input(t + h, t0, dt, xs, vs, accs)
+        x, v, a = _input(t + h, origin, dt, first_in, xs, vs, accs)
         _evaluate_inlined(y1, x, v, a, c, f1, None, None)  # the stage needs the rates alone
         stats[0] += 1
         for i in range(N_STATES):
@@ -263,11 +305,11 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
             stats[2] += 1
             t_step_end = t + h
             first = next_out
-            while next_out < n_out and t0 + (next_out + 1) * dt <= t_step_end + 1e-9 * dt:
+            while next_out < n_out and origin + (first_out + next_out + 1) * dt <= t_step_end + 1e-9 * dt:
                 next_out += 1
             if next_out - first > weights.shape[1]:
                 weights = np.empty((4, next_out - first))
-            _dense_output(y, f, y_new, f_new, t, h, t0, dt, first, next_out - first, weights, out)
+            _dense_output(y, f, y_new, f_new, t, h, origin, dt, first_out, first, next_out - first, weights, out)
             if s is not None:
                 _dense_sensitivities(s, r1, s_new, r_new, first, next_out - first, weights, s_out)
                 s[:, :] = s_new
@@ -280,7 +322,10 @@ def integrate(y, t0, dt, xs, vs, accs, c, rtol, h, h_max, nominals, out, stats, 
         else:
             stats[3] += 1
         h = h * min(5.0, max(0.2, 0.9 / math.sqrt(max(err, 1e-10))))
-    return h
+    f_start[:] = f  # the present evaluation into the caller's arrays (after an odd number of swaps, not them)
+    ft_start[:] = ft
+    jac_start[:, :] = jac
+    return t, h, next_out
 
 
 @jit
@@ -324,14 +369,14 @@ def _dense_sensitivities(s0, r0, s1, r1, first, count, weights, s_out) -> None:
 
 
 @jit
-def _dense_output(y0, f0, y1, f1, t, h, t0, dt, first, count, weights, out) -> None:
-    """Cubic Hermite interpolation of the step [t, t+h] at the output times t0 + k dt,
-    k = first+1 .. first+count, into out[:, k]: the four weights of each sample first
+def _dense_output(y0, f0, y1, f1, t, h, origin, dt, first_out, first, count, weights, out) -> None:
+    """Cubic Hermite interpolation of the step [t, t+h] at the run's samples first_out + k,
+    at origin + (first_out + k) dt, k = first+1 .. first+count, into out[:, k]: the four weights of each sample first
     (into weights, at least count wide), then each state's samples, contiguous in the
     channel-major out, in one loop the compiler vectorises. The squares as products,
     not ** 2 (a libm pow call per sample)."""
     for j in range(count):
-        s = (t0 + (first + j + 1) * dt - t) / h
+        s = (origin + (first_out + first + j + 1) * dt - t) / h
         r = 1.0 - s
         weights[0, j] = (1.0 + 2.0 * s) * (r * r)
         weights[1, j] = s * (r * r) * h

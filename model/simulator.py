@@ -3,6 +3,11 @@
 The same integrator and right-hand side as `simulate`; the caller supplies the piston's
 displacement, velocity and acceleration for each new sample (the simulated actuator's
 trajectory), and can switch the load or the drive between blocks.
+
+A block of the rig ends its last step at its last sample (advance: the next block's input
+is not known yet). A run whose length is known (run_part, model/streaming.py) instead
+keeps the step in progress across its parts, so that it takes the steps of the whole run
+in one block (run_from_present, simulate()) and gives the same states bit for bit.
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import numpy as np
 from model.derived import DERIVED_NAMES
 from model.derived_kernel import N_CHANNELS, derive_block
 from model.parameters import ParameterSet
-from model.rosenbrock import N_STATS, integrate
+from model.rosenbrock import N_STATS, advance_steps, integrate, start_step
 from model.system import (
     MODE_OFFLINE,
     N_STATES,
@@ -79,6 +84,11 @@ class Simulator:
         self._h = 1e-6
         self.stats = np.zeros(N_STATS, dtype=np.int64)
         """Right-hand-side evaluations, Jacobian evaluations, steps, rejected steps."""
+        self._run: _RunInProgress | None = None
+        self._parts_origin_s = 0.0
+        """The time of the latest run in parts' sample 0."""
+        self._states_buffer, self._channels_buffer = _Reused(N_STATES), _Reused(N_CHANNELS)
+        """run_part's states and part_block's channels, reused from part to part."""
 
     def warm_up(self) -> None:
         """Compile the numerics now (or load them from numba's on-disk cache), on a
@@ -104,6 +114,8 @@ class Simulator:
         self._rebuild()
 
     def _rebuild(self) -> None:
+        if self._run is not None:
+            raise RuntimeError("the load or the drive changed within a run in parts (Simulator.run_part)")
         self._constants = build_constants(self.params, self.accumulator_l, self.load_ohm, self.drive_speed_rad_s)
         self._h = 1e-6
 
@@ -157,6 +169,57 @@ class Simulator:
         self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
         return states, slopes
 
+    def run_part(self, displacement_m: np.ndarray, velocity_m_s: np.ndarray, acceleration_m_s2: np.ndarray,
+                 first_input: int, n_samples: int) -> tuple[int, np.ndarray]:
+        """Part of a run of n_samples from the present sample (the run's sample 0), as far
+        as the inputs given reach: input k is the run's sample first_input + k, at time_s +
+        (first_input + k) dt, the first at or before the sample before the latest one
+        returned (0 to start), the last one after it. The step in progress at the inputs'
+        end is kept for the next part (model/rosenbrock.py's advance_steps), so that the
+        parts take the steps of run_from_present over the whole run and give its states bit
+        for bit; the part with the run's last input ends the run (the present sample then
+        its last, as after run_from_present). Returns the latest sample returned before
+        (0 to start) and the states (N_STATES, m), channel-major: that sample's first,
+        then those of the m - 1 samples the steps passed (valid until the next part)."""
+        xs, vs, accs = (np.ascontiguousarray(a, dtype=float) for a in (displacement_m, velocity_m_s, acceleration_m_s2))
+        run = self._run
+        if run is None:
+            if first_input != 0:
+                raise ValueError(f"a run in parts starts with its sample 0, not {first_input}")
+            run = self._run = _RunInProgress(self.time_s, n_samples, self.y)
+            self._parts_origin_s = self.time_s
+            start_step(self.y, run.t_s, run.origin_s, self.dt, 0, xs, vs, accs, self._constants, run.f, run.ft,
+                       run.jac, self.stats)
+        last_input = first_input + len(xs) - 1
+        if n_samples != run.n_samples or not first_input <= max(run.sample - 1, 0) or not run.sample < last_input < n_samples:
+            raise ValueError(f"inputs {first_input}..{last_input} do not continue a run of {run.n_samples} samples"
+                             f" at its sample {run.sample}")
+        final = last_input == n_samples - 1
+        out = self._states_buffer.view(last_input - run.sample + 1)
+        out[:, 0] = run.state
+        run.t_s, self._h, written = advance_steps(
+            self.y, run.f, run.ft, run.jac, run.t_s, self._h, run.origin_s, self.dt, first_input, xs, vs, accs,
+            run.origin_s + (n_samples - 1) * self.dt, final, run.sample, self._constants, self.rtol, self.max_step_s,
+            STATE_NOMINALS, out, self.stats, None, None, None, None)
+        states = self._states_buffer.shrink(written + 1)
+        latest = run.sample
+        run.sample += written
+        run.state[:] = states[:, -1]
+        if final:
+            self._run = None
+            self.time_s = float(run.origin_s + (n_samples - 1) * self.dt)
+            self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
+        return latest, states
+
+    def part_block(self, first: int, states: np.ndarray, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
+                   sums: WindowSums | None = None) -> Block:
+        """The Block of run_part's states from the run's sample first on (displacement_m and
+        velocity_m_s at those samples), its channels in a buffer reused from part to part
+        (valid until the next part's); states used up. sums as run_from_present's."""
+        derived = self._channels_buffer.view(states.shape[1])
+        derive_block(states, displacement_m, velocity_m_s, self._constants, derived, sums)  # uses states up
+        return Block(self._parts_origin_s, self.dt, first, displacement_m, velocity_m_s, derived)
+
     def _block(self, xs: np.ndarray, vs: np.ndarray, accs: np.ndarray, first: int,
                sums: WindowSums | None = None) -> Block:
         """Integrate over the inputs xs[k] at time_s + k dt, k = 1..n; the block's samples
@@ -174,6 +237,49 @@ class Simulator:
         self.time_s = float(self.time_s + n * self.dt)
         self._last_input = (float(xs[-1]), float(vs[-1]), float(accs[-1]))
         return block
+
+
+class _RunInProgress:
+    """A run in parts (Simulator.run_part) between two parts: where its last step ended and
+    the next starts (time t_s; the state is the Simulator's y; the rates f, their time
+    derivative ft and the Jacobian jac there), and its latest sample returned (index and state)."""
+
+    def __init__(self, origin_s: float, n_samples: int, y: np.ndarray) -> None:
+        self.origin_s = origin_s
+        self.n_samples = n_samples
+        self.t_s = origin_s
+        self.f = np.empty(N_STATES)
+        self.ft = np.empty(N_STATES)
+        self.jac = np.empty((N_STATES, N_STATES))
+        self.sample = 0
+        self.state = y.copy()
+
+
+class _Reused:
+    """A buffer of rows reused from part to part (no fresh memory per part, whose pages
+    the system would zero anew): each part's (rows, m) array a contiguous view of its start."""
+
+    def __init__(self, rows: int) -> None:
+        self._rows = rows
+        self._flat = np.empty(0)
+        self._columns = 0
+
+    def view(self, columns: int) -> np.ndarray:
+        """A (rows, columns) array, its contents undefined."""
+        if self._flat.size < self._rows * columns:
+            self._flat = np.empty(self._rows * columns)
+        self._columns = columns
+        return self._flat[:self._rows * columns].reshape(self._rows, columns)
+
+    def shrink(self, columns: int) -> np.ndarray:
+        """The last view's first columns of each row, as a contiguous (rows, columns) array
+        in place (each row moved down over the cut ends of the rows before)."""
+        if columns < self._columns:
+            width = self._columns
+            for i in range(1, self._rows):
+                self._flat[i * columns:(i + 1) * columns] = self._flat[i * width:i * width + columns]
+            self._columns = columns
+        return self._flat[:self._rows * columns].reshape(self._rows, columns)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

@@ -2,21 +2,26 @@
 
 simulate() (model/solver.py) integrates a run in one block and keeps every channel of
 it, about 3.8 MB per simulated second at 10 kHz: an hour of road would need 14 GB.
-simulate_streamed advances the same Simulator over BLOCK_SAMPLES samples at a time: it
-samples the excitation for each block's times alone, hands the block's channels to the
-caller (`regen simulate --out` writes them to the run file as they come) and keeps of
-them only what the summary needs: the window's sums (model/window_sums.py, taken in the
-channel pass as simulate()'s are), each whole cycle's integrals and peaks, and the four
-channels' samples at the window's ends that the audit's stored energies need.
+simulate_streamed advances the same Simulator over the run in parts (Simulator.run_part):
+it samples the excitation about BLOCK_SAMPLES samples ahead at a time, hands each part's
+channels to the caller (`regen simulate --out` writes them to the run file as they come)
+and keeps of them only what the summary needs: the window's sums (model/window_sums.py,
+taken in the channel pass as simulate()'s are), each whole cycle's integrals and peaks,
+and the four channels' samples at the window's ends that the audit's stored energies need.
 
-Each block starts with the last sample of the block before (the simulator's present
-sample, given its own input again), so each trapezoid interval lies in one block and the
-blocks' sums add up to the run's; the caller gets each sample once. The summary is that
-of the same channels held in memory (Solution.summary) to round-off. The channels are
-not simulate()'s to round-off: the integrator ends a step at the end of each block
-(model/rosenbrock.py integrates over a block and no further), a step sequence other than
-the one-block run's, so they differ from its by the integrator's tolerance (rtol 1e-4;
-about 1e-5 of a channel's scale, 1e-6 of the summary's means, tests/test_streaming.py).
+The parts take simulate()'s steps: the integrator keeps the step in progress at the end
+of the inputs given (it needs the input at the step's end) for the next part, its samples
+the next part's, so that each part's samples are those the steps passed. The
+excitation is sampled in pieces that start at multiples of ROTATED_SAMPLES, where
+RoadProfile.sample restarts its phasors (model/excitation.py) for the times given in one
+piece, so that a road's input is the one-block run's, bit for bit. So the channels are
+simulate()'s bit for bit, and the summary is its summary to the order of the sums'
+additions (round-off: tests/test_streaming.py).
+
+Each part starts with the last sample of the part before (the simulator's latest, its
+channels computed again), so each trapezoid interval lies in one part and the parts'
+sums add up to the run's; the caller gets each sample once. The states' and channels'
+buffers are reused from part to part (Simulator.part_block), the excitation's too.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from model import energy
+from model.excitation import ROTATED_SAMPLES, Excitation
 from model.experiment import Experiment
 from model.parameters import ParameterSet
 from model.simulator import DEFAULT_RTOL
@@ -43,8 +49,9 @@ from model.system import Constants
 from model.window_sums import MAXIMA, MEANS, MINIMA, SWEPT, WindowSums, empty_values
 
 BLOCK_SAMPLES = 16_384
-"""Samples per block (1.6 s at 10 kHz): the block's states and 39 channels, 6 MB, reused
-from block to block by the allocator; per block, a few ms of Python around them."""
+"""Samples of excitation sampled ahead per part (1.6 s at 10 kHz; rounded up to a whole
+number of ROTATED_SAMPLES): the part's states and 39 channels, 6 MB, in buffers reused
+from part to part; per part, a few ms of Python around them."""
 
 ENDS = ("speed_rad_s", "current_a", "p_gas_pa", "p_acc_pa")
 """The channels whose values at the window's first and last samples the audit's stored
@@ -67,8 +74,8 @@ class StreamedRun:
 def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Callable[[dict[str, np.ndarray]], None],
                       sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ, rtol: float = DEFAULT_RTOL,
                       block_samples: int = BLOCK_SAMPLES) -> StreamedRun:
-    """simulate(), its samples handed to consume block by block instead of kept: every
-    channel of Solution.channels over the block's samples, each sample once and in order
+    """simulate(), its samples handed to consume part by part instead of kept: every
+    channel of Solution.channels over the part's samples, each sample once and in order
     (the arrays are valid during the call only)."""
     if block_samples < 1:
         raise ValueError(f"block_samples must be >= 1, got {block_samples}")
@@ -80,33 +87,81 @@ def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Cal
     cycles = _Cycles(cycle_slices(n, rate, experiment.period_s), sample_rate_hz)
     values = empty_values()
     ends: dict[int, dict[str, float]] = {}
-    sim = sums = None
-    first = 0  # the block's first sample: the last of the block before (0 for the first block)
-    carried: tuple[np.ndarray, ...] = ()
-    while first < n - 1:
-        end = min(first + block_samples, n - 1) + 1
-        t = np.arange(first, end, dtype=float)
-        t /= sample_rate_hz  # the times simulate() gives these samples, bit for bit
-        new = experiment.excitation.sample(t[1:] if carried else t)
-        x, v, a = (np.concatenate(pair) for pair in zip(carried, new)) if carried else new
-        if sim is None:
-            sim = simulator_for(params, experiment, sample_rate_hz, rtol, (float(x[0]), float(v[0]), float(a[0])))
-        sums = WindowSums(t, max(0, window.start - first), values) if end > window.start else None
-        channels = sim.run_from_present(x, v, a, sums).channels
-        cycles.add(first, t, channels, sim.constants)
-        for k in (window.start, n - 1):
-            if first <= k < end:
-                ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
-        consume(channels if first == 0 else {name: series[1:] for name, series in channels.items()})
-        carried = (x[-1:], v[-1:], a[-1:])
-        first = end - 1
-    assert sim is not None and sums is not None  # n >= 2: one block at least, the last in the window
+    inputs = _Inputs(experiment.excitation, sample_rate_hz, block_samples, n)
+    sim = simulator_for(params, experiment, sample_rate_hz, rtol, inputs.at(0))
+    sums = None
+    while True:
+        first, states = sim.run_part(inputs.xs, inputs.vs, inputs.accs, inputs.first, n)
+        end = first + states.shape[1]  # the part's samples: first (the latest before) to end - 1
+        if end - first > 1:
+            t = np.arange(first, end, dtype=float)
+            t /= sample_rate_hz  # the times simulate() gives these samples, bit for bit
+            sums = WindowSums(t, max(0, window.start - first), values) if end > window.start else None
+            x, v = inputs.between(first, end)
+            channels = sim.part_block(first, states, x, v, sums).channels
+            cycles.add(first, t, channels, sim.constants)
+            for k in (window.start, n - 1):
+                if first <= k < end:
+                    ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
+            consume(channels if first == 0 else {name: series[1:] for name, series in channels.items()})
+        if end == n:
+            break
+        inputs.extend(keep_from=max(end - 2, 0))  # from the sample before the latest (Simulator.run_part)
+    assert sums is not None  # the last part ends the run, in the window
     ch = {name: np.array([ends[window.start][name], ends[n - 1][name]]) for name in ENDS}
     summary = metrics_from_sums(sums, ch, sim.constants, params["j_t_kg_m2"], params["l_in_h"],
                                 (n - 1) / sample_rate_hz - window.start / sample_rate_hz)
     summary["energy_balance_error"] = summary["energy_audit"]["energy_balance_error"]
     summary["window_s"] = [window.start / sample_rate_hz, (n - 1) / sample_rate_hz]
     return StreamedRun(conditions_of(experiment), n, sample_rate_hz, stats_of(sim), summary, cycles.summaries())
+
+
+class _Inputs:
+    """The excitation at the run's samples first..end - 1, sampled ahead of the integration
+    in pieces of about block_samples that start at multiples of ROTATED_SAMPLES (the one-block
+    run's input, bit for bit: the module's docstring), in buffers reused from piece to piece."""
+
+    def __init__(self, excitation: Excitation, sample_rate_hz: float, block_samples: int, n_samples: int) -> None:
+        self._excitation = excitation
+        self._sample_rate_hz = sample_rate_hz
+        self._piece = -(-block_samples // ROTATED_SAMPLES) * ROTATED_SAMPLES
+        self._n_samples = n_samples
+        self._buffers = np.empty((3, self._piece + ROTATED_SAMPLES))
+        self.first = self.end = 0
+        self.extend(keep_from=0)
+
+    @property
+    def xs(self) -> np.ndarray:
+        return self._buffers[0, :self.end - self.first]
+
+    @property
+    def vs(self) -> np.ndarray:
+        return self._buffers[1, :self.end - self.first]
+
+    @property
+    def accs(self) -> np.ndarray:
+        return self._buffers[2, :self.end - self.first]
+
+    def at(self, k: int) -> tuple[float, float, float]:
+        """Displacement, velocity and acceleration at the run's sample k."""
+        x, v, a = self._buffers[:, k - self.first]
+        return float(x), float(v), float(a)
+
+    def between(self, first: int, end: int) -> tuple[np.ndarray, np.ndarray]:
+        """The displacements and velocities at the run's samples first..end - 1."""
+        return self._buffers[0, first - self.first:end - self.first], self._buffers[1, first - self.first:end - self.first]
+
+    def extend(self, keep_from: int) -> None:
+        """The next piece sampled, the samples before keep_from dropped."""
+        end = min(self.end + self._piece, self._n_samples)
+        kept, new = self.end - keep_from, end - self.end
+        if kept + new > self._buffers.shape[1]:  # a part shorter than its step: the inputs kept outgrow the buffer
+            self._buffers = np.concatenate((self._buffers, np.empty((3, kept + new - self._buffers.shape[1]))), axis=1)
+        self._buffers[:, :kept] = self._buffers[:, keep_from - self.first:self.end - self.first]
+        t = np.arange(self.end, end, dtype=float)
+        t /= self._sample_rate_hz  # the times simulate() gives these samples, bit for bit
+        self._buffers[:, kept:kept + new] = self._excitation.sample(t)
+        self.first, self.end = keep_from, end
 
 
 class _Cycles:
