@@ -1,5 +1,6 @@
-"""A run streamed block by block (model/streaming.py, `regen simulate`): its summary and
-energy audit those of the same channels held in memory, its run file readable and
+"""A run streamed block by block (model/streaming.py, `regen simulate`): its channels and
+integrator counts simulate()'s bit for bit, its summary and energy audit simulate()'s to
+round-off and those of the same channels held in memory, its run file readable and
 exported, its memory bounded whatever its duration."""
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def streamed(params, experiment, rate_hz, block_samples):
                             rate_hz, block_samples=block_samples)
     channels = {name: np.concatenate([b[name] for b in blocks]) for name in blocks[0]}
     t = np.arange(run.n_samples, dtype=float) / rate_hz
-    reference = simulate(params, experiment, rate_hz)  # for the constants; its channels are one block's
+    reference = simulate(params, experiment, rate_hz)  # the run in one block
     in_memory = Solution(time_s=t, channels=channels, conditions=run.conditions, constants=reference.constants,
                          j_t=reference.j_t, l_in=reference.l_in, period_s=experiment.period_s)
     return run, in_memory, reference
@@ -72,6 +73,18 @@ def assert_same_summary(streamed_summary: dict, in_memory_summary: dict, rel: fl
         assert a[key] == pytest.approx(b[key], rel=0, abs=tolerance + 1e-300), key
 
 
+def assert_one_block_run(run, in_memory: Solution, one_block: Solution) -> None:
+    """The streamed run is simulate()'s: the same steps (the integrator's counts), so the
+    same channels bit for bit, and the summary to the order of the sums' additions (1e-12
+    of each number; the audit's, 1e-12 of the input work)."""
+    assert run.stats == one_block.stats
+    assert in_memory.channels.keys() == one_block.channels.keys()
+    for name, series in one_block.channels.items():
+        np.testing.assert_array_equal(in_memory.channels[name], series, err_msg=name)
+    assert_same_summary(run.summary, one_block.summary(), 1e-12, 1e-12)
+    assert run.summary["window_s"] == one_block.summary()["window_s"]
+
+
 def road_run(params, duration_s, rate_hz, block_samples):
     return streamed(params, Experiment("road", RoadProfile("C", 20.0, seed=4), 20.0, 0.32, duration_s), rate_hz,
                     block_samples)
@@ -81,17 +94,26 @@ def test_road_summary_is_the_in_memory_summary(params):
     run, in_memory, one_block = road_run(params, 3.0, 2000.0, 1500)
     assert run.n_samples == 6001 and in_memory.time_s.size == 6001  # each sample handed over once
     assert_same_summary(run.summary, in_memory.summary(), 1e-10, 1e-8)
-    assert_same_summary(run.summary, one_block.summary(), 1e-4, 1e-4)  # the steps end at the blocks' ends
-    assert run.summary["window_s"] == one_block.summary()["window_s"]
+    assert_one_block_run(run, in_memory, one_block)
+
+
+def test_parts_shorter_than_a_step_are_the_one_block_run(params):
+    """At 1 MHz a 2 ms step spans 2000 samples, more than a part's 512 (block_samples 1,
+    rounded up to ROTATED_SAMPLES): parts that end inside one step, with no sample of
+    their own, and inputs kept across them beyond a part's buffer."""
+    run, in_memory, one_block = streamed(params, Experiment("sine", Sine(1.0, 0.001), 20.0, 0.32, 0.05), 1e6, 1)
+    assert one_block.stats["steps"] < run.n_samples / 512  # the steps longer than the parts: the case exercised
+    assert_one_block_run(run, in_memory, one_block)
 
 
 def test_sine_cycles_are_the_in_memory_cycles(params):
-    run, in_memory, _ = streamed(params, Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 4.5), 2000.0, 1500)
+    run, in_memory, one_block = streamed(params, Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 4.5), 2000.0, 1500)
     assert len(run.cycles) == 4
     for ours, theirs in zip(run.cycles, in_memory.cycles(), strict=True):
         for key, value in theirs.items():
             assert ours[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
     assert_same_summary(run.summary, in_memory.summary(), 1e-10, 1e-8)
+    assert_one_block_run(run, in_memory, one_block)
 
 
 def peak_traced_bytes(params, duration_s):
@@ -152,11 +174,11 @@ def test_a_failed_run_leaves_no_file(params, tmp_path):
 @pytest.mark.slow
 def test_a_60_s_road_run_streams_the_in_memory_summary(params):
     """The issue's case: 60 s of class C road at 10 kHz, its summary and audit from the
-    streamed sums against the same channels held in memory (round-off) and against the
-    run integrated in one block (the integrator's tolerance: its steps end at the blocks')."""
+    streamed sums against the same channels held in memory and against the run
+    integrated in one block (its channels bit for bit), both to round-off."""
     run, in_memory, one_block = road_run(params, 60.0, 10_000.0, 16_384)
     assert_same_summary(run.summary, in_memory.summary(), 1e-10, 1e-8)
-    assert_same_summary(run.summary, one_block.summary(), 1e-4, 1e-4)
+    assert_one_block_run(run, in_memory, one_block)
 
 
 @pytest.mark.slow
