@@ -15,17 +15,21 @@
    job (the excitation, the states, the channels after, the summary after) as a process
    of its own (`bench/long_run.py --peer-s 70`, less `--peer-s 10`), and its integration
    alone in this process (issue 25's measure: 0.67 s, 89x real time, against 0.41 s for
-   ours). Ratios peer / ours (target >= 2).
+   ours). Ratios peer / ours (target >= 2). The code before the streamed run's parts took
+   simulate()'s steps and reused their buffers (BEFORE, unpacked as BASELINE is) is timed
+   the same way in the same rounds, its ratio printed beside. Each time is the process's
+   wall time and its CPU seconds (user + system, from wait4), both medians.
 
 The machine's other load falls on both sides of a ratio alike (taken in turns); wall
 times alone are this machine's at this moment. Run: .venv/bin/python bench/long_run.py
-[--hour] [--baseline REV]
+[--hour] [--baseline REV] [--before REV] [--throughput-only]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -49,6 +53,8 @@ from simulate import peer_integrate  # noqa: E402  (bench/simulate.py's peer)
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE = "db846c6"
 """main before issue 25: simulate() in one block, RoadProfile.sample a cos and sin per harmonic."""
+BEFORE = "dace2aa"
+"""main before the streamed run's parts took simulate()'s steps in reused buffers."""
 ROAD = ("simulate", "--kind", "road", "--road-class", "C")
 FS_HZ = 10_000.0
 ROUNDS = 5
@@ -66,23 +72,27 @@ the process's own peak RSS. (wait4's ru_maxrss is not: Linux keeps across exec t
 of the forked copy of this process, whose channels and compiled code run to 600 MB.)"""
 
 
-def process(checkout: Path, module: str, *args: str) -> tuple[float, float]:
-    """`python -m module ARGS` from checkout, a process of its own: wall time (s), peak RSS (MB)."""
+def process(checkout: Path, module: str, *args: str) -> tuple[float, float, float]:
+    """`python -m module ARGS` from checkout, a process of its own: wall time (s), peak RSS
+    (MB), CPU time (s, user + system)."""
     with tempfile.NamedTemporaryFile(suffix=".status") as status:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-c", PEAK_AT_EXIT, status.name, module, *args], cwd=checkout,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                               env={**os.environ, "PYTHONPATH": str(checkout)})
         wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
         if proc.returncode != 0:
             raise RuntimeError(f"{module} {' '.join(args)} in {checkout} exited {proc.returncode}: {proc.stderr}")
         hwm_kb = next(int(line.split()[1]) for line in Path(status.name).read_text().splitlines()
                       if line.startswith("VmHWM:"))
-    return wall, hwm_kb / 1024.0
+    return wall, hwm_kb / 1024.0, cpu
 
 
-def regen(checkout: Path, *args: str) -> tuple[float, float]:
-    """`regen ARGS` from checkout: wall time (s), peak RSS (MB)."""
+def regen(checkout: Path, *args: str) -> tuple[float, float, float]:
+    """`regen ARGS` from checkout: wall time (s), peak RSS (MB), CPU time (s)."""
     return process(checkout, "campaign.cli", *args)
 
 
@@ -94,7 +104,7 @@ def unpack(rev: str, into: Path) -> Path:
     return into
 
 
-def road_run(checkout: Path, folder: Path, duration_s: float) -> tuple[float, float]:
+def road_run(checkout: Path, folder: Path, duration_s: float) -> tuple[float, float, float]:
     regen(checkout, "simulate", "--duration-s", "0.1")  # numba's cache for this checkout, filled
     out = folder / f"road-{checkout.name}-{duration_s:g}s.h5"
     try:
@@ -141,27 +151,46 @@ def timed(run) -> float:
     return time.perf_counter() - t0
 
 
-def throughput() -> None:
+def throughput(before: Path) -> None:
     peer_alone, _ = peer_runs(60.0)
     peer_alone()  # compiled
-    regen(ROOT, "simulate", "--duration-s", "0.1")
-    times: dict[str, list[float]] = {"70": [], "10": [], "peer_70": [], "peer_10": [], "peer_alone": []}
+    sides = {"ours": ROOT, "before": before}
+    for checkout in sides.values():
+        regen(checkout, "simulate", "--duration-s", "0.1")  # numba's cache for this checkout, filled
+    wall: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
     for _ in range(ROUNDS):
         for seconds in ("70", "10"):
-            times[seconds].append(regen(ROOT, "simulate", "--duration-s", seconds)[0])
-            times[f"peer_{seconds}"].append(process(ROOT, "bench.long_run", "--peer-s", seconds)[0])
-        times["peer_alone"].append(timed(peer_alone))
-    med = {name: statistics.median(values) for name, values in times.items()}
-    ours, peer = med["70"] - med["10"], med["peer_70"] - med["peer_10"]
-    print(f"60 s more of 1 Hz / 25 mm / 20 ohm / 0.32 L at 10 kHz, medians of {ROUNDS}, in turns:")
-    print(f"  ours: regen simulate --duration-s 70: {med['70']:.3f} s, --duration-s 10: {med['10']:.3f} s (the start-up"
-          f" and the first 10 s); the difference {ours:.3f} s, {60.0 / ours:.0f} x real time")
-    print(f"  peer (bench/simulate.py's, its whole job as a process: excitation, states, channels, summary):"
-          f" {med['peer_70']:.3f} s less {med['peer_10']:.3f} s = {peer:.3f} s, {60.0 / peer:.0f} x real time")
-    print(f"  peer, integration alone in this process (issue 25's measure, 0.67 s there): {med['peer_alone']:.3f} s,"
-          f" {60.0 / med['peer_alone']:.0f} x real time")
-    print(f"ratio peer / ours, whole processes:              {peer / ours:5.2f}   (target >= 2)")
-    print(f"ratio peer integration alone / ours (process):   {med['peer_alone'] / ours:5.2f}   (issue 25: 1.6)")
+            for side, checkout in sides.items():
+                _add(wall, cpu, f"{side}_{seconds}", regen(checkout, "simulate", "--duration-s", seconds))
+            _add(wall, cpu, f"peer_{seconds}", process(ROOT, "bench.long_run", "--peer-s", seconds))
+        t0 = time.process_time()
+        wall.setdefault("peer_alone", []).append(timed(peer_alone))
+        cpu.setdefault("peer_alone", []).append(time.process_time() - t0)
+    med = {name: statistics.median(values) for name, values in wall.items()}
+    med_cpu = {name: statistics.median(values) for name, values in cpu.items()}
+    more = {side: med[f"{side}_70"] - med[f"{side}_10"] for side in ("ours", "before", "peer")}
+    more_cpu = {side: med_cpu[f"{side}_70"] - med_cpu[f"{side}_10"] for side in ("ours", "before", "peer")}
+    print(f"60 s more of 1 Hz / 25 mm / 20 ohm / 0.32 L at 10 kHz, medians of {ROUNDS}, in turns"
+          f" (load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end):")
+    for side, label in (("ours", "ours (this checkout)"), ("before", f"before ({before.name})"),
+                        ("peer", "peer (bench/simulate.py's, its whole job as a process: excitation, states,"
+                                 " channels, summary)")):
+        print(f"  {label}: --duration-s 70 {med[f'{side}_70']:.3f} s ({med_cpu[f'{side}_70']:.3f} s CPU), 10:"
+              f" {med[f'{side}_10']:.3f} s ({med_cpu[f'{side}_10']:.3f} s CPU); the difference {more[side]:.3f} s"
+              f" ({more_cpu[side]:.3f} s CPU), {60.0 / more[side]:.0f} x real time")
+    print(f"  peer, integration alone in this process (issue 25's measure, 0.67 s there): {med['peer_alone']:.3f} s"
+          f" ({med_cpu['peer_alone']:.3f} s CPU), {60.0 / med['peer_alone']:.0f} x real time")
+    for side in ("ours", "before"):
+        print(f"ratio peer / {side:6}, whole processes:   wall {more['peer'] / more[side]:5.2f}, CPU"
+              f" {more_cpu['peer'] / more_cpu[side]:5.2f}   (target >= 2)")
+        print(f"ratio peer integration alone / {side:6}: wall {med['peer_alone'] / more[side]:5.2f}, CPU"
+              f" {med_cpu['peer_alone'] / more_cpu[side]:5.2f}   (issue 25: 1.6)")
+
+
+def _add(wall: dict[str, list[float]], cpu: dict[str, list[float]], name: str, result: tuple[float, ...]) -> None:
+    wall.setdefault(name, []).append(result[0])
+    cpu.setdefault(name, []).append(result[2])
 
 
 def peer_process(duration_s: float) -> None:
@@ -170,32 +199,35 @@ def peer_process(duration_s: float) -> None:
     whole_job()
 
 
-def long_runs(baseline: str, hour: bool) -> None:
-    with tempfile.TemporaryDirectory(prefix="regen-long-run-") as tmp:
-        folder = Path(tmp)
-        old = unpack(baseline, folder / "baseline")
-        new_wall, new_rss = road_run(ROOT, folder, 600.0)
-        old_wall, old_rss = road_run(old, folder, 600.0)
-        print(f"regen simulate {' '.join(ROAD[1:])} --duration-s 600 --out f.h5 (whole process, its peak RSS):")
-        print(f"  old ({baseline}): {old_wall:6.1f} s  {old_rss:7.0f} MB")
-        print(f"  new (this checkout): {new_wall:6.1f} s  {new_rss:7.0f} MB   (targets: < 30 s, < 600 MB)")
-        print(f"ratio old / new: wall {old_wall / new_wall:5.1f}, peak RSS {old_rss / new_rss:5.1f}")
-        if hour:
-            wall, rss = road_run(ROOT, folder, 3600.0)
-            print(f"  new, --duration-s 3600: {wall:6.1f} s  {rss:7.0f} MB   (target: < 600 MB)")
+def long_runs(folder: Path, baseline: str, hour: bool) -> None:
+    old = unpack(baseline, folder / "baseline")
+    new_wall, new_rss, _ = road_run(ROOT, folder, 600.0)
+    old_wall, old_rss, _ = road_run(old, folder, 600.0)
+    print(f"regen simulate {' '.join(ROAD[1:])} --duration-s 600 --out f.h5 (whole process, its peak RSS):")
+    print(f"  old ({baseline}): {old_wall:6.1f} s  {old_rss:7.0f} MB")
+    print(f"  new (this checkout): {new_wall:6.1f} s  {new_rss:7.0f} MB   (targets: < 30 s, < 600 MB)")
+    print(f"ratio old / new: wall {old_wall / new_wall:5.1f}, peak RSS {old_rss / new_rss:5.1f}")
+    if hour:
+        wall, rss, _ = road_run(ROOT, folder, 3600.0)
+        print(f"  new, --duration-s 3600: {wall:6.1f} s  {rss:7.0f} MB   (target: < 600 MB)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default=BASELINE, help="the revision to compare with (git)")
+    parser.add_argument("--before", default=BEFORE, help="the revision whose throughput is printed beside (git)")
     parser.add_argument("--hour", action="store_true", help="also this checkout's 3600 s road run")
+    parser.add_argument("--throughput-only", action="store_true", help="the throughput alone, not the long road runs")
     parser.add_argument("--peer-s", type=float, help=argparse.SUPPRESS)  # one peer process (throughput())
     args = parser.parse_args()
     if args.peer_s is not None:
         peer_process(args.peer_s)
         return
-    throughput()
-    long_runs(args.baseline, args.hour)
+    with tempfile.TemporaryDirectory(prefix="regen-long-run-") as tmp:
+        folder = Path(tmp)
+        throughput(unpack(args.before, folder / "before"))
+        if not args.throughput_only:
+            long_runs(folder, args.baseline, args.hour)
 
 
 if __name__ == "__main__":
