@@ -46,6 +46,8 @@ class Block:
         self._time0_s = time0_s
         self._dt = dt
         self._first = first
+        self.derived = derived
+        """The derived channels as one array, (N_CHANNELS, n), rows in DERIVED_NAMES' order."""
         self.channels: dict[str, np.ndarray] = dict(zip(DERIVED_NAMES, derived))
         """Every derived channel (model/derived.py), displacement_m and velocity_m_s."""
         self.channels["displacement_m"] = displacement_m

@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import energy
 from model.excitation import ROTATED_SAMPLES, Excitation
 from model.experiment import Experiment
 from model.parameters import ParameterSet
@@ -41,12 +40,11 @@ from model.solution import (
     cycle_slices,
     from_integrals,
     metrics_from_sums,
-    swept_flow,
     window_of,
 )
 from model.solver import DEFAULT_SAMPLE_RATE_HZ, conditions_of, simulator_for, stats_of
 from model.system import Constants
-from model.window_sums import MAXIMA, MEANS, MINIMA, SWEPT, WindowSums, empty_values
+from model.window_sums import WindowSums, cycle_integrals, cycle_sums, empty_cycle_values, empty_values
 
 BLOCK_SAMPLES = 16_384
 """Samples of excitation sampled ahead per part (1.6 s at 10 kHz; rounded up to a whole
@@ -98,8 +96,9 @@ def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Cal
             t /= sample_rate_hz  # the times simulate() gives these samples, bit for bit
             sums = WindowSums(t, max(0, window.start - first), values) if end > window.start else None
             x, v = inputs.between(first, end)
-            channels = sim.part_block(first, states, x, v, sums).channels
-            cycles.add(first, t, channels, sim.constants)
+            block = sim.part_block(first, states, x, v, sums)
+            channels = block.channels
+            cycles.add(first, t, block.derived, v, sim.constants)
             for k in (window.start, n - 1):
                 if first <= k < end:
                     ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
@@ -167,31 +166,23 @@ class _Inputs:
 class _Cycles:
     """Each whole cycle's integrals and peaks, added block by block: what Solution.cycles()
     computes from the whole run's channels (a cycle's means from the integrals of MEANS
-    and SWEPT over it: energy.integrals of its part in each block, added)."""
+    and SWEPT over it: window_sums.cycle_sums of its part in each block, added)."""
 
     def __init__(self, slices: list[slice], sample_rate_hz: float) -> None:
         self._slices = slices
         self._sample_rate_hz = sample_rate_hz
-        self._works = [dict.fromkeys((*MEANS, SWEPT), 0.0) for _ in slices]
-        self._maxima = [dict.fromkeys(MAXIMA, -np.inf) for _ in slices]
-        self._minima = [dict.fromkeys(MINIMA, np.inf) for _ in slices]
+        self._values = [empty_cycle_values() for _ in slices]
         self._open = 0
         """The first cycle not yet ended by the blocks so far."""
 
-    def add(self, first: int, t: np.ndarray, ch: dict[str, np.ndarray], c: Constants) -> None:
-        """The parts of the cycles in a block of samples first.. at times t."""
+    def add(self, first: int, t: np.ndarray, derived: np.ndarray, velocity_m_s: np.ndarray, c: Constants) -> None:
+        """The parts of the cycles in a block of samples first.. at times t, its channels
+        derived (N_CHANNELS, n) and its velocities."""
         k = self._open
         while k < len(self._slices) and self._slices[k].start < first + t.size:
             cycle = self._slices[k]
-            part = slice(max(cycle.start, first) - first, min(cycle.stop, first + t.size) - first)
-            series = {name: ch[name][part] for name in MEANS}
-            series[SWEPT] = swept_flow(ch["velocity_m_s"][part], c)
-            for name, w in energy.integrals(series, t[part]).items():
-                self._works[k][name] += w
-            for name in MAXIMA:
-                self._maxima[k][name] = float(np.maximum(self._maxima[k][name], ch[name][part].max()))
-            for name in MINIMA:
-                self._minima[k][name] = float(np.minimum(self._minima[k][name], ch[name][part].min()))
+            cycle_sums(derived, velocity_m_s, c, t, max(cycle.start, first) - first,
+                       min(cycle.stop, first + t.size) - first, self._values[k])
             if cycle.stop <= first + t.size:
                 self._open = k + 1
             k += 1
@@ -199,5 +190,5 @@ class _Cycles:
     def summaries(self) -> list[dict]:
         """Solution.cycles(): each cycle's means and peaks, its duration that of simulate()'s time axis."""
         rate = self._sample_rate_hz
-        return [dict(cycle=k + 1, **from_integrals(w, mx, mn, (sl.stop - 1) / rate - sl.start / rate))
-                for k, (sl, w, mx, mn) in enumerate(zip(self._slices, self._works, self._maxima, self._minima))]
+        return [dict(cycle=k + 1, **from_integrals(*cycle_integrals(values), (sl.stop - 1) / rate - sl.start / rate))
+                for k, (sl, values) in enumerate(zip(self._slices, self._values))]

@@ -56,6 +56,10 @@ _CHAMBERS_AT = _SWEPT_AT + 1
 _MAX_AT = _CHAMBERS_AT + len(CHAMBERS)
 _MIN_AT = _MAX_AT + len(MAXIMA)
 N_VALUES = _MIN_AT + len(MINIMA)
+_MEAN_ROWS = np.array([DERIVED_NAMES.index(name) for name in MEANS])
+N_CYCLE_VALUES = len(MEANS) + 1 + len(MAXIMA) + len(MINIMA)
+"""A cycle's values (cycle_sums): twice the trapezoid sums of MEANS and SWEPT, then the
+MAXIMA's maxima and the MINIMA's minima."""
 
 
 class WindowSums:
@@ -157,6 +161,48 @@ def accumulate(out, states, vs, c, k0, k1, start, time_s, log_p, beta, values) -
         values[_MAX_AT + j] = _peak(out[_MAX_ROWS[j]], first, k1, values[_MAX_AT + j], 1.0)
     for j in range(_MIN_ROWS.size):
         values[_MIN_AT + j] = -_peak(out[_MIN_ROWS[j]], first, k1, -values[_MIN_AT + j], -1.0)
+
+
+def empty_cycle_values() -> np.ndarray:
+    """A cycle's values (cycle_sums) before any sample: zero sums, peaks -inf and +inf."""
+    values = np.zeros(N_CYCLE_VALUES)
+    values[len(MEANS) + 1:N_CYCLE_VALUES - len(MINIMA)] = -np.inf
+    values[N_CYCLE_VALUES - len(MINIMA):] = np.inf
+    return values
+
+
+def cycle_integrals(values: np.ndarray) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """A cycle's values as the trapezoid integrals of MEANS and SWEPT, the maxima and the minima."""
+    integrals = {name: 0.5 * float(w) for name, w in zip((*MEANS, SWEPT), values)}
+    maxima = {name: float(m) for name, m in zip(MAXIMA, values[len(MEANS) + 1:])}
+    minima = {name: float(m) for name, m in zip(MINIMA, values[N_CYCLE_VALUES - len(MINIMA):])}
+    return integrals, maxima, minima
+
+
+@jit_sums
+def cycle_sums(out, vs, c, time_s, k0, k1, values) -> None:
+    """Add the samples k0..k1-1 of a block's channels out (N_CHANNELS, n), at velocities vs
+    and times time_s, to a cycle's values (N_CYCLE_VALUES): the trapezoid sums of the
+    interval between them (twice, by the regrouped weights of accumulate), the maxima and
+    the minima. Solution.cycles' integrals of a cycle's part in a block, in one compiled
+    pass over it (not a numpy pass per channel and peak)."""
+    n_means = _MEAN_ROWS.size
+    weight = _weights(time_s[k0:k1], np.uint64(0), np.uint64(k1 - k0), np.uint64(0))
+    for j in range(n_means):
+        r = _MEAN_ROWS[j]
+        s = 0.0
+        for k in range(k0, k1):
+            s += out[r, k] * weight[k - k0]
+        values[j] += s
+    s = 0.0
+    for k in range(k0, k1):
+        s += _swept(vs[k], c) * weight[k - k0]
+    values[n_means] += s
+    for j in range(_MAX_ROWS.size):
+        values[n_means + 1 + j] = _peak(out[_MAX_ROWS[j]], np.uint64(k0), np.uint64(k1), values[n_means + 1 + j], 1.0)
+    for j in range(_MIN_ROWS.size):
+        at = n_means + 1 + _MAX_ROWS.size + j
+        values[at] = -_peak(out[_MIN_ROWS[j]], np.uint64(k0), np.uint64(k1), -values[at], -1.0)
 
 
 @jit_sums
