@@ -22,7 +22,7 @@
 
 The machine's other load falls on both sides of a ratio alike (taken in turns); wall
 times alone are this machine's at this moment. Run: .venv/bin/python bench/long_run.py
-[--hour] [--baseline REV] [--before REV] [--throughput-only]
+[--hour] [--baseline REV] [--before REV] [--rounds N] [--throughput-only]
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ def timed(run) -> float:
     return time.perf_counter() - t0
 
 
-def throughput(before: Path) -> None:
+def throughput(before: Path, rounds: int) -> None:
     peer_alone, _ = peer_runs(60.0)
     peer_alone()  # compiled
     sides = {"ours": ROOT, "before": before}
@@ -159,7 +159,7 @@ def throughput(before: Path) -> None:
         regen(checkout, "simulate", "--duration-s", "0.1")  # numba's cache for this checkout, filled
     wall: dict[str, list[float]] = {}
     cpu: dict[str, list[float]] = {}
-    for _ in range(ROUNDS):
+    for _ in range(rounds):
         for seconds in ("70", "10"):
             for side, checkout in sides.items():
                 _add(wall, cpu, f"{side}_{seconds}", regen(checkout, "simulate", "--duration-s", seconds))
@@ -171,7 +171,7 @@ def throughput(before: Path) -> None:
     med_cpu = {name: statistics.median(values) for name, values in cpu.items()}
     more = {side: med[f"{side}_70"] - med[f"{side}_10"] for side in ("ours", "before", "peer")}
     more_cpu = {side: med_cpu[f"{side}_70"] - med_cpu[f"{side}_10"] for side in ("ours", "before", "peer")}
-    print(f"60 s more of 1 Hz / 25 mm / 20 ohm / 0.32 L at 10 kHz, medians of {ROUNDS}, in turns"
+    print(f"60 s more of 1 Hz / 25 mm / 20 ohm / 0.32 L at 10 kHz, medians of {rounds}, in turns"
           f" (load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end):")
     for side, label in (("ours", "ours (this checkout)"), ("before", f"before ({before.name})"),
                         ("peer", "peer (bench/simulate.py's, its whole job as a process: excitation, states,"
@@ -217,6 +217,7 @@ def main() -> None:
     parser.add_argument("--baseline", default=BASELINE, help="the revision to compare with (git)")
     parser.add_argument("--before", default=BEFORE, help="the revision whose throughput is printed beside (git)")
     parser.add_argument("--hour", action="store_true", help="also this checkout's 3600 s road run")
+    parser.add_argument("--rounds", type=int, default=ROUNDS, help="rounds of the throughput's processes")
     parser.add_argument("--throughput-only", action="store_true", help="the throughput alone, not the long road runs")
     parser.add_argument("--peer-s", type=float, help=argparse.SUPPRESS)  # one peer process (throughput())
     args = parser.parse_args()
@@ -225,7 +226,7 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory(prefix="regen-long-run-") as tmp:
         folder = Path(tmp)
-        throughput(unpack(args.before, folder / "before"))
+        throughput(unpack(args.before, folder / "before"), args.rounds)
         if not args.throughput_only:
             long_runs(folder, args.baseline, args.hour)
 
