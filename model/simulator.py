@@ -193,7 +193,8 @@ class Simulator:
             start_step(self.y, run.t_s, run.origin_s, self.dt, 0, xs, vs, accs, self._constants, run.f, run.ft,
                        run.jac, self.stats)
         last_input = first_input + len(xs) - 1
-        if n_samples != run.n_samples or not first_input <= max(run.sample - 1, 0) or not run.sample < last_input < n_samples:
+        continues = first_input <= max(run.sample - 1, 0) and run.sample < last_input < n_samples
+        if n_samples != run.n_samples or not continues:
             raise ValueError(f"inputs {first_input}..{last_input} do not continue a run of {run.n_samples} samples"
                              f" at its sample {run.sample}")
         final = last_input == n_samples - 1

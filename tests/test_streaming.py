@@ -16,8 +16,9 @@ from campaign.execution.simulated_run import RunFileStream
 from daq.interchange import export_runs, import_runs
 from daq.runfile import RunFile
 from model import Experiment, RoadProfile, Sine, Solution, load_parameters, simulate
-from model.solver import conditions_of
+from model.solver import conditions_of, simulator_for
 from model.streaming import simulate_streamed
+from model.system import N_STATES
 from tests.cli import run_regen
 
 
@@ -114,6 +115,19 @@ def test_sine_cycles_are_the_in_memory_cycles(params):
             assert ours[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
     assert_same_summary(run.summary, in_memory.summary(), 1e-10, 1e-8)
     assert_one_block_run(run, in_memory, one_block)
+
+
+def test_a_part_that_does_not_continue_the_run_is_refused(params):
+    sim = simulator_for(params, Experiment("sine", Sine(1.0, 0.025), 20.0, 0.32, 1.0), 1000.0, 1e-4, (0.0, 0.0, 0.0))
+    x = np.zeros(600)
+    with pytest.raises(ValueError, match="starts with its sample 0"):
+        sim.run_part(x, x, x, 5, 1001)
+    first, states = sim.run_part(x, x, x, 0, 1001)
+    assert first == 0 and states.shape[0] == N_STATES
+    with pytest.raises(ValueError, match="do not continue a run of 1001 samples"):
+        sim.run_part(x, x, x, 700, 1001)  # a gap after the samples given
+    with pytest.raises(RuntimeError, match="within a run in parts"):
+        sim.set_load_ohm(10.0)
 
 
 def peak_traced_bytes(params, duration_s):
