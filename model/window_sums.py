@@ -21,6 +21,10 @@ the per-channel ln(p_gauge + p_atm) loses it: NaN once the sum rounds to 0, as o
 class C road at 10 kHz) and beta(P) taken by numpy's vectorised log1p over the window before the pass
 (bulk_modulus.effective_array): a libm call per sample in the compiled pass would cost
 more than the re-read it saves.
+
+cycle_sums takes a whole cycle's integrals of MEANS and SWEPT and its peaks the same way,
+over the cycle's part of a block already computed (a run streamed in parts,
+model/streaming.py: Solution.cycles()'s numbers to round-off, in one compiled pass).
 """
 
 from __future__ import annotations
