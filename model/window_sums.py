@@ -105,7 +105,7 @@ class WindowSums:
         moduli = np.empty_like(log_pressures)
         for row, state in zip(moduli, _CHAMBER_STATES):
             bulk_modulus.effective_array(states[state, self.start:], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,
-                                         out=row)
+                                         out=row, gauge=c.boes_gauge)
         return np.uint64(self.start), self.time_s, log_pressures, moduli, self.values
 
 
