@@ -102,7 +102,6 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
     assert set(readings) == {"hose_loss_on_delivery", "node_includes_accumulator_liquid"}
     for name, r in readings.items():
         assert r["chosen"] == js["calibration"]["reference"][name] and {r["chosen"], r["other"]} == {0.0, 1.0}
-        assert r["training_cost"] <= r["other_training_cost"]  # chosen on the training cost
         assert f"({name} = {r['chosen']:g})" in js["summary"]
     undetermined = [r for r in readings.values() if not r["determined"]]
     assert js["summary"].count("not determined by these runs") == len(undetermined), js["summary"]

@@ -3,18 +3,19 @@
 A rig is built to one reading of each printed equation the paper leaves ambiguous
 (model/mechanisms.py's ``BUILD_READINGS``: the hose loss of Eq 23 on the motor's flow or on
 the chambers' delivery; the motor node of Eq 16 with or without the accumulator's liquid).
-The reference calibration (selection.calibrated_reference) fits every combination of them
-and keeps the one with the lowest training cost. A reading is a cause too: "the motor node
-includes the accumulator's liquid" is something the nominal model may get wrong. So for
-each reading the diagnosis reports the value chosen, the best fit with the other value, and
-the held-out comparison of the two (significance.py's two tests, chosen against the other):
+The reference calibration (selection.calibrated_reference) keeps the readings of its
+lowest-cost fit, and fits each reading's other value too where none of its fits had it. A
+reading is a cause too: "the motor node includes the accumulator's liquid" is something the
+nominal model may get wrong. So for each reading the diagnosis reports the value chosen, the
+best fit with the other value, and the held-out comparison of the two (significance.py's two
+tests, the chosen against the other):
 
 - *determined*: the held-out runs prefer the chosen reading beyond the noise and beyond the
   model's discrepancy over strokes (p below ``ALPHA`` and ``ALPHA_UNITS``, one test);
-- otherwise the runs do not tell the two apart, and the summary says so: the choice then
-  rests on a training cost a few per cent lower, where a misspecified corner can win by
-  trading the calibrated values (on the project's null variants the rig's own reading,
-  fitted in full, lost that way by 1-2 % of training cost: docs/diagnosis.md).
+- otherwise the runs do not tell the two apart, or prefer the other, and the summary says
+  "not determined by these runs": on the project's null variants the wrong node-volume
+  reading often absorbs a variant's other departures better, on training and held-out runs
+  alike (docs/diagnosis.md, "Each build reading against its other value").
 
 ``removed`` is the share of the other reading's weighted held-out error the chosen one
 removes (1 - E_chosen / E_other; negative when the held-out runs fit the other better).
@@ -68,15 +69,14 @@ class ReadingChoice:
                 "p_units": self.comparison.p_units, "units": self.comparison.units}
 
     def sentence(self) -> str:
-        said = f"The runs chose {READING_MEANINGS[self.name][self.chosen]} ({self.name} = {self.chosen:g})"
+        train = self.other_training_cost / self.training_cost - 1.0
+        said = (f"The reference has {READING_MEANINGS[self.name][self.chosen]} ({self.name} = {self.chosen:g}): "
+                f"against the other reading's fit it costs {abs(train):.1%} {'less' if train >= 0 else 'more'} on the "
+                f"training runs and {abs(self.removed):.0%} {'less' if self.removed >= 0 else 'more'} held out")
         if self.determined:
-            return f"{said}: it removes {self.removed:.0%} of the other reading's held-out error."
-        if self.removed < 0:
-            return (f"{said} on a training cost {self.other_training_cost / self.training_cost - 1:.1%} lower, but the "
-                    f"held-out runs fit the other reading {-self.removed:.0%} better: not determined by these runs.")
-        return (f"{said}, but the held-out runs do not tell it from the other reading ({self.removed:.0%} of its "
-                f"error removed, z = {self.comparison.z:.1f}, paired t over {self.comparison.units} strokes "
-                f"= {self.comparison.t_units:.1f}): not determined by these runs.")
+            return f"{said}, beyond the noise and the discrepancy over strokes: determined by these runs."
+        return (f"{said} (z = {self.comparison.z:.1f}, paired t over {self.comparison.units} strokes = "
+                f"{self.comparison.t_units:.1f}): not determined by these runs.")
 
 
 def reading_choices(fits: Sequence[FitOutcome], chosen: FitOutcome,

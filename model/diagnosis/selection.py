@@ -43,6 +43,7 @@ from model.mechanisms import (
     BUILD_READINGS,
     CALIBRATED,
     MECHANISM_BY_ID,
+    OPEN_READINGS,
     REFILL,
     REFITTED,
     Extension,
@@ -52,8 +53,10 @@ from model.mechanisms import (
 from model.parameters import ParameterSet
 
 DEFAULT_MAX_CAUSES = 2
-REFERENCE_FITS = 1 + len(reading_corners()) + len({tuple(c[n] for n in BUILD_READINGS) for c in reading_corners()})
-"""Model fits and evaluations the reference of round 1 takes (counted by the progress bar)."""
+REFERENCE_CORNERS = 2
+"""Corners of the open readings the reference is fitted from besides the nominal values."""
+REFERENCE_FITS = 1 + len(reading_corners()) + REFERENCE_CORNERS + len(BUILD_READINGS)
+"""Model fits and evaluations the reference of round 1 takes at most (counted by the progress bar)."""
 
 
 @dataclass(frozen=True)
@@ -112,8 +115,7 @@ class Selection:
 def forward_selection(inputs: SelectionInputs, executor: Executor) -> Selection:
     """The reference model, every round of the selection, the final model and the readings."""
     clock = _PhaseClock(inputs.phases_s)
-    baseline, fits = calibrated_reference(inputs, executor)
-    readings = reading_choices(fits, baseline, inputs.held_out)
+    baseline, readings = calibrated_reference(inputs, executor)
     clock.lap("reference")
     first = executor.map(fit, [_task(inputs, (m,), baseline) for m in inputs.mechanisms])
     alone = {m: _own_values(m, o) for m, o in zip(inputs.mechanisms, first)}
@@ -148,33 +150,46 @@ class _PhaseClock:
         self._last = now
 
 
-def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, tuple[FitOutcome, ...]]:
-    """The nominal model calibrated on the training runs, and every fit it chose among:
-    ``REFITTED`` fitted with the nominal set's build readings, then, for every combination
-    of the ``BUILD_READINGS``, from the corner of ``OPEN_READINGS`` with those readings that
-    costs least with that fit's other values (each corner evaluated, not fitted: 16
-    evaluations cost less than one fit), each fit holding its corner's build readings; the
-    lowest training cost wins. A fit does not leave the valley of the readings it starts in
-    (model/mechanisms.py's ``OPEN_READINGS``), and every candidate starts from the reference
-    and holds its build readings, so a reference left in the wrong valley hands every
-    candidate an error it can absorb. Every combination is fitted, not only the cheapest
-    corners (the two cheapest often differed in the switch-on alone), so each reading's
-    other value has a fit to be compared with on the held-out runs (readings.py)."""
+def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[FitOutcome, tuple[ReadingChoice, ...]]:
+    """The nominal model calibrated on the training runs, and its build readings each
+    against the other value: ``REFITTED`` fitted with the nominal set's build readings,
+    then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS`` that cost least with
+    that fit's other values (each corner evaluated, not fitted: 16 evaluations cost less
+    than one fit), each fit holding its corner's build readings; the lowest training cost
+    wins. A fit does not leave the valley of the readings it starts in (model/mechanisms.py's
+    ``OPEN_READINGS``), and every candidate starts from the reference and holds its build
+    readings, so a reference left in the wrong valley hands every candidate an error it can
+    absorb.
+
+    Then, for each build reading no fit so far took the other value of, the cheapest corner
+    with that reading flipped (the winner's others kept) is fitted too, for readings.py's
+    comparison only: it is not eligible as the reference. Eligible, those fits lost 6 of the
+    140 listed causes of the found/missed table and let 14 of 160 null round-1 candidates
+    pass the paired test alone, against 5 (docs/diagnosis.md, "The open readings' corners")."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
-    first, = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, given, REFITTED,
-                                        jacobian=inputs.jacobian, priors=inputs.priors)])
+    first, = executor.map(fit, [_reference_task(inputs, given)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
     costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c, (), inputs.jacobian) for c in corners])
-    cheapest: dict[tuple[float, ...], tuple[float, Extension]] = {}
-    for cost, corner in zip(costs, corners):
-        readings = tuple(corner.values[name] for name in BUILD_READINGS)
-        if readings not in cheapest or cost.training_cost < cheapest[readings][0]:
-            cheapest[readings] = (cost.training_cost, corner)
-    refits = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, inputs.every_run, c, REFITTED,
-                                        jacobian=inputs.jacobian, priors=inputs.priors)
-                                for _, c in sorted(cheapest.values(), key=lambda pair: pair[0])])
-    fits = (first, *refits)
-    return min(fits, key=lambda o: o.training_cost), fits
+    ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)
+    refits = executor.map(fit, [_reference_task(inputs, c) for _, c in ranked[:REFERENCE_CORNERS]])
+    fits = [first, *refits]
+    chosen = min(fits, key=lambda o: o.training_cost)
+    flipped = [_flipped(name, chosen, [c for _, c in ranked]) for name in BUILD_READINGS
+               if all(f.extension.values[name] == chosen.extension.values[name] for f in fits)]
+    others = executor.map(fit, [_reference_task(inputs, c) for c in flipped])
+    return chosen, reading_choices([*fits, *others], chosen, inputs.held_out)
+
+
+def _reference_task(inputs: SelectionInputs, start: Extension) -> FitTask:
+    return FitTask((), inputs.nominal, inputs.train, inputs.every_run, start, REFITTED,
+                   jacobian=inputs.jacobian, priors=inputs.priors)
+
+
+def _flipped(name: str, chosen: FitOutcome, ranked: Sequence[Extension]) -> Extension:
+    """The cheapest corner with the chosen build readings but ``name``'s other value."""
+    want = {n: chosen.extension.values[n] for n in BUILD_READINGS}
+    want[name] = next(v for v in OPEN_READINGS[name] if v != want[name])
+    return next(c for c in ranked if all(c.values[n] == want[n] for n in BUILD_READINGS))
 
 
 def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[FitOutcome],
