@@ -145,15 +145,8 @@ def accumulate(out, states, vs, c, k0, k1, start, time_s, log_p, beta, values) -
         return
     weight = _weights(time_s, first, k1, start)
     for j in range(_ROWS.size):
-        r = _ROWS[j]
-        s = 0.0
-        for k in range(first, k1):
-            s += out[r, k] * weight[k - first]
-        values[j] += s
-    s = 0.0
-    for k in range(first, k1):
-        s += _swept(vs[k], c) * weight[k - first]
-    values[_SWEPT_AT] += s
+        values[j] += _weighted_sum(out[_ROWS[j]], weight, first, k1)
+    values[_SWEPT_AT] += _swept_sum(vs, c, weight, first, k1)
     for j in range(_CHAMBER_ROWS.shape[0]):
         p_row, v_row, state = _CHAMBER_ROWS[j, 0], _CHAMBER_ROWS[j, 1], _CHAMBER_STATES[j]
         weight = _weights(log_p[j], first - start, k1 - start, np.uint64(0))
@@ -193,20 +186,31 @@ def cycle_sums(out, vs, c, time_s, k0, k1, values) -> None:
     n_means = _MEAN_ROWS.size
     weight = _weights(time_s[k0:k1], np.uint64(0), np.uint64(k1 - k0), np.uint64(0))
     for j in range(n_means):
-        r = _MEAN_ROWS[j]
-        s = 0.0
-        for k in range(k0, k1):
-            s += out[r, k] * weight[k - k0]
-        values[j] += s
-    s = 0.0
-    for k in range(k0, k1):
-        s += _swept(vs[k], c) * weight[k - k0]
-    values[n_means] += s
+        values[j] += _weighted_sum(out[_MEAN_ROWS[j]], weight, k0, k1)
+    values[n_means] += _swept_sum(vs, c, weight, k0, k1)
     for j in range(_MAX_ROWS.size):
         values[n_means + 1 + j] = _peak(out[_MAX_ROWS[j]], np.uint64(k0), np.uint64(k1), values[n_means + 1 + j], 1.0)
     for j in range(_MIN_ROWS.size):
         at = n_means + 1 + _MAX_ROWS.size + j
         values[at] = -_peak(out[_MIN_ROWS[j]], np.uint64(k0), np.uint64(k1), -values[at], -1.0)
+
+
+@jit_sums
+def _weighted_sum(row, weight, first, end):
+    """The sum of row[k] weight[k - first] over k = first .. end - 1."""
+    s = 0.0
+    for k in range(first, end):
+        s += row[k] * weight[k - first]
+    return s
+
+
+@jit_sums
+def _swept_sum(vs, c, weight, first, end):
+    """The swept flow's weighted sum over k = first .. end - 1 (_swept at each velocity)."""
+    s = 0.0
+    for k in range(first, end):
+        s += _swept(vs[k], c) * weight[k - first]
+    return s
 
 
 @jit_sums
