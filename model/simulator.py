@@ -89,8 +89,6 @@ class Simulator:
         self._run: _RunInProgress | None = None
         self._parts_origin_s = 0.0
         """The time of the latest run in parts' sample 0."""
-        self._states_buffer, self._channels_buffer = _Reused(N_STATES), _Reused(N_CHANNELS)
-        """run_part's states and part_block's channels, reused from part to part."""
 
     def warm_up(self) -> None:
         """Compile the numerics now (or load them from numba's on-disk cache), on a
@@ -182,7 +180,7 @@ class Simulator:
         for bit; the part with the run's last input ends the run (the present sample then
         its last, as after run_from_present). Returns the latest sample returned before
         (0 to start) and the states (N_STATES, m), channel-major: that sample's first,
-        then those of the m - 1 samples the steps passed (valid until the next part)."""
+        then those of the m - 1 samples the steps passed."""
         xs, vs, accs = (np.ascontiguousarray(a, dtype=float) for a in (displacement_m, velocity_m_s, acceleration_m_s2))
         run = self._run
         if run is None:
@@ -198,13 +196,13 @@ class Simulator:
             raise ValueError(f"inputs {first_input}..{last_input} do not continue a run of {run.n_samples} samples"
                              f" at its sample {run.sample}")
         final = last_input == n_samples - 1
-        out = self._states_buffer.view(last_input - run.sample + 1)
+        out = np.empty((N_STATES, last_input - run.sample + 1))
         out[:, 0] = run.state
         run.t_s, self._h, written = advance_steps(
             self.y, run.f, run.ft, run.jac, run.t_s, self._h, run.origin_s, self.dt, first_input, xs, vs, accs,
             run.origin_s + (n_samples - 1) * self.dt, final, run.sample, self._constants, self.rtol, self.max_step_s,
             STATE_NOMINALS, out, self.stats, None, None, None, None)
-        states = self._states_buffer.shrink(written + 1)
+        states = np.ascontiguousarray(out[:, :written + 1])
         latest = run.sample
         run.sample += written
         run.state[:] = states[:, -1]
@@ -217,9 +215,8 @@ class Simulator:
     def part_block(self, first: int, states: np.ndarray, displacement_m: np.ndarray, velocity_m_s: np.ndarray,
                    sums: WindowSums | None = None) -> Block:
         """The Block of run_part's states from the run's sample first on (displacement_m and
-        velocity_m_s at those samples), its channels in a buffer reused from part to part
-        (valid until the next part's); states used up. sums as run_from_present's."""
-        derived = self._channels_buffer.view(states.shape[1])
+        velocity_m_s at those samples); states used up. sums as run_from_present's."""
+        derived = np.empty((N_CHANNELS, states.shape[1]))
         derive_block(states, displacement_m, velocity_m_s, self._constants, derived, sums)  # uses states up
         return Block(self._parts_origin_s, self.dt, first, displacement_m, velocity_m_s, derived)
 
@@ -256,33 +253,6 @@ class _RunInProgress:
         self.jac = np.empty((N_STATES, N_STATES))
         self.sample = 0
         self.state = y.copy()
-
-
-class _Reused:
-    """A buffer of rows reused from part to part (no fresh memory per part, whose pages
-    the system would zero anew): each part's (rows, m) array a contiguous view of its start."""
-
-    def __init__(self, rows: int) -> None:
-        self._rows = rows
-        self._flat = np.empty(0)
-        self._columns = 0
-
-    def view(self, columns: int) -> np.ndarray:
-        """A (rows, columns) array, its contents undefined."""
-        if self._flat.size < self._rows * columns:
-            self._flat = np.empty(self._rows * columns)
-        self._columns = columns
-        return self._flat[:self._rows * columns].reshape(self._rows, columns)
-
-    def shrink(self, columns: int) -> np.ndarray:
-        """The last view's first columns of each row, as a contiguous (rows, columns) array
-        in place (each row moved down over the cut ends of the rows before)."""
-        if columns < self._columns:
-            width = self._columns
-            for i in range(1, self._rows):
-                self._flat[i * columns:(i + 1) * columns] = self._flat[i * width:i * width + columns]
-            self._columns = columns
-        return self._flat[:self._rows * columns].reshape(self._rows, columns)
 
 
 __all__ = ["Block", "Simulator", "STATE_NAMES"]

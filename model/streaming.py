@@ -20,8 +20,8 @@ additions (round-off: tests/test_streaming.py).
 
 Each part starts with the last sample of the part before (the simulator's latest, its
 channels computed again), so each trapezoid interval lies in one part and the parts'
-sums add up to the run's; the caller gets each sample once. The states' and channels'
-buffers are reused from part to part (Simulator.part_block), the excitation's too.
+sums add up to the run's; the caller gets each sample once. The excitation's buffer is
+reused from piece to piece (_Inputs: it keeps the inputs a step in progress still needs).
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ from model.window_sums import WindowSums, cycle_integrals, cycle_sums, empty_cyc
 
 BLOCK_SAMPLES = 16_384
 """Samples of excitation sampled ahead per part (1.6 s at 10 kHz; rounded up to a whole
-number of ROTATED_SAMPLES): the part's states and 39 channels, 6 MB, in buffers reused
-from part to part; per part, a few ms of Python around them."""
+number of ROTATED_SAMPLES): the part's states and 39 channels, 6 MB, which the allocator
+reuses from part to part; per part, a few ms of Python around them."""
 
 ENDS = ("speed_rad_s", "current_a", "p_gas_pa", "p_acc_pa")
 """The channels whose values at the window's first and last samples the audit's stored

@@ -167,21 +167,23 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[F
     140 listed causes of the found/missed table and let 14 of 160 null round-1 candidates
     pass the paired test alone, against 5 (docs/diagnosis.md, "The open readings' corners")."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
-    first, = executor.map(fit, [_reference_task(inputs, given)])
+    first, = executor.map(fit, [_refit_task(inputs, (), given)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
     costs = executor.map(fit, [FitTask((), inputs.nominal, inputs.train, (), c, (), inputs.jacobian) for c in corners])
     ranked = sorted(zip(costs, corners), key=lambda pair: pair[0].training_cost)
-    refits = executor.map(fit, [_reference_task(inputs, c) for _, c in ranked[:REFERENCE_CORNERS]])
+    refits = executor.map(fit, [_refit_task(inputs, (), c) for _, c in ranked[:REFERENCE_CORNERS]])
     fits = [first, *refits]
     chosen = min(fits, key=lambda o: o.training_cost)
     flipped = [_flipped(name, chosen, [c for _, c in ranked]) for name in BUILD_READINGS
                if all(f.extension.values[name] == chosen.extension.values[name] for f in fits)]
-    others = executor.map(fit, [_reference_task(inputs, c) for c in flipped])
+    others = executor.map(fit, [_refit_task(inputs, (), c) for c in flipped])
     return chosen, reading_choices([*fits, *others], chosen, inputs.held_out)
 
 
-def _reference_task(inputs: SelectionInputs, start: Extension) -> FitTask:
-    return FitTask((), inputs.nominal, inputs.train, inputs.every_run, start, REFITTED,
+def _refit_task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: Extension) -> FitTask:
+    """Fit these mechanisms with every ``REFITTED`` value free, from start, on the training
+    runs (predicting every run), under identification's priors."""
+    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start, REFITTED,
                    jacobian=inputs.jacobian, priors=inputs.priors)
 
 
@@ -206,17 +208,14 @@ def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[
     mechanisms = reference.extension.mechanisms
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     start = Extension(mechanisms, {k: v for k, v in best.extension.values.items() if k in CALIBRATED or k in own})
-    refit, = executor.map(fit, [FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, start,
-                                        REFITTED, jacobian=inputs.jacobian, priors=inputs.priors)])
+    refit, = executor.map(fit, [_refit_task(inputs, mechanisms, start)])
     return refit if refit.training_cost < reference.training_cost else reference
 
 
 def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Executor) -> FitOutcome:
     """The accepted model with every calibrated nominal parameter re-fitted jointly with its
     mechanisms: the next round's reference, with the freedom its candidates will have."""
-    task = FitTask(accepted.extension.mechanisms, inputs.nominal, inputs.train, inputs.every_run, accepted.extension,
-                   REFITTED, jacobian=inputs.jacobian, priors=inputs.priors)
-    outcome, = executor.map(fit, [task])
+    outcome, = executor.map(fit, [_refit_task(inputs, accepted.extension.mechanisms, accepted.extension)])
     return outcome
 
 
@@ -233,8 +232,7 @@ def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcom
     own = {p.name for m in mechanisms for p in MECHANISM_BY_ID[m].parameters}
     seeded = {n: v for n, v in inputs.starts.items() if n in own and n not in start.extension.values}
     begin = Extension(mechanisms, {**start.extension.values, **seeded, **(fitted_alone or {})})
-    return FitTask(mechanisms, inputs.nominal, inputs.train, inputs.every_run, begin, REFITTED,
-                   jacobian=inputs.jacobian, priors=inputs.priors)
+    return _refit_task(inputs, mechanisms, begin)
 
 
 def _own_values(mechanism: str, outcome: FitOutcome) -> dict[str, float]:
