@@ -13,12 +13,23 @@ from model.compiled import jit
 
 
 @jit
+def volume_balance(q_in: float, volume: float, beta: float, dp_dt: float) -> float:
+    """What Eqs 10, 11 and 16 leave of a volume's flows (m3/s): Q_net - V / beta dP/dt, with
+    q_in = Q_net the net inflow including the piston's displacement (m3/s), V (m3), beta (Pa)
+    and dP/dt (Pa/s). The simulator solves it for the pressure's rate
+    (``log_pressure_rate``); the diagnosis evaluates it on measured signals
+    (model/diagnosis/balances.py), so both read the same equation."""
+    return q_in - volume / beta * dp_dt
+
+
+@jit
 def log_pressure_rate(p: float, beta: float, dbeta: float, q_in: float, volume: float) -> tuple[float, float, float]:
-    """dy/dt with y = ln p, its partial d/dy at fixed q_in, and d/d(q_in).
+    """dy/dt with y = ln p that closes ``volume_balance``, its partial d/dy at fixed q_in,
+    and d/d(q_in).
 
     q_in is the net volume inflow including the piston's displacement (m3/s).
     """
     b = beta / p
     db_dy = dbeta - b  # d(beta/p)/dp * p
-    rate = b * q_in / volume
+    rate = b * volume_balance(q_in, volume, beta, 0.0) / volume
     return rate, db_dy * q_in / volume, b / volume

@@ -34,10 +34,21 @@ def rectifier_drop(current: float, v_d: float, i_d: float) -> float:
 
 
 @jit
+def circuit_balance(omega: float, current: float, di_dt: float, k_v: float, r_total: float, l_in: float, v_d: float,
+                    i_d: float) -> float:
+    """What Eq 29 leaves of the circuit's voltages (V): E - (R_in + R_L) I - V_d tanh(I / I_d)
+    - L_in dI/dt, at speed omega (rad/s), current I (A) and its rate (A/s), k_V in V s/rad,
+    r_total = R_in + R_L (ohm), L_in (H), V_d (V), I_d (A). The simulator solves it for dI/dt
+    (``current_rate``); the diagnosis evaluates it on measured signals
+    (model/diagnosis/balances.py)."""
+    return emf(omega, k_v) - r_total * current - rectifier_drop(current, v_d, i_d) - l_in * di_dt
+
+
+@jit
 def current_rate(omega: float, current: float, k_v: float, r_total: float, l_in: float, v_d: float, i_d: float) -> tuple[float, float, float]:
-    """dI/dt (A/s), d/domega and d/dI. Eq 29."""
+    """dI/dt (A/s) that closes ``circuit_balance``, its d/domega and d/dI. Eq 29."""
     th = _drop_shape(current, v_d, i_d)
-    rate = (emf(omega, k_v) - r_total * current - v_d * th) / l_in
+    rate = circuit_balance(omega, current, 0.0, k_v, r_total, l_in, v_d, i_d) / l_in
     return rate, k_v / l_in, -(r_total + v_d * (1.0 - th * th) / i_d) / l_in
 
 

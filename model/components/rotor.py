@@ -29,6 +29,15 @@ def friction_slopes(omega: float, omega_c: float) -> tuple[float, float, float]:
 
 
 @jit
+def torque_balance(t_motor: float, t_load: float, t_friction: float, j_t: float, domega_dt: float) -> float:
+    """What Eq 26 leaves of the shaft's torques (N m): T_m - T_l - T_rf - J_t domega/dt, all
+    torques in N m, J_t in kg m2, domega/dt in rad/s2. The simulator solves it for the
+    acceleration (``angular_acceleration``); the diagnosis evaluates it on measured signals
+    (model/diagnosis/balances.py), so both read the same equation."""
+    return t_motor - t_load - t_friction - j_t * domega_dt
+
+
+@jit
 def angular_acceleration(t_motor: float, t_load: float, t_friction: float, j_t: float) -> float:
-    """domega/dt (rad/s2). Eq 26."""
-    return (t_motor - t_load - t_friction) / j_t
+    """domega/dt (rad/s2) that closes ``torque_balance``. Eq 26."""
+    return torque_balance(t_motor, t_load, t_friction, j_t, 0.0) / j_t

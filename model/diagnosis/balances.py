@@ -19,6 +19,12 @@ selected); what is left is what the model's equations do not account for:
                 + g (P_r - P_ch) (its closed inlet valve leaking back), and of the outlet
                 valve's leakage g (P_ch - P_line) over the others                   (Eqs 8-11)
 
+Every law and balance is the simulator's own function (model/system.py's `_beta`, `_motor`,
+`_node_volume`, `_hose_drop_on_delivery`; the balances ``rotor.torque_balance``,
+``generator.circuit_balance`` and ``chamber.volume_balance``, which the right-hand side solves
+for the rates), evaluated sample by sample on the measured signals, so the residuals are the
+simulator's equations.
+
 The candidate terms (``TERMS``) include the balance's own terms, those it is built from
 (``Term.calibrates``: i, omega and domega/dt in the rotor are k_T, C_v and J_t). In the
 rotor the regression may only correct their nominal coefficients, by a bounded amount
@@ -60,10 +66,10 @@ from scipy import signal
 
 from model.comparison.measured_run import MeasuredRun
 from model.compiled import jit
-from model.components import accumulator, bulk_modulus, cylinder, motor, rotor
+from model.components import accumulator, bulk_modulus, chamber, check_valve, cylinder, generator, motor, rotor
 from model.differentiate import smooth_derivatives
 from model.parameters import ParameterSet
-from model.system import Constants, build_constants
+from model.system import Constants, _beta, _hose_drop_on_delivery, _motor, _node_volume, build_constants
 
 SMOOTH_HZ = 1000.0
 BAND_HZ = 20.0
@@ -206,40 +212,36 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
     """Eqs 24-26 from measured line pressure, speed and current."""
     omega, domega = s.values["speed_rad_s"], s.rates["speed_rad_s"]
     current = s.values.get("current_a", np.zeros_like(omega)) if c.load_connected else np.zeros_like(omega)
-    q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c) - _hose_drop_on_delivery(s, c), omega, c)
-    t_m = motor.motor_torque(dp, c.d_m, c.eta_m)
-    t_rf = _friction(omega, c)
-    residual = np.asarray(t_m - c.k_t * current - t_rf - c.j_t * domega, dtype=float)
+    q_m, dp = _motor_flow(s.abs_pressure("p_acc_pa", c) - _measured_delivery_drop(s, c), omega, c)
+    residual, t_m = _torque_balance(dp, omega, domega, current, c)
     terms: dict[str, np.ndarray] = {
         "sign(omega)": np.tanh(omega / c.omega_c), "1": np.ones_like(omega), "omega": omega,
         "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m,
         "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
     }
-    return residual, terms, np.asarray(t_m, dtype=float), np.ones(omega.size, bool)
+    return residual, terms, t_m, np.ones(omega.size, bool)
 
 
 def _generator(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Eq 29 from measured speed and current."""
     omega = s.values["speed_rad_s"]
     current, di = s.values["current_a"], s.rates["current_a"]
-    emf = c.k_v * omega
-    residual = emf - (c.r_in + c.r_load) * current - c.v_d * np.tanh(current / c.i_d) - c.l_in * di
+    residual = _circuit_balance(omega, current, di, c)
     terms = {
         "sign(i)": np.tanh(current / c.i_d), "1": np.ones_like(omega), "i": current, "omega": omega,
         "omega*|omega|": omega * np.abs(omega), "i*|i|": current * np.abs(current), "di/dt": di,
     }
-    return residual, terms, emf, np.ones(omega.size, bool)
+    return residual, terms, c.k_v * omega, np.ones(omega.size, bool)
 
 
 def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Eqs 10-17 from measured chamber and line pressures, speed and displacement."""
     p_line, dp_line = s.abs_pressure("p_acc_pa", c), s.rates["p_acc_pa"]
-    p_cap, p_rod = s.abs_pressure("p_cap_pa", c), s.abs_pressure("p_rod_pa", c)
     omega = s.values["speed_rad_s"]
-    q_del, air_del = _delivered(s.x, s.v, p_cap, s.rates["p_cap_pa"], p_rod, s.rates["p_rod_pa"], p_line, c)
-    q_m, dp = _motor_flow(p_line - c.hose_delivery * c.r_p * q_del, omega, c)
-    compliance, lower, higher, air_line = _line_compliance(p_line, c)
-    residual = q_del - q_m - compliance * dp_line
+    q_co, q_ro, air_del = _delivered(s.x, s.v, s.abs_pressure("p_cap_pa", c), s.rates["p_cap_pa"],
+                                     s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], p_line, c)
+    q_m, dp = _motor_flow(p_line - _delivery_drop(q_co, q_ro, c), omega, c)
+    residual, lower, higher, air_line = _line_balance(q_co + q_ro - q_m, p_line, dp_line, c)
     q_cyl = np.where(s.v > 0, c.a_cap * s.v, -c.a_rod * s.v)
     terms = {
         "omega*dp": omega * dp, "precharge-*dp/dt": lower * dp_line,
@@ -254,96 +256,129 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
 _BUILDERS = {"rotor": _rotor, "generator_circuit": _generator, "motor_node": _node}
 
 
-def _hose_drop_on_delivery(s: _Signals, c: Constants) -> np.ndarray | float:
-    """The hose loss R_p (Q_cout + Q_rout) taken off the line pressure when the parameter set
-    reads Eq 23 as printed (hose_loss_on_delivery = 1; model/system.py), from the measured
-    chamber pressures; 0 in the nominal reading, where _motor_flow puts R_p on Q_m. Without
-    both chamber pressures the loss stays on Q_m (equal to the delivery in the mean)."""
+def _measured_delivery_drop(s: _Signals, c: Constants) -> np.ndarray | float:
+    """The hose loss on the chambers' delivery (system._hose_drop_on_delivery, Eq 23 as
+    printed: hose_loss_on_delivery = 1) from the measured chamber pressures; 0 in the
+    nominal reading, where _motor_flow puts the loss on Q_m. Without both chamber pressures
+    the loss stays on Q_m (equal to the delivery in the mean)."""
     if c.hose_delivery == 0.0 or not all(n in s.values for n in ("p_cap_pa", "p_rod_pa")):
         return 0.0
-    p_line = s.abs_pressure("p_acc_pa", c)
-    q_del, _ = _delivered(s.x, s.v, s.abs_pressure("p_cap_pa", c), s.rates["p_cap_pa"],
-                          s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], p_line, c)
-    return c.hose_delivery * c.r_p * q_del
+    q_co, q_ro, _ = _delivered(s.x, s.v, s.abs_pressure("p_cap_pa", c), s.rates["p_cap_pa"],
+                               s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], s.abs_pressure("p_acc_pa", c), c)
+    return _delivery_drop(q_co, q_ro, c)
+
+
+# The balances over the samples: each sample by the simulator's own laws and balances
+# (model/system.py and model/components/), with measured signals in place of the states.
+
+@jit
+def _delivery_drop(q_co, q_ro, c):
+    out = np.empty(q_co.size)
+    for k in range(q_co.size):
+        out[k] = _hose_drop_on_delivery(q_co[k], q_ro[k], c)
+    return out
 
 
 @jit
 def _motor_flow(p_inlet, omega, c):
-    """Motor flow Q_m and pressure drop dp at each sample (Eqs 17-23), from the pressure at
-    the hose's inlet (the line pressure, less the hose loss on delivery where the parameter
-    set reads Eq 23 so; the loss on Q_m otherwise)."""
+    """Motor flow Q_m and pressure drop dp at each sample (Eqs 17-23: system._motor), from
+    the pressure at the hose's inlet (the line pressure, less the hose loss on delivery
+    where the parameter set reads Eq 23 so)."""
     n = p_inlet.size
     q = np.empty(n)
     dp = np.empty(n)
-    r_hose = c.r_p * (1.0 - c.hose_delivery)
     for k in range(n):
-        out = motor.motor_flow(p_inlet[k], omega[k], c.p_return, c.d_m, c.k_lk, c.k_w, r_hose, c.p_b0, c.r_b)
+        out = _motor(p_inlet[k], omega[k], c)
         q[k] = out[0]
         dp[k] = out[3]
     return q, dp
 
 
 @jit
-def _friction(omega, c):
+def _torque_balance(dp, omega, domega, current, c):
+    """rotor.torque_balance (Eq 26) at each sample, and the motor torque (Eq 24)."""
+    n = dp.size
+    residual = np.empty(n)
+    t_m = np.empty(n)
+    for k in range(n):
+        t_m[k] = motor.motor_torque(dp[k], c.d_m, c.eta_m)
+        t_rf = rotor.friction_torque(omega[k], c.c_v, c.t_c, c.omega_c, c.c_w)[0]
+        residual[k] = rotor.torque_balance(t_m[k], generator.load_torque(current[k], c.k_t), t_rf, c.j_t, domega[k])
+    return residual, t_m
+
+
+@jit
+def _circuit_balance(omega, current, di, c):
+    """generator.circuit_balance (Eq 29) at each sample."""
     out = np.empty(omega.size)
     for k in range(omega.size):
-        out[k] = rotor.friction_torque(omega[k], c.c_v, c.t_c, c.omega_c, c.c_w)[0]
+        out[k] = generator.circuit_balance(omega[k], current[k], di[k], c.k_v, c.r_in + c.r_load, c.l_in, c.v_d, c.i_d)
     return out
 
 
 @jit
 def _air_sensitivity(p, c):
-    """d(1/beta)/d(alpha) at alpha = 0 (Eq 43): the compressibility one unit of air adds."""
-    beta_l = bulk_modulus.boes(p, c.beta_ref, c.p_ref)[0]
-    ratio = (c.p_atm / p) ** (1.0 / c.n_air)
-    g = c.p_atm ** (1.0 / c.n_air) / (c.n_air * p ** ((c.n_air + 1.0) / c.n_air))
-    return g - ratio / beta_l
+    """d(1/beta)/d(alpha) at alpha = 0 (Eq 43): the compressibility one unit of air adds,
+    -(d beta / d alpha) / beta^2 of the simulator's law (bulk_modulus.air_ratio_slope)."""
+    beta_l = bulk_modulus.effective_read(p, c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, c.boes_gauge)[0]
+    slope = bulk_modulus.air_ratio_slope(p, c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, c.boes_gauge)
+    return -slope / (beta_l * beta_l)
 
 
 @jit
 def _delivered(x, v, p_cap, dp_cap, p_rod, dp_rod, p_line, c):
-    """Flow the chambers deliver into the line, and its sensitivity to the air ratio."""
+    """Flow each chamber delivers into the line, and the delivery's sensitivity to the air
+    ratio. Which of a chamber's valves passes the flow the signals do not say; where the
+    chamber is above the line its inlet valve is shut (leaking, check_valve.shut_flow) and
+    the outlet's flow is what the chamber's balance (Eqs 10-11, chamber.volume_balance)
+    leaves, whether that valve is open or not; below the line the outlet valve is shut and
+    passes its leak. So the split needs no cracking pressure, which a rig's valves may not
+    share with the model's."""
     n = x.size
-    q = np.empty(n)
+    q_co = np.empty(n)
+    q_ro = np.empty(n)
     air = np.empty(n)
     for k in range(n):
         v_cap, v_rod = cylinder.chamber_volumes(x[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)
-        q[k] = 0.0
+        q_cap_piston, q_rod_piston = cylinder.displaced_flows(v[k], c.a_cap, c.a_rod)
         air[k] = 0.0
-        for p_ch, rate, vol, displaced in ((p_cap[k], dp_cap[k], v_cap, c.a_cap * v[k]),
-                                          (p_rod[k], dp_rod[k], v_rod, -c.a_rod * v[k])):
+        for i, p_ch, rate, vol, displaced in ((0, p_cap[k], dp_cap[k], v_cap, q_cap_piston),
+                                             (1, p_rod[k], dp_rod[k], v_rod, q_rod_piston)):
             if p_ch > p_line[k]:
-                beta = bulk_modulus.effective(p_ch, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)[0]
-                q[k] += displaced - vol / beta * rate + c.g_leak * (c.p_return - p_ch)
+                beta = _beta(p_ch, c)[0]
+                q = chamber.volume_balance(displaced + check_valve.shut_flow(c.p_return - p_ch, c.g_leak), vol, beta,
+                                           rate)
                 air[k] += vol * _air_sensitivity(p_ch, c) * rate
             else:
-                q[k] += c.g_leak * (p_ch - p_line[k])
-    return q, air
+                q = check_valve.shut_flow(p_ch - p_line[k], c.g_leak)
+            if i == 0:
+                q_co[k] = q
+            else:
+                q_ro[k] = q
+    return q_co, q_ro, air
 
 
 @jit
-def _line_compliance(p_line, c):
-    """Hose plus accumulator compliance (m3/Pa); the change of the accumulator's per unit
-    of pre-charge, for a pre-charge a quarter lower and a quarter higher (gauge); and the
-    air sensitivity of the liquid volumes (Eqs 12-16, 43)."""
+def _line_balance(q_net, p_line, dp_line, c):
+    """The motor node's balance (Eq 16, chamber.volume_balance) with the net flow q_net of
+    the valves and the motor: the hose's volume V_T (system._node_volume) and the
+    accumulator behind its port, which takes C_acc(P) dP/dt (Eqs 12-14); the change of the
+    accumulator's compliance per unit of pre-charge, for a pre-charge a quarter lower and a
+    quarter higher (gauge); and the air sensitivity of the liquid volumes (Eq 43)."""
     n = p_line.size
-    comp = np.empty(n)
+    residual = np.empty(n)
     lower = np.empty(n)
     higher = np.empty(n)
     air = np.empty(n)
     h = PRECHARGE_STEP * (c.p_pc - c.p_atm)
     for k in range(n):
         p = p_line[k]
-        beta, dbeta = bulk_modulus.effective(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air)
+        beta, dbeta = _beta(p, c)
         nominal = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc, c.k_gas, c.band, c.band_below)[0]
-        v_node = c.v_line
-        if c.node_acc != 0.0:  # hose plus accumulator liquid (Eq 16 as printed; model/system.py)
-            v_node += c.node_acc * accumulator.liquid_volume_and_slope(p, c.v_c, c.p_pc, c.k_gas)[0]
-        comp[k] = v_node / beta + nominal
+        residual[k] = chamber.volume_balance(q_net[k] - nominal * dp_line[k], _node_volume(p, c)[0], beta, dp_line[k])
         down = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc - h, c.k_gas, c.band, c.band_below)[0]
         up = accumulator.compliance(p, beta, dbeta, c.v_c, c.v_dead, c.p_pc + h, c.k_gas, c.band, c.band_below)[0]
         lower[k] = (nominal - down) / h
         higher[k] = (up - nominal) / h
         air[k] = (c.v_line + c.v_dead) * _air_sensitivity(p, c)
-    return comp, lower, higher, air
-
+    return residual, lower, higher, air
