@@ -58,6 +58,7 @@ from scipy.optimize import OptimizeResult, least_squares
 from model.comparison.grid import PreparedRun, at_samples
 from model.comparison.prediction import predict, predict_with_sensitivities
 from model.diagnosis.reduced import Reduced, linear_floor
+from model.identification.statistics import lag_one_independent_fraction
 from model.mechanisms import (
     MECHANISM_BY_ID,
     Extension,
@@ -448,21 +449,7 @@ def _intervals(u: np.ndarray, jac: np.ndarray, fun: np.ndarray, free: list[Mecha
     """95 % intervals from the Gauss-Newton covariance, inflated for autocorrelation."""
     n, k = fun.size, u.size
     s2 = float(fun @ fun) / max(n - k, 1)
-    inflation = 1.0 / _independent_fraction(fun, block_sizes)
+    inflation = 1.0 / lag_one_independent_fraction(fun, block_sizes, demean=True, max_rho=0.999)
     cov = s2 * inflation * np.linalg.pinv(jac.T @ jac)
     half = Z95 * np.sqrt(np.clip(np.diag(cov), 0.0, None))
     return {p.name: (float((x - h) * p.scale), float((x + h) * p.scale)) for p, x, h in zip(free, u, half)}
-
-
-def _independent_fraction(fun: np.ndarray, block_sizes: list[int]) -> float:
-    """N_eff / N from the lag-one autocorrelation within each run-channel block."""
-    num = den = 0.0
-    start = 0
-    for size in block_sizes:
-        e = fun[start:start + size]
-        start += size
-        e = e - e.mean()
-        num += float(e[1:] @ e[:-1])
-        den += float(e @ e)
-    rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.999)
-    return (1.0 - rho) / (1.0 + rho)

@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from model.diagnosis.balances import TERMS, BalanceData
+from model.identification.statistics import lag_one_independent_fraction
 
 ALIAS_COSINE = 0.9995
 F_MIN = 25.0
@@ -188,7 +189,7 @@ class _Noise:
     @classmethod
     def of_full_model(cls, problem: _Problem, kept: list[str], min_contribution: float) -> _Noise:
         e = problem.y - _design(problem.columns, kept) @ problem.coefficients(kept) if kept else problem.y
-        return cls(float(e @ e) / max(_effective_samples(e, problem.blocks) - len(kept), 1.0), min_contribution)
+        return cls(float(e @ e) / max(e.size * lag_one_independent_fraction(e, problem.blocks, demean=False, max_rho=MAX_NOISE_RHO) - len(kept), 1.0), min_contribution)
 
     def f_statistic(self, drop: float) -> float:
         return drop / self.per_sample if self.per_sample > 0 else math.inf
@@ -221,15 +222,3 @@ def _weakest(problem: _Problem, active: list[str], noise: _Noise) -> str | None:
 
 def _contribution(coef: float, column: np.ndarray, flux: float) -> float:
     return abs(coef) * float(np.sqrt(np.mean(column * column))) / flux if flux > 0 else 0.0
-
-
-def _effective_samples(e: np.ndarray, blocks: list[int]) -> float:
-    num = den = 0.0
-    start = 0
-    for size in blocks:
-        b = e[start:start + size]
-        start += size
-        num += float(b[1:] @ b[:-1])
-        den += float(b @ b)
-    rho = min(max(num / den if den > 0 else 0.0, 0.0), MAX_NOISE_RHO)
-    return e.size * (1.0 - rho) / (1.0 + rho)

@@ -48,6 +48,27 @@ def integrated_autocorrelation_time(residuals: np.ndarray) -> float:
     return max(1.0, 2.0 * float(pairs[:m].sum()) - 1.0)
 
 
+def lag_one_independent_fraction(residual: np.ndarray, block_sizes: Sequence[int], *, demean: bool,
+                                 max_rho: float) -> float:
+    """N_eff / N of residual blocks (residual in consecutive blocks of block_sizes, one a run
+    and channel) taken as AR(1) noise: (1 - rho) / (1 + rho), rho their lag-one
+    autocorrelation pooled over the blocks (each block less its mean if demean), within
+    [0, max_rho]. Cheaper than Geyer's sum (``integrated_autocorrelation_time``) on the
+    diagnosis's long residuals of decimated, nearly independent samples, where the first lag
+    is what is left."""
+    num = den = 0.0
+    start = 0
+    for size in block_sizes:
+        e = residual[start:start + size]
+        start += size
+        if demean:
+            e = e - e.mean()
+        num += float(e[1:] @ e[:-1])
+        den += float(e @ e)
+    rho = min(max(num / den if den > 0 else 0.0, 0.0), max_rho)
+    return (1.0 - rho) / (1.0 + rho)
+
+
 def effective_sample_size(residual_blocks: Sequence[np.ndarray]) -> float:
     """sum of n / tau over independent blocks (one block per run)."""
     return float(sum(b.size / integrated_autocorrelation_time(b) for b in residual_blocks if b.size))
