@@ -18,6 +18,14 @@ piece, so that a road's input is the one-block run's, bit for bit. So the channe
 simulate()'s bit for bit, and the summary is its summary to the order of the sums'
 additions (round-off: tests/test_streaming.py).
 
+A part's channels (the channel pass, its sums, its cycles and the caller's consume) are
+computed on a thread of their own while the next part is integrated: the compiled kernels
+release the GIL, so on two cores a run takes about the longer of the two instead of their
+sum (60 s of a 1 Hz sine at 10 kHz, in one process: 0.097 s against 0.150 s one after the
+other, CPU 0.170 s against 0.150 s). The parts are passed in order, one at a time, so the
+results are those of the parts taken one after the other, bit for bit, and at most two
+parts are held.
+
 Each part starts with the last sample of the part before (the simulator's latest, its
 channels computed again), so each trapezoid interval lies in one part and the parts'
 sums add up to the run's; the caller gets each sample once. The excitation's buffer is
@@ -27,6 +35,7 @@ reused from piece to piece (_Inputs: it keeps the inputs a step in progress stil
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +43,7 @@ import numpy as np
 from model.excitation import ROTATED_SAMPLES, Excitation
 from model.experiment import Experiment
 from model.parameters import ParameterSet
-from model.simulator import DEFAULT_RTOL
+from model.simulator import DEFAULT_RTOL, Simulator
 from model.solution import (
     axis_rate_hz,
     cycle_slices,
@@ -84,28 +93,26 @@ def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Cal
     window = window_of(n, rate, experiment.period_s)
     cycles = _Cycles(cycle_slices(n, rate, experiment.period_s), sample_rate_hz)
     values = empty_values()
-    ends: dict[int, dict[str, float]] = {}
     inputs = _Inputs(experiment.excitation, sample_rate_hz, block_samples, n)
     sim = simulator_for(params, experiment, sample_rate_hz, rtol, inputs.at(0))
-    sums = None
-    while True:
-        first, states = sim.run_part(inputs.xs, inputs.vs, inputs.accs, inputs.first, n)
-        end = first + states.shape[1]  # the part's samples: first (the latest before) to end - 1
-        if end - first > 1:
-            t = np.arange(first, end, dtype=float)
-            t /= sample_rate_hz  # the times simulate() gives these samples, bit for bit
-            sums = WindowSums(t, max(0, window.start - first), values) if end > window.start else None
-            x, v = inputs.between(first, end)
-            block = sim.part_block(first, states, x, v, sums)
-            channels = block.channels
-            cycles.add(first, t, block.derived, v, sim.constants)
-            for k in (window.start, n - 1):
-                if first <= k < end:
-                    ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
-            consume(channels if first == 0 else {name: series[1:] for name, series in channels.items()})
-        if end == n:
-            break
-        inputs.extend(keep_from=max(end - 2, 0))  # from the sample before the latest (Simulator.run_part)
+    channel_pass = _ChannelPass(sim, sample_rate_hz, window.start, n, values, cycles, consume)
+    with ThreadPoolExecutor(max_workers=1) as beside:  # a part's channels beside the next part's steps
+        passed: Future[None] | None = None
+        while True:
+            first, states = sim.run_part(inputs.xs, inputs.vs, inputs.accs, inputs.first, n)
+            end = first + states.shape[1]  # the part's samples: first (the latest before) to end - 1
+            if passed is not None:
+                passed.result()  # the part before's channels done: at most two parts in memory
+                passed = None
+            if end - first > 1:
+                x, v = (np.array(a) for a in inputs.between(first, end))  # the buffers are sampled on meanwhile
+                passed = beside.submit(channel_pass, first, states, x, v)
+            if end == n:
+                break
+            inputs.extend(keep_from=max(end - 2, 0))  # from the sample before the latest (Simulator.run_part)
+        if passed is not None:
+            passed.result()
+    sums, ends = channel_pass.sums, channel_pass.ends
     assert sums is not None  # the last part ends the run, in the window
     ch = {name: np.array([ends[window.start][name], ends[n - 1][name]]) for name in ENDS}
     summary = metrics_from_sums(sums, ch, sim.constants, params["j_t_kg_m2"], params["l_in_h"],
@@ -113,6 +120,39 @@ def simulate_streamed(params: ParameterSet, experiment: Experiment, consume: Cal
     summary["energy_balance_error"] = summary["energy_audit"]["energy_balance_error"]
     summary["window_s"] = [window.start / sample_rate_hz, (n - 1) / sample_rate_hz]
     return StreamedRun(conditions_of(experiment), n, sample_rate_hz, stats_of(sim), summary, cycles.summaries())
+
+
+class _ChannelPass:
+    """A part's channels, in the order of the parts, on a thread of its own beside the
+    integration of the next part (the compiled kernels release the GIL): the part's
+    channels and the window's sums (Simulator.part_block), its cycles' sums, the window's
+    end samples, and the caller's consume."""
+
+    def __init__(self, sim: Simulator, sample_rate_hz: float, window_start: int, n: int, values: np.ndarray,
+                 cycles: _Cycles, consume: Callable[[dict[str, np.ndarray]], None]) -> None:
+        self._sim = sim
+        self._sample_rate_hz = sample_rate_hz
+        self._window_start = window_start
+        self._n = n
+        self._values = values
+        self._cycles = cycles
+        self._consume = consume
+        self.sums: WindowSums | None = None
+        self.ends: dict[int, dict[str, float]] = {}
+
+    def __call__(self, first: int, states: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
+        end = first + states.shape[1]
+        t = np.arange(first, end, dtype=float)
+        t /= self._sample_rate_hz  # the times simulate() gives these samples, bit for bit
+        start = self._window_start
+        self.sums = WindowSums(t, max(0, start - first), self._values) if end > start else None
+        block = self._sim.part_block(first, states, x, v, self.sums)
+        channels = block.channels
+        self._cycles.add(first, t, block.derived, v, self._sim.constants)
+        for k in (start, self._n - 1):
+            if first <= k < end:
+                self.ends[k] = {name: float(channels[name][k - first]) for name in ENDS}
+        self._consume(channels if first == 0 else {name: series[1:] for name, series in channels.items()})
 
 
 class _Inputs:

@@ -143,9 +143,11 @@ def peak_traced_bytes(params, duration_s):
 
 def test_memory_is_that_of_a_block_whatever_the_duration(params):
     """The peak of what is allocated (numpy's buffers included) is the same for a run 4x
-    as long, and less than a tenth of what the longer run's channels would take held."""
+    as long, and less than a tenth of what the longer run's channels would take held. A
+    part's channels are computed beside the next part's steps, so the peak is that of one
+    to two parts, as the two threads happen to overlap (measured: within 8 % of each other)."""
     short, long = peak_traced_bytes(params, 8.0), peak_traced_bytes(params, 32.0)
-    assert long < 1.1 * short
+    assert long < 1.25 * short
     held = 41 * 8 * int(32.0 * 2000.0)  # every channel, displacement and velocity of the long run
     assert long < held / 10
 
