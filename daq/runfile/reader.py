@@ -8,10 +8,10 @@ import os
 from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
-import pandas as pd
 
 from daq.runfile.schema import (
     GRID_TOLERANCE,
@@ -21,6 +21,9 @@ from daq.runfile.schema import (
     RestWindow,
     RunFileError,
 )
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class RunFile:
@@ -113,6 +116,8 @@ class RunFile:
 
     def gaps(self) -> pd.DataFrame:
         """One row per gap: first_missing_seq, count, t_s."""
+        import pandas as pd  # on use: a run written or read by channel needs no pandas (0.2 s)
+
         with self._open() as h5:
             return pd.DataFrame(h5["gaps"][:])
 
@@ -123,6 +128,8 @@ class RunFile:
         file opens when recording starts); ``t_s`` and ``utc`` give each event's own time,
         on one clock: sort by either for a timeline.
         """
+        import pandas as pd
+
         with self._open() as h5:
             rows = h5["events"][:]
         frame = pd.DataFrame({"t_s": rows["t_s"]})
@@ -164,6 +171,8 @@ class RunFile:
         ``frame.attrs`` carries ``units`` (column, and ``time_s``, to SI unit), ``run_id``,
         ``kind``, ``started_utc``, ``conditions`` and ``metadata``.
         """
+        import pandas as pd
+
         names = list(self.channel_names if names is None else names)
         for name in names:
             self._check_channel(name)
