@@ -37,6 +37,8 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
+from model.added_mechanisms import added_mechanisms
+
 
 @dataclass(frozen=True)
 class Quantity:
@@ -183,6 +185,8 @@ QUANTITIES: tuple[Quantity, ...] = (
     _power("loss_friction_w", "Eqs 25-26",
        "(rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0"
        " else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega", "shaft friction"),
+    *(_power(e.loss_channel, "Eq 26", f"added_kernel.torque_{e.id}(omega, c.added) * omega",
+             f"{e.title} (the `{e.id}` mechanism, model/added_mechanisms/{e.id}.py)") for e in added_mechanisms()),
 )
 """Every derived quantity, in the order it is computed."""
 
@@ -279,7 +283,10 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
 def kernel_source() -> str:
     """The source of model/derived_kernel.py, from the table."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
-    lines = [_KERNEL_HEAD.format(n=len(CHANNELS), arrays=_arrays_source())]
+    head = _KERNEL_HEAD.format(n=len(CHANNELS), arrays=_arrays_source())
+    if added_mechanisms():  # their loss channels call model/added_kernel.py
+        head = head.replace("from model import window_sums", "from model import added_kernel, window_sums", 1)
+    lines = [head]
 
     def emit(q: Quantity) -> None:
         tag = ", ".join(part for part in (q.unit, q.equation) if part)

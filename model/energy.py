@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from model.added_mechanisms import loss_channels
 from model.compiled import jit
 from model.components import accumulator, bulk_modulus
 from model.system import Constants
@@ -30,7 +31,7 @@ from model.system import Constants
 LOSS_CHANNELS = (
     "loss_valves_w", "loss_acc_port_w", "loss_hose_w", "loss_leakage_w", "loss_motor_mech_w",
     "loss_back_pressure_w", "power_return_w", "loss_friction_w", "loss_copper_w",
-    "loss_rectifier_w", "loss_conversion_w",
+    "loss_rectifier_w", "loss_conversion_w", *loss_channels(),
 )
 
 

@@ -13,6 +13,10 @@ nominal model is the "no extension" case, ``NO_EXTENSION``. ``sensor_skew`` is t
 measurement mechanism: a time offset of a channel against the displacement that drives
 the model, applied where prediction and measurement are compared, never in the model.
 
+A mechanism the paper does not have is added in one file instead (model/added_mechanism.py,
+model/added_mechanisms/; docs/DESIGN.md, "Adding a mechanism"): its library entry is made
+from that file (``_from_added``).
+
 Some mechanisms cannot be told apart with the rig's sensors; they are declared in
 ``CONFOUNDED`` with the measurement that would separate them, and a diagnosis that names
 one of them lists the others as alternatives, never picking one silently.
@@ -24,6 +28,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import product
 
+from model.added_mechanism import AddedMechanism
+from model.added_mechanisms import added_mechanisms
 from model.parameters import ParameterSet
 from model.vocabulary import COMPARED_CHANNELS
 
@@ -205,6 +211,21 @@ MECHANISMS: tuple[Mechanism, ...] = (
         ),
     ),
 )
+
+
+def _from_added(e: AddedMechanism) -> Mechanism:
+    """A mechanism added in its own file (model/added_mechanism.py) as the library's entry: its
+    term in the rotor balance is its own candidate term there (model/diagnosis/balances.py)."""
+    return Mechanism(
+        id=e.id, title=e.title, origin=e.origin, balance=e.balance, term=e.term,
+        signatures={e.balance: (e.id,)},
+        parameters=tuple(MechanismParameter(p.name, p.meaning, 0.0, p.upper, p.initial, p.scale) for p in e.parameters),
+        aliases=e.aliases,
+    )
+
+
+MECHANISMS += tuple(_from_added(e) for e in added_mechanisms())
+
 
 MECHANISM_BY_ID = {m.id: m for m in MECHANISMS}
 

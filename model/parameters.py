@@ -21,6 +21,8 @@ from pathlib import Path
 
 import tomli_w
 
+from model.added_mechanisms import added_mechanisms
+
 DEFAULT_SET = "wang2016"
 
 
@@ -109,9 +111,18 @@ def _default_set() -> ParameterSet:
     text = resources.files("model").joinpath("parameter_sets", f"{DEFAULT_SET}.toml").read_text()
     table = tomllib.loads(text)
     params = {name: _parse_entry(name, entry, f"{DEFAULT_SET}.toml") for name, entry in table.items()}
+    params.update(_added_parameters())
     for p in params.values():
         p.check_range(f"{DEFAULT_SET}.toml")
     return ParameterSet(DEFAULT_SET, params)
+
+
+def _added_parameters() -> dict[str, Parameter]:
+    """The parameters of the mechanisms written one to a file (model/added_mechanisms/), at their
+    neutral values: the packaged set's schema, though no parameter file lists them."""
+    return {p.name: Parameter(p.name, p.neutral, p.unit, f"added mechanism {e.id}: {p.meaning} (model/added_mechanisms/{e.id}.py)",
+                              min=0.0, max=p.upper)
+            for e in added_mechanisms() for p in e.parameters}
 
 
 def _merge_file(schema: ParameterSet, path: Path) -> ParameterSet:

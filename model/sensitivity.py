@@ -34,7 +34,7 @@ import numpy as np
 from model.derived import DERIVED_NAMES
 from model.derived_kernel import N_CHANNELS, derive_block
 from model.parameters import ParameterError, ParameterSet
-from model.system import SENSITIVE, Constants, build_constants
+from model.system import SENSITIVE, Constants, build_constants, constant
 
 RELATIVE_STEP = 1e-6
 """The differences' step, relative to the parameter's scale (its value, or the typical
@@ -102,10 +102,11 @@ def constant_slopes(moves: Sequence[Perturbed]) -> np.ndarray:
     naming a parameter that moves any other constant."""
     out = np.empty((len(SENSITIVE), len(moves)))
     for k, m in enumerate(moves):
-        others = [f for f in Constants._fields if f not in SENSITIVE and getattr(m.high, f) != getattr(m.low, f)]
+        others = [f for f in Constants._fields
+                  if f not in SENSITIVE and f != "added" and getattr(m.high, f) != getattr(m.low, f)]
         if others:
             raise NotDifferentiable(f"{m.name} moves the constants {', '.join(others)}, which have no analytic slope")
-        out[:, k] = [(getattr(m.high, c) - getattr(m.low, c)) / (m.up - m.down) for c in SENSITIVE]
+        out[:, k] = [(constant(m.high, c) - constant(m.low, c)) / (m.up - m.down) for c in SENSITIVE]
     return out
 
 

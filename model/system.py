@@ -33,6 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from model import added_kernel
 from model.compiled import jit
 from model.components import (
     accumulator,
@@ -62,13 +63,17 @@ MODE_OFFLINE = 1
 
 
 SENSITIVE = ("k_t", "k_v", "r_in", "k_lk", "k_w", "c_v", "t_c", "c_w", "j_t", "p_cv_in", "g_leak", "band",
-             "band_below", "p_b0", "r_b", "v_d", "alpha", "p_pc", "p_return")
+             "band_below", "p_b0", "r_b", "v_d", "alpha", "p_pc", "p_return",
+             *(f"added.{name}" for name in added_kernel.PARAMETERS))
 """The constants whose rates' partial derivatives evaluate() writes into fc (the rows of
 fc, in this order): every one a calibrated or mechanism parameter moves (model/mechanisms.py;
-model/sensitivity.py maps parameters onto them)."""
+model/sensitivity.py maps parameters onto them), the added mechanisms' (model/added_mechanism.py) last,
+as ``added.<name>`` (``constant``)."""
 N_SENSITIVE = len(SENSITIVE)
 (S_KT, S_KV, S_RIN, S_KLK, S_KW, S_CV, S_TC, S_CW, S_JT, S_PCV_IN, S_GLEAK, S_BAND, S_BAND_BELOW, S_PB0, S_RB,
- S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(N_SENSITIVE)
+ S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(19)
+S_ADDED = 19
+"""The first of the added mechanisms' rows of fc, one per added_kernel.PARAMETERS."""
 
 
 class Constants(NamedTuple):
@@ -131,6 +136,8 @@ class Constants(NamedTuple):
     c_gen: float
     mode: float
     drive_speed: float
+    added: added_kernel.AddedValues
+    """The added mechanisms' parameters (model/added_mechanism.py), by their parameter-set names."""
 
 
 def build_constants(
@@ -170,7 +177,22 @@ def build_constants(
         c_gen=p["c_gen_nm_s_rad"],
         mode=float(MODE_OFFLINE if drive_speed_rad_s is not None else MODE_COUPLED),
         drive_speed=0.0 if drive_speed_rad_s is None else float(drive_speed_rad_s),
+        added=added_kernel.values(p),
     )
+
+
+def constant(c: Constants, name: str) -> float:
+    """A constant of SENSITIVE by its name there (``added.<name>``: an added mechanism's)."""
+    group, _, field = name.rpartition(".")
+    return float(getattr(c.added if group else c, field))
+
+
+def with_constant(c: Constants, name: str, value: float) -> Constants:
+    """c with one constant of SENSITIVE replaced."""
+    group, _, field = name.rpartition(".")
+    if group:
+        return c._replace(added=c.added._replace(**{field: value}))
+    return c._replace(**{field: value})  # type: ignore[arg-type]  # one float field, by name
 
 
 def initial_state(c: Constants) -> np.ndarray:
@@ -373,8 +395,11 @@ def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
         fc[S_BAND_BELOW, Y_ACC] = scale * d_below
         fc[S_ALPHA, Y_ACC] = scale * (-c.v_dead / (beta * beta)) * _air_slope(p_acc, c)
 
-    # rotor (Eqs 24-26)
+    # rotor (Eqs 24-26), the added mechanisms' torques (model/added_mechanism.py) with T_rf
     t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
+    t_x, dt_x = added_kernel.rotor_torque(omega, c.added)
+    t_f += t_x
+    dt_f += dt_x
     k_tm = motor.torque_per_pressure(c.d_m, c.eta_m)
     f[Y_OMEGA] = rotor.angular_acceleration(motor.motor_torque(dp_m, c.d_m, c.eta_m),
                                             generator.load_torque(current, c.k_t), t_f, c.j_t)
@@ -385,6 +410,9 @@ def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
         fc[S_CW, Y_OMEGA] = -d_cw / c.j_t
         fc[S_KT, Y_OMEGA] = -current / c.j_t
         fc[S_JT, Y_OMEGA] = -f[Y_OMEGA] / c.j_t
+        if N_SENSITIVE > S_ADDED:
+            added_kernel.rotor_torque_slopes(omega, c.added, fc[S_ADDED:, Y_OMEGA])
+            fc[S_ADDED:, Y_OMEGA] *= -1.0 / c.j_t
     if jac is not None:
         jac[Y_OMEGA, Y_LINE] = k_tm * ddp_dp * de_line * p_line / c.j_t
         jac[Y_OMEGA, Y_CAP] = k_tm * ddp_dp * de_cap * p_cap / c.j_t

@@ -18,7 +18,7 @@ from model.comparison.prediction import predict, predict_with_sensitivities
 from model.diagnosis.fitting import FitTask, Jacobian, _Objective, fitted_parameters
 from model.mechanisms import MECHANISMS, calibration_parameters
 from model.sensitivity import NotDifferentiable, constant_slopes, perturbed
-from model.system import N_SENSITIVE, N_STATES, SENSITIVE, build_constants, evaluate
+from model.system import N_SENSITIVE, N_STATES, SENSITIVE, build_constants, constant, evaluate, with_constant
 
 EXERCISED = {"air_ratio": 0.004, "coulomb_torque_nm": 0.15, "rectifier_drop_v": 0.6, "valve_leak_m3_s_pa": 2e-13,
              "back_pressure_pa": 0.3e5, "back_pressure_pa_s_m3": 2e9, "leak_speed_m3_s_pa_rad": 2e-14,
@@ -47,14 +47,14 @@ def test_the_rates_slopes_in_the_constants_are_their_central_differences(reading
         f, fc = np.empty(N_STATES), np.empty((N_SENSITIVE, N_STATES))
         evaluate(y, x, v, a, c, f, np.empty((N_STATES, N_STATES)), np.empty(N_STATES), fc)
         for j, name in enumerate(SENSITIVE):
-            h = 1e-6 * abs(getattr(c, name))
+            h = 1e-6 * abs(constant(c, name))
             up, down = np.empty(N_STATES), np.empty(N_STATES)
-            evaluate(y, x, v, a, c._replace(**{name: getattr(c, name) + h}), up, None, None)
-            evaluate(y, x, v, a, c._replace(**{name: getattr(c, name) - h}), down, None, None)
+            evaluate(y, x, v, a, with_constant(c, name, constant(c, name) + h), up, None, None)
+            evaluate(y, x, v, a, with_constant(c, name, constant(c, name) - h), down, None, None)
             fd = (up - down) / (2.0 * h)
-            scale = np.abs(fd) + np.abs(fc[j]) + 1e-6 * np.abs(f) / abs(getattr(c, name)) + 1e-300
+            scale = np.abs(fd) + np.abs(fc[j]) + 1e-6 * np.abs(f) / abs(constant(c, name)) + 1e-300
             worst[name] = max(worst[name], float(np.max(np.abs(fd - fc[j]) / scale)))
-    assert all(getattr(c, n) != 0.0 for n in SENSITIVE)  # every constant stepped relative to itself
+    assert all(constant(c, n) != 0.0 for n in SENSITIVE)  # every constant stepped relative to itself
     assert max(worst.values()) < 1e-3, worst
 
 

@@ -8,11 +8,15 @@ from campaign.cli.common import console
 
 
 def channels_command() -> None:
-    """Regenerate the derived-channel kernel and docs/model.md's channel table from
-    model/derived.py (for developers)."""
+    """Regenerate the added mechanisms' kernel (model/added_mechanisms/), then the
+    derived-channel kernel and docs/model.md's channel table from model/derived.py (for
+    developers)."""
+    from pathlib import Path
+
+    from model.added_mechanisms import write_kernel
     from model.derived import ROOT, write_generated
 
-    for path in write_generated():
+    for path in (Path(write_kernel()), *write_generated()):
         console.print(f"wrote {path.relative_to(ROOT)}")
 
 

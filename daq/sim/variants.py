@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model.added_mechanisms import added_mechanisms
 from model.identification.model_form import OPEN_RANGES, RETURN
 from model.mechanisms import MEASUREMENT, MECHANISM_BY_ID
 
@@ -126,9 +127,12 @@ MECHANISM_RANGES: tuple[VariantRange, ...] = (
     VariantRange("leak_speed_m3_s_pa_rad", 0.0, 1.0e-14,
                  "motor leakage growing with speed: up to ~20 % of K_lk at 100 rad/s", mechanism="motor_leakage",
                  present=(0.5e-14, 1.0e-14)),
+    *(VariantRange(p.name, *p.variant, f"{m.title}: {p.meaning}", mechanism=m.id, present=p.present)
+      for m in added_mechanisms() for p in m.parameters),
 )
 """Every model mechanism of the diagnosis library (sensor_skew is a measurement, applied
-by the sensor node, not a parameter of the rig)."""
+by the sensor node, not a parameter of the rig), the added ones (model/added_mechanisms/)
+last, each parameter's spans from its own file."""
 
 VARIANT_RANGES: dict[str, VariantRange] = {r.name: r for r in OPEN_CHOICES + MECHANISM_RANGES}
 STRUCTURAL_RANGES: dict[str, VariantRange] = {r.name: r for r in STRUCTURAL_CHOICES}

@@ -64,6 +64,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
+from model import added_kernel
+from model.added_mechanisms import added_mechanisms
 from model.comparison.measured_run import MeasuredRun
 from model.compiled import jit
 from model.components import accumulator, bulk_modulus, chamber, check_valve, cylinder, generator, motor, rotor
@@ -107,6 +109,7 @@ TERMS: dict[str, tuple[Term, ...]] = {
         Term("omega*|omega|", "rad2/s2"), Term("omega^2", "rad2/s2"), Term("q_motor", "m3/s"),
         Term("i", "A", "k_t"), Term("sign(i)", "1"),
         Term("domega/dt", "rad/s2", "j_t_kg_m2"),
+        *(Term(m.id, f"N*m per {m.parameters[0].unit}") for m in added_mechanisms()),
     ),
     "generator_circuit": (
         Term("sign(i)", "1"), Term("1", "1"), Term("i", "A", "r_in_ohm"), Term("omega", "rad/s", "k_v"),
@@ -219,6 +222,7 @@ def _rotor(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray]
         "omega*|omega|": omega * np.abs(omega), "omega^2": omega * omega, "q_motor": q_m,
         "i": current, "sign(i)": np.tanh(current / c.i_d), "domega/dt": domega,
     }
+    terms.update(zip((m.id for m in added_mechanisms()), added_kernel.rotor_columns(omega, c.added)))
     return residual, terms, t_m, np.ones(omega.size, bool)
 
 
