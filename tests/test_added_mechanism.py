@@ -4,7 +4,8 @@ The slow test copies this checkout, writes one file (model/added_mechanisms/bear
 a bearing drag k omega^3, a toy), runs `regen channels` there, and checks in that copy, as
 separate processes, that the mechanism is in the parameter set, the simulation, its Jacobian
 slopes, the energy audit and `regen simulate --json`, the diagnosis's library and rotor
-balance, and the rig variants. Nothing else of the copy is edited.
+balance, and the rig variants; and that `regen diagnose` names it, with its value, in the
+JSON of an archive recorded on a rig that hides it. Nothing else of the copy is edited.
 """
 
 from __future__ import annotations
@@ -98,6 +99,15 @@ print(json.dumps(out))
 '''
 
 
+RECORD = """
+import sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from tests.diagnose_rig import record_direct
+record_direct(Path(sys.argv[2]), hidden={"bearing_drag_nm_s3_rad3": float(sys.argv[3])}, seed=3)
+"""
+
+
 def test_the_added_mechanisms_kernel_is_up_to_date():
     assert KERNEL_PATH.read_text() == kernel(), "model/added_mechanisms/ changed: run `regen channels`"
 
@@ -137,3 +147,10 @@ def test_a_mechanism_added_in_one_file_reaches_every_part(tmp_path):
     summary = json.loads(run("-m", "campaign.cli", "simulate", "--duration-s", "3", "--sample-rate-hz", "2000",
                              "--set", "bearing_drag_nm_s3_rad3=1e-7", "--json", "-"))
     assert summary["energy_audit"]["losses"]["loss_bearing_drag_j"] > 1.0
+    run("-c", RECORD, str(copy), str(tmp_path / "archive"), "1.5e-7")  # six runs of a rig with the drag hidden
+    run("-m", "campaign.cli", "diagnose", str(tmp_path / "archive"), "--json", str(tmp_path / "d.json"),
+        "--workers", "1", "--max-causes", "1", "--no-identify")
+    diagnosis = json.loads((tmp_path / "d.json").read_text())
+    [finding] = diagnosis["findings"]
+    assert finding["cause"] == "bearing_drag"
+    assert finding["parameters"]["bearing_drag_nm_s3_rad3"] == pytest.approx(1.5e-7, rel=0.1)
