@@ -52,13 +52,6 @@ class Quantity:
     """Its value in the offline set-up, where the hydraulics are disconnected: NaN for a
     hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
     output: bool = True
-    array: str | None = None
-    """The same quantity over a block at once, for one that costs a libm call per sample
-    (log1p, pow), which numpy's vectorised functions take in a fraction of the time: a
-    numpy expression over the block's pressure rows `p` (p[Y_LINE]: the line's pressure
-    at every sample) and `c` that fills `row`, the channel's row of the output.
-    derive_block computes it so, after the compiled loops; derive_sample by `expression`.
-    No later quantity may use it."""
     shut: tuple[str, str] | None = None
     """A valve's (opens, value): where the test `opens` (the one its law branches on) is
     false at every sample of a chunk, derive_block writes the quantity as `value` there,
@@ -72,9 +65,8 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True, array: str | None = None,
-       shut: tuple[str, str] | None = None) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output, array, shut)
+       offline: str | None = "math.nan", output: bool = True, shut: tuple[str, str] | None = None) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output, shut)
 
 
 def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, description: str) -> Quantity:
@@ -157,15 +149,12 @@ QUANTITIES: tuple[Quantity, ...] = (
        "the motor's displacement flow D_m omega / (2 pi)"),
     _q("q_leak_m3_s", "m3/s", "Eqs 18-19", "q_m - q_motor_geometric_m3_s", "motor internal leakage"),
     _q("acc_liquid_m3", "m3", "Eqs 12-13", "accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)",
-       "liquid volume in the accumulator",
-       array="accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)"),
+       "liquid volume in the accumulator"),
     _q("v_cap_m3", "m3", "Eq 4", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]",
        "cap-end chamber volume"),
     _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
        "rod-end chamber volume"),
-    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose",
-       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row,"
-             " gauge=c.boes_gauge)"),
+    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose"),
     _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
     _power("loss_valves_w", "Eqs 8-9",
        "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"
@@ -217,7 +206,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
+from model.components import {components}
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -246,14 +235,11 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
-    place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
-    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
-    summary's sums over its window in the same pass."""
+    place (no new buffer, whose fresh pages would cost more than the exp). With sums
+    (sample k at sums.time_s[k]), the summary's sums over its window in the same pass."""
     log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
     _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
-{arrays}
 
 
 @jit
@@ -279,7 +265,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
 def kernel_source() -> str:
     """The source of model/derived_kernel.py, from the table."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
-    lines = [_KERNEL_HEAD.format(n=len(CHANNELS), arrays=_arrays_source())]
+    lines = [_KERNEL_HEAD.format(n=len(CHANNELS), components=", ".join(_components_used()))]
 
     def emit(q: Quantity) -> None:
         tag = ", ".join(part for part in (q.unit, q.equation) if part)
@@ -297,6 +283,13 @@ def kernel_source() -> str:
         if q.hydraulic:
             emit(q)
     return "\n".join([*lines, "", "", *_block_source()]) + "\n"
+
+
+def _components_used() -> list[str]:
+    """The component modules (model/components/) the table's expressions call."""
+    names = {node.id for q in QUANTITIES for text in (q.expression, *(q.shut or ()))
+             for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
+    return sorted(path.stem for path in (ROOT / "model" / "components").glob("*.py") if path.stem in names)
 
 
 _SAMPLE = "k"
@@ -394,28 +387,6 @@ def _reads_constants_only(test: ast.expr) -> bool:
         node.id == "c" for node in nodes if isinstance(node, ast.Name))
 
 
-def _arrays_source() -> str:
-    """derive_block's lines after the compiled loops: the channels with an array form (the
-    hydraulic ones in the coupled set-up alone: offline, the loops gave their value)."""
-    row = {q.name: i for i, q in enumerate(CHANNELS)}
-    arrays = [q for q in QUANTITIES if q.array is not None]
-    for q in arrays:
-        later = QUANTITIES[QUANTITIES.index(q) + 1:]
-        if not q.output or any(q.name in {n.id for n in ast.walk(ast.parse(u.expression)) if isinstance(n, ast.Name)}
-                               for u in later):
-            raise ValueError(f"{q.name}: a quantity with an array form must be a channel no later one uses")
-    if not arrays:
-        return ""
-    lines = ["    p = states[:N_PRESSURES]"]
-    for hydraulic, head, indent in ((False, [], "    "),
-                                    (True, ["    if c.mode != MODE_OFFLINE:"], "        ")):
-        chosen = [q for q in arrays if q.hydraulic == hydraulic]
-        if chosen:
-            lines += head + [line for q in chosen for line in (
-                f"{indent}row = out[{row[q.name]}]  # {q.name}, {q.unit}, {q.equation}", f"{indent}{q.array}")]
-    return "\n".join(lines)
-
-
 def _block_source() -> list[str]:
     """_derive_block: the table's quantities in its order, each in one loop per chunk."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
@@ -439,7 +410,7 @@ def _block_source() -> list[str]:
         return f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
 
     def emit(q: Quantity, indent: str) -> None:
-        if q.array is not None or q in element_quantities:
+        if q in element_quantities:
             return  # an element: its tuple's loop filled its row
         expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
         if not q.output and _inlined(q):

@@ -18,7 +18,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
+from model.components import accumulator, check_valve, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -47,19 +47,11 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
-    place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
-    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
-    summary's sums over its window in the same pass."""
+    place (no new buffer, whose fresh pages would cost more than the exp). With sums
+    (sample k at sums.time_s[k]), the summary's sums over its window in the same pass."""
     log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
     _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
-    p = states[:N_PRESSURES]
-    if c.mode != MODE_OFFLINE:
-        row = out[26]  # acc_liquid_m3, m3, Eqs 12-13
-        accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)
-        row = out[29]  # beta_line_pa, Pa, Eqs 43-44
-        bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row, gauge=c.boes_gauge)
 
 
 @jit
@@ -358,10 +350,14 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             out[24, k] = motor.geometric_flow(states[Y_OMEGA, k], c.d_m)
         for k in range(k0, k1):  # q_leak_m3_s, m3/s, Eqs 18-19
             out[25, k] = q_m[k - k0] - out[24, k]
+        for k in range(k0, k1):  # acc_liquid_m3, m3, Eqs 12-13
+            out[26, k] = accumulator.liquid_volume(states[Y_ACC, k], c.v_c, c.p_pc, c.k_gas)
         for k in range(k0, k1):  # v_cap_m3, m3, Eq 4
             out[27, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]
         for k in range(k0, k1):  # v_rod_m3, m3, Eq 5
             out[28, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]
+        for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+            out[29, k] = _beta(states[Y_LINE, k], c)[0]
         for k in range(k0, k1):  # power_in_w, W, Eq 7
             out[30, k] = out[20, k] * vs[k]
         for k in range(k0, k1):  # loss_valves_w, W, Eqs 8-9

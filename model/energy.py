@@ -76,13 +76,9 @@ def integrals(series: dict[str, np.ndarray], t: np.ndarray) -> dict[str, float]:
     return dict(zip(series, (float(w) for w in _integrals(arrays, t))))
 
 
-@jit
-def _beta(p, c):
+def _beta(p: np.ndarray, c: Constants) -> np.ndarray:
     """The effective bulk modulus (Pa) at each absolute pressure of p (Eqs 43-44)."""
-    out = np.empty(p.size)
-    for k in range(p.size):
-        out[k] = bulk_modulus.effective_read(p[k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)[0]
-    return out
+    return bulk_modulus.effective_array(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)
 
 
 def _potential(p0: float, p1: float, compliance, c: Constants, n: int = 2001) -> float:
@@ -106,11 +102,9 @@ def _acc_compliance(p, c):
 
 def _chamber_energy(p_gauge: np.ndarray, volume: np.ndarray, c: Constants) -> float:
     """sum of p V/beta dP along the trajectory, by the trapezoidal rule in ln P (where
-    the integrand is smooth even as a refilling chamber's pressure falls by decades); ln P
-    and beta(P) by numpy's vectorised log and log1p over the window, not a call per sample."""
+    the integrand is smooth even as a refilling chamber's pressure falls by decades)."""
     p = p_gauge + c.p_atm
-    beta = bulk_modulus.effective_array(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, gauge=c.boes_gauge)
-    return _integral(p_gauge * volume * p / beta, np.log(p))
+    return _integral(p_gauge * volume * p / _beta(p, c), np.log(p))
 
 
 def stored_energy_change(ch: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float,

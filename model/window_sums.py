@@ -18,9 +18,8 @@ shared by the rows). The chambers' energy integrates
 p V P / beta(P) over ln P (energy._chamber_energy), ln P being the log-pressure state
 itself (exact where a refilling chamber's pressure falls far below atmospheric, there
 the per-channel ln(p_gauge + p_atm) loses it: NaN once the sum rounds to 0, as on a
-class C road at 10 kHz) and beta(P) taken by numpy's vectorised log1p over the window before the pass
-(bulk_modulus.effective_array): a libm call per sample in the compiled pass would cost
-more than the re-read it saves.
+class C road at 10 kHz) and beta(P) by the law's array form over the window before the
+pass (bulk_modulus.effective_array).
 
 cycle_sums takes a whole cycle's integrals of MEANS and SWEPT and its peaks the same way,
 over the cycle's part of a block already computed (a run streamed in parts,
@@ -105,7 +104,7 @@ class WindowSums:
         moduli = np.empty_like(log_pressures)
         for row, state in zip(moduli, _CHAMBER_STATES):
             bulk_modulus.effective_array(states[state, self.start:], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,
-                                         out=row, gauge=c.boes_gauge)
+                                         c.boes_gauge, row)
         return np.uint64(self.start), self.time_s, log_pressures, moduli, self.values
 
 

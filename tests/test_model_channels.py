@@ -38,7 +38,7 @@ from model.system import (
     build_constants,
     initial_state,
 )
-from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums, _weights
+from model.window_sums import WindowSums, _weights
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -260,14 +260,6 @@ def test_the_sums_weights_are_the_trapezoid_rules_at_every_window_and_chunk():
                 for end in range(first + 1, size + 1):
                     expected = [axis[min(k + 1, last)] - axis[max(k, start + 1) - 1] for k in range(first, end)]
                     assert list(_weights(axis, u(first), u(end), u(start))) == expected, (size, start, first, end)
-
-
-def test_the_summary_sums_read_no_channel_computed_after_the_loops():
-    """The sums are taken chunk by chunk in derive_block's loops: a channel with an array
-    form (Quantity.array) is computed after them, so the sums cannot read it."""
-    read = {*INTEGRATED, *MAXIMA, *MINIMA, *(name for p, v, _ in CHAMBERS for name in (p, v))}
-    assert read <= set(DERIVED_NAMES)
-    assert not read & {q.name for q in QUANTITIES if q.array is not None}
 
 
 def test_simulate_takes_the_summary_with_the_channels(coupled):

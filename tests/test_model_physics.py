@@ -180,10 +180,15 @@ def test_stored_energy_of_a_still_rig_is_zero(params):
 
 @pytest.mark.parametrize("air_ratio", [0.0, 0.01])
 def test_the_bulk_modulus_over_an_array_is_the_per_sample_one(params, air_ratio):
-    """The energy audit's vectorised beta(P) (Eqs 43-44) is the right-hand side's, sample by
-    sample, to round-off, from a refilling chamber's vapour-like pressures to the line's."""
+    """The energy audit's beta(P) over an array (Eqs 43-44) is the right-hand side's, sample
+    by sample, exactly, from a refilling chamber's vapour-like pressures to the line's, on
+    absolute and on gauge pressure (into a given array too)."""
     p = np.geomspace(1e2, 3e7, 5001)
     args = (params["beta_ref_pa"], params["p_ref_pa"], air_ratio, params["p_atm_pa"], params["n_air"])
     expected = np.array([bulk_modulus.effective(q, *args)[0] for q in p])
-    assert np.allclose(bulk_modulus.effective_array(p, *args), expected, rtol=1e-12, atol=0.0)
+    assert np.array_equal(bulk_modulus.effective_array(p, *args), expected)
+    on_gauge = np.array([bulk_modulus.effective_read(q, *args, 1.0)[0] for q in p])
+    out = np.empty_like(p)
+    assert bulk_modulus.effective_array(p, *args, 1.0, out) is out and np.array_equal(out, on_gauge)
+    assert not np.array_equal(on_gauge, expected)
     assert expected[-1] > 1e9 and expected[0] < expected[-1] * 1e-3  # the law's range is exercised

@@ -25,15 +25,14 @@ writes as c.v_c (phi = 0 gives V_c itself, the model's law); the port's liquid d
 V_agd stays the shell's 1 %. A stiffer accumulator, by 1/(1 - phi).
 """
 
-import numpy as np
-
 from model.compiled import jit
 from model.components.check_valve import _smoothstep
 
 
 @jit
 def gas_compliance(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, float]:
-    """dV_f/dP of the adiabatic gas (m3/Pa) above pre-charge and its derivative."""
+    """dV_f/dP of the adiabatic gas (m3/Pa) above pre-charge and its derivative, at absolute
+    pressure p (Pa), gas volume v_c (m3) at the absolute pre-charge p_pc (Pa), index k (1)."""
     c = v_c * (p_pc / p) ** (1.0 / k) / (k * p)  # one pow: V_c P_pc^(1/k) / (k P^(1+1/k))
     return c, -(1.0 + 1.0 / k) * c / p
 
@@ -85,7 +84,9 @@ def log_pressure_rate(p: float, c: float, dc: float, q_acc: float) -> tuple[floa
 
 @jit
 def liquid_volume_and_slope(p: float, v_c: float, p_pc: float, k: float) -> tuple[float, float]:
-    """Liquid volume V_f (m3, Eqs 12-13, the printed step at P_pc) and dV_f/dP (m3/Pa)."""
+    """Liquid volume V_f (m3, Eqs 12-13, the printed step at P_pc) and dV_f/dP (m3/Pa) at
+    absolute pressure p (Pa), gas volume v_c (m3) at the absolute pre-charge p_pc (Pa),
+    adiabatic index k (1)."""
     if p <= p_pc:
         return 0.0, 0.0
     return v_c * (1.0 - (p_pc / p) ** (1.0 / k)), gas_compliance(p, v_c, p_pc, k)[0]
@@ -93,20 +94,5 @@ def liquid_volume_and_slope(p: float, v_c: float, p_pc: float, k: float) -> tupl
 
 @jit
 def liquid_volume(p: float, v_c: float, p_pc: float, k: float) -> float:
-    """Liquid volume V_f in the accumulator (m3), 0 below the pre-charge. Eq 12-13."""
-    if p <= p_pc:
-        return 0.0
-    return v_c * (1.0 - (p_pc / p) ** (1.0 / k))
-
-
-def liquid_volume_array(p: np.ndarray, v_c: float, p_pc: float, k: float,
-                        out: np.ndarray | None = None) -> np.ndarray:
-    """liquid_volume() at every absolute pressure of the array p, into out (a new array if
-    None), by numpy's vectorised power, in place (a block at once, for the derived
-    channels). Eq 12-13."""
-    v = np.divide(p_pc, p, out=out)
-    np.power(v, 1.0 / k, out=v)
-    np.subtract(1.0, v, out=v)
-    np.multiply(v_c, v, out=v)
-    v[p <= p_pc] = 0.0
-    return v
+    """Liquid volume V_f in the accumulator (m3) of ``liquid_volume_and_slope``. Eqs 12-13."""
+    return liquid_volume_and_slope(p, v_c, p_pc, k)[0]

@@ -40,7 +40,8 @@ _LN10 = math.log(10.0)
 
 @jit
 def boes(p: float, beta_ref: float, p_ref: float) -> tuple[float, float]:
-    """Boes' bulk modulus (Pa) at absolute pressure p and d(beta)/dp. Eq 44."""
+    """Boes' bulk modulus (Pa) at absolute pressure p (Pa) and d(beta)/dp, for the
+    reference modulus beta_ref (Pa) at reference pressure p_ref (Pa). Eq 44."""
     u = 99.0 * p / p_ref
     beta = 0.5 * beta_ref * math.log1p(u) / _LN10
     return beta, 0.5 * beta_ref * (99.0 / p_ref) / ((1.0 + u) * _LN10)
@@ -48,8 +49,9 @@ def boes(p: float, beta_ref: float, p_ref: float) -> tuple[float, float]:
 
 @jit
 def boes_pressure(p: float, p_atm: float, gauge: float) -> tuple[float, float]:
-    """The pressure P_B (Pa) Boes' law is read on at absolute pressure p, and dP_B/dp:
-    p itself, less the share ``gauge`` of the regularised atmosphere (module docstring)."""
+    """The pressure P_B (Pa) Boes' law is read on at absolute pressure p (Pa), and dP_B/dp:
+    p itself, less the share ``gauge`` (1) of the regularised atmosphere p_atm (Pa; module
+    docstring)."""
     q = p_atm / (p + p_atm)
     return p - gauge * p * q, 1.0 - gauge * q * q
 
@@ -68,7 +70,9 @@ def boes_read(p: float, beta_ref: float, p_ref: float, p_atm: float, gauge: floa
 def with_entrained_air(
     beta_l: float, dbeta_l: float, p: float, alpha: float, p_atm: float, n: float
 ) -> tuple[float, float]:
-    """Eq 43 applied to a liquid modulus beta_l(p); returns beta and d(beta)/dp."""
+    """Eq 43 applied to a liquid modulus beta_l(p) (Pa, slope dbeta_l in Pa/Pa) at absolute
+    pressure p (Pa), air ratio alpha (1) at atmospheric p_atm (Pa), polytropic index n (1):
+    beta (Pa) and d(beta)/dp."""
     if alpha == 0.0:
         return beta_l, dbeta_l
     ratio = (p_atm / p) ** (1.0 / n)
@@ -97,42 +101,30 @@ def air_ratio_slope(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm
 
 
 @jit
-def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> tuple[float, float]:
-    """The model's effective bulk modulus: Boes (Eq 44) with entrained air (Eq 43)."""
-    beta_l, dbeta_l = boes(p, beta_ref, p_ref)
-    return with_entrained_air(beta_l, dbeta_l, p, alpha, p_atm, n)
-
-
-@jit
 def effective_read(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float,
                    gauge: float) -> tuple[float, float]:
-    """``effective`` with Boes' law read on P_B (``boes_read``, the share ``gauge`` on
-    gauge pressure): the rig's modulus; gauge = 0 computes ``effective``."""
-    if gauge == 0.0:
-        return effective(p, beta_ref, p_ref, alpha, p_atm, n)
+    """The effective bulk modulus beta (Pa) and d(beta)/dp (Pa/Pa) at absolute pressure p
+    (Pa): Boes' law (Eq 44, reference modulus beta_ref in Pa at reference pressure p_ref in
+    Pa) read on P_B (``boes_read``: the share ``gauge``, 1, on gauge pressure, with the
+    atmosphere p_atm in Pa), with entrained air (Eq 43: air ratio alpha, 1, polytropic
+    index n, 1). The rig's modulus; gauge = 0 is the model's, ``effective``."""
     beta_l, dbeta_l = boes_read(p, beta_ref, p_ref, p_atm, gauge)
     return with_entrained_air(beta_l, dbeta_l, p, alpha, p_atm, n)
 
 
-def effective_array(p: np.ndarray, beta_ref: float, p_ref: float, alpha: float, p_atm: float,
-                    n: float, out: np.ndarray | None = None, gauge: float = 0.0) -> np.ndarray:
-    """effective_read()'s beta (Pa) at every absolute pressure of the array p, into out (a
-    new array if None), by numpy's vectorised log1p and power (several times faster than
-    a compiled loop's call per sample; the same to a few units in the last place), in
-    place in out, without temporaries (whose fresh pages would cost more; gauge != 0, the
-    structural variant, takes one for P_B): Eqs 43-44 for the derived channel and the
-    energy audit's sums over a window."""
-    p_b = p if gauge == 0.0 else p - gauge * p * (p_atm / (p + p_atm))
-    beta = np.multiply(99.0, p_b, out=out)
-    np.divide(beta, p_ref, out=beta)
-    np.log1p(beta, out=beta)
-    np.multiply(0.5 * beta_ref, beta, out=beta)
-    np.divide(beta, _LN10, out=beta)
-    if alpha == 0.0:
-        return beta
-    ratio = (p_atm / p) ** (1.0 / n)
-    g = alpha * p_atm ** (1.0 / n) / (n * p ** ((n + 1.0) / n))
-    den = 1.0 + g * beta
-    beta *= 1.0 + alpha * ratio
-    beta /= den
+@jit
+def effective(p: float, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float) -> tuple[float, float]:
+    """The model's effective bulk modulus (Pa) and its slope: ``effective_read`` with Boes'
+    law on absolute pressure (Eqs 43-44)."""
+    return effective_read(p, beta_ref, p_ref, alpha, p_atm, n, 0.0)
+
+
+@jit
+def effective_array(p: np.ndarray, beta_ref: float, p_ref: float, alpha: float, p_atm: float, n: float,
+                    gauge: float = 0.0, out: np.ndarray | None = None) -> np.ndarray:
+    """``effective_read``'s beta (Pa) at every absolute pressure (Pa) of the array p, into
+    out (a new array if None): the law's array form, a compiled loop over it (Eqs 43-44)."""
+    beta = np.empty_like(p) if out is None else out
+    for k in range(p.size):
+        beta[k] = effective_read(p[k], beta_ref, p_ref, alpha, p_atm, n, gauge)[0]
     return beta
