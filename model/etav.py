@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from model.components import motor
+from model.components import cylinder, motor
 from model.excitation import Sine
 from model.experiment import Experiment
 from model.parameters import ParameterSet
@@ -54,8 +54,8 @@ simulated cycles differ by less; it is then eta_v over the second half."""
 
 
 def theoretical_flow_m3_s(velocity_m_s: np.ndarray, a_cap_m2: float, a_rod_m2: float) -> np.ndarray:
-    """Flow the piston drives out of the cylinder (Fig 18): A_cap v or A_rod |v|."""
-    return np.where(velocity_m_s > 0, a_cap_m2 * velocity_m_s, -a_rod_m2 * velocity_m_s)
+    """Flow the piston drives out of the cylinder (Fig 18): cylinder.swept_flow at each velocity."""
+    return cylinder.swept_flow_array(np.asarray(velocity_m_s, dtype=float), a_cap_m2, a_rod_m2)
 
 
 def motor_flow_m3_s(speed_rad_s: np.ndarray, d_m_m3_rev: float) -> np.ndarray:

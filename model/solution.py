@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from model import energy
+from model.components import cylinder
 from model.system import Constants
 from model.window_sums import MAXIMA, MEANS, MINIMA, SWEPT, WindowSums
 
@@ -117,15 +118,11 @@ class Solution:
         """Means and peaks over the samples sl, from the channels."""
         ch = {k: v[sl] for k, v in self.channels.items()}
         t = self.time_s[sl]
-        works = energy.integrals({**{name: ch[name] for name in MEANS}, SWEPT: swept_flow(ch["velocity_m_s"], self.constants)}, t)
+        swept = cylinder.swept_flow_array(ch["velocity_m_s"], self.constants.a_cap, self.constants.a_rod)
+        works = energy.integrals({**{name: ch[name] for name in MEANS}, SWEPT: swept}, t)
         maxima = {name: float(ch[name].max()) for name in MAXIMA}
         minima = {name: float(ch[name].min()) for name in MINIMA}
         return from_integrals(works, maxima, minima, t[-1] - t[0])
-
-
-def swept_flow(velocity_m_s: np.ndarray, c: Constants) -> np.ndarray:
-    """The flow the piston sweeps, A_cap v in compression and -A_rod v in extension (m3/s)."""
-    return np.where(velocity_m_s > 0, c.a_cap * velocity_m_s, -c.a_rod * velocity_m_s)
 
 
 def metrics_from_sums(sums: WindowSums, ends: dict[str, np.ndarray], c: Constants, j_t: float, l_in: float,

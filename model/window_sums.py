@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from model.compiled import jit_sums
-from model.components import bulk_modulus
+from model.components import bulk_modulus, cylinder
 from model.derived import DERIVED_NAMES
 from model.energy import AUDITED
 from model.system import Y_CAP, Y_ROD, Constants
@@ -44,8 +44,8 @@ INTEGRATED = (*MEANS, *(name for name in AUDITED if name not in MEANS))
 MAXIMA = ("p_acc_pa", "p_cap_pa", "speed_rad_s", "current_a", "force_n")
 MINIMA = ("force_n",)
 SWEPT = "swept"
-"""The flow the piston sweeps, A_cap v in compression and -A_rod v in extension (m3/s),
-integrated with the channels: the summary's eta_v divides the motor's by it."""
+"""The flow the piston sweeps (m3/s, cylinder.swept_flow), integrated with the channels:
+the summary's eta_v divides the motor's by it."""
 CHAMBERS = (("p_cap_pa", "v_cap_m3", Y_CAP), ("p_rod_pa", "v_rod_m3", Y_ROD))
 """Each chamber's gauge-pressure and volume channels and its log-pressure state."""
 
@@ -205,10 +205,11 @@ def _weighted_sum(row, weight, first, end):
 
 @jit_sums
 def _swept_sum(vs, c, weight, first, end):
-    """The swept flow's weighted sum over k = first .. end - 1 (_swept at each velocity)."""
+    """The swept flow's weighted sum over k = first .. end - 1 (cylinder.swept_flow at each
+    velocity)."""
     s = 0.0
     for k in range(first, end):
-        s += _swept(vs[k], c) * weight[k - first]
+        s += cylinder.swept_flow(vs[k], c.a_cap, c.a_rod) * weight[k - first]
     return s
 
 
@@ -252,8 +253,3 @@ def _peak(row, first, end, peak, sign):
 def _larger(m, x):
     """max(m, x), NaN if either is (numpy's maximum)."""
     return m if x <= m or m != m else x
-
-
-@jit_sums
-def _swept(v, c):
-    return c.a_cap * v if v > 0 else -c.a_rod * v

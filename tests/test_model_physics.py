@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model import Experiment, Hold, RoadProfile, Sine, simulate
-from model.components import bulk_modulus
+from model.components import bulk_modulus, cylinder
 from model.energy import stored_energy_change
 
 
@@ -192,3 +192,15 @@ def test_the_bulk_modulus_over_an_array_is_the_per_sample_one(params, air_ratio)
     assert bulk_modulus.effective_array(p, *args, 1.0, out) is out and np.array_equal(out, on_gauge)
     assert not np.array_equal(on_gauge, expected)
     assert expected[-1] > 1e9 and expected[0] < expected[-1] * 1e-3  # the law's range is exercised
+
+
+def test_the_swept_flow_is_the_shrinking_chambers_area_times_the_speed(params):
+    """Fig 18's Q_T: A_cap v in compression, A_rod |v| in extension, never negative, the
+    array form the scalar law at each velocity."""
+    v = np.random.default_rng(24).uniform(-0.3, 0.3, 101)
+    v[:2] = 0.0, -0.0
+    a_cap, a_rod = params["a_cap_m2"], params["a_rod_m2"]
+    q = cylinder.swept_flow_array(v, a_cap, a_rod)
+    assert np.array_equal(q, [cylinder.swept_flow(u, a_cap, a_rod) for u in v])
+    assert np.allclose(q[v > 0], a_cap * v[v > 0], rtol=1e-15) and np.allclose(q[v < 0], a_rod * -v[v < 0], rtol=1e-15)
+    assert q.min() == 0.0 and a_cap != a_rod
