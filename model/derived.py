@@ -6,7 +6,9 @@ its model's variables, this table is the one place a channel is written:
 
 - the compiled kernel that computes the channels at every output sample
   (model/derived_kernel.py) is generated from it, in the table's order;
-- the channel-to-equation table of docs/model.md is generated from it.
+- the channel-to-equation table of docs/model.md is generated from it, each channel with
+  the component laws it calls and the parameter set's names it reads (model/constants_table.py,
+  which writes the table of the kernel's constants `c.` beside it).
 
 `regen channels` (a hidden command) rewrites both; tests/test_model_channels.py fails if
 either is out of date.
@@ -36,6 +38,8 @@ from __future__ import annotations
 import ast
 from dataclasses import dataclass
 from pathlib import Path
+
+from model import constants_table
 
 
 @dataclass(frozen=True)
@@ -450,25 +454,43 @@ _ACCUMULATE = "        window_sums.accumulate(out, states, vs, c, k0, k1, window
 
 
 def doc_table() -> str:
-    """The channel-to-equation table of docs/model.md, between its markers."""
-    rows = [DOC_BEGIN, "", "| channel | unit | paper | expression | what |", "|---|---|---|---|---|"]
+    """The channel-to-equation table of docs/model.md, between its markers: each channel's
+    expression, the component laws it calls and the parameter set's names it reads
+    (through the intermediates and system.py's helpers, constants_table.reads)."""
+    intermediates = {q.name: q.expression for q in QUANTITIES if not q.output}
+    parameters = {constant.field: constant.parameters for constant in constants_table.constants()}
+    rows = [DOC_BEGIN, "", "| channel | unit | paper | expression | laws | parameters | what |",
+            "|---|---|---|---|---|---|---|"]
     for q in CHANNELS:
         offline = {None: " (also offline)", "0.0": " (0 offline)"}.get(q.offline, "")
-        rows.append(f"| `{q.name}` | {q.unit} | {q.equation or '-'} | `{q.expression}` | {q.description}{offline} |")
+        laws, fields = constants_table.reads(q.expression, intermediates)
+        names = dict.fromkeys(name for field in fields for name in parameters[field])
+        rows.append(f"| `{q.name}` | {q.unit} | {q.equation or '-'} | `{q.expression}` | {_listed(laws)} |"
+                    f" {_listed(names)} | {q.description}{offline} |")
     return "\n".join([*rows, "", DOC_END])
 
 
-def doc_with_table(doc: str) -> str:
-    """docs/model.md with its channel table replaced by the table's present form."""
-    head, begin, rest = doc.partition(DOC_BEGIN)
-    _, end, tail = rest.partition(DOC_END)
+def _listed(names) -> str:
+    return ", ".join(f"`{name}`" for name in names) or "-"
+
+
+def doc_with_tables(doc: str) -> str:
+    """docs/model.md with its channel table and its table of the constants replaced by
+    their present forms."""
+    doc = _replaced(doc, DOC_BEGIN, DOC_END, doc_table())
+    return _replaced(doc, constants_table.DOC_BEGIN, constants_table.DOC_END, constants_table.doc_table())
+
+
+def _replaced(doc: str, begin_marker: str, end_marker: str, table: str) -> str:
+    head, begin, rest = doc.partition(begin_marker)
+    _, end, tail = rest.partition(end_marker)
     if not begin or not end:
-        raise ValueError(f"{DOC_PATH} lacks the markers {DOC_BEGIN!r} ... {DOC_END!r}")
-    return head + doc_table() + tail
+        raise ValueError(f"{DOC_PATH} lacks the markers {begin_marker!r} ... {end_marker!r}")
+    return head + table + tail
 
 
 def write_generated() -> list[Path]:
-    """Rewrite the generated kernel and the docs' channel table from the table."""
+    """Rewrite the generated kernel and the docs' tables from the table and model/system.py."""
     KERNEL_PATH.write_text(kernel_source())
-    DOC_PATH.write_text(doc_with_table(DOC_PATH.read_text()))
+    DOC_PATH.write_text(doc_with_tables(DOC_PATH.read_text()))
     return [KERNEL_PATH, DOC_PATH]

@@ -72,65 +72,124 @@ N_SENSITIVE = len(SENSITIVE)
 
 
 class Constants(NamedTuple):
-    """Every number the compiled right-hand side needs, derived once per run."""
+    """Every number the compiled right-hand side needs, derived once per run by
+    build_constants. Each field's docstring is its unit, then what it is; docs/model.md's
+    table of the constants (model/constants_table.py, written by `regen channels`) gives
+    beside it the parameter-set names or the formula build_constants takes it from."""
 
     a_cap: float
+    """m2: cap-end piston area A_cap (Eqs 4-7)."""
     a_rod: float
+    """m2: rod-end annulus area A_rod (Eqs 4-7)."""
     s0: float
+    """m: mid-stroke position S0 (Eqs 4-5)."""
     v_ic: float
+    """m3: cap-end dead volume V_ic (Eq 4)."""
     v_ir: float
+    """m3: rod-end dead volume V_ir (Eq 5)."""
     v_cyd: float
+    """m3: V_cyd, added to each chamber's dead volume (Table 2; Eqs 4-5)."""
     valve_gain: float
+    """m3/(s*Pa^0.5): a check valve's orifice gain C_d A_cv sqrt(2/rho) (Eqs 8-9)."""
     p_cv: float
+    """Pa: the outlet check valves' cracking pressure (Eq 8)."""
     p_cv_in: float
+    """Pa: the refill check valves' cracking pressure (Eq 9)."""
     p_t: float
+    """Pa: the orifice law's laminar-turbulent transition pressure (Eqs 8, 9, 15)."""
     g_leak: float
+    """m3/(s*Pa): a shut check valve's laminar leak conductance (Eqs 8-9)."""
     valve_progressive: float
+    """1: the share of the check valves' progressive opening (structural variant, Eqs 8-9)."""
     valve_width: float
+    """Pa: the progressive opening's width (Eqs 8-9)."""
     acc_gain: float
+    """m3/(s*Pa^0.5): the accumulator port's orifice gain C_q A_acc sqrt(2/rho) (Eq 15)."""
     v_c: float
-    """The accumulator's gas volume at pre-charge (m3): its shell volume V_c less the share
-    acc_gas_dead_fraction the gas never has (0 nominal; components/accumulator.py)."""
+    """m3: the accumulator's gas volume at pre-charge: its shell volume V_c less the share
+    acc_gas_dead_fraction the gas never has (0 nominal; components/accumulator.py, Eqs 12-13)."""
     v_dead: float
+    """m3: the accumulator port's liquid dead volume V_agd (Eqs 12-14)."""
     p_pc: float
+    """Pa: the accumulator's pre-charge pressure P_pc, absolute (Eqs 12-13)."""
     k_gas: float
+    """1: the gas charge's adiabatic index k (Eqs 12-13)."""
     band: float
+    """Pa: the band over which the gas compliance switches on at P_pc (Eq 12's step)."""
     band_below: float
+    """1: the share of that band below P_pc (Eq 12's step)."""
     v_line: float
+    """m3: the hose's volume A_p L, the motor node's (Eq 16)."""
     node_acc: float
+    """1: the share of the accumulator's liquid V_f in the motor node's volume (Eq 16)."""
     beta_ref: float
+    """Pa: Boes' reference bulk modulus (Eq 44)."""
     p_ref: float
+    """Pa: Boes' reference pressure (Eq 44)."""
     alpha: float
+    """1: the entrained air ratio at atmospheric pressure (Eq 43)."""
     n_air: float
+    """1: the entrained air's polytropic index (Eq 43)."""
     boes_gauge: float
+    """1: the share of Boes' law read on gauge pressure (structural variant, Eq 44)."""
     p_atm: float
+    """Pa: the atmosphere, absolute."""
     p_return: float
+    """Pa: the return reservoir's pressure P_r, absolute (Eqs 9, 17)."""
     d_m: float
+    """m3/rev: the motor's displacement D_m (Eqs 17, 24)."""
     eta_m: float
+    """1: the motor's mechanical efficiency (Eq 24)."""
     k_lk: float
+    """m3/(s*Pa): the motor's laminar leakage coefficient K_lk, from its nominal
+    volumetric efficiency (Eqs 18-19)."""
     k_w: float
+    """m3/(s*Pa*rad/s): the motor's leakage growing with speed (extension, Eqs 18-19)."""
     leak_turbulent: float
+    """1: the share of the motor's leakage at the nominal point that is turbulent
+    (structural variant, Eqs 18-19)."""
     dp_nom: float
+    """Pa: the motor's nominal pressure drop (Eqs 18-19)."""
     r_p: float
+    """Pa*s/m3: the hose's Hagen-Poiseuille resistance R_p (Eq 23)."""
     hose_delivery: float
+    """1: the share of the hose loss driven by the chambers' delivery, not Q_m (Eq 23)."""
     p_b0: float
+    """Pa: the motor outlet's pressure above P_r (extension, Section 5.3)."""
     r_b: float
+    """Pa*s/m3: the motor outlet's pressure rise per unit motor flow (extension, Section 5.3)."""
     j_t: float
+    """kg*m2: the shaft's inertia J_t (Eq 26)."""
     c_v: float
+    """N*m*s/rad: the shaft's equivalent viscous friction C_v (Eqs 25-26)."""
     t_c: float
+    """N*m: the shaft's Coulomb friction torque (extension, Eqs 25-26)."""
     omega_c: float
+    """rad/s: the Coulomb torque's regularisation speed (Eqs 25-26)."""
     c_w: float
+    """N*m*s2/rad2: the shaft's quadratic (windage) drag (Eqs 25-26)."""
     k_v: float
+    """V*s/rad: the generator's voltage constant k_V (Eq 28)."""
     k_t: float
+    """N*m/A: the generator's torque constant k_T (Eq 27)."""
     r_in: float
+    """ohm: the generator's internal resistance R_in (Eq 29)."""
     r_load: float
+    """ohm: the load resistance R_L, inf on open circuit (Eqs 29-31)."""
     load_connected: float
+    """1: 1 with a load, 0 on open circuit (Eqs 29-31)."""
     l_in: float
+    """H: the generator's inductance L_in (Eq 29)."""
     v_d: float
+    """V: the rectifier's forward drop (extension, Eq 29)."""
     i_d: float
+    """A: the rectifier drop's regularisation current (Eq 29)."""
     c_gen: float
+    """N*m*s/rad: the generator's own viscous drag (the offline set-up, Eq 27)."""
     mode: float
+    """1: MODE_COUPLED or MODE_OFFLINE (the generator alone at an imposed speed)."""
     drive_speed: float
+    """rad/s: the imposed shaft speed in the offline set-up, 0 coupled."""
 
 
 def build_constants(

@@ -19,7 +19,7 @@ from model.derived import (
     DOC_PATH,
     KERNEL_PATH,
     QUANTITIES,
-    doc_with_table,
+    doc_with_tables,
     kernel_source,
 )
 from model.derived_kernel import CHUNK, N_CHANNELS, derive, derive_block
@@ -50,7 +50,7 @@ def test_generated_kernel_is_current():
 
 def test_docs_channel_table_is_current():
     doc = DOC_PATH.read_text()
-    assert doc_with_table(doc) == doc, "model/derived.py changed: run `regen channels`"
+    assert doc_with_tables(doc) == doc, "model/derived.py or model/system.py's constants changed: run `regen channels`"
     for name in DERIVED_NAMES:
         assert f"| `{name}` |" in doc
 
