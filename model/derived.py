@@ -23,11 +23,13 @@ component modules (model/components/), the right-hand side's own component calls
 model/system.py, so that a channel and the right-hand side evaluate the same law) and the quantities above it in the table. Intermediate
 quantities (`output=False`) are computed but not output. A `hydraulic` quantity needs the
 hydraulic circuit: in the offline set-up (the generator alone at an imposed speed) it is
-not computed, and its channel is NaN (0 for a power or a loss: nothing flows). A
-conditional expression whose test reads the constants alone (`... if c.t_c != 0.0 else
-...`) is decided once per chunk of samples, not per sample: an extension that is off
-costs nothing when its off value is written so. A check valve's flow is written with its
-law's shut branch beside it (`Quantity.shut`), which a chunk whose samples are all shut
+not computed, and its channel is NaN (0 for a power or a loss: nothing flows).
+
+A row is the quantity's law alone. The generator decides once per chunk of samples, not
+per sample, a conditional expression whose test reads the constants alone, and takes two
+more branches from the laws' own source (model/law_branches.py): a law's switch (a
+parameter it tests against 0, an extension that is off), decided on the constant a row
+passes there, and a check valve's shut branch, which a chunk whose samples are all shut
 takes in place of the law.
 
 Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
@@ -39,7 +41,7 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
-from model import constants_table
+from model import constants_table, law_branches
 
 
 @dataclass(frozen=True)
@@ -56,12 +58,6 @@ class Quantity:
     """Its value in the offline set-up, where the hydraulics are disconnected: NaN for a
     hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
     output: bool = True
-    shut: tuple[str, str] | None = None
-    """A valve's (opens, value): where the test `opens` (the one its law branches on) is
-    false at every sample of a chunk, derive_block writes the quantity as `value` there,
-    the law's shut branch, the same arithmetic (the vectorised loop would compute the open
-    branch's divisions and square roots for every sample, to select the shut one); a
-    chunk with a sample open takes `expression`. derive_sample takes `expression`."""
 
     @property
     def hydraulic(self) -> bool:
@@ -69,15 +65,8 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True, shut: tuple[str, str] | None = None) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output, shut)
-
-
-def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, description: str) -> Quantity:
-    """A check valve's flow (m3/s) across dp: check_valve.check_valve_flow, whose shut
-    branch (dp - preload <= 0, or NaN) is the leak g_leak dp alone."""
-    return _q(name, "m3/s", equation, f"{valve}({dp}, c)[0]", description,
-              shut=(f"check_valve.is_open({dp}, {preload})", f"check_valve.shut_flow({dp}, c.g_leak)"))
+       offline: str | None = "math.nan", output: bool = True) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output)
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -110,8 +99,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _shaft("loss_copper_w", "W", "Eq 29", "current * current * c.r_in if c.load_connected > 0.0 else 0.0",
        "winding (copper) loss"),
     _shaft("loss_rectifier_w", "W", "Eq 29",
-       "(generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current"
-       " if c.load_connected > 0.0 else 0.0",
+       "generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0",
        "rectifier forward-drop loss (the `rectifier_drop` extension)"),
     _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
        "mechanical power the k_T/k_V mismatch converts to no electrical power"),
@@ -121,12 +109,10 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("p_line", "Pa", "Eq 16", "p[Y_LINE]", "motor node (hose), absolute (state)", output=False),
     _q("p_acc", "Pa", "Eqs 12-14", "p[Y_ACC]", "accumulator liquid (= gas), absolute (state)",
        output=False),
-    _check_valve("q_cap_out_m3_s", "Eq 8", "p_cap - p_line", "_valve", "c.p_cv", "cap-end outlet check valve"),
-    _check_valve("q_rod_out_m3_s", "Eq 8", "p_rod - p_line", "_valve", "c.p_cv", "rod-end outlet check valve"),
-    _check_valve("q_cap_in_m3_s", "Eq 9", "c.p_return - p_cap", "_refill_valve", "c.p_cv_in",
-                 "cap-end inlet (refill) check valve"),
-    _check_valve("q_rod_in_m3_s", "Eq 9", "c.p_return - p_rod", "_refill_valve", "c.p_cv_in",
-                 "rod-end inlet (refill) check valve"),
+    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
+    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
+    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_cap, c)[0]", "cap-end inlet (refill) check valve"),
+    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_rod, c)[0]", "rod-end inlet (refill) check valve"),
     _q("delivery_drop", "Pa", "Eq 23", "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)",
        "hose loss driven by the chambers' delivery (0 in the nominal reading)", output=False),
     _q("motor_state", "", "Eqs 17-23", "_motor(p_line - delivery_drop, omega, c)",
@@ -174,8 +160,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _power("power_return_w", "Eqs 9, 17", "(c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)",
        "power exchanged with the return reservoir at P_r"),
     _power("loss_friction_w", "Eqs 25-26",
-       "(rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0"
-       " else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega", "shaft friction"),
+       "rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega", "shaft friction"),
 )
 """Every derived quantity, in the order it is computed."""
 
@@ -291,7 +276,7 @@ def kernel_source() -> str:
 
 def _components_used() -> list[str]:
     """The component modules (model/components/) the table's expressions call."""
-    names = {node.id for q in QUANTITIES for text in (q.expression, *(q.shut or ()))
+    names = {node.id for q in QUANTITIES for text in (q.expression, *(law_branches.shut_branch(q.expression) or ()))
              for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
     return sorted(path.stem for path in (ROOT / "model" / "components").glob("*.py") if path.stem in names)
 
@@ -413,10 +398,13 @@ def _block_source() -> list[str]:
     def target(q: Quantity) -> str:
         return f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
 
+    def in_columns(expression: str) -> str:
+        return ast.unparse(_Columns(columns, inlined).visit(ast.parse(expression, mode="eval")).body)
+
     def emit(q: Quantity, indent: str) -> None:
         if q in element_quantities:
             return  # an element: its tuple's loop filled its row
-        expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
+        expression = in_columns(law_branches.switched(q.expression))
         if not q.output and _inlined(q):
             inlined[q.name] = ast.parse(f"({expression})", mode="eval").body
             return
@@ -426,11 +414,11 @@ def _block_source() -> list[str]:
                           *(f"{indent}    {target(e)} = {q.name}[{i}]" for i, e in elements[q.name])])
             columns.update({e.name: target(e) for _, e in elements[q.name]})
             return
-        if q.shut is None:
+        shut_branch = law_branches.shut_branch(q.expression)
+        if shut_branch is None:
             lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
         else:
-            opens, shut = (ast.unparse(_Columns(columns, inlined).visit(ast.parse(part, mode="eval")).body)
-                           for part in q.shut)
+            opens, shut = (in_columns(law_branches.switched(part)) for part in shut_branch)
             lines.extend([f"{indent}n_open = 0", f"{indent}for k in range(k0, k1):  # {q.name}: samples open",
                           f"{indent}    n_open += {opens}", f"{indent}if n_open == 0:",
                           *_loops(target(q), shut, f"{q.name}, shut, {tag}", indent + "    "), f"{indent}else:",

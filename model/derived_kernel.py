@@ -90,7 +90,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[6, col] = power_captured_w
     loss_copper_w = current * current * c.r_in if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[7, col] = loss_copper_w
-    loss_rectifier_w = (generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
+    loss_rectifier_w = generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[8, col] = loss_rectifier_w
     loss_conversion_w = (c.k_t - c.k_v) * current * omega  # W, Eqs 27-28
     out[9, col] = loss_conversion_w
@@ -190,7 +190,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[36, col] = loss_back_pressure_w
     power_return_w = (c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)  # W, Eqs 9, 17
     out[37, col] = power_return_w
-    loss_friction_w = (rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0 else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega  # W, Eqs 25-26
+    loss_friction_w = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega  # W, Eqs 25-26
     out[38, col] = loss_friction_w
 
 
@@ -243,7 +243,7 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
                     out[8, k] = generator.rectifier_drop(states[Y_CURRENT, k], c.v_d, c.i_d) * states[Y_CURRENT, k]
             else:
                 for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
-                    out[8, k] = 0.0 * states[Y_CURRENT, k]
+                    out[8, k] = generator.rectifier_drop(states[Y_CURRENT, k], 0.0, c.i_d) * states[Y_CURRENT, k]
         else:
             for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
                 out[8, k] = 0.0

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from daq.channels import CHANNEL_NAMES
-from model import Experiment, Hold, RoadProfile, Sine, derived, load_parameters, simulate
+from model import Experiment, Hold, RoadProfile, Sine, derived, law_branches, load_parameters, simulate
 from model.components import check_valve, motor
 from model.derived import (
     CHANNELS,
@@ -94,11 +94,12 @@ def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
     pressures = {name: np.exp(states[row]) for name, row in (("p_cap", Y_CAP), ("p_rod", Y_ROD), ("p_line", Y_LINE))}
     block = np.empty((N_CHANNELS, t.size))
     derive_block(states, x, v, c, block)
-    valves = [q for q in CHANNELS if q.shut is not None]
-    assert len(valves) == 4
+    valves = [q for q in CHANNELS if law_branches.shut_branch(q.expression) is not None]
+    assert [q.name for q in valves] == ["q_cap_out_m3_s", "q_rod_out_m3_s", "q_cap_in_m3_s", "q_rod_in_m3_s"]
     for q in valves:
         # the test over every sample, by numpy (the valve's own functions, uncompiled)
-        opens = eval(q.shut[0], {"c": c, "check_valve": SimpleNamespace(is_open=check_valve.is_open.py_func), **pressures})
+        test = law_branches.shut_branch(q.expression)[0]  # type: ignore[index]
+        opens = eval(test, {"c": c, "check_valve": SimpleNamespace(is_open=check_valve.is_open.py_func), **pressures})
         chunks_open = [bool(opens[start:start + CHUNK].any()) for start in range(0, t.size, CHUNK)]
         assert any(chunks_open) and not all(chunks_open), q.name
         law = eval(f"lambda c, p_cap, p_rod, p_line: {q.expression}", {"_valve": _valve, "_refill_valve": _refill_valve})
