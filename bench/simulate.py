@@ -35,9 +35,7 @@ excitation's linear interpolation (model.rosenbrock._input), the Hermite output'
 formula (its weights and order of operations, so that both give the same states bit for
 bit), the channel code (model.derived_kernel.derive_block: the
 pressures by one vectorised exp, each quantity in a vectorised loop over chunks of
-samples, the bulk modulus and the accumulator's volume by numpy's vectorised log1p and
-power; the same channels to 1e-12 of each one's scale as derive, the per-sample pass,
-tests/test_model_channels.py), and Solution.summary's formulas (the means, efficiencies
+samples; the same channels as derive, the per-sample pass, tests/test_model_channels.py), and Solution.summary's formulas (the means, efficiencies
 and peaks from the window's integrals and extremes, the energy balance from the works
 and stored energies). Its own are the integrator loop (LAPACK solves, numpy temporaries
 per step), the dense output sample by sample into row-major stored states (ours: a
