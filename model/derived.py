@@ -276,8 +276,9 @@ def kernel_source() -> str:
 
 def _components_used() -> list[str]:
     """The component modules (model/components/) the table's expressions call."""
-    names = {node.id for q in QUANTITIES for text in (q.expression, *(law_branches.shut_branch(q.expression) or ()))
-             for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
+    texts = [text for q in QUANTITIES
+             for text in (law_branches.switched(q.expression), *(law_branches.shut_branch(q.expression) or ()))]
+    names = {node.id for text in texts for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
     return sorted(path.stem for path in (ROOT / "model" / "components").glob("*.py") if path.stem in names)
 
 

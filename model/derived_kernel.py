@@ -18,7 +18,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, check_valve, cylinder, generator, motor, orifice, rotor
+from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -289,8 +289,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_cap_out_m3_s, shut, m3/s, Eq 8
                 out[10, k] = check_valve.shut_flow(states[Y_CAP, k] - states[Y_LINE, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
-                out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+                    out[10, k] = check_valve.check_valve_flow(states[Y_CAP, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+                    out[10, k] = check_valve.check_valve_flow(states[Y_CAP, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_out_m3_s: samples open
             n_open += check_valve.is_open(states[Y_ROD, k] - states[Y_LINE, k], c.p_cv)
@@ -298,8 +302,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_rod_out_m3_s, shut, m3/s, Eq 8
                 out[11, k] = check_valve.shut_flow(states[Y_ROD, k] - states[Y_LINE, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
-                out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+                    out[11, k] = check_valve.check_valve_flow(states[Y_ROD, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+                    out[11, k] = check_valve.check_valve_flow(states[Y_ROD, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_cap_in_m3_s: samples open
             n_open += check_valve.is_open(c.p_return - states[Y_CAP, k], c.p_cv_in)
@@ -307,8 +315,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_cap_in_m3_s, shut, m3/s, Eq 9
                 out[12, k] = check_valve.shut_flow(c.p_return - states[Y_CAP, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
-                out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+                    out[12, k] = check_valve.check_valve_flow(c.p_return - states[Y_CAP, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+                    out[12, k] = check_valve.check_valve_flow(c.p_return - states[Y_CAP, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_in_m3_s: samples open
             n_open += check_valve.is_open(c.p_return - states[Y_ROD, k], c.p_cv_in)
@@ -316,8 +328,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_rod_in_m3_s, shut, m3/s, Eq 9
                 out[13, k] = check_valve.shut_flow(c.p_return - states[Y_ROD, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
-                out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+                    out[13, k] = check_valve.check_valve_flow(c.p_return - states[Y_ROD, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+                    out[13, k] = check_valve.check_valve_flow(c.p_return - states[Y_ROD, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         for k in range(k0, k1):  # delivery_drop, Pa, Eq 23
             delivery_drop[k - k0] = _hose_drop_on_delivery(out[10, k], out[11, k], c)
         for k in range(k0, k1):  # motor_state, Eqs 17-23
@@ -356,8 +372,16 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             out[27, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]
         for k in range(k0, k1):  # v_rod_m3, m3, Eq 5
             out[28, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]
-        for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
-            out[29, k] = _beta(states[Y_LINE, k], c)[0]
+        if c.alpha != 0.0:
+            for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)[0]
+        else:
+            if c.boes_gauge != 0.0:
+                for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                    out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, c.boes_gauge)[0]
+            else:
+                for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                    out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, 0.0)[0]
         for k in range(k0, k1):  # power_in_w, W, Eq 7
             out[30, k] = out[20, k] * vs[k]
         for k in range(k0, k1):  # loss_valves_w, W, Eqs 8-9

@@ -8,7 +8,9 @@ takes two branches from the laws it calls, so that the table need not repeat the
   parameter to). Where a row passes the law a constant `c.t_c` there, the generator writes
   the call as `(law(..., c.t_c, ...) if c.t_c != 0.0 else law(..., 0.0, ...))`, which
   derive_block decides once per chunk (an extension that is off then costs nothing: the
-  law's branch folds at compile time, where a per-sample select would compute both).
+  law's branch folds at compile time, where a per-sample select would compute both). A
+  helper of system.py that returns one law's call (`_valve`, `_beta`) is written as that
+  call where the law has a switch.
 - A shut branch: a law whose value, where the test of its one top-level `if` (a call,
   `is_open(dp, p_cv)`) is false, is what it assigned before it (`q = shut_flow(dp,
   g_leak)`), as check_valve.check_valve_flow. A chunk whose samples all fail the test
@@ -79,11 +81,31 @@ def _law(call: ast.Call) -> tuple[str, str] | None:
     return None
 
 
+def _helper_law(call: ast.Call) -> ast.Call | None:
+    """A call of a helper of model/system.py that returns one law's call, as that call
+    over the helper's arguments (`_beta(p_line, c)`: `bulk_modulus.effective_read(p_line,
+    c.beta_ref, ...)`); None for any other call."""
+    if not isinstance(call.func, ast.Name) or call.func.id not in _functions("system"):
+        return None
+    helper = _functions("system")[call.func.id]
+    body = [node for node in helper.body if not (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant))]
+    if len(body) != 1 or not isinstance(body[0], ast.Return) or not isinstance(body[0].value, ast.Call) \
+            or _law(body[0].value) is None:
+        return None
+    bound = _bound(body[0].value, dict(zip(_parameters(helper), call.args)))
+    return bound if isinstance(bound, ast.Call) else None
+
+
 class _Switched(ast.NodeTransformer):
-    """Each law call with a constant c.X at a switch, as the conditional on c.X != 0.0."""
+    """Each law call with a constant c.X at a switch, as the conditional on c.X != 0.0; a
+    helper's call so as its law's where that has a switch there."""
 
     def visit_Call(self, node: ast.Call) -> ast.AST:
         self.generic_visit(node)
+        through = _helper_law(node)
+        if through is not None:
+            switched_law = self.visit_Call(through)
+            return switched_law if isinstance(switched_law, ast.IfExp) else node
         law = _law(node)
         if law is None:
             return node

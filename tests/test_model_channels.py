@@ -160,6 +160,7 @@ def test_offline_setup_blanks_the_hydraulics_by_flag():
 @pytest.mark.parametrize("conditions", [
     {},  # the paper's model at 20 ohm
     {"t_c": 0.05, "v_d": 0.7, "alpha": 0.01},  # the extensions' branches: Coulomb friction, rectifier, air
+    {"valve_progressive": 0.5, "boes_gauge": 1.0},  # the structural variants' switches in the valves' and beta's laws
     {"r_load": math.inf, "load_connected": 0.0},  # open circuit
     {"mode": 1.0, "drive_speed": 50.0},  # offline: the hydraulics disconnected
 ])

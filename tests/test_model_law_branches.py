@@ -32,3 +32,15 @@ def test_a_valves_shut_branch_is_read_through_the_helper_over_the_rows_arguments
     assert law_branches.shut_branch("_valve(p_cap - p_line, c)[1]") is None  # the slope has no shut value read
     assert law_branches.shut_branch("rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0]") is None
     assert law_branches.shut_branch("accumulator.liquid_volume_and_slope(p_acc, c.v_c, c.p_pc, c.k_gas)[0]") is None
+
+
+def test_a_helper_is_written_as_its_laws_call_where_that_has_a_switch_alone():
+    beta = law_branches.switched("_beta(p_line, c)[0]")
+    assert beta.startswith("(bulk_modulus.effective_read(p_line, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,"
+                           " c.boes_gauge) if c.alpha != 0.0 else ")
+    assert "c.boes_gauge != 0.0" in beta and "_beta" not in beta
+    assert "if c.valve_progressive != 0.0" in law_branches.switched("_valve(p_cap - p_line, c)[0]")
+    motor = "_motor(p_line - delivery_drop, omega, c)"  # two statements: not one law's call
+    assert law_branches.switched(motor) == motor
+    drop = "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)"  # arithmetic, no law
+    assert law_branches.switched(drop) == drop
