@@ -25,10 +25,9 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
+from model.law_branches import COMPONENTS
+
 SYSTEM_PATH = Path(__file__).resolve().parent / "system.py"
-COMPONENTS = tuple(sorted(path.stem for path in (SYSTEM_PATH.parent / "components").glob("*.py")
-                          if path.stem != "__init__"))
-"""The component modules (model/components/), whose functions are the laws."""
 RUN_CONDITIONS = ("accumulator_l", "load_ohm", "drive_speed_rad_s")
 """build_constants' arguments besides the parameter set: the run's conditions."""
 

@@ -279,7 +279,7 @@ def _components_used() -> list[str]:
     texts = [text for q in QUANTITIES
              for text in (law_branches.switched(q.expression), *(law_branches.shut_branch(q.expression) or ()))]
     names = {node.id for text in texts for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
-    return sorted(path.stem for path in (ROOT / "model" / "components").glob("*.py") if path.stem in names)
+    return [module for module in law_branches.COMPONENTS if module in names]
 
 
 _SAMPLE = "k"

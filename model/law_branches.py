@@ -31,6 +31,7 @@ from typing import cast
 
 MODEL_DIR = Path(__file__).resolve().parent
 COMPONENTS = tuple(sorted(path.stem for path in (MODEL_DIR / "components").glob("*.py") if path.stem != "__init__"))
+"""The component modules (model/components/), whose functions are the laws."""
 
 
 @cache
