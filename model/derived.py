@@ -6,7 +6,9 @@ its model's variables, this table is the one place a channel is written:
 
 - the compiled kernel that computes the channels at every output sample
   (model/derived_kernel.py) is generated from it, in the table's order;
-- the channel-to-equation table of docs/model.md is generated from it.
+- the channel-to-equation table of docs/model.md is generated from it, each channel with
+  the component laws it calls and the parameter set's names it reads (model/constants_table.py,
+  which writes the table of the kernel's constants `c.` beside it).
 
 `regen channels` (a hidden command) rewrites both; tests/test_model_channels.py fails if
 either is out of date.
@@ -21,11 +23,13 @@ component modules (model/components/), the right-hand side's own component calls
 model/system.py, so that a channel and the right-hand side evaluate the same law) and the quantities above it in the table. Intermediate
 quantities (`output=False`) are computed but not output. A `hydraulic` quantity needs the
 hydraulic circuit: in the offline set-up (the generator alone at an imposed speed) it is
-not computed, and its channel is NaN (0 for a power or a loss: nothing flows). A
-conditional expression whose test reads the constants alone (`... if c.t_c != 0.0 else
-...`) is decided once per chunk of samples, not per sample: an extension that is off
-costs nothing when its off value is written so. A check valve's flow is written with its
-law's shut branch beside it (`Quantity.shut`), which a chunk whose samples are all shut
+not computed, and its channel is NaN (0 for a power or a loss: nothing flows).
+
+A row is the quantity's law alone. The generator decides once per chunk of samples, not
+per sample, a conditional expression whose test reads the constants alone, and takes two
+more branches from the laws' own source (model/law_branches.py): a law's switch (a
+parameter it tests against 0, an extension that is off), decided on the constant a row
+passes there, and a check valve's shut branch, which a chunk whose samples are all shut
 takes in place of the law.
 
 Pressures are gauge (Pa), flows m3/s, powers and losses W (model/energy.py sums them).
@@ -37,6 +41,7 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
+from model import constants_table, law_branches
 from model.added_mechanisms import added_mechanisms
 
 
@@ -54,19 +59,6 @@ class Quantity:
     """Its value in the offline set-up, where the hydraulics are disconnected: NaN for a
     hydraulic quantity, 0 for a hydraulic power (no flow), None: computed there too."""
     output: bool = True
-    array: str | None = None
-    """The same quantity over a block at once, for one that costs a libm call per sample
-    (log1p, pow), which numpy's vectorised functions take in a fraction of the time: a
-    numpy expression over the block's pressure rows `p` (p[Y_LINE]: the line's pressure
-    at every sample) and `c` that fills `row`, the channel's row of the output.
-    derive_block computes it so, after the compiled loops; derive_sample by `expression`.
-    No later quantity may use it."""
-    shut: tuple[str, str] | None = None
-    """A valve's (opens, value): where the test `opens` (the one its law branches on) is
-    false at every sample of a chunk, derive_block writes the quantity as `value` there,
-    the law's shut branch, the same arithmetic (the vectorised loop would compute the open
-    branch's divisions and square roots for every sample, to select the shut one); a
-    chunk with a sample open takes `expression`. derive_sample takes `expression`."""
 
     @property
     def hydraulic(self) -> bool:
@@ -74,16 +66,8 @@ class Quantity:
 
 
 def _q(name: str, unit: str, equation: str, expression: str, description: str, *,
-       offline: str | None = "math.nan", output: bool = True, array: str | None = None,
-       shut: tuple[str, str] | None = None) -> Quantity:
-    return Quantity(name, unit, equation, expression, description, offline, output, array, shut)
-
-
-def _check_valve(name: str, equation: str, dp: str, valve: str, preload: str, description: str) -> Quantity:
-    """A check valve's flow (m3/s) across dp: check_valve.check_valve_flow, whose shut
-    branch (dp - preload <= 0, or NaN) is the leak g_leak dp alone."""
-    return _q(name, "m3/s", equation, f"{valve}({dp}, c)[0]", description,
-              shut=(f"check_valve.is_open({dp}, {preload})", f"check_valve.shut_flow({dp}, c.g_leak)"))
+       offline: str | None = "math.nan", output: bool = True) -> Quantity:
+    return Quantity(name, unit, equation, expression, description, offline, output)
 
 
 def _shaft(name: str, unit: str, equation: str, expression: str, description: str, *,
@@ -116,8 +100,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _shaft("loss_copper_w", "W", "Eq 29", "current * current * c.r_in if c.load_connected > 0.0 else 0.0",
        "winding (copper) loss"),
     _shaft("loss_rectifier_w", "W", "Eq 29",
-       "(generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current"
-       " if c.load_connected > 0.0 else 0.0",
+       "generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0",
        "rectifier forward-drop loss (the `rectifier_drop` extension)"),
     _shaft("loss_conversion_w", "W", "Eqs 27-28", "(c.k_t - c.k_v) * current * omega",
        "mechanical power the k_T/k_V mismatch converts to no electrical power"),
@@ -127,12 +110,10 @@ QUANTITIES: tuple[Quantity, ...] = (
     _q("p_line", "Pa", "Eq 16", "p[Y_LINE]", "motor node (hose), absolute (state)", output=False),
     _q("p_acc", "Pa", "Eqs 12-14", "p[Y_ACC]", "accumulator liquid (= gas), absolute (state)",
        output=False),
-    _check_valve("q_cap_out_m3_s", "Eq 8", "p_cap - p_line", "_valve", "c.p_cv", "cap-end outlet check valve"),
-    _check_valve("q_rod_out_m3_s", "Eq 8", "p_rod - p_line", "_valve", "c.p_cv", "rod-end outlet check valve"),
-    _check_valve("q_cap_in_m3_s", "Eq 9", "c.p_return - p_cap", "_refill_valve", "c.p_cv_in",
-                 "cap-end inlet (refill) check valve"),
-    _check_valve("q_rod_in_m3_s", "Eq 9", "c.p_return - p_rod", "_refill_valve", "c.p_cv_in",
-                 "rod-end inlet (refill) check valve"),
+    _q("q_cap_out_m3_s", "m3/s", "Eq 8", "_valve(p_cap - p_line, c)[0]", "cap-end outlet check valve"),
+    _q("q_rod_out_m3_s", "m3/s", "Eq 8", "_valve(p_rod - p_line, c)[0]", "rod-end outlet check valve"),
+    _q("q_cap_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_cap, c)[0]", "cap-end inlet (refill) check valve"),
+    _q("q_rod_in_m3_s", "m3/s", "Eq 9", "_refill_valve(c.p_return - p_rod, c)[0]", "rod-end inlet (refill) check valve"),
     _q("delivery_drop", "Pa", "Eq 23", "_hose_drop_on_delivery(q_cap_out_m3_s, q_rod_out_m3_s, c)",
        "hose loss driven by the chambers' delivery (0 in the nominal reading)", output=False),
     _q("motor_state", "", "Eqs 17-23", "_motor(p_line - delivery_drop, omega, c)",
@@ -159,15 +140,12 @@ QUANTITIES: tuple[Quantity, ...] = (
        "the motor's displacement flow D_m omega / (2 pi)"),
     _q("q_leak_m3_s", "m3/s", "Eqs 18-19", "q_m - q_motor_geometric_m3_s", "motor internal leakage"),
     _q("acc_liquid_m3", "m3", "Eqs 12-13", "accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)",
-       "liquid volume in the accumulator",
-       array="accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)"),
+       "liquid volume in the accumulator"),
     _q("v_cap_m3", "m3", "Eq 4", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]",
        "cap-end chamber volume"),
     _q("v_rod_m3", "m3", "Eq 5", "cylinder.chamber_volumes(x, c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]",
        "rod-end chamber volume"),
-    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose",
-       array="bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row,"
-             " gauge=c.boes_gauge)"),
+    _q("beta_line_pa", "Pa", "Eqs 43-44", "_beta(p_line, c)[0]", "effective bulk modulus in the hose"),
     _power("power_in_w", "Eq 7", "force_n * v", "actuator's input power F v"),
     _power("loss_valves_w", "Eqs 8-9",
        "((p_cap - p_line) * q_cap_out_m3_s + (p_rod - p_line) * q_rod_out_m3_s"
@@ -183,8 +161,7 @@ QUANTITIES: tuple[Quantity, ...] = (
     _power("power_return_w", "Eqs 9, 17", "(c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)",
        "power exchanged with the return reservoir at P_r"),
     _power("loss_friction_w", "Eqs 25-26",
-       "(rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0"
-       " else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega", "shaft friction"),
+       "rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega", "shaft friction"),
     *(_power(e.loss_channel, "Eq 26", f"added_kernel.torque_{e.id}(omega, c.added) * omega",
              f"{e.title} (the `{e.id}` mechanism, model/added_mechanisms/{e.id}.py)") for e in added_mechanisms()),
 )
@@ -221,7 +198,7 @@ import numpy as np
 
 from model import window_sums
 from model.compiled import jit, jit_inline
-from model.components import accumulator, bulk_modulus, check_valve, cylinder, generator, motor, orifice, rotor
+from model.components import {components}
 from model.system import (
     MODE_OFFLINE,
     N_PRESSURES,
@@ -250,14 +227,11 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
-    place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
-    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
-    summary's sums over its window in the same pass."""
+    place (no new buffer, whose fresh pages would cost more than the exp). With sums
+    (sample k at sums.time_s[k]), the summary's sums over its window in the same pass."""
     log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
     _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
-{arrays}
 
 
 @jit
@@ -283,7 +257,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
 def kernel_source() -> str:
     """The source of model/derived_kernel.py, from the table."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
-    head = _KERNEL_HEAD.format(n=len(CHANNELS), arrays=_arrays_source())
+    head = _KERNEL_HEAD.format(n=len(CHANNELS), components=", ".join(_components_used()))
     if added_mechanisms():  # their loss channels call model/added_kernel.py
         head = head.replace("from model import window_sums", "from model import added_kernel, window_sums", 1)
     lines = [head]
@@ -304,6 +278,14 @@ def kernel_source() -> str:
         if q.hydraulic:
             emit(q)
     return "\n".join([*lines, "", "", *_block_source()]) + "\n"
+
+
+def _components_used() -> list[str]:
+    """The component modules (model/components/) the table's expressions call."""
+    texts = [text for q in QUANTITIES
+             for text in (law_branches.switched(q.expression), *(law_branches.shut_branch(q.expression) or ()))]
+    names = {node.id for text in texts for node in ast.walk(ast.parse(text)) if isinstance(node, ast.Name)}
+    return [module for module in law_branches.COMPONENTS if module in names]
 
 
 _SAMPLE = "k"
@@ -401,28 +383,6 @@ def _reads_constants_only(test: ast.expr) -> bool:
         node.id == "c" for node in nodes if isinstance(node, ast.Name))
 
 
-def _arrays_source() -> str:
-    """derive_block's lines after the compiled loops: the channels with an array form (the
-    hydraulic ones in the coupled set-up alone: offline, the loops gave their value)."""
-    row = {q.name: i for i, q in enumerate(CHANNELS)}
-    arrays = [q for q in QUANTITIES if q.array is not None]
-    for q in arrays:
-        later = QUANTITIES[QUANTITIES.index(q) + 1:]
-        if not q.output or any(q.name in {n.id for n in ast.walk(ast.parse(u.expression)) if isinstance(n, ast.Name)}
-                               for u in later):
-            raise ValueError(f"{q.name}: a quantity with an array form must be a channel no later one uses")
-    if not arrays:
-        return ""
-    lines = ["    p = states[:N_PRESSURES]"]
-    for hydraulic, head, indent in ((False, [], "    "),
-                                    (True, ["    if c.mode != MODE_OFFLINE:"], "        ")):
-        chosen = [q for q in arrays if q.hydraulic == hydraulic]
-        if chosen:
-            lines += head + [line for q in chosen for line in (
-                f"{indent}row = out[{row[q.name]}]  # {q.name}, {q.unit}, {q.equation}", f"{indent}{q.array}")]
-    return "\n".join(lines)
-
-
 def _block_source() -> list[str]:
     """_derive_block: the table's quantities in its order, each in one loop per chunk."""
     row = {q.name: i for i, q in enumerate(CHANNELS)}
@@ -445,10 +405,13 @@ def _block_source() -> list[str]:
     def target(q: Quantity) -> str:
         return f"out[{row[q.name]}, {_SAMPLE}]" if q.output else f"{q.name}[k - k0]"
 
+    def in_columns(expression: str) -> str:
+        return ast.unparse(_Columns(columns, inlined).visit(ast.parse(expression, mode="eval")).body)
+
     def emit(q: Quantity, indent: str) -> None:
-        if q.array is not None or q in element_quantities:
+        if q in element_quantities:
             return  # an element: its tuple's loop filled its row
-        expression = ast.unparse(_Columns(columns, inlined).visit(ast.parse(q.expression, mode="eval")).body)
+        expression = in_columns(law_branches.switched(q.expression))
         if not q.output and _inlined(q):
             inlined[q.name] = ast.parse(f"({expression})", mode="eval").body
             return
@@ -458,11 +421,11 @@ def _block_source() -> list[str]:
                           *(f"{indent}    {target(e)} = {q.name}[{i}]" for i, e in elements[q.name])])
             columns.update({e.name: target(e) for _, e in elements[q.name]})
             return
-        if q.shut is None:
+        shut_branch = law_branches.shut_branch(q.expression)
+        if shut_branch is None:
             lines.extend(_loops(target(q), expression, f"{q.name}, {tag}", indent))
         else:
-            opens, shut = (ast.unparse(_Columns(columns, inlined).visit(ast.parse(part, mode="eval")).body)
-                           for part in q.shut)
+            opens, shut = (in_columns(law_branches.switched(part)) for part in shut_branch)
             lines.extend([f"{indent}n_open = 0", f"{indent}for k in range(k0, k1):  # {q.name}: samples open",
                           f"{indent}    n_open += {opens}", f"{indent}if n_open == 0:",
                           *_loops(target(q), shut, f"{q.name}, shut, {tag}", indent + "    "), f"{indent}else:",
@@ -486,25 +449,44 @@ _ACCUMULATE = "        window_sums.accumulate(out, states, vs, c, k0, k1, window
 
 
 def doc_table() -> str:
-    """The channel-to-equation table of docs/model.md, between its markers."""
-    rows = [DOC_BEGIN, "", "| channel | unit | paper | expression | what |", "|---|---|---|---|---|"]
+    """The channel-to-equation table of docs/model.md, between its markers: each channel's
+    expression, the component laws it calls and the parameter set's names it reads
+    (through the intermediates and system.py's helpers, constants_table.reads)."""
+    intermediates = {q.name: q.expression for q in QUANTITIES if not q.output}
+    parameters = {constant.field: constant.parameters for constant in constants_table.constants()}
+    parameters["added"] = tuple(p.name for m in added_mechanisms() for p in m.parameters)  # named as in the set
+    rows = [DOC_BEGIN, "", "| channel | unit | paper | expression | laws | parameters | what |",
+            "|---|---|---|---|---|---|---|"]
     for q in CHANNELS:
         offline = {None: " (also offline)", "0.0": " (0 offline)"}.get(q.offline, "")
-        rows.append(f"| `{q.name}` | {q.unit} | {q.equation or '-'} | `{q.expression}` | {q.description}{offline} |")
+        laws, fields = constants_table.reads(q.expression, intermediates)
+        names = dict.fromkeys(name for field in fields for name in parameters[field])
+        rows.append(f"| `{q.name}` | {q.unit} | {q.equation or '-'} | `{q.expression}` | {_listed(laws)} |"
+                    f" {_listed(names)} | {q.description}{offline} |")
     return "\n".join([*rows, "", DOC_END])
 
 
-def doc_with_table(doc: str) -> str:
-    """docs/model.md with its channel table replaced by the table's present form."""
-    head, begin, rest = doc.partition(DOC_BEGIN)
-    _, end, tail = rest.partition(DOC_END)
+def _listed(names) -> str:
+    return ", ".join(f"`{name}`" for name in names) or "-"
+
+
+def doc_with_tables(doc: str) -> str:
+    """docs/model.md with its channel table and its table of the constants replaced by
+    their present forms."""
+    doc = _replaced(doc, DOC_BEGIN, DOC_END, doc_table())
+    return _replaced(doc, constants_table.DOC_BEGIN, constants_table.DOC_END, constants_table.doc_table())
+
+
+def _replaced(doc: str, begin_marker: str, end_marker: str, table: str) -> str:
+    head, begin, rest = doc.partition(begin_marker)
+    _, end, tail = rest.partition(end_marker)
     if not begin or not end:
-        raise ValueError(f"{DOC_PATH} lacks the markers {DOC_BEGIN!r} ... {DOC_END!r}")
-    return head + doc_table() + tail
+        raise ValueError(f"{DOC_PATH} lacks the markers {begin_marker!r} ... {end_marker!r}")
+    return head + table + tail
 
 
 def write_generated() -> list[Path]:
-    """Rewrite the generated kernel and the docs' channel table from the table."""
+    """Rewrite the generated kernel and the docs' tables from the table and model/system.py."""
     KERNEL_PATH.write_text(kernel_source())
-    DOC_PATH.write_text(doc_with_table(DOC_PATH.read_text()))
+    DOC_PATH.write_text(doc_with_tables(DOC_PATH.read_text()))
     return [KERNEL_PATH, DOC_PATH]

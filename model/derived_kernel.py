@@ -47,19 +47,11 @@ def derive_block(states: np.ndarray, xs: np.ndarray, vs: np.ndarray, c: Constant
     """Every derived channel at sample k (state states[:, k], displacement xs[k],
     velocity vs[k]) into out[:, k], for every k; states channel-major, (N_STATES, n), and
     used up: its log-pressure rows become the pressures, by numpy's vectorised exp in
-    place (no new buffer, whose fresh pages would cost more than the exp). The channels
-    with an array form (Quantity.array: a libm call per sample) by numpy after the loops
-    (none of them in the summary's sums). With sums (sample k at sums.time_s[k]), the
-    summary's sums over its window in the same pass."""
+    place (no new buffer, whose fresh pages would cost more than the exp). With sums
+    (sample k at sums.time_s[k]), the summary's sums over its window in the same pass."""
     log_pressures = window_sums.chamber_log_pressures(states, sums)
     np.exp(states[:N_PRESSURES], out=states[:N_PRESSURES])
     _derive_block(states, xs, vs, c, out, *window_sums.kernel_arguments(sums, log_pressures, states, c))
-    p = states[:N_PRESSURES]
-    if c.mode != MODE_OFFLINE:
-        row = out[26]  # acc_liquid_m3, m3, Eqs 12-13
-        accumulator.liquid_volume_array(p[Y_ACC], c.v_c, c.p_pc, c.k_gas, out=row)
-        row = out[29]  # beta_line_pa, Pa, Eqs 43-44
-        bulk_modulus.effective_array(p[Y_LINE], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, out=row, gauge=c.boes_gauge)
 
 
 @jit
@@ -98,7 +90,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[6, col] = power_captured_w
     loss_copper_w = current * current * c.r_in if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[7, col] = loss_copper_w
-    loss_rectifier_w = (generator.rectifier_drop(current, c.v_d, c.i_d) if c.v_d != 0.0 else 0.0) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
+    loss_rectifier_w = generator.rectifier_drop(current, c.v_d, c.i_d) * current if c.load_connected > 0.0 else 0.0  # W, Eq 29
     out[8, col] = loss_rectifier_w
     loss_conversion_w = (c.k_t - c.k_v) * current * omega  # W, Eqs 27-28
     out[9, col] = loss_conversion_w
@@ -198,7 +190,7 @@ def derive_sample(y, p, x, v, c, out, col) -> None:
     out[36, col] = loss_back_pressure_w
     power_return_w = (c.p_return - c.p_atm) * (q_m - q_cap_in_m3_s - q_rod_in_m3_s)  # W, Eqs 9, 17
     out[37, col] = power_return_w
-    loss_friction_w = (rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] if c.t_c != 0.0 else rotor.friction_torque(omega, c.c_v, 0.0, c.omega_c, c.c_w)[0]) * omega  # W, Eqs 25-26
+    loss_friction_w = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)[0] * omega  # W, Eqs 25-26
     out[38, col] = loss_friction_w
 
 
@@ -251,7 +243,7 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
                     out[8, k] = generator.rectifier_drop(states[Y_CURRENT, k], c.v_d, c.i_d) * states[Y_CURRENT, k]
             else:
                 for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
-                    out[8, k] = 0.0 * states[Y_CURRENT, k]
+                    out[8, k] = generator.rectifier_drop(states[Y_CURRENT, k], 0.0, c.i_d) * states[Y_CURRENT, k]
         else:
             for k in range(k0, k1):  # loss_rectifier_w, W, Eq 29
                 out[8, k] = 0.0
@@ -297,8 +289,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_cap_out_m3_s, shut, m3/s, Eq 8
                 out[10, k] = check_valve.shut_flow(states[Y_CAP, k] - states[Y_LINE, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
-                out[10, k] = _valve(states[Y_CAP, k] - states[Y_LINE, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+                    out[10, k] = check_valve.check_valve_flow(states[Y_CAP, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_cap_out_m3_s, m3/s, Eq 8
+                    out[10, k] = check_valve.check_valve_flow(states[Y_CAP, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_out_m3_s: samples open
             n_open += check_valve.is_open(states[Y_ROD, k] - states[Y_LINE, k], c.p_cv)
@@ -306,8 +302,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_rod_out_m3_s, shut, m3/s, Eq 8
                 out[11, k] = check_valve.shut_flow(states[Y_ROD, k] - states[Y_LINE, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
-                out[11, k] = _valve(states[Y_ROD, k] - states[Y_LINE, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+                    out[11, k] = check_valve.check_valve_flow(states[Y_ROD, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_rod_out_m3_s, m3/s, Eq 8
+                    out[11, k] = check_valve.check_valve_flow(states[Y_ROD, k] - states[Y_LINE, k], c.valve_gain, c.p_cv, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_cap_in_m3_s: samples open
             n_open += check_valve.is_open(c.p_return - states[Y_CAP, k], c.p_cv_in)
@@ -315,8 +315,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_cap_in_m3_s, shut, m3/s, Eq 9
                 out[12, k] = check_valve.shut_flow(c.p_return - states[Y_CAP, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
-                out[12, k] = _refill_valve(c.p_return - states[Y_CAP, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+                    out[12, k] = check_valve.check_valve_flow(c.p_return - states[Y_CAP, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_cap_in_m3_s, m3/s, Eq 9
+                    out[12, k] = check_valve.check_valve_flow(c.p_return - states[Y_CAP, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         n_open = 0
         for k in range(k0, k1):  # q_rod_in_m3_s: samples open
             n_open += check_valve.is_open(c.p_return - states[Y_ROD, k], c.p_cv_in)
@@ -324,8 +328,12 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             for k in range(k0, k1):  # q_rod_in_m3_s, shut, m3/s, Eq 9
                 out[13, k] = check_valve.shut_flow(c.p_return - states[Y_ROD, k], c.g_leak)
         else:
-            for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
-                out[13, k] = _refill_valve(c.p_return - states[Y_ROD, k], c)[0]
+            if c.valve_progressive != 0.0:
+                for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+                    out[13, k] = check_valve.check_valve_flow(c.p_return - states[Y_ROD, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, c.valve_progressive, c.valve_width)[0]
+            else:
+                for k in range(k0, k1):  # q_rod_in_m3_s, m3/s, Eq 9
+                    out[13, k] = check_valve.check_valve_flow(c.p_return - states[Y_ROD, k], c.valve_gain, c.p_cv_in, c.p_t, c.g_leak, 0.0, c.valve_width)[0]
         for k in range(k0, k1):  # delivery_drop, Pa, Eq 23
             delivery_drop[k - k0] = _hose_drop_on_delivery(out[10, k], out[11, k], c)
         for k in range(k0, k1):  # motor_state, Eqs 17-23
@@ -358,10 +366,22 @@ def _derive_block(states, xs, vs, c, out, window_start, time_s, log_p, beta, sum
             out[24, k] = motor.geometric_flow(states[Y_OMEGA, k], c.d_m)
         for k in range(k0, k1):  # q_leak_m3_s, m3/s, Eqs 18-19
             out[25, k] = q_m[k - k0] - out[24, k]
+        for k in range(k0, k1):  # acc_liquid_m3, m3, Eqs 12-13
+            out[26, k] = accumulator.liquid_volume(states[Y_ACC, k], c.v_c, c.p_pc, c.k_gas)
         for k in range(k0, k1):  # v_cap_m3, m3, Eq 4
             out[27, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[0]
         for k in range(k0, k1):  # v_rod_m3, m3, Eq 5
             out[28, k] = cylinder.chamber_volumes(xs[k], c.a_cap, c.a_rod, c.s0, c.v_ic, c.v_ir, c.v_cyd)[1]
+        if c.alpha != 0.0:
+            for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)[0]
+        else:
+            if c.boes_gauge != 0.0:
+                for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                    out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, c.boes_gauge)[0]
+            else:
+                for k in range(k0, k1):  # beta_line_pa, Pa, Eqs 43-44
+                    out[29, k] = bulk_modulus.effective_read(states[Y_LINE, k], c.beta_ref, c.p_ref, 0.0, c.p_atm, c.n_air, 0.0)[0]
         for k in range(k0, k1):  # power_in_w, W, Eq 7
             out[30, k] = out[20, k] * vs[k]
         for k in range(k0, k1):  # loss_valves_w, W, Eqs 8-9

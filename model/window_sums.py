@@ -18,9 +18,8 @@ shared by the rows). The chambers' energy integrates
 p V P / beta(P) over ln P (energy._chamber_energy), ln P being the log-pressure state
 itself (exact where a refilling chamber's pressure falls far below atmospheric, there
 the per-channel ln(p_gauge + p_atm) loses it: NaN once the sum rounds to 0, as on a
-class C road at 10 kHz) and beta(P) taken by numpy's vectorised log1p over the window before the pass
-(bulk_modulus.effective_array): a libm call per sample in the compiled pass would cost
-more than the re-read it saves.
+class C road at 10 kHz) and beta(P) by the law's array form over the window before the
+pass (bulk_modulus.effective_array).
 
 cycle_sums takes a whole cycle's integrals of MEANS and SWEPT and its peaks the same way,
 over the cycle's part of a block already computed (a run streamed in parts,
@@ -32,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from model.compiled import jit_sums
-from model.components import bulk_modulus
+from model.components import bulk_modulus, cylinder
 from model.derived import DERIVED_NAMES
 from model.energy import AUDITED
 from model.system import Y_CAP, Y_ROD, Constants
@@ -45,8 +44,8 @@ INTEGRATED = (*MEANS, *(name for name in AUDITED if name not in MEANS))
 MAXIMA = ("p_acc_pa", "p_cap_pa", "speed_rad_s", "current_a", "force_n")
 MINIMA = ("force_n",)
 SWEPT = "swept"
-"""The flow the piston sweeps, A_cap v in compression and -A_rod v in extension (m3/s),
-integrated with the channels: the summary's eta_v divides the motor's by it."""
+"""The flow the piston sweeps (m3/s, cylinder.swept_flow), integrated with the channels:
+the summary's eta_v divides the motor's by it."""
 CHAMBERS = (("p_cap_pa", "v_cap_m3", Y_CAP), ("p_rod_pa", "v_rod_m3", Y_ROD))
 """Each chamber's gauge-pressure and volume channels and its log-pressure state."""
 
@@ -105,7 +104,7 @@ class WindowSums:
         moduli = np.empty_like(log_pressures)
         for row, state in zip(moduli, _CHAMBER_STATES):
             bulk_modulus.effective_array(states[state, self.start:], c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air,
-                                         out=row, gauge=c.boes_gauge)
+                                         c.boes_gauge, row)
         return np.uint64(self.start), self.time_s, log_pressures, moduli, self.values
 
 
@@ -206,10 +205,11 @@ def _weighted_sum(row, weight, first, end):
 
 @jit_sums
 def _swept_sum(vs, c, weight, first, end):
-    """The swept flow's weighted sum over k = first .. end - 1 (_swept at each velocity)."""
+    """The swept flow's weighted sum over k = first .. end - 1 (cylinder.swept_flow at each
+    velocity)."""
     s = 0.0
     for k in range(first, end):
-        s += _swept(vs[k], c) * weight[k - first]
+        s += cylinder.swept_flow(vs[k], c.a_cap, c.a_rod) * weight[k - first]
     return s
 
 
@@ -253,8 +253,3 @@ def _peak(row, first, end, peak, sign):
 def _larger(m, x):
     """max(m, x), NaN if either is (numpy's maximum)."""
     return m if x <= m or m != m else x
-
-
-@jit_sums
-def _swept(v, c):
-    return c.a_cap * v if v > 0 else -c.a_rod * v

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from daq.channels import CHANNEL_NAMES
-from model import Experiment, Hold, RoadProfile, Sine, derived, load_parameters, simulate
+from model import Experiment, Hold, RoadProfile, Sine, derived, law_branches, load_parameters, simulate
 from model.components import check_valve, motor
 from model.derived import (
     CHANNELS,
@@ -19,7 +19,7 @@ from model.derived import (
     DOC_PATH,
     KERNEL_PATH,
     QUANTITIES,
-    doc_with_table,
+    doc_with_tables,
     kernel_source,
 )
 from model.derived_kernel import CHUNK, N_CHANNELS, derive, derive_block
@@ -38,7 +38,7 @@ from model.system import (
     build_constants,
     initial_state,
 )
-from model.window_sums import CHAMBERS, INTEGRATED, MAXIMA, MINIMA, WindowSums, _weights
+from model.window_sums import WindowSums, _weights
 
 UNIT_SUFFIX = {"Pa": "_pa", "W": "_w", "m3/s": "_m3_s", "m3": "_m3", "N": "_n", "N*m": "_nm", "V": "_v",
                "A": "_a", "rad/s": "_rad_s"}
@@ -50,7 +50,7 @@ def test_generated_kernel_is_current():
 
 def test_docs_channel_table_is_current():
     doc = DOC_PATH.read_text()
-    assert doc_with_table(doc) == doc, "model/derived.py changed: run `regen channels`"
+    assert doc_with_tables(doc) == doc, "model/derived.py or model/system.py's constants changed: run `regen channels`"
     for name in DERIVED_NAMES:
         assert f"| `{name}` |" in doc
 
@@ -94,11 +94,12 @@ def test_a_valve_shut_over_a_chunk_takes_its_shut_branch_and_the_same_flow():
     pressures = {name: np.exp(states[row]) for name, row in (("p_cap", Y_CAP), ("p_rod", Y_ROD), ("p_line", Y_LINE))}
     block = np.empty((N_CHANNELS, t.size))
     derive_block(states, x, v, c, block)
-    valves = [q for q in CHANNELS if q.shut is not None]
-    assert len(valves) == 4
+    valves = [q for q in CHANNELS if law_branches.shut_branch(q.expression) is not None]
+    assert [q.name for q in valves] == ["q_cap_out_m3_s", "q_rod_out_m3_s", "q_cap_in_m3_s", "q_rod_in_m3_s"]
     for q in valves:
         # the test over every sample, by numpy (the valve's own functions, uncompiled)
-        opens = eval(q.shut[0], {"c": c, "check_valve": SimpleNamespace(is_open=check_valve.is_open.py_func), **pressures})
+        test = law_branches.shut_branch(q.expression)[0]  # type: ignore[index]
+        opens = eval(test, {"c": c, "check_valve": SimpleNamespace(is_open=check_valve.is_open.py_func), **pressures})
         chunks_open = [bool(opens[start:start + CHUNK].any()) for start in range(0, t.size, CHUNK)]
         assert any(chunks_open) and not all(chunks_open), q.name
         law = eval(f"lambda c, p_cap, p_rod, p_line: {q.expression}", {"_valve": _valve, "_refill_valve": _refill_valve})
@@ -159,6 +160,7 @@ def test_offline_setup_blanks_the_hydraulics_by_flag():
 @pytest.mark.parametrize("conditions", [
     {},  # the paper's model at 20 ohm
     {"t_c": 0.05, "v_d": 0.7, "alpha": 0.01},  # the extensions' branches: Coulomb friction, rectifier, air
+    {"valve_progressive": 0.5, "boes_gauge": 1.0},  # the structural variants' switches in the valves' and beta's laws
     {"r_load": math.inf, "load_connected": 0.0},  # open circuit
     {"mode": 1.0, "drive_speed": 50.0},  # offline: the hydraulics disconnected
 ])
@@ -260,14 +262,6 @@ def test_the_sums_weights_are_the_trapezoid_rules_at_every_window_and_chunk():
                 for end in range(first + 1, size + 1):
                     expected = [axis[min(k + 1, last)] - axis[max(k, start + 1) - 1] for k in range(first, end)]
                     assert list(_weights(axis, u(first), u(end), u(start))) == expected, (size, start, first, end)
-
-
-def test_the_summary_sums_read_no_channel_computed_after_the_loops():
-    """The sums are taken chunk by chunk in derive_block's loops: a channel with an array
-    form (Quantity.array) is computed after them, so the sums cannot read it."""
-    read = {*INTEGRATED, *MAXIMA, *MINIMA, *(name for p, v, _ in CHAMBERS for name in (p, v))}
-    assert read <= set(DERIVED_NAMES)
-    assert not read & {q.name for q in QUANTITIES if q.array is not None}
 
 
 def test_simulate_takes_the_summary_with_the_channels(coupled):

@@ -69,8 +69,8 @@ def check_valve_flow(dp: float, gain: float, p_cv: float, p_t: float, g_leak: fl
     """Flow (m3/s, + in the valve's forward direction) and d(flow)/d(dp). Eqs 8-9, the
     opening law ``opening`` (progressive = 0: the model's smoothstep over p_t; width, Pa,
     the progressive curve's). Shut (not ``is_open``) the flow is ``shut_flow`` alone, which
-    the derived channels' table calls for a chunk of samples all shut (model/derived.py,
-    _check_valve)."""
+    the channel kernel takes for a chunk of samples all shut (model/law_branches.py reads
+    that branch from here)."""
     x = dp - p_cv
     q = shut_flow(dp, g_leak)
     dq = g_leak

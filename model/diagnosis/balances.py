@@ -246,7 +246,7 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
                                      s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], p_line, c)
     q_m, dp = _motor_flow(p_line - _delivery_drop(q_co, q_ro, c), omega, c)
     residual, lower, higher, air_line = _line_balance(q_co + q_ro - q_m, p_line, dp_line, c)
-    q_cyl = np.where(s.v > 0, c.a_cap * s.v, -c.a_rod * s.v)
+    q_cyl = cylinder.swept_flow_array(s.v, c.a_cap, c.a_rod)
     terms = {
         "omega*dp": omega * dp, "precharge-*dp/dt": lower * dp_line,
         "precharge+*dp/dt": higher * dp_line, "air*dp/dt": air_del + air_line * dp_line,
