@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 
 from model import added_kernel
-from model.compiled import jit
+from model.compiled import jit, jit_inline
 from model.components import (
     accumulator,
     bulk_modulus,
@@ -350,6 +350,27 @@ def _line_and_rotor_slopes(fc, r: float, dr_dq: float, beta: float, p_line: floa
         fc[S_PPC, Y_LINE] = -r / v_node * dv
 
 
+@jit_inline
+def _chamber(row: int, p: float, p_line: float, q_net: float, dq_out: float, dq_in: float, volume: float,
+             area: float, a: float, v: float, c, f, jac, ft, fc) -> None:
+    """A cylinder chamber (Eqs 10-11) into row `row` of f, jac, ft and fc: its balance solved
+    for d(ln P)/dt at the net inflow q_net (m3/s: the piston's, less the outlet valve's, plus
+    the refill valve's, whose slopes in P are dq_out and dq_in), its Jacobian, its time
+    derivative at fixed states (area: the piston's area on its side, signed with the flow
+    it displaces, +A_cap and -A_rod; a, v the piston's acceleration and velocity) and its
+    parameter slopes."""
+    beta, dbeta = _beta(p, c)
+    r, dr_dy, dr_dq = chamber.log_pressure_rate(p, beta, dbeta, q_net, volume)
+    f[row] = r
+    if jac is not None:
+        jac[row, row] = dr_dy + dr_dq * (-dq_out - dq_in) * p
+        jac[row, Y_LINE] = dr_dq * dq_out * p_line
+    if ft is not None:
+        ft[row] = dr_dq * area * a + r * area * v / volume
+    if fc is not None:
+        _chamber_slopes(fc, row, r, dr_dq, beta, p, p - p_line, c.p_return - p, dq_in, c)
+
+
 @jit
 def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
     """Right-hand side f = dy/dt, Jacobian df/dy and df/dt at fixed y (Eqs 8-31). With jac
@@ -400,29 +421,9 @@ def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
     de_rod = -c.hose_delivery * c.r_p * dq_ro
     de_line = 1.0 + c.hose_delivery * c.r_p * (dq_co + dq_ro)
 
-    # cap-end chamber (Eq 10)
-    beta, dbeta = _beta(p_cap, c)
-    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_cap, beta, dbeta, q_cap_piston - q_co + q_ci, v_cap)
-    f[Y_CAP] = r
-    if jac is not None:
-        jac[Y_CAP, Y_CAP] = dr_dy + dr_dq * (-dq_co - dq_ci) * p_cap
-        jac[Y_CAP, Y_LINE] = dr_dq * dq_co * p_line
-    if ft is not None:
-        ft[Y_CAP] = dr_dq * c.a_cap * a + r * c.a_cap * v / v_cap
-    if fc is not None:
-        _chamber_slopes(fc, Y_CAP, r, dr_dq, beta, p_cap, p_cap - p_line, c.p_return - p_cap, dq_ci, c)
-
-    # rod-end chamber (Eq 11)
-    beta, dbeta = _beta(p_rod, c)
-    r, dr_dy, dr_dq = chamber.log_pressure_rate(p_rod, beta, dbeta, q_rod_piston - q_ro + q_ri, v_rod)
-    f[Y_ROD] = r
-    if jac is not None:
-        jac[Y_ROD, Y_ROD] = dr_dy + dr_dq * (-dq_ro - dq_ri) * p_rod
-        jac[Y_ROD, Y_LINE] = dr_dq * dq_ro * p_line
-    if ft is not None:
-        ft[Y_ROD] = -dr_dq * c.a_rod * a - r * c.a_rod * v / v_rod
-    if fc is not None:
-        _chamber_slopes(fc, Y_ROD, r, dr_dq, beta, p_rod, p_rod - p_line, c.p_return - p_rod, dq_ri, c)
+    # the chambers (Eqs 10-11): the piston's signed area on each side, + at the cap end
+    _chamber(Y_CAP, p_cap, p_line, q_cap_piston - q_co + q_ci, dq_co, dq_ci, v_cap, c.a_cap, a, v, c, f, jac, ft, fc)
+    _chamber(Y_ROD, p_rod, p_line, q_rod_piston - q_ro + q_ri, dq_ro, dq_ri, v_rod, -c.a_rod, a, v, c, f, jac, ft, fc)
 
     # motor node / hose (Eq 16)
     beta, dbeta = _beta(p_line, c)
