@@ -4,12 +4,12 @@ The library's mechanisms in model/mechanisms.py are terms the paper's component 
 already carry with a neutral value (Section 5.3's back pressure and misalignment, Eq 43's
 air, ...), each written beside its law. A mechanism the paper does not have is added as one
 file, model/added_mechanisms/<id>.py, holding one ``AddedMechanism`` as ``MECHANISM``: its parameters (parameter-set
-names with units, the neutral value that switches it off, bounds, the span a rig variant
+names with units, 0 in the paper's set (the term off), bounds, the span a rig variant
 draws), where it comes from, and its term as one compiled scalar law. Everything else is
 taken from that object:
 
 - the parameter set's schema (model/parameters.py: its parameters join the packaged set,
-  at their neutral values, so no parameter file needs them);
+  at 0, so no parameter file needs them);
 - the right-hand side, its Jacobian and its parameter slopes (model/system.py, through the
   generated model/added_kernel.py), the channel table (model/derived.py: a loss
   channel ``loss_<id>_w``, the term's power), and so the energy audit (model/energy.py)
@@ -55,9 +55,8 @@ class AddedParameter:
     variant: tuple[float, float]
     """The span a random rig variant draws it from (daq/sim/variants.py)."""
     present: tuple[float, float]
-    """The span in which it is clearly present (a rig that hides this mechanism)."""
-    neutral: float = 0.0
-    """Its value in the paper's set: the term off, the model unchanged bit for bit."""
+    """The span in which it is clearly present (a rig that hides this mechanism). In the
+    paper's set it is 0: the term off, the model unchanged bit for bit."""
 
 
 @dataclass(frozen=True)
@@ -76,7 +75,11 @@ class AddedMechanism:
     T_x in N m resisting the shaft (it adds to T_rf in Eq 26), omega in rad/s."""
     aliases: tuple[str, ...] = ()
     """Calibrated values it trades places with (model/mechanisms.py's Mechanism.aliases)."""
-    balance: str = ROTOR
+
+    @property
+    def balance(self) -> str:
+        """The balance its term acts on: the shaft's, the one slot so far."""
+        return ROTOR
 
     @property
     def loss_channel(self) -> str:
@@ -84,8 +87,8 @@ class AddedMechanism:
         return f"loss_{self.id}_w"
 
 
-def kernel_source(mechanisms: tuple[AddedMechanism, ...], modules: dict[str, str]) -> str:
-    """model/added_kernel.py for these mechanisms (modules: mechanism id -> module)."""
+def kernel_source(mechanisms: tuple[AddedMechanism, ...]) -> str:
+    """model/added_kernel.py for these mechanisms (each in model/added_mechanisms/<id>.py)."""
     names = [p.name for e in mechanisms for p in e.parameters]
     lines = [
         '"""The added mechanisms\' terms for the compiled model: GENERATED from model/added_mechanisms/ by',
@@ -97,7 +100,7 @@ def kernel_source(mechanisms: tuple[AddedMechanism, ...], modules: dict[str, str
         "",
         "from model.compiled import jit, jit_inline",
         "from model.parameters import ParameterSet",
-        *(f"from model.added_mechanisms import {modules[e.id]} as _{e.id}" for e in mechanisms),
+        *(f"from model.added_mechanisms import {e.id} as _{e.id}" for e in mechanisms),
         "",
         "",
         "class AddedValues(NamedTuple):",

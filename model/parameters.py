@@ -118,9 +118,9 @@ def _default_set() -> ParameterSet:
 
 
 def _added_parameters() -> dict[str, Parameter]:
-    """The parameters of the mechanisms written one to a file (model/added_mechanisms/), at their
-    neutral values: the packaged set's schema, though no parameter file lists them."""
-    return {p.name: Parameter(p.name, p.neutral, p.unit, f"added mechanism {e.id}: {p.meaning} (model/added_mechanisms/{e.id}.py)",
+    """The parameters of the mechanisms added one to a file (model/added_mechanisms/), at 0
+    (the term off): the packaged set's schema, though no parameter file lists them."""
+    return {p.name: Parameter(p.name, 0.0, p.unit, f"added mechanism {e.id}: {p.meaning} (model/added_mechanisms/{e.id}.py)",
                               min=0.0, max=p.upper)
             for e in added_mechanisms() for p in e.parameters}
 

@@ -42,7 +42,7 @@ def loss_channels() -> tuple[str, ...]:
 
 def kernel() -> str:
     """The source model/added_kernel.py should have."""
-    return kernel_source(added_mechanisms(), {m.id: name for name, m in found().items()})
+    return kernel_source(added_mechanisms())
 
 
 def write_kernel() -> str:
