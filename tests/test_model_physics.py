@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model import Experiment, Hold, RoadProfile, Sine, simulate
-from model.components import bulk_modulus, cylinder
+from model.components import bulk_modulus, chamber, cylinder
 from model.energy import stored_energy_change
 
 
@@ -204,3 +204,13 @@ def test_the_swept_flow_is_the_shrinking_chambers_area_times_the_speed(params):
     assert np.array_equal(q, [cylinder.swept_flow(u, a_cap, a_rod) for u in v])
     assert np.allclose(q[v > 0], a_cap * v[v > 0], rtol=1e-15) and np.allclose(q[v < 0], a_rod * -v[v < 0], rtol=1e-15)
     assert q.min() == 0.0 and a_cap != a_rod
+
+
+def test_a_chamber_at_vacuum_has_a_finite_rate():
+    """A chamber drawn to vacuum (beta 0: V / beta infinite) still has the solved balance's
+    rate, not NaN: the rig hung integrating an open tank's cavitating chamber when the rate
+    was the balance's residual at a zero rate (infinity times zero)."""
+    rate, d_dy, d_dq = chamber.log_pressure_rate(1e-9, 0.0, 0.0, 1e-6, 1e-4)
+    assert (rate, d_dy, d_dq) == (0.0, 0.0, 0.0)
+    assert chamber.volume_balance(1e-6, 1e-4, 0.0, 0.0) == 1e-6
+    assert chamber.volume_balance(1e-6, 1e-4, 1e9, 2e5) == pytest.approx(1e-6 - 1e-4 / 1e9 * 2e5)

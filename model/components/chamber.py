@@ -18,7 +18,11 @@ def volume_balance(q_in: float, volume: float, beta: float, dp_dt: float) -> flo
     q_in = Q_net the net inflow including the piston's displacement (m3/s), V (m3), beta (Pa)
     and dP/dt (Pa/s). The simulator solves it for the pressure's rate
     (``log_pressure_rate``); the diagnosis evaluates it on measured signals
-    (model/diagnosis/balances.py), so both read the same equation."""
+    (model/diagnosis/balances.py), so both read the same equation. At a zero rate it is
+    the net inflow itself, also where beta is 0 (a chamber drawn to vacuum, whose V / beta
+    is infinite: times the zero rate that would be NaN, and the solved rate with it)."""
+    if dp_dt == 0.0:
+        return q_in
     return q_in - volume / beta * dp_dt
 
 
