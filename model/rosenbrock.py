@@ -245,7 +245,9 @@ def advance_steps(y, f, ft, jac, t, h, origin, dt, first_in, xs, vs, accs, t_end
     the inputs after it: the steps and their samples are then those of one call over the
     whole run, bit for bit (each time and input interpolated in the run's own numbers).
     Returns the time reached, the step size to continue with, and the samples written.
-    dc_dp, s, s_out (integrate's) and r1, J S + f_p at y, for the sensitivities, or None."""
+    dc_dp, s, s_out (integrate's) and r1, J S + f_p at y, for the sensitivities, or None.
+    A step whose rates come out NaN is rejected as too long; NaN still at a step of 1e-12 s
+    raises FloatingPointError (the step would otherwise shrink, or stall, without end)."""
     n_out = out.shape[1] - 1
     f_start, ft_start, jac_start = f, ft, jac
     f_new = np.empty(N_STATES)
@@ -293,6 +295,10 @@ def advance_steps(y, f, ft, jac, t, h, origin, dt, first_in, xs, vs, accs, t_end
             e = 0.5 * h * (k1[i] + k2[i]) / (rtol * nominals[i])
             err += e * e
         err = math.sqrt(err / N_STATES)
+        if err != err:  # NaN: a rate without a value at the stage's state
+            if h <= 1e-12:
+                raise FloatingPointError("the model's rates are NaN at the present state, however short the step")
+            err = math.inf  # rejected: a shorter step may keep the stage inside the laws' domain
         if err <= 1.0 or h <= 1e-12:
             if s is None:
                 _evaluate_inlined(y_new, x, v, a, c, f_new, jac_new, ft_new)

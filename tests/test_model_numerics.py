@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from model import Experiment, Sine, simulate
+from model import Experiment, Sine, load_parameters, simulate
 from model.components.check_valve import check_valve_flow
 from model.components.orifice import orifice_flow
 from model.system import N_STATES, build_constants, evaluate
@@ -116,3 +116,22 @@ def test_cost_budget_per_simulated_second(sine_run):
 def test_output_is_sampled_at_10_khz_by_default(sine_run):
     dt = np.diff(sine_run.time_s)
     assert dt == pytest.approx(np.full_like(dt, 1e-4))
+
+
+def test_a_nan_rate_raises_instead_of_stepping_without_end():
+    """A law with no value at the state (here J_t NaN) makes every step's error NaN: the
+    integrator rejects it as too long and, NaN still at 1e-12 s, raises; before, the step
+    shrank to NaN and the loop never ended (the simulated rig hung)."""
+    from model.rosenbrock import N_STATS, integrate
+    from model.simulator import DEFAULT_MAX_STEP_S, DEFAULT_RTOL
+    from model.system import N_STATES, STATE_NOMINALS, build_constants, initial_state
+
+    c = build_constants(load_parameters(), 0.32, 20.0)._replace(j_t=float("nan"))
+    t = np.arange(101) / 1000.0
+    xs, vs, accs = 0.02 * np.sin(6.28 * t), 0.12 * np.cos(6.28 * t), np.zeros(t.size)
+    states = np.empty((N_STATES, t.size))
+    y = initial_state(c)
+    states[:, 0] = y
+    with pytest.raises(FloatingPointError, match="NaN"):
+        integrate(y, 0.0, 1e-3, xs, vs, accs, c, DEFAULT_RTOL, 1e-5, DEFAULT_MAX_STEP_S, STATE_NOMINALS, states,
+                  np.zeros(N_STATS, dtype=np.int64))
