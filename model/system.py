@@ -70,10 +70,10 @@ fc, in this order): every one a calibrated or mechanism parameter moves (model/m
 model/sensitivity.py maps parameters onto them), the added mechanisms' (model/added_mechanism.py) last,
 as ``added.<name>`` (``constant``)."""
 N_SENSITIVE = len(SENSITIVE)
-(S_KT, S_KV, S_RIN, S_KLK, S_KW, S_CV, S_TC, S_CW, S_JT, S_PCV_IN, S_GLEAK, S_BAND, S_BAND_BELOW, S_PB0, S_RB,
- S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(19)
-S_ADDED = 19
+S_ADDED = N_SENSITIVE - len(added_kernel.PARAMETERS)
 """The first of the added mechanisms' rows of fc, one per added_kernel.PARAMETERS."""
+(S_KT, S_KV, S_RIN, S_KLK, S_KW, S_CV, S_TC, S_CW, S_JT, S_PCV_IN, S_GLEAK, S_BAND, S_BAND_BELOW, S_PB0, S_RB,
+ S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(S_ADDED)
 
 
 class Constants(NamedTuple):
@@ -307,6 +307,16 @@ def _node_volume(p_acc: float, c) -> tuple[float, float]:
 
 
 @jit
+def resisting_torque(omega: float, c) -> tuple[float, float]:
+    """The torque resisting the shaft (N m) and its d/domega: T_rf (Eqs 25-26) and the
+    added mechanisms' torques (model/added_mechanism.py). The right-hand side's, and the
+    diagnosis's rotor balance's (model/diagnosis/balances.py)."""
+    t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
+    t_x, dt_x = added_kernel.rotor_torque(omega, c.added)
+    return t_f + t_x, dt_f + dt_x
+
+
+@jit
 def _air_slope(p: float, c) -> float:
     return bulk_modulus.air_ratio_slope(p, c.beta_ref, c.p_ref, c.alpha, c.p_atm, c.n_air, c.boes_gauge)
 
@@ -456,11 +466,8 @@ def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
         fc[S_BAND_BELOW, Y_ACC] = scale * d_below
         fc[S_ALPHA, Y_ACC] = scale * (-c.v_dead / (beta * beta)) * _air_slope(p_acc, c)
 
-    # rotor (Eqs 24-26), the added mechanisms' torques (model/added_mechanism.py) with T_rf
-    t_f, dt_f = rotor.friction_torque(omega, c.c_v, c.t_c, c.omega_c, c.c_w)
-    t_x, dt_x = added_kernel.rotor_torque(omega, c.added)
-    t_f += t_x
-    dt_f += dt_x
+    # rotor (Eqs 24-26)
+    t_f, dt_f = resisting_torque(omega, c)
     k_tm = motor.torque_per_pressure(c.d_m, c.eta_m)
     f[Y_OMEGA] = rotor.angular_acceleration(motor.motor_torque(dp_m, c.d_m, c.eta_m),
                                             generator.load_torque(current, c.k_t), t_f, c.j_t)

@@ -71,7 +71,15 @@ from model.compiled import jit
 from model.components import accumulator, bulk_modulus, chamber, check_valve, cylinder, generator, motor, rotor
 from model.differentiate import smooth_derivatives
 from model.parameters import ParameterSet
-from model.system import Constants, _beta, _hose_drop_on_delivery, _motor, _node_volume, build_constants
+from model.system import (
+    Constants,
+    _beta,
+    _hose_drop_on_delivery,
+    _motor,
+    _node_volume,
+    build_constants,
+    resisting_torque,
+)
 
 SMOOTH_HZ = 1000.0
 BAND_HZ = 20.0
@@ -301,15 +309,14 @@ def _motor_flow(p_inlet, omega, c):
 @jit
 def _torque_balance(dp, omega, domega, current, c):
     """rotor.torque_balance (Eq 26) at each sample, and the motor torque (Eq 24); the
-    resisting torque is evaluate()'s, the added mechanisms' with T_rf."""
+    resisting torque is evaluate()'s (system.resisting_torque)."""
     n = dp.size
     residual = np.empty(n)
     t_m = np.empty(n)
     for k in range(n):
         t_m[k] = motor.motor_torque(dp[k], c.d_m, c.eta_m)
-        t_rf = (rotor.friction_torque(omega[k], c.c_v, c.t_c, c.omega_c, c.c_w)[0]
-                + added_kernel.rotor_torque(omega[k], c.added)[0])  # T_rf and the added mechanisms', as evaluate
-        residual[k] = rotor.torque_balance(t_m[k], generator.load_torque(current[k], c.k_t), t_rf, c.j_t, domega[k])
+        residual[k] = rotor.torque_balance(t_m[k], generator.load_torque(current[k], c.k_t),
+                                           resisting_torque(omega[k], c)[0], c.j_t, domega[k])
     return residual, t_m
 
 
