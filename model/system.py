@@ -63,7 +63,7 @@ MODE_OFFLINE = 1
 
 
 SENSITIVE = ("k_t", "k_v", "r_in", "k_lk", "k_w", "c_v", "t_c", "c_w", "j_t", "p_cv_in", "g_leak", "band",
-             "band_below", "p_b0", "r_b", "v_d", "alpha", "p_pc", "p_return",
+             "band_below", "p_b0", "r_b", "v_d", "alpha", "p_pc", "p_return", "v_c",
              *(f"added.{name}" for name in added_kernel.PARAMETERS))
 """The constants whose rates' partial derivatives evaluate() writes into fc (the rows of
 fc, in this order): every one a calibrated or mechanism parameter moves (model/mechanisms.py;
@@ -73,7 +73,7 @@ N_SENSITIVE = len(SENSITIVE)
 S_ADDED = N_SENSITIVE - len(added_kernel.PARAMETERS)
 """The first of the added mechanisms' rows of fc, one per added_kernel.PARAMETERS."""
 (S_KT, S_KV, S_RIN, S_KLK, S_KW, S_CV, S_TC, S_CW, S_JT, S_PCV_IN, S_GLEAK, S_BAND, S_BAND_BELOW, S_PB0, S_RB,
- S_VD, S_ALPHA, S_PPC, S_PRETURN) = range(S_ADDED)
+ S_VD, S_ALPHA, S_PPC, S_PRETURN, S_VC) = range(S_ADDED)
 
 
 class Constants(NamedTuple):
@@ -358,6 +358,8 @@ def _line_and_rotor_slopes(fc, r: float, dr_dq: float, beta: float, p_line: floa
     if c.node_acc != 0.0:
         dv = c.node_acc * accumulator.liquid_volume_precharge_slope(p_acc, c.v_c, c.p_pc, c.k_gas)
         fc[S_PPC, Y_LINE] = -r / v_node * dv
+        v_f = accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)
+        fc[S_VC, Y_LINE] = -r / v_node * c.node_acc * v_f / c.v_c  # V_f is linear in V_c
 
 
 @jit_inline
@@ -459,9 +461,11 @@ def evaluate(y, x, v, a, c, f, jac, ft, fc=None) -> None:
         jac[Y_ACC, Y_ACC] = dr_dy - dr_dq * dq_a * p_acc
         jac[Y_ACC, Y_LINE] = dr_dq * dq_a * p_line
     if fc is not None:
-        d_ppc, d_band, d_below = accumulator.compliance_slopes(p_acc, c.v_c, c.p_pc, c.k_gas, c.band, c.band_below)
+        d_ppc, d_band, d_below, d_vc = accumulator.compliance_slopes(p_acc, c.v_c, c.p_pc, c.k_gas, c.band,
+                                                                      c.band_below)
         scale = -r / cmp
         fc[S_PPC, Y_ACC] = scale * d_ppc
+        fc[S_VC, Y_ACC] = scale * d_vc
         fc[S_BAND, Y_ACC] = scale * d_band
         fc[S_BAND_BELOW, Y_ACC] = scale * d_below
         fc[S_ALPHA, Y_ACC] = scale * (-c.v_dead / (beta * beta)) * _air_slope(p_acc, c)

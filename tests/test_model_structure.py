@@ -27,6 +27,8 @@ def test_the_nominal_structure_is_mains_kernel_to_the_bit(name):
     for extra in ({}, {"valve_opening_width_pa": 1.0e5}):
         for key, value in kernel_outputs(name, extra).items():
             expected = reference[f"{name}/{key}"]
+            if key == "fc":  # rows of SENSITIVE added since (v_c) come after the reference's
+                value = value[:, :expected.shape[1]]
             assert np.array_equal(np.isnan(value), np.isnan(expected)), (name, key)
             scale = np.nanmax(np.abs(expected)) if np.isfinite(expected).any() else 1.0
             assert np.nanmax(np.abs(value - expected), initial=0.0) <= 1e-12 * scale, (name, key, extra)

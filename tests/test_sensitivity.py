@@ -23,7 +23,7 @@ from model.system import N_SENSITIVE, N_STATES, SENSITIVE, build_constants, cons
 EXERCISED = {"air_ratio": 0.004, "coulomb_torque_nm": 0.15, "rectifier_drop_v": 0.6, "valve_leak_m3_s_pa": 2e-13,
              "back_pressure_pa": 0.3e5, "back_pressure_pa_s_m3": 2e9, "leak_speed_m3_s_pa_rad": 2e-14,
              "quadratic_drag_nm_s2_rad2": 1e-5, "p_cv_refill_pa": 0.2e5, "precharge_band_below": 0.25,
-             "p_precharge_gauge_pa": 45e5, "precharge_band_pa": 2e5}
+             "p_precharge_gauge_pa": 45e5, "precharge_band_pa": 2e5, "acc_gas_dead_fraction": 0.05}
 """A rig where every parameter's law is active (at 0 a Coulomb torque's or drop's tanh is not evaluated;
 the line crosses the pre-charge, so the switch-on band matters)."""
 READINGS = ({"hose_loss_on_delivery": 0.0, "node_includes_accumulator_liquid": 0.0},

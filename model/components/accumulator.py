@@ -57,13 +57,14 @@ def compliance(
 
 @jit
 def compliance_slopes(p: float, v_c: float, p_pc: float, k: float, band: float,
-                      band_below: float) -> tuple[float, float, float]:
-    """d C / d P_pc, d C / d band and d C / d band_below (m3/Pa per Pa, per Pa, per 1) of
-    ``compliance``: the parameter sensitivities of the switch-on (model/sensitivity.py)."""
+                      band_below: float) -> tuple[float, float, float, float]:
+    """d C / d P_pc, d C / d band, d C / d band_below and d C / d V_c (m3/Pa per Pa, per Pa,
+    per 1, per m3) of ``compliance``: the parameter sensitivities of the switch-on and of
+    the gas volume (model/sensitivity.py; the gas compliance is linear in V_c)."""
     u = (p - p_pc) / band + band_below
     w, dw = _smoothstep(u)
     cg = gas_compliance(p, v_c, p_pc, k)[0]
-    return -dw / band * cg + w * cg / (k * p_pc), -dw * (p - p_pc) / (band * band) * cg, dw * cg
+    return -dw / band * cg + w * cg / (k * p_pc), -dw * (p - p_pc) / (band * band) * cg, dw * cg, w * cg / v_c
 
 
 @jit
