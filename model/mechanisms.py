@@ -257,12 +257,16 @@ variant the model lacked (issue 21): on null rigs with 6-11 % of the shell not g
 calibrated model stayed 6-13x the noise off, and the pre-charge was claimed for it. The tank pressure is an open value too, but
 it is a mechanism of its own (``return_pressure``); C_gen acts on the offline set-up only
 and is not fitted here."""
-BUILD_READINGS: tuple[str, ...] = ("hose_loss_on_delivery", "node_includes_accumulator_liquid")
-"""The two readings of the printed equations a rig is built to, each 0 or 1 in a rig:
+BUILD_READINGS: tuple[str, ...] = ("hose_loss_on_delivery", "node_includes_accumulator_liquid", "boes_on_gauge")
+"""The three readings of the printed equations a rig is built to, each 0 or 1 in a rig:
 ``hose_loss_on_delivery`` (Eq 23's hose loss R_p driven by the chambers' delivery
-Q_cout + Q_rout, 1 as printed, or by the motor's flow Q_m, 0, the nominal reading) and
+Q_cout + Q_rout, 1 as printed, or by the motor's flow Q_m, 0, the nominal reading),
 ``node_includes_accumulator_liquid`` (the accumulator's liquid V_f counted in the motor
-node's volume V_T of Eq 16, 1 as printed, or the hose alone, 0). The parameter set takes
+node's volume V_T of Eq 16, 1 as printed, or the hose alone, 0) and ``boes_on_gauge``
+(Eq 44's P read as absolute pressure, 0, the nominal reading, or as the gauge reading a
+transducer gives, 1: Eq 44 does not say which). The last was a structural variant the
+model lacked (issue 21): on null rigs with it, entrained air was claimed for the softer oil
+at low pressure. The parameter set takes
 a share in [0, 1] (model/system.py is linear in both), but the diagnosis chooses between the
 readings rather than fitting a share: fitted as a share, the node volume took 0.65 and the
 hose loss 0.81 on a rig with an unlisted windage (readings 0 and 1), a continuous knob that
@@ -277,12 +281,13 @@ reference chose."""
 OPEN_READINGS: dict[str, tuple[float, ...]] = {
     "hose_loss_on_delivery": (0.0, 1.0),
     "node_includes_accumulator_liquid": (0.0, 1.0),
+    "boes_on_gauge": (0.0, 1.0),
     "precharge_band_below": (0.0, 0.5),
     "precharge_band_pa": (0.2e5, 0.5e5),
 }
 """The readings a rig builder chooses between (docs/model.md, Rig variants: hose loss on
-Q_m or on the delivery, node volume with or without the accumulator's liquid, switch-on
-one-sided or centred, narrow or wide). Each combination is a valley of the training cost
+Q_m or on the delivery, node volume with or without the accumulator's liquid, Boes' law
+on absolute or gauge pressure, switch-on one-sided or centred, narrow or wide). Each combination is a valley of the training cost
 that a fit started in another does not leave (on a null rig with the hose loss on delivery
 and a centred 0.46 bar switch-on, a fit from the nominal readings stopped at 3.2x the
 truth's cost, 1.9x the noise; from the rig's readings, at the truth's). The reference

@@ -2,7 +2,8 @@
 
 A rig is built to one reading of each printed equation the paper leaves ambiguous
 (model/mechanisms.py's ``BUILD_READINGS``: the hose loss of Eq 23 on the motor's flow or on
-the chambers' delivery; the motor node of Eq 16 with or without the accumulator's liquid).
+the chambers' delivery; the motor node of Eq 16 with or without the accumulator's liquid;
+Boes' law of Eq 44 on absolute or gauge pressure).
 The reference calibration (selection.calibrated_reference) keeps the readings of its
 lowest-cost fit, and fits each reading's other value too where none of its fits had it. A
 reading is a cause too: "the motor node includes the accumulator's liquid" is something the
@@ -36,6 +37,7 @@ READING_MEANINGS = {
                               1.0: "the hose loss of Eq 23 on the chambers' delivery Q_cout + Q_rout"},
     "node_includes_accumulator_liquid": {0.0: "the motor node of Eq 16 without the accumulator's liquid",
                                          1.0: "the motor node of Eq 16 with the accumulator's liquid"},
+    "boes_on_gauge": {0.0: "Boes' law (Eq 44) on absolute pressure", 1.0: "Boes' law (Eq 44) on gauge pressure"},
 }
 """What each value of a build reading means, for the summary."""
 

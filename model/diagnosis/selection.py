@@ -154,7 +154,7 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[F
     """The nominal model calibrated on the training runs, and its build readings each
     against the other value: ``REFITTED`` fitted with the nominal set's build readings,
     then from the ``REFERENCE_CORNERS`` corners of ``OPEN_READINGS`` that cost least with
-    that fit's other values (each corner evaluated, not fitted: 16 evaluations cost less
+    that fit's other values (each corner evaluated, not fitted: 32 evaluations cost less
     than one fit), each fit holding its corner's build readings; the lowest training cost
     wins. A fit does not leave the valley of the readings it starts in (model/mechanisms.py's
     ``OPEN_READINGS``), and every candidate starts from the reference and holds its build
@@ -163,9 +163,13 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[F
 
     Then, for each build reading no fit so far took the other value of, the cheapest corner
     with that reading flipped (the winner's others kept) is fitted too, for readings.py's
-    comparison only: it is not eligible as the reference. Eligible, those fits lost 6 of the
-    140 listed causes of the found/missed table and let 14 of 160 null round-1 candidates
-    pass the paired test alone, against 5 (docs/diagnosis.md, "The open readings' corners")."""
+    comparison. Such a fit becomes the reference only where it beats the winner on the
+    training runs as a candidate must on the held-out ones (significance.py: beyond the
+    noise, beyond the discrepancy over strokes, and relevantly; Bonferroni over the flips).
+    Eligible on any lower cost, those fits lost 6 of the 140 listed causes of the
+    found/missed table and let 14 of 160 null round-1 candidates pass the paired test alone,
+    against 5 (docs/diagnosis.md, "The open readings' corners"); never eligible, a rig with
+    Boes' law on gauge pressure kept the absolute reading at 2.6x the flip's training cost."""
     given = Extension((), {name: float(inputs.nominal[name]) for name in BUILD_READINGS})
     first, = executor.map(fit, [_refit_task(inputs, (), given)])
     corners = [Extension((), {**first.extension.values, **c}) for c in reading_corners()]
@@ -177,7 +181,9 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[F
     flipped = [_flipped(name, chosen, [c for _, c in ranked]) for name in BUILD_READINGS
                if all(f.extension.values[name] == chosen.extension.values[name] for f in fits)]
     others = executor.map(fit, [_refit_task(inputs, (), c) for c in flipped])
-    return chosen, reading_choices([*fits, *others], chosen, inputs.held_out)
+    decisive = [o for o in others if compare(inputs.train, chosen.predictions, o.predictions).significant(len(others))]
+    reference = min(decisive, key=lambda o: o.training_cost, default=chosen)
+    return reference, reading_choices([*fits, *others], reference, inputs.held_out)
 
 
 def _refit_task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: Extension) -> FitTask:
