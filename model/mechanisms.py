@@ -165,7 +165,7 @@ MECHANISMS: tuple[Mechanism, ...] = (
             MechanismParameter("p_precharge_gauge_pa", "accumulator gas pre-charge (gauge)",
                                2.0e5, 60.0e5, 20.0e5, 5.0e5, starts=(10.0e5, 15.0e5, 25.0e5, 30.0e5)),
         ),
-        aliases=("precharge_band_pa", "precharge_band_below", "valve_leak_m3_s_pa", "acc_gas_dead_fraction"),
+        aliases=("precharge_band_pa", "precharge_band_below", "valve_leak_m3_s_pa"),
     ),
     Mechanism(
         id="motor_leakage",
@@ -244,18 +244,17 @@ OPEN_VALUES: dict[str, tuple[float, float]] = {
     "valve_leak_m3_s_pa": (0.0, 1.0e-12),
     "precharge_band_pa": (0.05e5, 1.0e5),
     "precharge_band_below": (0.0, 0.5),
-    "acc_gas_dead_fraction": (0.0, 0.25),
 }
 """Values the paper leaves open (docs/model.md, Rig variants) that the hydraulic runs
 determine and no mechanism names, re-fitted by the diagnosis within these bounds (SI), on
 the training runs, in the reference and in every candidate alike: shaft inertia,
 refill-valve preload, closed-valve leakage, the accumulator's switch-on width and position
-(the share of the band below the pre-charge), and the share of the accumulator's shell its
-gas never has (the diaphragm's own volume and oil trapped on its gas side: Eqs 12-13 give
-the gas all of V_c; a nameplate volume is the shell's). That share was a structural
-variant the model lacked (issue 21): on null rigs with 6-11 % of the shell not gas the
-calibrated model stayed 6-13x the noise off, and the pre-charge was claimed for it. The tank pressure is an open value too, but
-it is a mechanism of its own (``return_pressure``); C_gen acts on the offline set-up only
+(the share of the band below the pre-charge). The share of the accumulator's shell its gas
+never has (``acc_gas_dead_fraction``, a structural variant) is not among them: fitted so, it
+took the motor's speed-growing leakage (a 1 % stiffer accumulator predicted the held-out
+runs as well), and the 20-seed table found 1 of 20 hidden leakages against 13
+(docs/diagnosis.md, "On rigs with the structural variants"). The tank pressure is an open
+value too, but it is a mechanism of its own (``return_pressure``); C_gen acts on the offline set-up only
 and is not fitted here."""
 BUILD_READINGS: tuple[str, ...] = ("hose_loss_on_delivery", "node_includes_accumulator_liquid", "boes_on_gauge")
 """The three readings of the printed equations a rig is built to, each 0 or 1 in a rig:

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from model.executor import executor_for
-from model.mechanisms import MECHANISM_BY_ID
+from model.mechanisms import BUILD_READINGS, MECHANISM_BY_ID
 from tests.diagnose_cases import (
     LISTED,
     NONE,
@@ -99,7 +99,7 @@ def test_a_variant_with_nothing_hidden_claims_no_cause_and_says_how_far_it_is(tm
     assert "Nothing beats the measurement noise" in js["summary"]
     assert js["calibration"]["reference"].keys() == js["calibration"]["nominal"].keys()
     readings = {r["name"]: r for r in js["readings"]}  # each build reading against its other value
-    assert set(readings) == {"hose_loss_on_delivery", "node_includes_accumulator_liquid"}
+    assert set(readings) == set(BUILD_READINGS)
     for name, r in readings.items():
         assert r["chosen"] == js["calibration"]["reference"][name] and {r["chosen"], r["other"]} == {0.0, 1.0}
         assert f"({name} = {r['chosen']:g})" in js["summary"]
@@ -149,6 +149,28 @@ def test_the_paired_test_rarely_passes_a_candidate_on_null_variants(tmp_path, ex
         h, t = null_units_tests(js)
         hits, total = hits + h, total + t
     assert hits <= 0.1 * total, (hits, total)
+
+
+STRUCTURAL_SEEDS = tuple(range(1, 11))
+STRUCTURAL_NOISE_MULTIPLE = 3.0
+"""Issue 21: a null rig with the variants' structural differences ends within this many
+times the noise, nothing claimed."""
+
+
+@pytest.mark.slow
+def test_null_variants_with_structural_differences_claim_nothing_and_end_near_the_noise(tmp_path, executor):
+    """Issue 21's structural rigs (daq/sim/variants.py STRUCTURAL_CHOICES drawn on top of a
+    null variant): the gas share of the shell is calibrated, Boes' reading chosen, the
+    progressive valve opening and the turbulent leakage stay unmodelled. No cause claimed,
+    within 3x the noise held out, and every final bound hit in the JSON with its side."""
+    for seed in STRUCTURAL_SEEDS:
+        js = diagnosed_case(tmp_path / str(seed), NONE, seed, executor, max_causes=ONE, structure=True)
+        row = outcome(js, NONE, seed, structure=True)
+        assert row["passed"], (seed, js["findings"], js["summary"])
+        assert js["model_error"]["final"]["noise_multiple"] < STRUCTURAL_NOISE_MULTIPLE, (seed, js["summary"])
+        for hit in js["at_bound"]["final"]:
+            assert hit["side"] in ("lower", "upper") and hit["data_want"] in ("below the bound", "above the bound",
+                                                                              "inside"), hit
 
 
 @pytest.mark.slow

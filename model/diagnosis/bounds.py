@@ -55,10 +55,6 @@ STRUCTURE: dict[tuple[str, str], str] = {
                                      "law or its pre-charge is another"),
     ("precharge_band_below", "lower"): "the accumulator switches on above its pre-charge: the pre-charge is higher",
     ("precharge_band_below", "upper"): "the accumulator switches on further below its pre-charge than allowed: it is lower",
-    ("acc_gas_dead_fraction", "lower"): ("the accumulator is softer than a gas filling its whole shell: its pre-charge "
-                                         "or its gas law is another, or the node has a compliance the model lacks"),
-    ("acc_gas_dead_fraction", "upper"): ("the accumulator is stiffer than a quarter of its shell lost to the gas allows: "
-                                         "its pre-charge is higher, or the gas is not where the model puts it"),
 }
 
 
