@@ -168,6 +168,22 @@ MECHANISMS: tuple[Mechanism, ...] = (
         aliases=("precharge_band_pa", "precharge_band_below", "valve_leak_m3_s_pa"),
     ),
     Mechanism(
+        id="accumulator_gas_share",
+        title="accumulator gas volume short of its shell",
+        origin=("Eqs 12-13 give the gas the accumulator's whole shell volume V_c at the pre-charge; in a "
+                "diaphragm accumulator the diaphragm's own volume and oil trapped on its gas side take a share "
+                "of it, and the gas law acts on V_c (1 - share): a stiffer accumulator (a nameplate volume is "
+                "the shell's)"),
+        balance="motor_node",
+        term="-C_gas dp/dt per unit share",
+        signatures={"motor_node": ("gas*dp/dt",)},
+        parameters=(
+            MechanismParameter("acc_gas_dead_fraction", "share of the accumulator's shell the gas never has",
+                               0.0, 0.5, 0.02, 0.05),
+        ),
+        aliases=("precharge_band_pa", "precharge_band_below"),
+    ),
+    Mechanism(
         id="motor_leakage",
         title="motor internal leakage growing with speed",
         origin=("Eqs 18-19: the paper's leakage is laminar, K_lk dp, with K_lk fixed at nominal speed and "
@@ -327,6 +343,16 @@ class Confounding:
 
 
 CONFOUNDED: tuple[Confounding, ...] = (
+    Confounding(
+        members=("motor_leakage", "accumulator_gas_share"),
+        reason=("a leakage growing with the motor's speed and an accumulator stiffer than its shell's gas "
+                "would make it both change how the motor node's pressure follows the chambers' delivery: "
+                "on runs at one frequency and amplitude, 1 % of the shell lost to the gas predicted the "
+                "held-out loads as well as a speed-growing leakage of the variants' size"),
+        separating_measurement=("runs at other frequencies or amplitudes at the same load (other speeds), "
+                                "where the leakage grows with speed and the accumulator's stiffness does "
+                                "not; or the accumulator's gas volume measured on the bench"),
+    ),
     Confounding(
         members=("motor_back_pressure", "shaft_misalignment"),
         reason=("a constant motor back pressure and a constant friction torque both add a constant to the "

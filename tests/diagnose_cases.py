@@ -16,7 +16,8 @@ the files.
   remove) of the channel the hidden effect affects most (``affected_channel``: the rig simulated with
   and without it on the held-out conditions, the largest difference against the noise;
   the judge knows the truth, the diagnosis does not);
-- a null variant passes when no library cause is claimed;
+- a null variant passes when no library cause is claimed (on a rig with the structural
+  differences, the accumulator's gas short of its shell may be: the rig has it);
 - the windage passes when it is reported as ``unknown`` on the rotor balance.
 
 With ``--identify`` the campaign is recorded through the CAN path with the open-circuit and
@@ -61,6 +62,8 @@ from tests.diagnose_rig import affected_channel, record_direct, record_through_c
 LISTED = ("motor_back_pressure", "shaft_misalignment", "rectifier_drop", "entrained_air", "accumulator_precharge",
           "motor_leakage", "return_pressure")
 NONE, WINDAGE = "none", "windage"
+GAS_SHARE = "accumulator_gas_share"
+"""The library's one structural variant (daq/sim/variants.py draws it with the structure)."""
 ETA_V = "eta_v_nominal"
 
 
@@ -123,8 +126,9 @@ def outcome(js: dict, case: str, seed: int, structure: bool = False) -> dict:
            "noise_multiple_after": js["model_error"]["final"]["noise_multiple"],
            "bounds": [f"{b['name']}:{b['side']}{'!' if b['data_want'] != 'inside' else ''}"
                       for b in js.get("at_bound", {}).get("final", [])]}
-    if case == NONE:
-        row["passed"] = not named
+    if case == NONE:  # on a structural rig its gas short of the shell is the rig's, not a false claim
+        row["structure_named"] = structure and named == [GAS_SHARE]
+        row["passed"] = not named or row["structure_named"]
     elif case == WINDAGE:
         row["passed"] = any(f["cause"] == "unknown" and f["balance"] == "rotor" for f in findings) and not named
     else:
@@ -204,6 +208,8 @@ def _line(row: dict) -> str:
     verdict = "found" if row["passed"] else "missed"
     if row["case"] == NONE:
         verdict = "nothing claimed" if row["passed"] else "false claim"
+        if row.get("structure_named"):
+            verdict = "the rig's gas share named"
     elif row.get("confounded") and row["passed"]:
         verdict = "found (confounded)"
     named = (", ".join(row["named"] + row["unknown"]) or "-").replace("|", "\\|")  # a markdown cell

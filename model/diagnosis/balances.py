@@ -125,7 +125,7 @@ TERMS: dict[str, tuple[Term, ...]] = {
     ),
     "motor_node": (
         Term("omega*dp", "rad*Pa/s"), Term("precharge-*dp/dt", "m3/(s*Pa)"),
-        Term("precharge+*dp/dt", "m3/(s*Pa)"), Term("air*dp/dt", "m3/s"),
+        Term("precharge+*dp/dt", "m3/(s*Pa)"), Term("air*dp/dt", "m3/s"), Term("gas*dp/dt", "m3/s"),
         Term("1", "1"), Term("dp", "Pa", "eta_v_nominal"), Term("omega", "rad/s", "d_m_m3_rev"),
         Term("q_motor", "m3/s"), Term("dp^2", "Pa2"), Term("dp/dt", "Pa/s"), Term("q_cylinder", "m3/s"),
     ),
@@ -253,11 +253,11 @@ def _node(s: _Signals, c: Constants) -> tuple[np.ndarray, dict[str, np.ndarray],
     q_co, q_ro, air_del = _delivered(s.x, s.v, s.abs_pressure("p_cap_pa", c), s.rates["p_cap_pa"],
                                      s.abs_pressure("p_rod_pa", c), s.rates["p_rod_pa"], p_line, c)
     q_m, dp = _motor_flow(p_line - _delivery_drop(q_co, q_ro, c), omega, c)
-    residual, lower, higher, air_line = _line_balance(q_co + q_ro - q_m, p_line, dp_line, c)
+    residual, lower, higher, air_line, gas = _line_balance(q_co + q_ro - q_m, p_line, dp_line, c)
     q_cyl = cylinder.swept_flow_array(s.v, c.a_cap, c.a_rod)
     terms = {
         "omega*dp": omega * dp, "precharge-*dp/dt": lower * dp_line,
-        "precharge+*dp/dt": higher * dp_line, "air*dp/dt": air_del + air_line * dp_line,
+        "precharge+*dp/dt": higher * dp_line, "air*dp/dt": air_del + air_line * dp_line, "gas*dp/dt": gas * dp_line,
         "1": np.ones_like(omega), "dp": dp, "omega": omega, "q_motor": q_m, "dp^2": dp * dp, "dp/dt": dp_line,
         "q_cylinder": q_cyl,
     }
@@ -377,12 +377,15 @@ def _line_balance(q_net, p_line, dp_line, c):
     the valves and the motor: the hose's volume V_T (system._node_volume) and the
     accumulator behind its port, which takes C_acc(P) dP/dt (Eqs 12-14); the change of the
     accumulator's compliance per unit of pre-charge, for a pre-charge a quarter lower and a
-    quarter higher (gauge); and the air sensitivity of the liquid volumes (Eq 43)."""
+    quarter higher (gauge); the air sensitivity of the liquid volumes (Eq 43); and the
+    change of the compliance per unit share of the shell the gas loses, -C_gas (Eqs 12-13:
+    the gas compliance is linear in the gas volume V_c (1 - share), taken at the nominal's)."""
     n = p_line.size
     residual = np.empty(n)
     lower = np.empty(n)
     higher = np.empty(n)
     air = np.empty(n)
+    gas = np.empty(n)
     h = PRECHARGE_STEP * (c.p_pc - c.p_atm)
     for k in range(n):
         p = p_line[k]
@@ -394,4 +397,5 @@ def _line_balance(q_net, p_line, dp_line, c):
         lower[k] = (nominal - down) / h
         higher[k] = (up - nominal) / h
         air[k] = (c.v_line + c.v_dead) * _air_sensitivity(p, c)
-    return residual, lower, higher, air
+        gas[k] = -(nominal - c.v_dead / beta)
+    return residual, lower, higher, air, gas
