@@ -17,8 +17,10 @@ constants here, each 0 in the model: the check valves' progressive opening
 shell (v_c, components/accumulator.py, Eqs 12-13) and the motor's turbulent leakage
 (leak_turbulent, components/motor.py, Eqs 18-19). Each law's derivatives carry them, so
 the Jacobian and fc hold with them on; at 0 each law computes exactly what it did before
-(tests/test_model_structure.py). They are what a simulated rig has and the model does not:
-nothing calibrates them and the diagnosis's balances (model/diagnosis/) keep the model's laws.
+(tests/test_model_structure.py). They are what a simulated rig has and the nominal model
+does not. The diagnosis chooses Boes' reading (a build reading) and fits the gas share as a
+library mechanism (model/mechanisms.py, with the rates' slope in v_c); the progressive
+opening and the turbulent leakage nothing calibrates.
 
 The kernel's contract (what model/rosenbrock.py relies on): evaluate(y, x, v, a, c, f,
 jac, ft) writes f = dy/dt, jac = df/dy and ft = df/dt at time-fixed inputs, into

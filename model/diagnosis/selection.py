@@ -220,9 +220,21 @@ def polished(inputs: SelectionInputs, reference: FitOutcome, outcomes: Sequence[
 
 def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Executor) -> FitOutcome:
     """The accepted model with every calibrated nominal parameter re-fitted jointly with its
-    mechanisms: the next round's reference, with the freedom its candidates will have."""
-    outcome, = executor.map(fit, [_refit_task(inputs, accepted.extension.mechanisms, accepted.extension)])
-    return outcome
+    mechanisms: the next round's reference, with the freedom its candidates will have. Each
+    build reading is then flipped once more, the flip kept where it beats the re-fit on the
+    training runs as a candidate must held out (as in calibrated_reference): a reading the
+    reference chose for a cause it lacked is given back. On the 20-seed table the reference
+    took Boes' gauge reading for a pre-charge 4-8 bar low (the oil's softening below 20 bar
+    stood in for the gas the model had switched off), and held, the final model with the
+    pre-charge found was 1.9-2.2x the noise against 1.2-1.6x."""
+    mechanisms = accepted.extension.mechanisms
+    outcome, = executor.map(fit, [_refit_task(inputs, mechanisms, accepted.extension)])
+    flips = [Extension(mechanisms, {**outcome.extension.values,
+                                    name: next(v for v in OPEN_READINGS[name] if v != outcome.extension.values[name])})
+             for name in BUILD_READINGS]
+    others = executor.map(fit, [_refit_task(inputs, mechanisms, e) for e in flips])
+    decisive = [o for o in others if compare(inputs.train, outcome.predictions, o.predictions).significant(len(others))]
+    return min(decisive, key=lambda o: o.training_cost, default=outcome)
 
 
 def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome,
