@@ -159,7 +159,7 @@ times the noise, nothing claimed."""
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 21, not met at 157810c (docs/diagnosis.md, 'On rigs with the structural variants'): the "
+    "issue 21, not met at 9ebb85b (docs/diagnosis.md, 'On rigs with the structural variants'): the "
     "pre-charge is claimed at seeds 4 and 8, whose rigs have 3 and 6 % of the shell not gas (above the "
     "switch-on a share phi and a pre-charge lower by (1 - phi)^k give the same compliance), and seed 6 "
     "ends at 3.8x the noise"))
