@@ -360,8 +360,7 @@ def _line_and_rotor_slopes(fc, r: float, dr_dq: float, beta: float, p_line: floa
     if c.node_acc != 0.0:
         dv = c.node_acc * accumulator.liquid_volume_precharge_slope(p_acc, c.v_c, c.p_pc, c.k_gas)
         fc[S_PPC, Y_LINE] = -r / v_node * dv
-        v_f = accumulator.liquid_volume(p_acc, c.v_c, c.p_pc, c.k_gas)
-        fc[S_VC, Y_LINE] = -r / v_node * c.node_acc * v_f / c.v_c  # V_f is linear in V_c
+        fc[S_VC, Y_LINE] = -r / v_node * (v_node - c.v_line) / c.v_c  # node_acc V_f, linear in V_c
 
 
 @jit_inline

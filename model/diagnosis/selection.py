@@ -181,9 +181,15 @@ def calibrated_reference(inputs: SelectionInputs, executor: Executor) -> tuple[F
     flipped = [_flipped(name, chosen, [c for _, c in ranked]) for name in BUILD_READINGS
                if all(f.extension.values[name] == chosen.extension.values[name] for f in fits)]
     others = executor.map(fit, [_refit_task(inputs, (), c) for c in flipped])
-    decisive = [o for o in others if compare(inputs.train, chosen.predictions, o.predictions).significant(len(others))]
-    reference = min(decisive, key=lambda o: o.training_cost, default=chosen)
+    reference = _decisive(inputs, chosen, others)
     return reference, reading_choices([*fits, *others], reference, inputs.held_out)
+
+
+def _decisive(inputs: SelectionInputs, base: FitOutcome, flips: Sequence[FitOutcome]) -> FitOutcome:
+    """The cheapest of the flipped readings' fits that beats base on the training runs as a
+    candidate must on the held-out ones (Bonferroni over the flips), else base."""
+    wins = [o for o in flips if compare(inputs.train, base.predictions, o.predictions).significant(len(flips))]
+    return min(wins, key=lambda o: o.training_cost, default=base)
 
 
 def _refit_task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: Extension) -> FitTask:
@@ -232,9 +238,7 @@ def recalibrated(inputs: SelectionInputs, accepted: FitOutcome, executor: Execut
     flips = [Extension(mechanisms, {**outcome.extension.values,
                                     name: next(v for v in OPEN_READINGS[name] if v != outcome.extension.values[name])})
              for name in BUILD_READINGS]
-    others = executor.map(fit, [_refit_task(inputs, mechanisms, e) for e in flips])
-    decisive = [o for o in others if compare(inputs.train, outcome.predictions, o.predictions).significant(len(others))]
-    return min(decisive, key=lambda o: o.training_cost, default=outcome)
+    return _decisive(inputs, outcome, executor.map(fit, [_refit_task(inputs, mechanisms, e) for e in flips]))
 
 
 def _task(inputs: SelectionInputs, mechanisms: tuple[str, ...], start: FitOutcome,
